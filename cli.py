@@ -1,0 +1,216 @@
+"""The ``ethobt`` command line: parses, calls the ethobt library, prints.
+
+Bad input is one line per error (``FILE:LINE:COL: message``) and exit status 2.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import IO, Annotated, NoReturn
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from ethobt.expr import ExpressionRuntimeError
+from ethobt.interpreter import Interpreter, RunResult, RunStopped
+from ethobt.loading import LoadedTask, TaskValidationError, load_task
+from ethobt.patterns import PatternNotAvailable
+from ethobt.render import FORMATS, render_dot, render_json, render_mermaid, render_text
+from ethobt.spec import json_schema
+from ethobt.world import Primitive, World
+
+app = typer.Typer(
+    help="ethobt: motivation-based behaviour trees (SBM/DBM) with SPRL and RNNPB learning.",
+    no_args_is_help=True,
+    add_completion=False,
+)
+console = Console()
+errors = Console(stderr=True)
+SCHEMA_PATH = Path(__file__).resolve().parent / "schemas" / "ethobt.schema.json"
+
+
+def fail(message: str, code: int = 2) -> NoReturn:
+    """Print a one-line error (never a traceback) and exit."""
+    errors.print(message, markup=False, highlight=False, soft_wrap=True)
+    raise typer.Exit(code)
+
+
+@contextmanager
+def user_errors(path: Path) -> Iterator[None]:
+    """Turn the library's user-facing errors into one line and exit status 2."""
+    try:
+        yield
+    except TaskValidationError as err:
+        fail(str(err))
+    except (ExpressionRuntimeError, PatternNotAvailable, RunStopped, ValueError, TypeError) as err:
+        fail(f"{path}: {err}")
+
+
+def load(path: Path) -> LoadedTask:
+    with user_errors(path):
+        return load_task(path)
+    raise AssertionError("unreachable")
+
+
+def make_world(loaded: LoadedTask, backend: str | None, seed: int | None, **extra: object) -> World:
+    """Build the task's world (ethobt itself never imports a simulator)."""
+    import sims
+
+    spec = loaded.task.world
+    prims = {n: Primitive(p.forward, p.turn) for n, p in loaded.task.primitives.items()}
+    params = {**spec.params, **{k: v for k, v in extra.items() if v is not None}}
+    with user_errors(loaded.path):
+        return sims.make_world(
+            backend or spec.backend,
+            primitives=prims,
+            seed=spec.seed if seed is None else seed,
+            start=spec.start,
+            **params,
+        )
+    raise AssertionError("unreachable")
+
+
+def print_summary(task_name: str, result: RunResult) -> None:
+    table = Table(title=f"{task_name}: timeline", show_lines=False)
+    for col in ("ticks", "SBM", "DBM", "AP", "mode"):
+        table.add_column(col)
+    for seg in result.timeline:
+        table.add_row(
+            f"{seg.start}-{seg.end - 1}", seg.sbm, seg.dbm or "-", seg.ap or "(learner)", seg.mode
+        )
+    console.print(table)
+    per_ap = ", ".join(f"{ap} {n}" for ap, n in result.primitives_per_ap().items())
+    verdict = "[bold green]success[/]" if result.success else "[bold red]failure[/]"
+    console.print(f"{verdict}: {result.message} after {result.steps} primitives ({per_ap})")
+
+
+@app.command()
+def run(
+    task: Annotated[Path, typer.Argument(help="task YAML file")],
+    world: Annotated[str | None, typer.Option(help="kinematic | bullet")] = None,
+    seed: Annotated[int | None, typer.Option(help="world seed")] = None,
+    start: Annotated[str | None, typer.Option(help="named start configuration")] = None,
+    max_steps: Annotated[int | None, typer.Option(help="stop after this many primitives")] = None,
+    trace: Annotated[Path | None, typer.Option(help="write a per-tick JSON Lines trace")] = None,
+    plot: Annotated[Path | None, typer.Option(help="save a trajectory PNG")] = None,
+    gui: Annotated[bool, typer.Option(help="open the pybullet window (bullet world)")] = False,
+    snapshots: Annotated[
+        Path | None, typer.Option(help="save arena and camera PNGs here (bullet world)")
+    ] = None,
+    snapshot_every: Annotated[int, typer.Option(help="ticks between snapshots")] = 10,
+    quiet: Annotated[bool, typer.Option(help="print only the verdict line")] = False,
+) -> None:
+    """Run a task on a simulated world and print what the robot did."""
+    loaded = load(task)
+    bullet_only = {"gui": gui or None, "snapshots": snapshots}
+    if snapshots is not None:
+        bullet_only["snapshot_every"] = snapshot_every  # type: ignore[assignment]
+    the_world = make_world(loaded, world, seed, **bullet_only)
+    interp = _interpreter(loaded)
+    out: IO[str] | None = trace.open("w", encoding="utf-8") if trace else None
+    try:
+        with user_errors(task):
+            result = interp.run(the_world, seed=seed, start=start, max_steps=max_steps, trace=out)
+    finally:
+        if out is not None:
+            out.close()
+        the_world.close()
+    if quiet:
+        verdict = "success" if result.success else "failure"
+        console.print(f"{verdict}: {result.message} after {result.steps} primitives")
+    else:
+        print_summary(loaded.task.name, result)
+    if plot is not None:
+        from ethobt.plots import plot_trajectory
+
+        plot_trajectory(result, plot, title=f"{loaded.task.name} ({start or 'default start'})")
+        console.print(f"trajectory plot: {plot}")
+    raise typer.Exit(0 if result.success else 1)
+
+
+def _interpreter(loaded: LoadedTask) -> Interpreter:
+    with user_errors(loaded.path):
+        return Interpreter(loaded.task, loaded.path.parent)
+    raise AssertionError("unreachable")
+
+
+@app.command("show-tree")
+def show_tree(
+    task: Annotated[Path, typer.Argument(help="task YAML file")],
+    format: Annotated[str, typer.Option("--format", help="text | json | dot | mermaid")] = "text",
+    at: Annotated[
+        Path | None, typer.Option(help="JSON file of percepts: show eqs. (1)-(5) values")
+    ] = None,
+) -> None:
+    """Show the SBM/DBM structure, and with --at the values and the selection."""
+    if format not in FORMATS:
+        fail(f"unknown format '{format}' (known: {', '.join(FORMATS)})")
+    loaded = load(task)
+    interp = _interpreter(loaded)
+    ev = None
+    if at is not None:
+        try:
+            percepts = json.loads(at.read_text(encoding="utf-8"))
+        except (OSError, json.JSONDecodeError) as err:
+            fail(f"{at}: cannot read percepts: {err}")
+        if not isinstance(percepts, dict):
+            fail(f"{at}: percepts must be a JSON object of name -> number or boolean")
+        with user_errors(at):
+            ev = interp.evaluate(percepts)
+    if format == "text":
+        console.print(render_text(interp, ev))
+    else:
+        render = {"json": render_json, "dot": render_dot, "mermaid": render_mermaid}[format]
+        sys.stdout.write(render(interp, ev) + ("\n" if format == "json" else ""))
+
+
+@app.command()
+def validate(tasks: Annotated[list[Path], typer.Argument(help="task YAML files")]) -> None:
+    """Check task files; print 'ok' or positioned errors (exit status 2)."""
+    bad = False
+    for path in tasks:
+        try:
+            load_task(path)
+        except TaskValidationError as err:
+            errors.print(str(err), markup=False, highlight=False, soft_wrap=True)
+            bad = True
+        else:
+            console.print(f"{path}: ok", highlight=False)
+    raise typer.Exit(2 if bad else 0)
+
+
+@app.command()
+def schema(
+    check: Annotated[bool, typer.Option(help="exit 1 if the committed schema is stale")] = False,
+    out: Annotated[Path, typer.Option(help="where to write the JSON Schema")] = SCHEMA_PATH,
+) -> None:
+    """Write the JSON Schema of the DSL (generated from ethobt/spec.py)."""
+    text = json.dumps(json_schema(), indent=2) + "\n"
+    if check:
+        current = out.read_text(encoding="utf-8") if out.exists() else ""
+        if current != text:
+            fail(f"{out} is stale: run 'ethobt schema' to regenerate it", code=1)
+        console.print(f"{out}: up to date", highlight=False)
+        return
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(text, encoding="utf-8")
+    console.print(f"wrote {out}", highlight=False)
+
+
+def _register_optional_apps() -> None:
+    try:
+        from cli_imitate import imitate_app
+    except ImportError:
+        return
+    app.add_typer(imitate_app, name="imitate", help="RNNPB imitation learning of arm movements.")
+
+
+_register_optional_apps()
+
+if __name__ == "__main__":
+    app()

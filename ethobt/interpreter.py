@@ -1,0 +1,296 @@
+"""The tick loop: perceive -> value -> select -> act -> trace (Fig. 5 of the ASM paper).
+
+Every tick all perception filters and releasers are evaluated once, then eqs.
+(1)-(2) for the DBMs of every SBM, eq. (5) for every SBM, and the winner acts:
+*exploit* runs the selected DBM's action pattern for one step; *explore* (no
+DBM with V > 0) asks the learner, else the SBM's ``explore`` AP.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Literal
+
+from ethobt.expr import Expression, compile_expression
+from ethobt.motivation import DbmGraph, dbm_values, sbm_value, select_dbm, select_sbm
+from ethobt.patterns import Action, ActionPattern, StateEncoder, build_patterns
+from ethobt.spec import DynamicDrive, Task, dbm_children
+from ethobt.world import JointWorld, Percepts, World
+
+Mode = Literal["exploit", "explore"]
+#: A learner's hook for the explore branch of Fig. 5: (SBM name, percepts) -> action.
+Explorer = Callable[[str, Percepts], Action]
+
+
+class RunStopped(RuntimeError):
+    """The run cannot go on (e.g. nothing to explore with); the message says why."""
+
+
+@dataclass(frozen=True)
+class CompiledSbm:
+    name: str
+    graph: DbmGraph
+    dbm_names: tuple[str, ...]
+    dbm_aps: tuple[str, ...]
+    pf: tuple[int, ...]  # signal index of each DBM's PF
+    releaser: tuple[int, ...]  # signal index of each DBM's releaser
+    perception: tuple[int, ...]  # signal indices summed in eq. (5)
+    drives: tuple[str, ...]
+    effect_gain: float
+    goal: int | None
+    terminal: bool
+    explore: str | None
+
+
+@dataclass
+class Evaluation:
+    """Values of eqs. (1)-(5) for one set of percepts and the selection of eq. (4)."""
+
+    signals: list[float]
+    sbm_values: list[float]
+    dbm_values: list[list[float]]  # V of eq. (1), per SBM
+    dbm_passed: list[list[float]]  # V̂ of eq. (2), per SBM
+    sbm: int
+    dbm: int | None
+
+
+class DriveState:
+    """Internal states (V_IS of eq. (5)): expressions of percepts or Hull-style levels."""
+
+    def __init__(self, task: Task):
+        self._expr: dict[str, Expression] = {}
+        self._dynamic: dict[str, DynamicDrive] = {}
+        for name, spec in task.internal_states.items():
+            if isinstance(spec, DynamicDrive):
+                self._dynamic[name] = spec
+            else:
+                self._expr[name] = compile_expression(spec.value)
+        self.levels: dict[str, float] = {}
+        self.reset()
+
+    def reset(self) -> None:
+        self.levels = {name: d.initial for name, d in self._dynamic.items()}
+
+    def values(self, percepts: Percepts) -> dict[str, float]:
+        out = dict(self.levels)
+        for name, expr in self._expr.items():
+            out[name] = expr(percepts)
+        return out
+
+    def advance(self, reduces: Mapping[str, float]) -> None:
+        """One tick of growth, minus what a consummatory AP reduced."""
+        for name, d in self._dynamic.items():
+            level = self.levels[name] + d.growth - reduces.get(name, 0.0)
+            self.levels[name] = min(d.max, max(d.min, level))
+
+
+@dataclass
+class Segment:
+    """A stretch of ticks during which the same SBM/DBM/AP was active."""
+
+    start: int
+    end: int
+    sbm: str
+    dbm: str | None
+    ap: str | None
+    mode: Mode
+
+
+@dataclass
+class RunResult:
+    success: bool
+    reason: str  # goal | max_steps | out_of_arena | stopped
+    steps: int
+    message: str = ""
+    timeline: list[Segment] = field(default_factory=list)
+    path: list[tuple[float, float]] = field(default_factory=list)
+    final: dict[str, float | bool] = field(default_factory=dict)
+
+    def primitives_per_ap(self) -> dict[str, int]:
+        counts: dict[str, int] = {}
+        for seg in self.timeline:
+            key = seg.ap or "(explore)"
+            counts[key] = counts.get(key, 0) + seg.end - seg.start
+        return counts
+
+
+class Interpreter:
+    """A compiled task: evaluates eqs. (1)-(5) every tick and runs the winning AP."""
+
+    def __init__(self, task: Task, base_dir: Path | None = None):
+        self.task = task
+        signal_names = [*task.perception, *task.releasers]
+        sources = [*task.perception.values(), *task.releasers.values()]
+        self.signal_index = {name: i for i, name in enumerate(signal_names)}
+        self.signals = [compile_expression(s) for s in sources]
+        self.encoders = {n: StateEncoder(n, f) for n, f in task.state_encoders.items()}
+        self.patterns: dict[str, ActionPattern] = build_patterns(
+            task, self.encoders, base_dir or Path(".")
+        )
+        self.sbms = [self._compile_sbm(name) for name in task.sbms]
+        self.drives = DriveState(task)
+
+    def _compile_sbm(self, name: str) -> CompiledSbm:
+        sbm = self.task.sbms[name]
+        idx = self.signal_index
+        return CompiledSbm(
+            name=name,
+            graph=DbmGraph.from_children(dbm_children(sbm)),
+            dbm_names=tuple(d.name for d in sbm.dbms),
+            dbm_aps=tuple(d.ap for d in sbm.dbms),
+            pf=tuple(idx[d.pf] for d in sbm.dbms),
+            releaser=tuple(idx[d.releaser_name] for d in sbm.dbms),
+            perception=tuple(idx[p] for p in sbm.perception),
+            drives=tuple(sbm.drives),
+            effect_gain=sbm.effect_gain,
+            goal=None if sbm.goal is None else idx[sbm.goal],
+            terminal=sbm.terminal,
+            explore=sbm.explore,
+        )
+
+    def evaluate(self, percepts: Percepts, drives: Mapping[str, float] | None = None) -> Evaluation:
+        """All values of eqs. (1)-(5) for these percepts, and the selection (eq. (4))."""
+        levels = self.drives.values(percepts) if drives is None else drives
+        sig = [e(percepts) for e in self.signals]
+        sbm_vals: list[float] = []
+        all_v: list[list[float]] = []
+        all_vh: list[list[float]] = []
+        for sbm in self.sbms:
+            v, vh = dbm_values(sbm.graph, [sig[i] for i in sbm.pf], [sig[i] for i in sbm.releaser])
+            all_v.append(v)
+            all_vh.append(vh)
+            sbm_vals.append(
+                sbm_value(
+                    [levels[d] for d in sbm.drives],
+                    [sig[i] for i in sbm.perception],
+                    sbm.effect_gain,
+                    v,
+                )
+            )
+        chosen = select_sbm(sbm_vals)
+        dbm = select_dbm(self.sbms[chosen].graph, all_v[chosen])
+        return Evaluation(sig, sbm_vals, all_v, all_vh, chosen, dbm)
+
+    def goal_reached(self, ev: Evaluation, sbm: int | None = None) -> bool:
+        goal = self.sbms[ev.sbm if sbm is None else sbm].goal
+        return goal is not None and ev.signals[goal] > 0.0
+
+    def run(
+        self,
+        world: World,
+        *,
+        seed: int | None = None,
+        start: str | None = None,
+        max_steps: int | None = None,
+        explorer: Explorer | None = None,
+        trace: IO[str] | None = None,
+        on_tick: Callable[[int, Percepts, Evaluation, str | None, Action], None] | None = None,
+    ) -> RunResult:
+        """Run one episode until a terminal SBM's goal, ``max_steps`` or ``out_of_arena``."""
+        limit = self.task.world.max_steps if max_steps is None else max_steps
+        percepts = world.reset(seed=seed, start=start)
+        self.drives.reset()
+        result = RunResult(success=False, reason="max_steps", steps=0)
+        active: str | None = None
+        for tick in range(limit + 1):
+            result.path.append(
+                (float(percepts.get("robot.x", 0.0)), float(percepts.get("robot.y", 0.0)))
+            )
+            levels = self.drives.values(percepts)
+            ev = self.evaluate(percepts, levels)
+            sbm = self.sbms[ev.sbm]
+            if percepts.get("out_of_arena", False):
+                result.reason, result.message = "out_of_arena", "the robot left the arena"
+                break
+            if sbm.terminal and self.goal_reached(ev):
+                result.success, result.reason = True, "goal"
+                result.message = f"goal of '{sbm.name}' reached"
+                break
+            if tick == limit:
+                result.message = f"no terminal goal reached within {limit} steps"
+                break
+            mode: Mode = "exploit"
+            ap_name = sbm.dbm_aps[ev.dbm] if ev.dbm is not None else None
+            action = self._step_pattern(ap_name, percepts, active) if ap_name else None
+            if action is None:
+                mode = "explore"
+                if explorer is not None:
+                    ap_name, action = None, explorer(sbm.name, percepts)
+                elif sbm.explore is not None:
+                    ap_name = sbm.explore
+                    action = self._step_pattern(ap_name, percepts, active)
+            if action is None:
+                why = "it has no active DBM, no learner and no 'explore' action pattern"
+                result.reason, result.message = "stopped", f"SBM '{sbm.name}' cannot act: {why}"
+                break
+            active = ap_name
+            dbm_name = sbm.dbm_names[ev.dbm] if ev.dbm is not None else None
+            self._extend_timeline(result.timeline, tick, sbm.name, dbm_name, ap_name, mode)
+            if on_tick is not None:
+                on_tick(tick, percepts, ev, ap_name, action)
+            if trace is not None:
+                self._write_trace(trace, tick, percepts, ev, ap_name, mode, action)
+            self.drives.advance(self.patterns[ap_name].reduces if ap_name else {})
+            percepts = _act(world, action)
+            result.steps = tick + 1
+        result.final = {k: v for k, v in percepts.items() if isinstance(v, float | int | bool)}
+        return result
+
+    def _step_pattern(self, name: str, percepts: Percepts, active: str | None) -> Action:
+        ap = self.patterns[name]
+        if name != active:
+            ap.reset()
+        return ap.step(percepts)
+
+    @staticmethod
+    def _extend_timeline(
+        timeline: list[Segment], tick: int, sbm: str, dbm: str | None, ap: str | None, mode: Mode
+    ) -> None:
+        last = timeline[-1] if timeline else None
+        if last and (last.sbm, last.dbm, last.ap, last.mode) == (sbm, dbm, ap, mode):
+            last.end = tick + 1
+        else:
+            timeline.append(Segment(tick, tick + 1, sbm, dbm, ap, mode))
+
+    def _write_trace(
+        self,
+        out: IO[str],
+        tick: int,
+        percepts: Percepts,
+        ev: Evaluation,
+        ap: str | None,
+        mode: Mode,
+        action: Action,
+    ) -> None:
+        sbm = self.sbms[ev.sbm]
+        record = {
+            "tick": tick,
+            "percepts": dict(percepts),
+            "sbms": {s.name: ev.sbm_values[i] for i, s in enumerate(self.sbms)},
+            "dbms": {
+                s.name: {
+                    d: {"V": ev.dbm_values[i][j], "V_hat": ev.dbm_passed[i][j]}
+                    for j, d in enumerate(s.dbm_names)
+                }
+                for i, s in enumerate(self.sbms)
+            },
+            "selected": {
+                "sbm": sbm.name,
+                "dbm": None if ev.dbm is None else sbm.dbm_names[ev.dbm],
+                "ap": ap,
+                "mode": mode,
+            },
+            "action": action if isinstance(action, str) else list(map(float, action or [])),
+        }
+        out.write(json.dumps(record, default=float) + "\n")
+
+
+def _act(world: World, action: str | Sequence[float]) -> Percepts:
+    if isinstance(action, str):
+        return world.act(action)
+    if not isinstance(world, JointWorld):
+        raise RunStopped("an rnnpb action pattern needs a world with joints (act_joints)")
+    return world.act_joints(action)

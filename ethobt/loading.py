@@ -1,0 +1,112 @@
+"""Load a task file: YAML with positions -> pydantic model -> reference checks.
+
+Every problem becomes a :class:`~ethobt.yamlio.TaskFileError` that names the file,
+line and column of the key or value at fault.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from pydantic import ValidationError
+
+from ethobt.spec import Task, check_references
+from ethobt.yamlio import TaskFileError, YamlDocument, load_yaml
+
+
+class TaskValidationError(Exception):
+    """One or more positioned errors in a task file; ``str()`` gives one line per error."""
+
+    def __init__(self, errors: list[TaskFileError]):
+        super().__init__("\n".join(map(str, errors)))
+        self.errors = errors
+
+
+@dataclass
+class LoadedTask:
+    """A validated task with the document it came from (for positions and write-back)."""
+
+    task: Task
+    document: YamlDocument
+
+    @property
+    def path(self) -> Path:
+        return self.document.path
+
+
+def _message(err: Any) -> str:
+    kind = err["type"]
+    if kind == "extra_forbidden":
+        return f"unknown key '{err['loc'][-1]}'"
+    if kind == "missing":
+        return f"missing required key '{err['loc'][-1]}'"
+    msg = str(err["msg"])
+    return msg[len("Value error, ") :] if msg.startswith("Value error, ") else msg
+
+
+def _loc(err: Any) -> tuple[tuple[str | int, ...], bool]:
+    """The document path of a pydantic error, without union/tag labels; key=True for keys."""
+    loc = list(err["loc"])
+    if err["type"] == "extra_forbidden":
+        return tuple(loc), True
+    if err["type"] == "missing":
+        return tuple(loc[:-1]), False
+    return tuple(loc), False
+
+
+def _pydantic_errors(doc: YamlDocument, error: ValidationError) -> list[TaskFileError]:
+    out: list[TaskFileError] = []
+    seen: set[tuple[int, int, str]] = set()
+    for err in error.errors():
+        loc, key = _loc(err)
+        loc = _strip_labels(doc, loc)
+        offset = int((err.get("ctx") or {}).get("offset", 0))
+        item = doc.error(loc, _message(err), key=key, offset=offset)
+        mark = (item.line, item.col, item.message)
+        if mark not in seen:
+            seen.add(mark)
+            out.append(item)
+    return out
+
+
+def _strip_labels(doc: YamlDocument, loc: tuple[str | int, ...]) -> tuple[str | int, ...]:
+    """Drop the union-member labels pydantic inserts (e.g. 'repeat', 'ExpressionDrive')."""
+    plain = doc.plain()
+    kept: list[str | int] = []
+    node: Any = plain
+    for part in loc:
+        if isinstance(node, dict) and part in node:
+            node = node[part]
+            kept.append(part)
+        elif isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node):
+            node = node[part]
+            kept.append(part)
+        elif isinstance(part, str) and (part[:1].isupper() or part in _UNION_LABELS):
+            continue
+        else:
+            kept.append(part)
+            break
+    return tuple(kept)
+
+
+_UNION_LABELS = {"repeat", "rules", "policy", "rnnpb", "bool", "float", "str", "int"}
+
+
+def load_task(path: str | Path) -> LoadedTask:
+    """Read and validate a task file; raises :class:`TaskValidationError` on any problem."""
+    try:
+        doc = load_yaml(Path(path))
+    except TaskFileError as err:
+        raise TaskValidationError([err]) from None
+    try:
+        task = Task.model_validate(doc.plain())
+    except TaskFileError as err:
+        raise TaskValidationError([err]) from None
+    except ValidationError as err:
+        raise TaskValidationError(_pydantic_errors(doc, err)) from None
+    refs = check_references(task)
+    if refs:
+        raise TaskValidationError([doc.error(loc, msg) for loc, msg in refs])
+    return LoadedTask(task, doc)

@@ -1,0 +1,155 @@
+"""Action patterns (APs): each yields one primitive action per tick.
+
+Kinds (DESIGN.md): ``repeat`` (a cyclic sequence), ``rules`` (first matching
+``if`` wins), ``policy`` (state encoder + table, e.g. learned by SPRL) and
+``rnnpb`` (an imitated movement, RNNPB paper eqs. (1)-(2) and (11)). An AP that
+``reduces`` internal states is consummatory (Sec. 2.3 of the ASM paper).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+from ethobt.expr import Expression, compile_expression
+from ethobt.spec import (
+    PolicyPattern,
+    RepeatPattern,
+    RnnpbPattern,
+    RulesPattern,
+    StateFeature,
+    Task,
+)
+from ethobt.world import Percepts
+
+#: What an AP asks the world to do: a primitive's name, joint targets (rnnpb), or
+#: ``None`` when it has no answer for this state (a policy's unknown state: explore).
+Action = str | Sequence[float] | None
+
+
+class ActionPattern(Protocol):
+    name: str
+    reduces: Mapping[str, float]
+
+    def reset(self) -> None: ...
+
+    def step(self, percepts: Percepts) -> Action: ...
+
+
+class StateEncoder:
+    """Named discretiser: each feature's bin index, joined as ``"i,j,..."`` (e.g. Fig. 11)."""
+
+    def __init__(self, name: str, features: Sequence[StateFeature]):
+        self.name = name
+        self.feature_names = tuple(f.name for f in features)
+        self._features = [(compile_expression(f.value), tuple(f.bins)) for f in features]
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """Number of bins per feature (edges + 1)."""
+        return tuple(len(bins) + 1 for _, bins in self._features)
+
+    def indices(self, percepts: Percepts) -> tuple[int, ...]:
+        out = []
+        for expr, bins in self._features:
+            x = expr(percepts)
+            out.append(sum(1 for edge in bins if x >= edge))
+        return tuple(out)
+
+    def encode(self, percepts: Percepts) -> str:
+        return ",".join(map(str, self.indices(percepts)))
+
+
+@dataclass
+class RepeatAP:
+    name: str
+    sequence: tuple[str, ...]
+    reduces: Mapping[str, float] = field(default_factory=dict)
+    _next: int = 0
+
+    def reset(self) -> None:
+        self._next = 0
+
+    def step(self, percepts: Percepts) -> Action:
+        prim = self.sequence[self._next]
+        self._next = (self._next + 1) % len(self.sequence)
+        return prim
+
+
+@dataclass
+class RulesAP:
+    name: str
+    rules: tuple[tuple[Expression | None, str], ...]
+    reduces: Mapping[str, float] = field(default_factory=dict)
+
+    def reset(self) -> None:
+        pass
+
+    def step(self, percepts: Percepts) -> Action:
+        for condition, prim in self.rules:
+            if condition is None or condition(percepts) > 0.0:
+                return prim
+        return None
+
+
+@dataclass
+class PolicyAP:
+    name: str
+    encoder: StateEncoder
+    table: Mapping[str, str]
+    default: str | None
+    reduces: Mapping[str, float] = field(default_factory=dict)
+
+    def reset(self) -> None:
+        pass
+
+    def step(self, percepts: Percepts) -> Action:
+        return self.table.get(self.encoder.encode(percepts), self.default)
+
+
+class PatternNotAvailable(RuntimeError):
+    """An action-pattern kind whose implementation cannot be loaded here."""
+
+
+def _rnnpb(name: str, ap: RnnpbPattern, base_dir: Path) -> ActionPattern:
+    try:
+        from ethobt.rnnpb.pattern import RnnpbActionPattern
+    except ImportError as err:
+        raise PatternNotAvailable(
+            f"action pattern '{name}': the rnnpb kind is not available ({err})"
+        ) from None
+    spec = ap.rnnpb
+    generator: Any = RnnpbActionPattern(
+        model=base_dir / spec.model,
+        pb=spec.pb,
+        demo=None if spec.demo is None else base_dir / spec.demo,
+        blend=spec.blend,
+    )
+    generator.name = name
+    generator.reduces = dict(ap.reduces)
+    return generator  # type: ignore[no-any-return]
+
+
+def build_patterns(
+    task: Task, encoders: Mapping[str, StateEncoder], base_dir: Path
+) -> dict[str, ActionPattern]:
+    """Compile every AP of a validated task (names already checked by spec.check_references)."""
+    out: dict[str, ActionPattern] = {}
+    for name, ap in task.action_patterns.items():
+        reduces = dict(ap.reduces)
+        if isinstance(ap, RepeatPattern):
+            out[name] = RepeatAP(name, tuple(ap.repeat), reduces)
+        elif isinstance(ap, RulesPattern):
+            rules = tuple(
+                (None if r.condition is None else compile_expression(r.condition), r.do)
+                for r in ap.rules
+            )
+            out[name] = RulesAP(name, rules, reduces)
+        elif isinstance(ap, PolicyPattern):
+            pol = ap.policy
+            out[name] = PolicyAP(name, encoders[pol.state], dict(pol.table), pol.default, reduces)
+        else:
+            out[name] = _rnnpb(name, ap, base_dir)
+    return out

@@ -1,0 +1,182 @@
+"""RNNPB model files: one trained network as ``.npz`` (``allow_pickle=False``) plus a JSON header.
+
+The header holds the format name and version, the layer sizes, the timing of the
+demonstrations, the hyperparameters and the sequence names; the arrays are psi (with a
+K = 1 axis), the learned PB of every demonstration, the initial posture and the
+demonstrations themselves (so that ``recognize`` can report errors against them).
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ethobt.rnnpb.network import Array, Params, Sizes
+from ethobt.rnnpb.references import Timing
+from ethobt.rnnpb.training import Hyper
+
+FORMAT = "ethobt-rnnpb"
+VERSION = 1
+_ARRAYS = ("w21", "b1", "w32", "b2", "pb", "y0", "demos")
+
+
+class ModelFileError(ValueError):
+    """A model file that is missing, damaged or of the wrong kind; str() is one line."""
+
+
+@dataclass
+class Model:
+    """One trained RNNPB with its demonstrations and their learned PBs."""
+
+    params: Params  # K = 1
+    sizes: Sizes
+    timing: Timing
+    hyper: Hyper
+    names: tuple[str, ...]
+    pb: Array  # (S, P) learned PBs of the demonstrations
+    y0: Array  # (n_io,) initial posture used when generating without a robot
+    demos: Array  # (S, L, n_io)
+    iterations: int = 0
+
+    def __post_init__(self) -> None:
+        s = self.sizes
+        expected = {
+            "w21": (1, s.n_hidden, s.n_in),
+            "b1": (1, s.n_hidden),
+            "w32": (1, s.n_out, s.n_hidden),
+            "b2": (1, s.n_out),
+            "pb": (len(self.names), s.n_pb),
+            "y0": (s.n_io,),
+            "demos": (len(self.names), self.timing.length, s.n_io),
+        }
+        for name, shape in expected.items():
+            arr = self._array(name)
+            if arr.shape != shape:
+                raise ValueError(f"array {name} has shape {arr.shape}, expected {shape}")
+            if not np.all(np.isfinite(arr)):
+                raise ValueError(f"array {name} holds non-finite values")
+
+    def _array(self, name: str) -> Array:
+        if name in ("w21", "b1", "w32", "b2"):
+            return np.asarray(getattr(self.params, name))
+        return np.asarray(getattr(self, name))
+
+    def header(self) -> dict[str, object]:
+        """The JSON header written next to the arrays."""
+        return {
+            "format": FORMAT,
+            "version": VERSION,
+            "sizes": asdict(self.sizes),
+            "timing": asdict(self.timing),
+            "hyper": asdict(self.hyper),
+            "names": list(self.names),
+            "iterations": self.iterations,
+        }
+
+
+def save_model(path: Path, model: Model) -> None:
+    """Write ``model`` to ``path`` (.npz)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    arrays = {name: model._array(name) for name in _ARRAYS}
+    with path.open("wb") as fh:
+        np.savez(fh, header=np.array(json.dumps(model.header())), **arrays)
+
+
+def load_model(path: Path) -> Model:
+    """Read a model file; any problem is a :class:`ModelFileError` with a one-line message."""
+    if not path.is_file():
+        raise ModelFileError(f"{path}: no such model file")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            contents = {name: np.array(data[name]) for name in data.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise ModelFileError(f"{path}: not a readable .npz model file ({exc})") from None
+    missing = [n for n in ("header", *_ARRAYS) if n not in contents]
+    if missing:
+        raise ModelFileError(f"{path}: not an RNNPB model file (missing {', '.join(missing)})")
+    try:
+        head = json.loads(str(contents["header"]))
+        if head.get("format") != FORMAT:
+            raise ValueError(f"format is {head.get('format')!r}, expected {FORMAT!r}")
+        if head.get("version") != VERSION:
+            raise ValueError(f"version {head.get('version')} is not supported (need {VERSION})")
+        dtype = contents["w21"].dtype
+        params = Params(*(contents[n].astype(dtype) for n in ("w21", "b1", "w32", "b2")))
+        return Model(
+            params=params,
+            sizes=Sizes(**head["sizes"]),
+            timing=Timing(**head["timing"]),
+            hyper=Hyper(**head["hyper"]),
+            names=tuple(str(n) for n in head["names"]),
+            pb=contents["pb"],
+            y0=contents["y0"],
+            demos=contents["demos"],
+            iterations=int(head["iterations"]),
+        )
+    except (ValueError, KeyError, TypeError) as exc:
+        raise ModelFileError(f"{path}: damaged model file ({exc})") from None
+
+
+def load_demos(path: Path) -> tuple[tuple[str, ...], Array]:
+    """Demonstrated joint trajectories (S, L, n_io), normalised to [0, 1], from CSV or .npz.
+
+    CSV: a header row of joint columns (``q0,q1,...``) and optionally a ``sequence`` column
+    naming the sequence of each row (rows in time order); without it the file is one
+    sequence named after the file. ``.npz``: one (L, n_io) array per sequence. All
+    sequences must have the same length and number of joints.
+    """
+    if not path.is_file():
+        raise ModelFileError(f"{path}: no such demonstration file")
+    try:
+        named = _read_npz(path) if path.suffix == ".npz" else _read_csv(path)
+        seqs = [np.asarray(s, dtype=float) for s in named.values()]
+        if not seqs:
+            raise ValueError("no sequences")
+        shapes = {s.shape for s in seqs}
+        if len(shapes) != 1 or seqs[0].ndim != 2 or seqs[0].shape[0] < 2:
+            raise ValueError(f"sequences must be (steps >= 2, joints) of one shape, got {shapes}")
+        arr = np.stack(seqs)
+        if not np.all(np.isfinite(arr)) or arr.min() < 0.0 or arr.max() > 1.0:
+            raise ValueError("joint values must be finite and normalised to [0, 1]")
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile) as exc:
+        raise ModelFileError(f"{path}: {exc}") from None
+    return tuple(named), arr
+
+
+def _read_npz(path: Path) -> dict[str, Array]:
+    with np.load(path, allow_pickle=False) as data:
+        return {name: np.array(data[name]) for name in data.files}
+
+
+def _read_csv(path: Path) -> dict[str, Array]:
+    lines = [ln.strip() for ln in path.read_text().splitlines() if ln.strip()]
+    if len(lines) < 2:
+        raise ValueError("expected a header row and at least one data row")
+    header = [c.strip() for c in lines[0].split(",")]
+    joints = [i for i, c in enumerate(header) if c != "sequence"]
+    seq_col = header.index("sequence") if "sequence" in header else None
+    rows: dict[str, list[list[float]]] = {}
+    for lineno, line in enumerate(lines[1:], start=2):
+        cells = [c.strip() for c in line.split(",")]
+        if len(cells) != len(header):
+            raise ValueError(f"line {lineno}: {len(cells)} cells, header has {len(header)}")
+        name = cells[seq_col] if seq_col is not None else path.stem
+        try:
+            rows.setdefault(name, []).append([float(cells[i]) for i in joints])
+        except ValueError:
+            raise ValueError(f"line {lineno}: not a number in {line!r}") from None
+    return {name: np.asarray(r) for name, r in rows.items()}
+
+
+def save_demos_csv(path: Path, names: tuple[str, ...], sequences: Array) -> None:
+    """Write sequences (S, L, n_io) in the CSV format :func:`load_demos` reads."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    n_io = sequences.shape[-1]
+    lines = [",".join(["sequence"] + [f"q{i}" for i in range(n_io)])]
+    for name, seq in zip(names, sequences, strict=True):
+        lines += [",".join([name] + [f"{v:.6f}" for v in row]) for row in seq]
+    path.write_text("\n".join(lines) + "\n")

@@ -1,0 +1,205 @@
+"""Learning (eqs. 3-9), recognition (eq. 10) and generation (Sec. III-D, eq. 11) of the RNNPB paper.
+
+The optimisers update psi and the internal PB values of a whole ensemble in place. ``sgd``
+is the paper's naive BPTT (Delta psi = eps * delta, Delta x = k_bp * delta_PB); ``adam`` is
+the "advanced optimization technique" the paper's discussion expects to converge more
+networks (Kingma & Ba, with eps and k_bp as the step sizes).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ethobt.rnnpb.network import (
+    Array,
+    Params,
+    Sizes,
+    Trace,
+    backward,
+    forward,
+    initial_state,
+    joints,
+    logit,
+    loss_and_gradients,
+    sigmoid,
+)
+
+OPTIMIZERS = ("sgd", "adam")
+
+
+@dataclass(frozen=True)
+class Hyper:
+    """Step sizes: eps for psi, k_bp for the PBs (values chosen in docs/reproduction-rnnpb.md)."""
+
+    optimizer: str = "sgd"
+    lr: float = 0.02
+    k_bp: float = 0.02
+    teacher_forcing: bool = False
+
+    def __post_init__(self) -> None:
+        if self.optimizer not in OPTIMIZERS:
+            raise ValueError(f"unknown optimizer {self.optimizer!r}; choose one of {OPTIMIZERS}")
+        if self.lr <= 0 or self.k_bp <= 0:
+            raise ValueError("learning rates must be positive")
+
+    @staticmethod
+    def default(optimizer: str) -> Hyper:
+        """The measured defaults for each optimiser."""
+        return Hyper("adam", 1e-3, 1e-2) if optimizer == "adam" else Hyper(optimizer)
+
+
+@dataclass
+class Optimizer:
+    """SGD or Adam over the arrays [W21, b1, W32, b2, u]; state per array, K axis kept."""
+
+    hyper: Hyper
+    beta1: float = 0.9
+    beta2: float = 0.999
+    eps: float = 1e-8
+    step_count: int = 0
+    moments: list[tuple[Array, Array]] = field(default_factory=list)
+
+    def update(self, arrays: list[Array], grads: list[Array], rates: list[float]) -> None:
+        """One step on every array in place (gradients of E, so we descend)."""
+        self.step_count += 1
+        if self.hyper.optimizer == "sgd":
+            for a, g, r in zip(arrays, grads, rates, strict=True):
+                a -= r * g
+            return
+        if not self.moments:
+            self.moments = [(np.zeros_like(a), np.zeros_like(a)) for a in arrays]
+        c1 = 1.0 - self.beta1**self.step_count
+        c2 = 1.0 - self.beta2**self.step_count
+        for a, g, r, (m, v) in zip(arrays, grads, rates, self.moments, strict=True):
+            m *= self.beta1
+            m += (1.0 - self.beta1) * g
+            v *= self.beta2
+            v += (1.0 - self.beta2) * g * g
+            a -= (r / c1) * m / (np.sqrt(v / c2) + self.eps)
+
+
+@dataclass
+class Ensemble:
+    """K networks learning the same S reference sequences (L, S, n_io) with their own PBs."""
+
+    params: Params
+    sizes: Sizes
+    pb_internal: Array  # (K, S, P)
+    hyper: Hyper
+    optimizer: Optimizer = field(init=False)
+    iteration: int = 0
+
+    def __post_init__(self) -> None:
+        self.optimizer = Optimizer(self.hyper)
+
+    @property
+    def pb(self) -> Array:
+        """The PBs x = sigmoid(u) of every network and sequence (K, S, P)."""
+        return sigmoid(self.pb_internal)
+
+    def step(self, refs: Array, mask: Array | None = None) -> Trace:
+        """One BPTT iteration over all sequences (eq. 4); returns the pre-update forward pass."""
+        trace, grads = loss_and_gradients(
+            self.params, self.sizes, self.pb_internal, refs, mask, self.hyper.teacher_forcing
+        )
+        arrays = [*self.params.arrays(), self.pb_internal]
+        g = [*grads.params.arrays(), grads.pb_internal]
+        rates = [self.hyper.lr] * 4 + [self.hyper.k_bp]
+        self.optimizer.update(arrays, g, rates)
+        self.iteration += 1
+        return trace
+
+    def train(
+        self,
+        refs: Array,
+        iterations: int,
+        mask: Array | None = None,
+        callback: Callable[[int, Trace], None] | None = None,
+    ) -> None:
+        """Run ``iterations`` steps; ``callback(iteration, trace)`` sees each pre-update pass."""
+        refs = refs.astype(self.params.w21.dtype)
+        for _ in range(iterations):
+            it = self.iteration
+            trace = self.step(refs, mask)
+            if callback is not None:
+                callback(it, trace)
+
+
+def generate(params: Params, sizes: Sizes, pb: Array, y0: Array, length: int) -> Array:
+    """Closed-loop generation with static PBs (K, S, P): returns y (L, K, S, n_io)."""
+    dtype = params.w21.dtype
+    trace = forward(params, sizes, np.asarray(pb, dtype=dtype), np.asarray(y0, dtype), length)
+    return joints(trace, sizes)
+
+
+def recognize(
+    params: Params,
+    sizes: Sizes,
+    ref: Array,
+    starts: int = 3,
+    iterations: int = 300,
+    rate: float = 0.05,
+) -> tuple[Array, Array]:
+    """Eq. (10): psi frozen, the PB of one sequence ref (L, n_io) found by BPTT (Adam on u).
+
+    Starts from a ``starts x starts`` grid of PBs in (0, 1) for every network at once and
+    keeps, per network, the PB with the smallest error. Returns PBs (K, P) and losses (K,).
+    """
+    k = params.k
+    grid = (np.arange(starts) + 0.5) / starts
+    mesh = np.stack(np.meshgrid(*([grid] * sizes.n_pb), indexing="ij"), axis=-1)
+    m = mesh.reshape(-1, sizes.n_pb)
+    dtype = params.w21.dtype
+    u = np.broadcast_to(logit(m), (k, *m.shape)).astype(dtype)
+    refs = np.broadcast_to(np.asarray(ref, dtype)[:, None], (ref.shape[0], m.shape[0], sizes.n_io))
+    opt = Optimizer(Hyper("adam", rate, rate))
+    for _ in range(iterations):
+        trace = forward(params, sizes, sigmoid(u), refs[0], refs.shape[0])
+        opt.update([u], [backward(params, sizes, trace, refs).pb_internal], [rate])
+    x = sigmoid(u)
+    e = generate(params, sizes, x, refs[0], refs.shape[0]) - refs[:, None]
+    loss = 0.5 * np.einsum("lksi,lksi->ks", e, e)
+    best = np.argmin(loss, axis=1)
+    rows = np.arange(k)
+    return x[rows, best], loss[rows, best]
+
+
+@dataclass
+class Generator:
+    """Step-by-step generation with a robot in the loop, eq. (11) of the RNNPB paper.
+
+    The network's input is ``a * y_robot + (1 - a) * y_net`` from the previous step; with
+    ``a = 0`` this is the purely closed-loop generation of Sec. III-D.
+    """
+
+    params: Params  # one network (K = 1)
+    sizes: Sizes
+    pb: Array  # (P,)
+    blend: float = 0.7
+    state: Array = field(init=False)
+    steps: int = 0
+
+    def __post_init__(self) -> None:
+        if self.params.k != 1:
+            raise ValueError(f"a generator drives one network, got K={self.params.k}")
+        if not 0.0 <= self.blend <= 1.0:
+            raise ValueError(f"blend must be in [0, 1], got {self.blend}")
+
+    def reset(self, y0: Array) -> None:
+        """Context to 0.5 and the previous output to the sensed first posture."""
+        dtype = self.params.w21.dtype
+        self.state = initial_state(np.asarray(y0, dtype), 1, 1, self.sizes, dtype)
+        self.steps = 0
+
+    def step(self, sensed: Array) -> Array:
+        """Blend (eq. 11), run eqs. (1)-(2) one step, return the new joint targets (n_io,)."""
+        io = self.sizes.n_io
+        prev = self.state[..., :io]
+        self.state[..., :io] = self.blend * np.asarray(sensed) + (1.0 - self.blend) * prev
+        pb = np.asarray(self.pb, self.params.w21.dtype)[None, None]
+        self.state = forward(self.params, self.sizes, pb, self.state, 2).s[:, 1]
+        self.steps += 1
+        return np.array(self.state[0, 0, :io], dtype=float)

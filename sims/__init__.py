@@ -1,0 +1,26 @@
+"""Simulated worlds; each implements :class:`ethobt.world.World`."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from ethobt.world import Primitive, World
+
+BACKENDS = ("kinematic", "bullet")
+
+
+def make_world(
+    backend: str,
+    *,
+    primitives: Mapping[str, Primitive],
+    seed: int = 0,
+    start: str | None = None,
+    **params: Any,
+) -> World:
+    """Build a world by backend name; heavy simulators are imported only when asked for."""
+    if backend == "kinematic":
+        from sims.kinematic import KinematicWorld
+
+        return KinematicWorld(primitives, seed=seed, start=start, **params)
+    raise ValueError(f"unknown world backend '{backend}' (known: {', '.join(BACKENDS)})")

@@ -1,0 +1,462 @@
+"""The pybullet arena: a differential-drive robot with a pan/tilt camera (Sec. 5.1-5.3, ASM paper).
+
+The playground of ``sims.arena`` rebuilt in rigid-body physics: a 2 m x 2 m floor with
+its edge marked, a red box to push, a green goal zone and a blue charging dock. Each
+Table 2 primitive becomes wheel velocity commands run until the wheel encoders have
+turned through the angles the wheel geometry asks for; what the robot really does is
+what physics gives (slip, contact with the box). Percepts come from the camera image
+through ``sims.perception`` (HSV blobs -> Bayes-filter logical sensors); the robot's
+own pose is dead-reckoned from the wheel encoders. Ground truth is under ``true.*``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+import pybullet as pb
+
+from ethobt.world import TABLE2_PRIMITIVES, Percepts, Primitive
+from sims import arena
+from sims.perception import (
+    CALIBRATION_PATH,
+    OBJECT_RGBA,
+    AreaCalibration,
+    CameraModel,
+    Detection,
+    LogicalSensors,
+    Pose,
+    detect,
+    load_calibration,
+    wrap_deg,
+)
+
+URDF = Path(__file__).with_name("assets") / "robot.urdf"
+WHEEL_RADIUS = 0.035
+WHEEL_TRACK = 0.2
+BUMPER_FRONT = 0.125  # bumper face, metres ahead of the axle
+MAST_X = -0.04  # camera mast, metres ahead of the axle (so: behind it)
+CAMERA_HEIGHT = 0.25
+CAMERA_TILT = 25.0  # degrees down
+BOX_HEIGHT = 0.1
+TIME_STEP = 1.0 / 240.0
+WHEEL_SPEED = 6.0  # rad/s, about 0.21 m/s at the rim
+WHEEL_ACCEL = 60.0  # rad/s^2: no wheel slip at start and stop
+MOTOR_FORCE = 2.0  # N m
+MAX_STEPS = 240  # per primitive: one simulated second at most
+
+
+def _quat(heading_deg: float) -> tuple[float, float, float, float]:
+    q = pb.getQuaternionFromEuler((0.0, 0.0, math.radians(heading_deg)))
+    return (q[0], q[1], q[2], q[3])
+
+
+class BulletWorld:
+    """The PBIG and charging arena in pybullet; implements ``ethobt.world.World``."""
+
+    def __init__(
+        self,
+        primitives: Mapping[str, Primitive] = TABLE2_PRIMITIVES,
+        seed: int = 0,
+        start: str | None = None,
+        motion_noise: float = 0.0,
+        sensor_noise: float = 0.0,
+        battery_drain: float = 0.004,
+        charge_rate: float = 0.05,
+        half_fov: float = arena.CAMERA_HALF_FOV,
+        camera_range: float = arena.CAMERA_RANGE,
+        camera: bool = True,
+        gui: bool = False,
+        snapshots: Path | None = None,
+        snapshot_every: int = 10,
+        pan: float = 0.0,
+        pan_scan: float = 0.0,
+        calibration: Mapping[str, AreaCalibration] | None = None,
+    ) -> None:
+        self.primitives: Mapping[str, Primitive] = dict(primitives)
+        self.motion_noise = motion_noise
+        self.sensor_noise = sensor_noise  # std of Gaussian pixel noise, as a fraction of 255
+        self.camera_range = camera_range
+        self.battery_drain = battery_drain
+        self.charge_rate = charge_rate
+        self.use_camera = camera
+        self.snapshots = Path(snapshots) if snapshots is not None else None
+        self.snapshot_every = snapshot_every
+        self.pan_centre = pan
+        self.pan_scan = pan_scan  # amplitude (deg) of a triangle-wave scan around ``pan``
+        self.camera = CameraModel(half_fov=half_fov)
+        self.calibration = calibration if calibration is not None else load_calibration()
+        self.sensors = LogicalSensors()
+        self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
+        self._build()
+        self._seed, self._start = seed, start
+        self.reset(seed, start)
+
+    # -- scene -------------------------------------------------------------------------
+
+    def _build(self) -> None:
+        c = self.client
+        pb.resetSimulation(physicsClientId=c)
+        pb.setGravity(0, 0, -9.81, physicsClientId=c)
+        pb.setTimeStep(TIME_STEP, physicsClientId=c)
+        plane = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=c)
+        floor_vis = pb.createVisualShape(
+            pb.GEOM_BOX, halfExtents=(2.5, 2.5, 0.001), rgbaColor=(0.85, 0.85, 0.82, 1),
+            visualFramePosition=(0, 0, -0.001), physicsClientId=c,
+        )  # fmt: skip
+        self.floor = pb.createMultiBody(0, plane, floor_vis, physicsClientId=c)
+        pb.changeDynamics(self.floor, -1, lateralFriction=1.0, physicsClientId=c)
+        h = arena.HALF_SIZE
+        for pos, ext in (
+            ((0, h, 0), (h + 0.02, 0.02, 0.001)),
+            ((0, -h, 0), (h + 0.02, 0.02, 0.001)),
+            ((h, 0, 0), (0.02, h + 0.02, 0.001)),
+            ((-h, 0, 0), (0.02, h + 0.02, 0.001)),
+        ):
+            self._marker(pb.GEOM_BOX, (0.1, 0.1, 0.1, 1), pos, halfExtents=ext)
+        self._marker(pb.GEOM_CYLINDER, OBJECT_RGBA["goal"], (*arena.GOAL_CENTRE, 0.001),
+                     radius=arena.GOAL_RADIUS, length=0.002)  # fmt: skip
+        self._marker(pb.GEOM_CYLINDER, OBJECT_RGBA["dock"], (*arena.DOCK_CENTRE, 0.001),
+                     radius=arena.DOCK_RADIUS, length=0.002)  # fmt: skip
+        half = arena.BOX_HALF
+        self.box = pb.createMultiBody(
+            0.2,
+            pb.createCollisionShape(pb.GEOM_BOX, halfExtents=(half, half, BOX_HEIGHT / 2),
+                                    physicsClientId=c),
+            pb.createVisualShape(pb.GEOM_BOX, halfExtents=(half, half, BOX_HEIGHT / 2),
+                                 rgbaColor=OBJECT_RGBA["box"], physicsClientId=c),
+            physicsClientId=c,
+        )  # fmt: skip
+        pb.changeDynamics(self.box, -1, lateralFriction=0.4, physicsClientId=c)
+        self.robot = pb.loadURDF(str(URDF), (0, 0, WHEEL_RADIUS), physicsClientId=c)
+        joints = {
+            pb.getJointInfo(self.robot, j, physicsClientId=c)[1].decode(): j
+            for j in range(pb.getNumJoints(self.robot, physicsClientId=c))
+        }
+        self.wheels = (joints["left_wheel_joint"], joints["right_wheel_joint"])
+        self.pan_joint, self.tilt_joint = joints["pan_joint"], joints["tilt_joint"]
+        self.camera_link = joints["tilt_joint"]  # a joint's index is its child link's index
+        info = pb.getDynamicsInfo(self.robot, -1, physicsClientId=c)
+        self._inertial = (info[3], info[4])  # the base's centre of mass in its URDF frame
+        for w in self.wheels:
+            pb.changeDynamics(self.robot, w, lateralFriction=1.0, physicsClientId=c)
+        for name in ("rear_caster_joint", "front_skid_joint"):
+            pb.changeDynamics(self.robot, joints[name], lateralFriction=0.0,
+                              rollingFriction=0.0, physicsClientId=c)  # fmt: skip
+
+    def _marker(
+        self, shape: int, rgba: tuple[float, ...], pos: tuple[float, ...], **kw: object
+    ) -> None:
+        """A visual-only floor marking (no collision): arena edge, goal zone, dock."""
+        vis = pb.createVisualShape(shape, rgbaColor=rgba, physicsClientId=self.client, **kw)
+        pb.createMultiBody(0, -1, vis, basePosition=pos, physicsClientId=self.client)
+
+    # -- World protocol ----------------------------------------------------------------
+
+    def reset(self, seed: int | None = None, start: str | None = None) -> Percepts:
+        """Put robot and box at a named start of ``sims.arena.STARTS`` and clear the beliefs."""
+        c = self.client
+        if seed is not None:
+            self._seed = seed
+        self.rng = np.random.default_rng(self._seed)
+        name = start or self._start or arena.DEFAULT_START
+        if name not in arena.STARTS:
+            known = ", ".join(arena.STARTS)
+            raise ValueError(f"unknown start configuration '{name}' (known: {known})")
+        cfg = arena.STARTS[name]
+        x, y, heading = cfg.robot
+        com = pb.multiplyTransforms((x, y, WHEEL_RADIUS), _quat(heading), *self._inertial)
+        pb.resetBasePositionAndOrientation(self.robot, *com, physicsClientId=c)
+        pb.resetBaseVelocity(self.robot, (0, 0, 0), (0, 0, 0), physicsClientId=c)
+        for j in range(pb.getNumJoints(self.robot, physicsClientId=c)):
+            pb.resetJointState(self.robot, j, 0.0, 0.0, physicsClientId=c)
+        pb.resetJointState(self.robot, self.tilt_joint, math.radians(CAMERA_TILT),
+                           physicsClientId=c)  # fmt: skip
+        pb.resetBasePositionAndOrientation(self.box, (*cfg.box, BOX_HEIGHT / 2), _quat(0.0),
+                                           physicsClientId=c)  # fmt: skip
+        pb.resetBaseVelocity(self.box, (0, 0, 0), (0, 0, 0), physicsClientId=c)
+        self.battery = cfg.battery
+        self.ticks = 0
+        self.odometry: Pose = (x, y, heading)
+        self._encoders = self._wheel_angles()
+        self.sensors.reset()
+        self._settle(20)
+        self._encoders = self._wheel_angles()
+        return self._perceive()
+
+    def act(self, primitive: str) -> Percepts:
+        """Run one Table 2 primitive as wheel velocity commands, then perceive."""
+        if primitive not in self.primitives:
+            known = ", ".join(self.primitives)
+            raise ValueError(f"unknown primitive '{primitive}' (known: {known})")
+        prim = self.primitives[primitive]
+        forward = prim.forward / 1000.0
+        turn = math.radians(prim.turn)
+        travel = np.array([forward - turn * WHEEL_TRACK / 2, forward + turn * WHEEL_TRACK / 2])
+        if self.motion_noise > 0:
+            travel *= 1.0 + self.motion_noise * self.rng.standard_normal(2)
+        before = self.odometry
+        self._drive(travel / WHEEL_RADIUS)
+        self.ticks += 1
+        moved = abs(prim.forward) / 40.0 + abs(prim.turn) / 10.0  # as in sims.kinematic
+        self.battery = max(0.0, self.battery - self.battery_drain * (0.5 + moved))
+        if self._docked():
+            self.battery = min(1.0, self.battery + self.charge_rate)
+        self.sensors.predict(before, self.odometry, (BUMPER_FRONT + arena.BOX_HALF, 0.1))
+        return self._perceive()
+
+    def close(self) -> None:
+        if pb.isConnected(self.client):
+            pb.disconnect(self.client)
+
+    # -- motion ------------------------------------------------------------------------
+
+    def _wheel_angles(self) -> npt.NDArray[np.float64]:
+        states = pb.getJointStates(self.robot, self.wheels, physicsClientId=self.client)
+        return np.array([s[0] for s in states])
+
+    def _command(self, velocities: npt.NDArray[np.float64]) -> None:
+        pb.setJointMotorControlArray(
+            self.robot, self.wheels, pb.VELOCITY_CONTROL, targetVelocities=velocities.tolist(),
+            forces=[MOTOR_FORCE, MOTOR_FORCE], physicsClientId=self.client,
+        )  # fmt: skip
+        pan = self.pan_centre + self.pan_scan * _triangle(self.ticks / 36.0)
+        pb.setJointMotorControlArray(
+            self.robot, (self.pan_joint, self.tilt_joint), pb.POSITION_CONTROL,
+            targetPositions=(math.radians(pan), math.radians(CAMERA_TILT)),
+            forces=(1.0, 1.0), physicsClientId=self.client,
+        )  # fmt: skip
+
+    def _drive(self, angles: npt.NDArray[np.float64]) -> None:
+        """Turn the wheels through ``angles`` (rad) on a trapezoidal velocity profile.
+
+        The wheel that turns furthest follows the profile (acceleration ``WHEEL_ACCEL``,
+        cruise ``WHEEL_SPEED``, stopping when its encoder reaches the target); the other
+        wheel keeps the same fraction of its own target -- the way a motor controller
+        with encoders executes a move. The base itself is never placed by hand.
+        """
+        start = self._wheel_angles()
+        lead = int(np.argmax(np.abs(angles)))
+        total = abs(float(angles[lead]))
+        target = np.where(np.abs(angles) > 1e-9, angles, 1e-9)
+        speed = 0.0
+        for _ in range(MAX_STEPS if total > 1e-3 else 0):
+            fraction = (self._wheel_angles() - start) / target  # of each wheel's own target
+            remaining = total * (1.0 - float(fraction[lead]))
+            if remaining < 1e-3:
+                break
+            speed = min(WHEEL_SPEED, speed + WHEEL_ACCEL * TIME_STEP,
+                        math.sqrt(2.0 * WHEEL_ACCEL * remaining))  # fmt: skip
+            lag = 0.2 * (fraction[lead] - fraction) * angles / TIME_STEP  # keep them in step
+            self._command(speed * angles / total + lag)
+            self._step()
+        self._settle(4)
+
+    def _settle(self, steps: int) -> None:
+        self._command(np.zeros(2))
+        for _ in range(steps):
+            self._step()
+
+    def _step(self) -> None:
+        """One physics step, with odometry integrated from the wheel encoders."""
+        pb.stepSimulation(physicsClientId=self.client)
+        enc = self._wheel_angles()
+        dl, dr = (enc - self._encoders) * WHEEL_RADIUS
+        self._encoders = enc
+        x, y, heading = self.odometry
+        dtheta = (dr - dl) / WHEEL_TRACK
+        mid = math.radians(heading) + dtheta / 2
+        ds = (dl + dr) / 2
+        self.odometry = (
+            x + ds * math.cos(mid),
+            y + ds * math.sin(mid),
+            heading + math.degrees(dtheta),
+        )
+
+    # -- perception --------------------------------------------------------------------
+
+    def true_pose(self) -> Pose:
+        """The axle midpoint and heading (pybullet reports the base's centre of mass)."""
+        com = pb.getBasePositionAndOrientation(self.robot, physicsClientId=self.client)
+        pos, orn = pb.multiplyTransforms(*com, *pb.invertTransform(*self._inertial))
+        yaw = pb.getEulerFromQuaternion(orn)[2]
+        return pos[0], pos[1], math.degrees(yaw)
+
+    def box_position(self) -> tuple[float, float]:
+        pos, _ = pb.getBasePositionAndOrientation(self.box, physicsClientId=self.client)
+        return pos[0], pos[1]
+
+    def _docked(self) -> bool:
+        x, y, _ = self.true_pose()
+        return math.dist((x, y), arena.DOCK_CENTRE) <= arena.DOCK_RADIUS
+
+    def pan_angle(self) -> float:
+        """The pan joint's actual angle in degrees (left positive)."""
+        state = pb.getJointState(self.robot, self.pan_joint, physicsClientId=self.client)
+        return math.degrees(state[0])
+
+    def render_camera(self) -> npt.NDArray[np.uint8]:
+        """The robot camera's RGB image (TinyRenderer) from the camera link's pose."""
+        state = pb.getLinkState(self.robot, self.camera_link, computeForwardKinematics=True,
+                                physicsClientId=self.client)  # fmt: skip
+        pos, orn = state[4], state[5]
+        rot = np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        target = np.asarray(pos) + rot[:, 0]
+        view = pb.computeViewMatrix(pos, target.tolist(), rot[:, 2].tolist())
+        cam = self.camera
+        proj = pb.computeProjectionMatrixFOV(cam.vertical_fov, cam.width / cam.height, 0.02, 5.0)
+        return self._image(cam.width, cam.height, view, proj)
+
+    def render_top(self, size: int = 320) -> npt.NDArray[np.uint8]:
+        """A top-down RGB view of the whole arena (for snapshots)."""
+        view = pb.computeViewMatrix((0, 0, 6.0), (0, 0, 0), (0, 1, 0))
+        proj = pb.computeProjectionMatrixFOV(2 * math.degrees(math.atan(1.15 / 6.0)), 1.0, 1.0, 7.0)
+        return self._image(size, size, view, proj)
+
+    def _image(self, w: int, h: int, view: object, proj: object) -> npt.NDArray[np.uint8]:
+        img = pb.getCameraImage(
+            w,
+            h,
+            view,
+            proj,
+            renderer=pb.ER_TINY_RENDERER,
+            flags=pb.ER_NO_SEGMENTATION_MASK,
+            physicsClientId=self.client,
+        )
+        return np.reshape(np.asarray(img[2], dtype=np.uint8), (h, w, 4))[..., :3]
+
+    def camera_pose(self) -> Pose:
+        """The camera's pose in the odometry frame: mast offset rotated, heading plus pan."""
+        x, y, heading = self.odometry
+        h = math.radians(heading)
+        return x + MAST_X * math.cos(h), y + MAST_X * math.sin(h), heading + self.pan_angle()
+
+    def _visible_ranges(self) -> dict[str, tuple[float, float]]:
+        """Horizontal distances from the camera at which each object is inside the image."""
+        low = math.tan(math.radians(CAMERA_TILT + self.camera.vertical_fov / 2))
+        return {
+            "box": ((CAMERA_HEIGHT - BOX_HEIGHT) / low + arena.BOX_HALF, self.camera_range),
+            "goal": (CAMERA_HEIGHT / low, self.camera_range),
+            "dock": (CAMERA_HEIGHT / low, self.camera_range),
+        }
+
+    def _perceive(self) -> Percepts:
+        detections: dict[str, Detection | None] = dict.fromkeys(OBJECT_RGBA)
+        if self.use_camera:
+            rgb = self.render_camera()
+            if self.sensor_noise > 0:
+                noise = self.rng.normal(0.0, 255.0 * self.sensor_noise, rgb.shape)
+                rgb = np.clip(rgb + noise, 0, 255).astype(np.uint8)
+            detections = detect(rgb, self.camera, self.calibration, self.pan_angle())
+            self.sensors.update(self.camera_pose(), detections, self.camera.half_fov,
+                                self._visible_ranges())  # fmt: skip
+            if self.snapshots is not None and self.ticks % self.snapshot_every == 0:
+                self._snapshot(rgb)
+        x, y, heading = self.true_pose()
+        bx, by = self.box_position()
+        out: dict[str, float | bool] = dict(self.sensors.percepts(self.odometry, detections))
+        out.update({
+            "box_in_goal": math.dist((bx, by), arena.GOAL_CENTRE) <= arena.GOAL_RADIUS,
+            "docked": self._docked(),
+            "battery.level": self.battery,
+            "robot.x": self.odometry[0],
+            "robot.y": self.odometry[1],
+            "robot.heading": float(wrap_deg(self.odometry[2])),
+            "out_of_arena": max(abs(x), abs(y)) > arena.HALF_SIZE,
+            "true.robot.x": x,
+            "true.robot.y": y,
+            "true.robot.heading": heading,
+            "true.box.x": bx,
+            "true.box.y": by,
+        })  # fmt: skip
+        return out
+
+    def _snapshot(self, rgb: npt.NDArray[np.uint8]) -> None:
+        from matplotlib.image import imsave
+
+        assert self.snapshots is not None
+        self.snapshots.mkdir(parents=True, exist_ok=True)
+        imsave(self.snapshots / f"top_{self.ticks:05d}.png", self.render_top())
+        imsave(self.snapshots / f"camera_{self.ticks:05d}.png", rgb)
+
+
+def _triangle(t: float) -> float:
+    """A triangle wave in [-1, 1] with period 1."""
+    f = t % 1.0
+    return 4 * f - 1 if f < 0.5 else 3 - 4 * f
+
+
+# -- calibration of blob area -> distance (Sec. 5.3) ---------------------------------------
+
+CALIBRATION_RANGES: Mapping[str, tuple[float, float]] = {
+    "box": (0.22, 1.8),
+    "goal": (0.45, 2.2),
+    "dock": (0.45, 2.2),
+}
+
+
+#: Direction (deg) from the camera to each object when calibrating: the box is seen from
+#: any side, the goal from the arena's centre line, the dock from the arena's middle.
+APPROACH: Mapping[str, float] = {"box": 90.0, "goal": 90.0, "dock": -135.0}
+
+
+def view_object(
+    world: BulletWorld, name: str, dist: float, bearing: float, yaw: float = 0.0
+) -> tuple[Detection | None, float, float]:
+    """Place the robot so that object ``name`` is ``dist`` m / ``bearing`` deg from the camera.
+
+    The box stands at the origin turned by ``yaw`` deg (or out of sight when another
+    object is viewed). Returns the detection in one rendered frame and the true bearing
+    and distance from the rendered camera pose. Used for calibration and tests.
+    """
+    c = world.client
+    centre = {"box": (0.0, 0.0), "goal": arena.GOAL_CENTRE, "dock": arena.DOCK_CENTRE}[name]
+    box_at = (*centre, BOX_HEIGHT / 2) if name == "box" else (5.0, 5.0, BOX_HEIGHT / 2)
+    pb.resetBasePositionAndOrientation(world.box, box_at, _quat(yaw), physicsClientId=c)
+    approach = math.radians(APPROACH[name])
+    heading = APPROACH[name] - bearing
+    h = math.radians(heading)
+    x = centre[0] - dist * math.cos(approach) - MAST_X * math.cos(h)
+    y = centre[1] - dist * math.sin(approach) - MAST_X * math.sin(h)
+    com = pb.multiplyTransforms((x, y, WHEEL_RADIUS), _quat(heading), *world._inertial)
+    pb.resetBasePositionAndOrientation(world.robot, *com, physicsClientId=c)
+    pb.resetJointState(world.robot, world.pan_joint, 0.0, physicsClientId=c)
+    pb.resetJointState(world.robot, world.tilt_joint, math.radians(CAMERA_TILT), physicsClientId=c)
+    pos = pb.getLinkState(world.robot, world.camera_link, computeForwardKinematics=True,
+                          physicsClientId=c)[4]  # fmt: skip
+    dx, dy = centre[0] - pos[0], centre[1] - pos[1]
+    true_bearing = float(wrap_deg(math.degrees(math.atan2(dy, dx)) - heading))
+    found = detect(world.render_camera(), world.camera, world.calibration, 0.0)[name]
+    return found, true_bearing, math.hypot(dx, dy)
+
+
+def calibrate(n: int = 120, seed: int = 0, path: Path = CALIBRATION_PATH) -> dict[str, object]:
+    """Fit and save the area -> distance power law of every object from rendered frames."""
+    rng = np.random.default_rng(seed)
+    world = BulletWorld(camera=False)
+    result: dict[str, object] = {}
+    for name, (lo, hi) in CALIBRATION_RANGES.items():
+        areas, dists = [], []
+        for d in np.geomspace(lo, hi, n):
+            bearing = rng.uniform(-0.6, 0.6) * world.camera.half_fov
+            found, _, true_dist = view_object(world, name, float(d), bearing, rng.uniform(0, 90))
+            if found is not None and not found.blob.touches_side:
+                areas.append(found.blob.area)
+                dists.append(true_dist)
+        fit = AreaCalibration.fit(areas, dists)
+        table = {
+            "areas": [round(a, 2) for a in fit.areas],
+            "dists": [round(d, 4) for d in fit.dists],
+        }
+        result[name] = {**table, "samples": len(areas)}
+    world.close()
+    path.write_text(json.dumps(result, indent=2) + "\n")
+    return result
+
+
+if __name__ == "__main__":
+    print(json.dumps(calibrate(), indent=2))

@@ -1,0 +1,167 @@
+"""A fast 2-D kinematic arena (numpy only) for PBIG and battery charging.
+
+A disc robot moves by the primitives of Table 2 of the ASM paper; a box is
+pushed by contact (it moves away from the robot's centre by the overlap, so an
+off-centre hit pushes it off-line); a forward camera with a limited field of
+view sees box, goal zone and dock. Out-of-sight objects are reported from
+memory (their last sighting, dead-reckoned into the robot frame), which is what
+the paper's Bayes-filter logical sensors provide; the physics world
+(``sims/bullet.py``) estimates the same with a real filter.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import numpy as np
+
+from ethobt.world import TABLE2_PRIMITIVES, UNKNOWN_DISTANCE, Percepts, Primitive
+from sims import arena
+
+
+def wrap_degrees(angle: float) -> float:
+    """Angle in degrees wrapped into (-180, 180]."""
+    a = math.fmod(angle + 180.0, 360.0)
+    if a <= 0.0:
+        a += 360.0
+    return a - 180.0
+
+
+def relative(pose: tuple[float, float, float], point: tuple[float, float]) -> tuple[float, float]:
+    """(bearing in degrees, positive to the left; distance in metres) of a point from a pose."""
+    dx, dy = point[0] - pose[0], point[1] - pose[1]
+    return wrap_degrees(math.degrees(math.atan2(dy, dx)) - pose[2]), math.hypot(dx, dy)
+
+
+class KinematicWorld:
+    """The 2 m x 2 m arena of Sec. 5.2 with the robot, a box, a goal zone and a dock."""
+
+    def __init__(
+        self,
+        primitives: Mapping[str, Primitive] = TABLE2_PRIMITIVES,
+        seed: int = 0,
+        start: str | None = None,
+        motion_noise: float = 0.0,
+        sensor_noise: float = 0.0,
+        battery_drain: float = 0.004,
+        charge_rate: float = 0.05,
+        half_fov: float = arena.CAMERA_HALF_FOV,
+        camera_range: float = arena.CAMERA_RANGE,
+    ):
+        self.primitives = dict(primitives)
+        self.motion_noise = motion_noise
+        self.sensor_noise = sensor_noise
+        self.battery_drain = battery_drain
+        self.charge_rate = charge_rate
+        self.half_fov = half_fov
+        self.camera_range = camera_range
+        self._seed = seed
+        self._start = start or arena.DEFAULT_START
+        self.reset(seed, start)
+
+    # --- protocol -------------------------------------------------------------------------
+    def reset(self, seed: int | None = None, start: str | None = None) -> Percepts:
+        if seed is not None:
+            self._seed = seed
+        self._rng = np.random.default_rng(self._seed)
+        name = start or self._start
+        if name not in arena.STARTS:
+            known = ", ".join(arena.STARTS)
+            raise ValueError(f"unknown start configuration '{name}' (known: {known})")
+        config = arena.STARTS[name]
+        self.pose = config.robot
+        self.box = config.box
+        self.battery = config.battery
+        self.steps = 0
+        self._memory: dict[str, tuple[float, float] | None] = dict.fromkeys(("box", "goal", "dock"))
+        return self._percepts()
+
+    def act(self, primitive: str) -> Percepts:
+        try:
+            prim = self.primitives[primitive]
+        except KeyError:
+            raise ValueError(
+                f"unknown primitive '{primitive}' (known: {', '.join(self.primitives)})"
+            ) from None
+        forward, turn = prim.forward / 1000.0, prim.turn
+        if self.motion_noise > 0.0:
+            forward *= 1.0 + self.motion_noise * float(self._rng.standard_normal())
+            turn += abs(prim.turn) * self.motion_noise * float(self._rng.standard_normal())
+        self._move(forward, turn)
+        self.steps += 1
+        moved = abs(prim.forward) / 40.0 + abs(prim.turn) / 10.0
+        self.battery = max(0.0, self.battery - self.battery_drain * (0.5 + moved))
+        if self._docked():
+            self.battery = min(1.0, self.battery + self.charge_rate)
+        return self._percepts()
+
+    def close(self) -> None:
+        pass
+
+    # --- dynamics -------------------------------------------------------------------------
+    def _move(self, forward: float, turn: float) -> None:
+        x, y, heading = self.pose
+        mid = math.radians(heading + turn / 2.0)  # arc approximated at its mid heading
+        x, y = x + forward * math.cos(mid), y + forward * math.sin(mid)
+        self.pose = (x, y, wrap_degrees(heading + turn))
+        self._push_box()
+
+    def _push_box(self) -> None:
+        """Contact: the box (a disc for contact purposes) moves out of the robot by the overlap."""
+        x, y, heading = self.pose
+        bx, by = self.box
+        dx, dy = bx - x, by - y
+        dist = math.hypot(dx, dy)
+        reach = arena.ROBOT_RADIUS + arena.BOX_HALF
+        if dist >= reach or dist == 0.0:
+            return
+        push = reach - dist
+        limit = arena.HALF_SIZE - arena.BOX_HALF
+        nbx = min(limit, max(-limit, bx + dx / dist * push))
+        nby = min(limit, max(-limit, by + dy / dist * push))
+        self.box = (nbx, nby)
+        # A box stopped by the wall pushes the robot back out of it.
+        dx, dy = nbx - x, nby - y
+        dist = math.hypot(dx, dy)
+        if 0.0 < dist < reach:
+            back = reach - dist
+            self.pose = (x - dx / dist * back, y - dy / dist * back, heading)
+
+    def _docked(self) -> bool:
+        x, y, _ = self.pose
+        return math.hypot(x - arena.DOCK_CENTRE[0], y - arena.DOCK_CENTRE[1]) <= arena.DOCK_RADIUS
+
+    # --- perception -----------------------------------------------------------------------
+    def _observe(self, name: str, where: tuple[float, float], out: dict[str, float | bool]) -> None:
+        bearing, dist = relative(self.pose, where)
+        seen = abs(bearing) <= self.half_fov and dist <= self.camera_range
+        if seen:
+            self._memory[name] = where
+            if self.sensor_noise > 0.0:
+                bearing += 2.0 * self.sensor_noise * float(self._rng.standard_normal())
+                dist *= 1.0 + self.sensor_noise * float(self._rng.standard_normal())
+        else:
+            remembered = self._memory[name]
+            bearing, dist = (
+                (0.0, UNKNOWN_DISTANCE) if remembered is None else relative(self.pose, remembered)
+            )
+        out[f"{name}.seen"] = seen
+        out[f"{name}.bearing"] = bearing
+        out[f"{name}.dist"] = dist
+
+    def _percepts(self) -> dict[str, float | bool]:
+        x, y, heading = self.pose
+        out: dict[str, float | bool] = {}
+        self._observe("box", self.box, out)
+        self._observe("goal", arena.GOAL_CENTRE, out)
+        self._observe("dock", arena.DOCK_CENTRE, out)
+        gx, gy = arena.GOAL_CENTRE
+        out["box_in_goal"] = math.hypot(self.box[0] - gx, self.box[1] - gy) <= arena.GOAL_RADIUS
+        out["docked"] = self._docked()
+        out["battery.level"] = self.battery
+        out["robot.x"], out["robot.y"], out["robot.heading"] = x, y, heading
+        out["out_of_arena"] = max(abs(x), abs(y)) > arena.HALF_SIZE
+        out["true.robot.x"], out["true.robot.y"], out["true.robot.heading"] = x, y, heading
+        out["true.box.x"], out["true.box.y"] = self.box
+        return out
