@@ -22,7 +22,7 @@ from ethobt.loading import LoadedTask, TaskValidationError, load_task
 from ethobt.patterns import PatternNotAvailable
 from ethobt.render import FORMATS, render_dot, render_json, render_mermaid, render_text
 from ethobt.spec import json_schema
-from ethobt.world import Primitive, World
+from ethobt.world import World
 
 app = typer.Typer(
     help="ethobt: motivation-based behaviour trees (SBM/DBM) with SPRL and RNNPB learning.",
@@ -62,12 +62,11 @@ def make_world(loaded: LoadedTask, backend: str | None, seed: int | None, **extr
     import sims
 
     spec = loaded.task.world
-    prims = {n: Primitive(p.forward, p.turn) for n, p in loaded.task.primitives.items()}
     params = {**spec.params, **{k: v for k, v in extra.items() if v is not None}}
     with user_errors(loaded.path):
         return sims.make_world(
             backend or spec.backend,
-            primitives=prims,
+            primitives=loaded.task.primitive_table(),
             seed=spec.seed if seed is None else seed,
             start=spec.start,
             **params,

@@ -129,7 +129,7 @@ def _rnnpb(name: str, ap: RnnpbPattern, base_dir: Path) -> ActionPattern:
     )
     generator.name = name
     generator.reduces = dict(ap.reduces)
-    return generator  # type: ignore[no-any-return]
+    return generator
 
 
 def build_patterns(

@@ -23,7 +23,7 @@ from pydantic import (
 from pydantic_core import PydanticCustomError
 
 from ethobt.expr import ExpressionError, compile_expression
-from ethobt.world import TABLE2_PRIMITIVES
+from ethobt.world import TABLE2_PRIMITIVES, Primitive
 
 DSL_VERSION = 1
 Loc = tuple[str | int, ...]
@@ -253,7 +253,7 @@ class LearningSpec(Strict):
     episodes: int = Field(10, ge=1)
     max_steps: int = Field(300, ge=1, description="time bound of one learning episode")
     planning_steps: int = Field(10, ge=0, description="Dyna-Q planning steps per real step")
-    exploration: ExplorationSpec = Field(default_factory=ExplorationSpec)
+    exploration: ExplorationSpec = ExplorationSpec()
 
 
 class Task(Strict):
@@ -263,7 +263,7 @@ class Task(Strict):
     ethobt: Literal[1] = Field(description="DSL version")
     name: Name
     description: str | None = None
-    world: WorldSpec = Field(default_factory=WorldSpec)
+    world: WorldSpec = WorldSpec()
     primitives: dict[Name, PrimitiveSpec] = Field(default_factory=_table2)
     perception: dict[Name, Expr] = Field(default_factory=dict, description="perception filters")
     releasers: dict[Name, Expr] = Field(default_factory=dict)
@@ -271,7 +271,11 @@ class Task(Strict):
     state_encoders: dict[Name, list[StateFeature]] = Field(default_factory=dict)
     action_patterns: dict[Name, ActionPatternSpec] = Field(default_factory=dict)
     sbms: dict[Name, SbmSpec] = Field(min_length=1)
-    learning: LearningSpec = Field(default_factory=LearningSpec)
+    learning: LearningSpec = LearningSpec()
+
+    def primitive_table(self) -> dict[str, Primitive]:
+        """The primitives a world must accept for this task."""
+        return {n: Primitive(p.forward, p.turn) for n, p in self.primitives.items()}
 
 
 def dbm_children(sbm: SbmSpec) -> list[int | None]:
@@ -346,8 +350,10 @@ def _check_dbms(task: Task, sbm: SbmSpec, base: Loc, need: Any, signals: dict[st
         node = children[start]
         while node is not None:
             if node in path:
-                cycle = " -> ".join(sbm.dbms[i].name for i in (*path, node))
-                loc = (*base, "dbms", start, "next")
+                ring = path[path.index(node) :]
+                cycle = " -> ".join(sbm.dbms[i].name for i in (*ring, node))
+                explicit = [i for i in ring if "next" in sbm.dbms[i].model_fields_set]
+                loc = (*base, "dbms", (explicit or ring)[0], "next")
                 errors.append((loc, f"'next' links form a cycle: {cycle}"))
                 return errors
             path.append(node)

@@ -23,4 +23,8 @@ def make_world(
         from sims.kinematic import KinematicWorld
 
         return KinematicWorld(primitives, seed=seed, start=start, **params)
+    if backend == "bullet":
+        from sims.bullet import BulletWorld
+
+        return BulletWorld(primitives, seed=seed, start=start, **params)
     raise ValueError(f"unknown world backend '{backend}' (known: {', '.join(BACKENDS)})")

@@ -199,14 +199,13 @@ class BulletWorld:
         travel = np.array([forward - turn * WHEEL_TRACK / 2, forward + turn * WHEEL_TRACK / 2])
         if self.motion_noise > 0:
             travel *= 1.0 + self.motion_noise * self.rng.standard_normal(2)
-        before = self.odometry
         self._drive(travel / WHEEL_RADIUS)
         self.ticks += 1
         moved = abs(prim.forward) / 40.0 + abs(prim.turn) / 10.0  # as in sims.kinematic
         self.battery = max(0.0, self.battery - self.battery_drain * (0.5 + moved))
         if self._docked():
             self.battery = min(1.0, self.battery + self.charge_rate)
-        self.sensors.predict(before, self.odometry, (BUMPER_FRONT + arena.BOX_HALF, 0.1))
+        self.sensors.predict(self.odometry, BUMPER_FRONT + arena.BOX_HALF)
         return self._perceive()
 
     def close(self) -> None:
@@ -330,10 +329,10 @@ class BulletWorld:
         return np.reshape(np.asarray(img[2], dtype=np.uint8), (h, w, 4))[..., :3]
 
     def camera_pose(self) -> Pose:
-        """The camera's pose in the odometry frame: mast offset rotated, heading plus pan."""
+        """The camera's position and the robot's heading in the odometry frame."""
         x, y, heading = self.odometry
         h = math.radians(heading)
-        return x + MAST_X * math.cos(h), y + MAST_X * math.sin(h), heading + self.pan_angle()
+        return x + MAST_X * math.cos(h), y + MAST_X * math.sin(h), heading
 
     def _visible_ranges(self) -> dict[str, tuple[float, float]]:
         """Horizontal distances from the camera at which each object is inside the image."""
@@ -344,18 +343,37 @@ class BulletWorld:
             "dock": (CAMERA_HEIGHT / low, self.camera_range),
         }
 
+    def _geometric_detections(self) -> dict[str, Detection | None]:
+        """Camera off: ideal detections from ground truth, for the objects in the field of view."""
+        pos = pb.getLinkState(self.robot, self.camera_link, physicsClientId=self.client)[4]
+        heading, pan = self.true_pose()[2], self.pan_angle()
+        ranges = self._visible_ranges()
+        found: dict[str, Detection | None] = {}
+        for name, (ox, oy) in self.object_positions().items():
+            bearing = float(wrap_deg(math.degrees(math.atan2(oy - pos[1], ox - pos[0])) - heading))
+            dist = math.hypot(ox - pos[0], oy - pos[1])
+            lo, hi = ranges[name]
+            visible = abs(wrap_deg(bearing - pan)) <= self.camera.half_fov and lo <= dist <= hi
+            found[name] = Detection(bearing, dist, None) if visible else None
+        return found
+
+    def object_positions(self) -> dict[str, tuple[float, float]]:
+        return {"box": self.box_position(), "goal": arena.GOAL_CENTRE, "dock": arena.DOCK_CENTRE}
+
     def _perceive(self) -> Percepts:
-        detections: dict[str, Detection | None] = dict.fromkeys(OBJECT_RGBA)
+        pan = self.pan_angle()
         if self.use_camera:
             rgb = self.render_camera()
             if self.sensor_noise > 0:
                 noise = self.rng.normal(0.0, 255.0 * self.sensor_noise, rgb.shape)
                 rgb = np.clip(rgb + noise, 0, 255).astype(np.uint8)
-            detections = detect(rgb, self.camera, self.calibration, self.pan_angle())
-            self.sensors.update(self.camera_pose(), detections, self.camera.half_fov,
-                                self._visible_ranges())  # fmt: skip
+            detections = detect(rgb, self.camera, self.calibration, pan)
             if self.snapshots is not None and self.ticks % self.snapshot_every == 0:
                 self._snapshot(rgb)
+        else:
+            detections = self._geometric_detections()
+        self.sensors.update(self.camera_pose(), pan, detections, self.camera.half_fov,
+                            self._visible_ranges())  # fmt: skip
         x, y, heading = self.true_pose()
         bx, by = self.box_position()
         out: dict[str, float | bool] = dict(self.sensors.percepts(self.odometry, detections))

@@ -49,7 +49,7 @@ class KinematicWorld:
         half_fov: float = arena.CAMERA_HALF_FOV,
         camera_range: float = arena.CAMERA_RANGE,
     ):
-        self.primitives = dict(primitives)
+        self.primitives: Mapping[str, Primitive] = dict(primitives)
         self.motion_noise = motion_noise
         self.sensor_noise = sensor_noise
         self.battery_drain = battery_drain

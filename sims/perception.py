@@ -19,6 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ethobt.world import UNKNOWN_DISTANCE
+from sims import arena
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -46,6 +47,14 @@ OBJECT_COLOURS: Mapping[str, ColourRange] = {
     "box": ColourRange(340.0, 20.0),
     "goal": ColourRange(90.0, 150.0),
     "dock": ColourRange(210.0, 250.0),
+}
+
+#: Horizontal extent of each object from its centre (m): the box's half diagonal, the
+#: radii of the goal zone and dock pad (``sims.arena``).
+OBJECT_RADIUS: Mapping[str, float] = {
+    "box": arena.BOX_HALF * math.sqrt(2.0),
+    "goal": arena.GOAL_RADIUS,
+    "dock": arena.DOCK_RADIUS,
 }
 
 
@@ -160,11 +169,14 @@ def load_calibration(path: Path = CALIBRATION_PATH) -> dict[str, AreaCalibration
 
 @dataclass(frozen=True)
 class Detection:
-    """One object seen in one image: bearing (deg) and distance (m) from the camera."""
+    """One object seen: bearing (deg, from the robot heading) and distance (m) from the camera.
+
+    ``blob`` is the segmented image region, or None for a geometric (camera-less) detection.
+    """
 
     bearing: float
     dist: float
-    blob: Blob
+    blob: Blob | None
 
 
 def detect(
@@ -218,9 +230,12 @@ class GridFilter:
     information) -- and normalises.
     """
 
-    def __init__(self, params: FilterParams = FilterParams(), movable: bool = False) -> None:
+    def __init__(
+        self, params: FilterParams = FilterParams(), movable: bool = False, radius: float = 0.1
+    ) -> None:
         self.params = params
         self.movable = movable
+        self.radius = radius  # the object's horizontal extent from its centre (m)
         n = int(round(2 * params.half_size / params.cell))
         centres = -params.half_size + params.cell * (np.arange(n) + 0.5)
         self.xs, self.ys = np.meshgrid(centres, centres)  # belief[iy, ix]
@@ -238,35 +253,29 @@ class GridFilter:
         fwd, left = c * dx + s * dy, -s * dx + c * dy
         return fwd, left, np.hypot(fwd, left), np.degrees(np.arctan2(left, fwd))
 
-    def predict(self, before: Pose, after: Pose, bumper: tuple[float, float]) -> None:
-        """Motion update for one primitive, from the odometry poses before and after it.
+    def predict(self, pose: Pose, reach: float) -> None:
+        """Motion update after one primitive that brought the robot to the odometry ``pose``.
 
-        ``bumper`` = (contact, half_width): a movable object whose centre lies less than
-        ``contact + step`` ahead of the robot at ``before``, within ``half_width`` of its
-        axis, is pushed and ends touching the bumper at ``after`` (Table 2 moves are
-        short, so the push is treated as straight). Then every belief diffuses.
+        A movable object cannot overlap the robot: belief mass closer than ``reach`` to
+        the robot centre is pushed radially out to ``reach`` (the contact model of the
+        kinematic world). Then every belief diffuses by ``diffusion``.
         """
-        dx, dy = after[0] - before[0], after[1] - before[1]
-        step = dx * math.cos(math.radians(before[2])) + dy * math.sin(math.radians(before[2]))
-        if self.movable and step > 0:
-            contact, half_width = bumper
-            fwd, left, _, _ = self._relative(before)
-            zone = (fwd > contact - 0.1) & (fwd < contact + step) & (np.abs(left) < half_width)
-            if zone.any():
-                self._move_to(zone, after, contact, left[zone])
+        if self.movable:
+            _, _, rng, _ = self._relative(pose)
+            inside = rng < reach
+            if inside.any():
+                dx, dy = self.xs[inside] - pose[0], self.ys[inside] - pose[1]
+                scale = reach / np.maximum(rng[inside], 1e-6)
+                self._move_mass(inside, pose[0] + dx * scale, pose[1] + dy * scale)
         self._diffuse()
 
-    def _move_to(self, zone: BoolArray, pose: Pose, fwd: float, left: FloatArray) -> None:
-        """Move the mass of ``zone`` to the points (``fwd``, ``left``) in the frame of ``pose``."""
-        h = math.radians(pose[2])
-        c, s = math.cos(h), math.sin(h)
-        nx = pose[0] + c * fwd - s * left
-        ny = pose[1] + s * fwd + c * left
+    def _move_mass(self, cells: BoolArray, nx: FloatArray, ny: FloatArray) -> None:
+        """Move the probability mass of ``cells`` to the points (``nx``, ``ny``)."""
         p, n = self.params, self.belief.shape[0]
         ix = np.clip(((nx + p.half_size) / p.cell).astype(int), 0, n - 1)
         iy = np.clip(((ny + p.half_size) / p.cell).astype(int), 0, n - 1)
-        mass = self.belief[zone]
-        self.belief[zone] = 0.0
+        mass = self.belief[cells]
+        self.belief[cells] = 0.0
         np.add.at(self.belief, (iy, ix), mass)
 
     def _diffuse(self) -> None:
@@ -283,21 +292,36 @@ class GridFilter:
     def update(
         self,
         camera_pose: Pose,
+        pan: float,
         detection: Detection | None,
         half_fov: float,
         visible_range: tuple[float, float],
     ) -> None:
-        """Measurement update from the camera at ``camera_pose`` (heading includes pan)."""
+        """Measurement update from the camera at ``camera_pose`` (robot heading) panned by ``pan``.
+
+        Bearings of detections are relative to the robot heading (pan included), like
+        the cells' bearings; the field of view is centred on the pan angle.
+        """
         p = self.params
         _, _, rng, bearing = self._relative(camera_pose)
         if detection is None:
             lo, hi = visible_range
-            visible = (np.abs(bearing) < half_fov - p.fov_margin) & (rng > lo) & (rng < hi)
+            off_axis = np.abs(wrap_deg(bearing - pan))
+            visible = (off_axis < half_fov - p.fov_margin) & (rng > lo) & (rng < hi)
             likelihood = np.where(visible, 1.0 - p.p_detect, 1.0)
         else:
             self.ever_seen = True
             db = wrap_deg(bearing - detection.bearing) / p.sigma_bearing
             dd = (np.log(np.maximum(rng, 1e-3)) - math.log(detection.dist)) / p.sigma_log_dist
+            if detection.blob is not None and detection.blob.touches_side:
+                # Cut by the image border: the centroid of the visible part lies inside
+                # the true centre by up to the object's angular size, and the area says
+                # only that the object is no further than its distance.
+                outward = db * p.sigma_bearing * (1.0 if detection.bearing > pan else -1.0)
+                size = 1.5 * np.degrees(np.arctan(self.radius / np.maximum(rng, 1e-3)))
+                slack = np.clip(outward, 0.0, size)
+                db = (outward - slack) / p.sigma_bearing
+                dd = np.maximum(dd, 0.0)
             likelihood = p.p_detect * np.exp(-0.5 * (db**2 + dd**2)) + p.p_clutter
         posterior = self.belief * likelihood
         total = posterior.sum()
@@ -327,25 +351,29 @@ class LogicalSensors:
     """
 
     def __init__(self, params: FilterParams = FilterParams()) -> None:
-        self.filters = {name: GridFilter(params, movable=name == "box") for name in OBJECT_COLOURS}
+        self.filters = {
+            name: GridFilter(params, movable=name == "box", radius=radius)
+            for name, radius in OBJECT_RADIUS.items()
+        }
 
     def reset(self) -> None:
         for f in self.filters.values():
             f.reset()
 
-    def predict(self, before: Pose, after: Pose, bumper: tuple[float, float]) -> None:
+    def predict(self, pose: Pose, reach: float) -> None:
         for f in self.filters.values():
-            f.predict(before, after, bumper)
+            f.predict(pose, reach)
 
     def update(
         self,
         camera_pose: Pose,
+        pan: float,
         detections: Mapping[str, Detection | None],
         half_fov: float,
         visible_ranges: Mapping[str, tuple[float, float]],
     ) -> None:
         for name, f in self.filters.items():
-            f.update(camera_pose, detections[name], half_fov, visible_ranges[name])
+            f.update(camera_pose, pan, detections[name], half_fov, visible_ranges[name])
 
     def percepts(
         self, robot_pose: Pose, detections: Mapping[str, Detection | None]

@@ -90,6 +90,8 @@ def load_model(path: Path) -> Model:
     """Read a model file; any problem is a :class:`ModelFileError` with a one-line message."""
     if not path.is_file():
         raise ModelFileError(f"{path}: no such model file")
+    if not zipfile.is_zipfile(path):
+        raise ModelFileError(f"{path}: not an .npz model file (not a zip archive)")
     try:
         with np.load(path, allow_pickle=False) as data:
             contents = {name: np.array(data[name]) for name in data.files}

@@ -98,17 +98,19 @@ class Params:
 
 
 def init_params(
-    sizes: Sizes, seeds: list[int] | NDArray[np.integer], dtype: type = np.float32
+    sizes: Sizes,
+    seeds: list[int] | NDArray[np.integer],
+    scale: float = 1.0,
+    dtype: type = np.float32,
 ) -> Params:
-    """Initial psi^0 per network: uniform in +-1/sqrt(fan_in), network k drawn from seeds[k].
+    """Initial psi^0 per network: uniform in +-scale, network k drawn from seeds[k].
 
     Seeding per network makes network k identical whether trained alone or in an ensemble.
     """
     w21, b1, w32, b2 = [], [], [], []
     for seed in seeds:
         rng = np.random.default_rng(int(seed))
-        r1 = 1.0 / np.sqrt(sizes.n_in)
-        r2 = 1.0 / np.sqrt(sizes.n_hidden)
+        r1 = r2 = scale
         w21.append(rng.uniform(-r1, r1, (sizes.n_hidden, sizes.n_in)))
         b1.append(rng.uniform(-r1, r1, sizes.n_hidden))
         w32.append(rng.uniform(-r2, r2, (sizes.n_out, sizes.n_hidden)))
@@ -117,11 +119,15 @@ def init_params(
 
 
 def init_pb_internal(
-    k: int, n_seq: int, n_pb: int, seeds: list[int] | NDArray[np.integer], dtype: type = np.float32
+    n_seq: int,
+    n_pb: int,
+    seeds: list[int] | NDArray[np.integer],
+    spread: float = 1.0,
+    dtype: type = np.float32,
 ) -> Array:
-    """Initial internal PB values u (K, S, P): near 0, i.e. PBs near 0.5 ("undifferentiated")."""
-    rows = [np.random.default_rng([int(s), 1]).normal(0.0, 0.1, (n_seq, n_pb)) for s in seeds]
-    return np.asarray(rows, dtype=dtype).reshape(k, n_seq, n_pb)
+    """Initial internal PB values u (K, S, P) ~ N(0, spread^2), i.e. PBs scattered around 0.5."""
+    rows = [np.random.default_rng([int(s), 1]).normal(0.0, spread, (n_seq, n_pb)) for s in seeds]
+    return np.asarray(rows, dtype=dtype).reshape(len(rows), n_seq, n_pb)
 
 
 @dataclass

@@ -17,7 +17,6 @@ from ethobt.rnnpb.network import (
     Array,
     Params,
     Sizes,
-    Trace,
     backward,
     forward,
     initial_state,
@@ -35,8 +34,8 @@ class Hyper:
     """Step sizes: eps for psi, k_bp for the PBs (values chosen in docs/reproduction-rnnpb.md)."""
 
     optimizer: str = "sgd"
-    lr: float = 0.02
-    k_bp: float = 0.02
+    lr: float = 0.01
+    k_bp: float = 0.1
     teacher_forcing: bool = False
 
     def __post_init__(self) -> None:
@@ -100,9 +99,9 @@ class Ensemble:
         """The PBs x = sigmoid(u) of every network and sequence (K, S, P)."""
         return sigmoid(self.pb_internal)
 
-    def step(self, refs: Array, mask: Array | None = None) -> Trace:
-        """One BPTT iteration over all sequences (eq. 4); returns the pre-update forward pass."""
-        trace, grads = loss_and_gradients(
+    def step(self, refs: Array, mask: Array | None = None) -> Array:
+        """One BPTT iteration over all sequences (eq. 4); returns E per network before it."""
+        _, grads = loss_and_gradients(
             self.params, self.sizes, self.pb_internal, refs, mask, self.hyper.teacher_forcing
         )
         arrays = [*self.params.arrays(), self.pb_internal]
@@ -110,22 +109,22 @@ class Ensemble:
         rates = [self.hyper.lr] * 4 + [self.hyper.k_bp]
         self.optimizer.update(arrays, g, rates)
         self.iteration += 1
-        return trace
+        return grads.loss
 
     def train(
         self,
         refs: Array,
         iterations: int,
         mask: Array | None = None,
-        callback: Callable[[int, Trace], None] | None = None,
+        callback: Callable[[int, Array], None] | None = None,
     ) -> None:
-        """Run ``iterations`` steps; ``callback(iteration, trace)`` sees each pre-update pass."""
+        """Run ``iterations`` steps; ``callback(iteration, loss)`` sees each step's E (K,)."""
         refs = refs.astype(self.params.w21.dtype)
         for _ in range(iterations):
             it = self.iteration
-            trace = self.step(refs, mask)
+            loss = self.step(refs, mask)
             if callback is not None:
-                callback(it, trace)
+                callback(it, loss)
 
 
 def generate(params: Params, sizes: Sizes, pb: Array, y0: Array, length: int) -> Array:
@@ -138,33 +137,35 @@ def generate(params: Params, sizes: Sizes, pb: Array, y0: Array, length: int) ->
 def recognize(
     params: Params,
     sizes: Sizes,
-    ref: Array,
+    refs: Array,
     starts: int = 3,
     iterations: int = 300,
     rate: float = 0.05,
 ) -> tuple[Array, Array]:
-    """Eq. (10): psi frozen, the PB of one sequence ref (L, n_io) found by BPTT (Adam on u).
+    """Eq. (10): psi frozen, the PB of each sequence refs (L, R, n_io) found by BPTT.
 
-    Starts from a ``starts x starts`` grid of PBs in (0, 1) for every network at once and
-    keeps, per network, the PB with the smallest error. Returns PBs (K, P) and losses (K,).
+    Adam on the internal PB values from a ``starts x starts`` grid of PBs in (0, 1), for
+    every network, sequence and start at once; per network and sequence the PB with the
+    smallest generation error is kept. Returns PBs (K, R, P) and errors E (K, R).
     """
-    k = params.k
+    k, (length, n_ref, _) = params.k, refs.shape
     grid = (np.arange(starts) + 0.5) / starts
     mesh = np.stack(np.meshgrid(*([grid] * sizes.n_pb), indexing="ij"), axis=-1)
-    m = mesh.reshape(-1, sizes.n_pb)
+    m = mesh.reshape(-1, sizes.n_pb)  # (M, P)
     dtype = params.w21.dtype
-    u = np.broadcast_to(logit(m), (k, *m.shape)).astype(dtype)
-    refs = np.broadcast_to(np.asarray(ref, dtype)[:, None], (ref.shape[0], m.shape[0], sizes.n_io))
+    u = np.broadcast_to(logit(m), (k, n_ref, *m.shape)).reshape(k, -1, sizes.n_pb).astype(dtype)
+    batch = np.repeat(np.asarray(refs, dtype), m.shape[0], axis=1)  # (L, R*M, n_io)
     opt = Optimizer(Hyper("adam", rate, rate))
     for _ in range(iterations):
-        trace = forward(params, sizes, sigmoid(u), refs[0], refs.shape[0])
-        opt.update([u], [backward(params, sizes, trace, refs).pb_internal], [rate])
+        trace = forward(params, sizes, sigmoid(u), batch[0], length)
+        opt.update([u], [backward(params, sizes, trace, batch).pb_internal], [rate])
     x = sigmoid(u)
-    e = generate(params, sizes, x, refs[0], refs.shape[0]) - refs[:, None]
-    loss = 0.5 * np.einsum("lksi,lksi->ks", e, e)
-    best = np.argmin(loss, axis=1)
-    rows = np.arange(k)
-    return x[rows, best], loss[rows, best]
+    e = generate(params, sizes, x, batch[0], length) - batch[:, None]
+    loss = 0.5 * np.einsum("lksi,lksi->ks", e, e).reshape(k, n_ref, m.shape[0])
+    best = np.argmin(loss, axis=2)  # (K, R)
+    x = x.reshape(k, n_ref, m.shape[0], sizes.n_pb)
+    kk, rr = np.meshgrid(np.arange(k), np.arange(n_ref), indexing="ij")
+    return x[kk, rr, best], loss[kk, rr, best]
 
 
 @dataclass

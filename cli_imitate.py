@@ -1,0 +1,237 @@
+"""``ethobt imitate``: train, recognise and generate with an RNNPB, and the paper's experiments.
+
+Thin typer layer over :mod:`ethobt.rnnpb`; ``cli.py`` mounts it with
+``app.add_typer(imitate_app, name="imitate")``. Bad input ends with one line
+``FILE: message`` on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Annotated, NoReturn
+
+import numpy as np
+import typer
+from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+from ethobt.rnnpb.experiment import ExperimentConfig, run_experiment, write_results
+from ethobt.rnnpb.metrics import errors
+from ethobt.rnnpb.model_io import Model, ModelFileError, load_demos, load_model, save_model
+from ethobt.rnnpb.network import Sizes, init_params, init_pb_internal
+from ethobt.rnnpb.references import Timing
+from ethobt.rnnpb.training import OPTIMIZERS, Ensemble, Hyper, generate, recognize
+
+imitate_app = typer.Typer(
+    help="Imitation learning with an RNNPB (Park, Kim & Nagai).", no_args_is_help=True
+)
+
+
+def _fail(message: str) -> NoReturn:
+    """One-line error on stderr, exit status 2."""
+    print(message, file=sys.stderr)
+    raise typer.Exit(2)
+
+
+@contextmanager
+def _progress(total: int, what: str) -> Iterator[Progress]:
+    columns = (TextColumn(what), BarColumn(), TextColumn("{task.completed}/{task.total}"))
+    with Progress(*columns, TimeRemainingColumn(), transient=True) as bar:
+        bar.add_task(what, total=total)
+        yield bar
+
+
+def _hyper(optimizer: str, lr: float | None, k_bp: float | None) -> Hyper:
+    if optimizer not in OPTIMIZERS:
+        _fail(f"--optimizer: unknown optimizer {optimizer!r}; choose one of {OPTIMIZERS}")
+    base = Hyper.default(optimizer)
+    try:
+        return Hyper(optimizer, lr or base.lr, k_bp or base.k_bp)
+    except ValueError as exc:
+        _fail(f"--lr/--k-bp: {exc}")
+
+
+def _load_model(path: Path) -> Model:
+    try:
+        return load_model(path)
+    except ModelFileError as exc:
+        _fail(str(exc))
+
+
+def _parse_floats(text: str, option: str) -> list[float]:
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        _fail(f"{option}: expected comma-separated numbers, got {text!r}")
+
+
+@imitate_app.command()
+def train(
+    demos: Annotated[Path, typer.Argument(help="Demonstrations: CSV or .npz of joint sequences.")],
+    out: Annotated[Path, typer.Option(help="Model file to write (.npz).")] = Path(
+        "models/arm.npz"
+    ),
+    iterations: Annotated[int, typer.Option(min=1)] = 20_000,
+    networks: Annotated[int, typer.Option(min=1, help="Train K networks, keep the best.")] = 8,
+    optimizer: Annotated[str, typer.Option(help="sgd (the paper) or adam.")] = "sgd",
+    lr: Annotated[float | None, typer.Option(help="Learning rate eps for psi.")] = None,
+    k_bp: Annotated[float | None, typer.Option(help="Learning rate k_bp for the PBs.")] = None,
+    hidden: Annotated[int, typer.Option(min=1)] = 60,
+    context: Annotated[int, typer.Option(min=1)] = 40,
+    t_start: Annotated[int, typer.Option(min=1, help="Steps of the waiting phase T_start.")] = 10,
+    t_trans: Annotated[int, typer.Option(min=1, help="Steps of the transition T_trans.")] = 30,
+    seed: int = 0,
+    png: Annotated[Path | None, typer.Option(help="Error-curve PNG (default: next to --out).")] = None,
+) -> None:
+    """Train an RNNPB on demonstrated joint trajectories (eqs. 3-9)."""
+    from ethobt.rnnpb.plots import plot_training_loss
+
+    try:
+        names, seqs = load_demos(demos)
+    except ModelFileError as exc:
+        _fail(str(exc))
+    length = seqs.shape[1]
+    if length - t_start - t_trans < 1:
+        _fail(f"{demos}: {length} steps leave no T_end after T_start={t_start}, T_trans={t_trans}")
+    timing = Timing(t_start, t_trans, length - t_start - t_trans)
+    sizes = Sizes(seqs.shape[2], hidden, context, 2)
+    hyper = _hyper(optimizer, lr, k_bp)
+    seeds = [seed * 100_003 + k for k in range(networks)]
+    ens = Ensemble(
+        init_params(sizes, seeds), sizes, init_pb_internal(len(names), 2, seeds), hyper
+    )
+    refs = np.swapaxes(seqs, 0, 1)
+    losses = np.empty((iterations, networks))
+    with _progress(iterations, "training") as bar:
+
+        def record(it: int, loss: np.ndarray) -> None:
+            losses[it] = loss
+            bar.advance(bar.task_ids[0])
+
+        ens.train(refs, iterations, callback=record)
+    gen = generate(ens.params, sizes, ens.pb, refs[0], length)
+    err = errors(refs, gen, timing)
+    best = int(np.argmin(err.e_goal.max(axis=1)))
+    model = Model(
+        params=ens.params.select(slice(best, best + 1)),
+        sizes=sizes,
+        timing=timing,
+        hyper=hyper,
+        names=names,
+        pb=ens.pb[best],
+        y0=seqs[:, 0].mean(axis=0),
+        demos=seqs,
+        iterations=iterations,
+    )
+    save_model(out, model)
+    png = png or out.with_suffix(".png")
+    plot_training_loss(np.arange(iterations), losses[:, best], png)
+    print(f"saved {out} (network {best} of {networks}); error curve {png}")
+    for i, name in enumerate(names):
+        pb = ", ".join(f"{v:.3f}" for v in model.pb[i])
+        print(
+            f"{name}: pb=[{pb}] E_goal={err.e_goal[best, i]:.4f} E_shape={err.e_shape[best, i]:.4f}"
+        )
+
+
+@imitate_app.command(name="recognize")
+def recognize_cmd(
+    model: Annotated[Path, typer.Argument(help="Model file from `imitate train`.")],
+    demo: Annotated[Path, typer.Argument(help="Demonstration(s) to recognise: CSV or .npz.")],
+    iterations: Annotated[int, typer.Option(min=1)] = 300,
+) -> None:
+    """Recognise the PB of a demonstration (eq. 10) and report the regeneration errors."""
+    m = _load_model(model)
+    try:
+        names, seqs = load_demos(demo)
+    except ModelFileError as exc:
+        _fail(str(exc))
+    if seqs.shape[2] != m.sizes.n_io:
+        _fail(f"{demo}: {seqs.shape[2]} joints, the model has {m.sizes.n_io}")
+    refs = np.swapaxes(seqs, 0, 1)
+    pb, _ = recognize(m.params, m.sizes, refs, iterations=iterations)
+    gen = generate(m.params, m.sizes, pb, refs[0], refs.shape[0])[:, 0]
+    timed = seqs.shape[1] == m.timing.length
+    err = errors(refs, gen, m.timing) if timed else None
+    for i, name in enumerate(names):
+        line = f"{name}: pb=[{', '.join(f'{v:.4f}' for v in pb[0, i])}]"
+        if err is not None:
+            line += (
+                f" E_start={err.e_start[i]:.4f} E_end={err.e_end[i]:.4f}"
+                f" E_goal={err.e_goal[i]:.4f} E_shape={err.e_shape[i]:.4f}"
+            )
+        else:
+            rmse = float(np.sqrt(np.mean((gen[:, i] - refs[:, i]) ** 2)))
+            line += f" rmse={rmse:.4f}"
+        print(line)
+
+
+@imitate_app.command(name="generate")
+def generate_cmd(
+    model: Annotated[Path, typer.Argument(help="Model file from `imitate train`.")],
+    pb: Annotated[str, typer.Option(help="PB values, e.g. 0.2,0.8.")],
+    steps: Annotated[int | None, typer.Option(min=2, help="Length (default: the model's).")] = None,
+    png: Annotated[Path | None, typer.Option(help="Plot of the generated movement.")] = None,
+    csv: Annotated[Path | None, typer.Option(help="Write the trajectory as CSV.")] = None,
+) -> None:
+    """Generate a closed-loop trajectory from a static PB (Sec. III-D)."""
+    from ethobt.rnnpb.model_io import save_demos_csv
+    from ethobt.rnnpb.plots import plot_generation
+
+    m = _load_model(model)
+    values = _parse_floats(pb, "--pb")
+    if len(values) != m.sizes.n_pb or not all(0.0 < v < 1.0 for v in values):
+        _fail(f"--pb: need {m.sizes.n_pb} values in (0, 1), got {pb!r}")
+    length = steps or m.timing.length
+    x = np.asarray(values)[None, None]
+    gen = generate(m.params, m.sizes, x, m.y0, length)[:, 0, 0]
+    if png is not None:
+        plot_generation(gen, png, arm2=m.sizes.n_io == 2)
+    if csv is not None:
+        save_demos_csv(csv, ("generated",), gen[None])
+    print(f"generated {length} steps; final posture [{', '.join(f'{v:.4f}' for v in gen[-1])}]")
+
+
+@imitate_app.command()
+def experiment(
+    out: Annotated[Path, typer.Option(help="Output folder.")] = Path("results/case1"),
+    case: Annotated[int, typer.Option(min=1, max=2)] = 1,
+    robot: Annotated[str, typer.Option(help="arm2 (two-joint) or arm3 (NAO-like).")] = "arm2",
+    networks: Annotated[int, typer.Option(min=1)] = 100,
+    iterations: Annotated[int, typer.Option(min=1)] = 200_000,
+    optimizer: Annotated[str, typer.Option(help="sgd (the paper) or adam.")] = "sgd",
+    lr: Annotated[float | None, typer.Option()] = None,
+    k_bp: Annotated[float | None, typer.Option()] = None,
+    seed: int = 0,
+    checkpoints: Annotated[str, typer.Option(help="Iterations kept for PB maps.")] = "0,8000",
+    eval_every: Annotated[int, typer.Option(min=1)] = 500,
+    grid: Annotated[int, typer.Option(min=3, help="PB-map grid size.")] = 21,
+) -> None:
+    """Sec. V of the RNNPB paper: K networks, error curves, success counts, PB maps."""
+    if robot not in ("arm2", "arm3"):
+        _fail(f"--robot: unknown robot {robot!r}; choose arm2 or arm3")
+    marks = tuple(int(v) for v in _parse_floats(checkpoints, "--checkpoints"))
+    config = ExperimentConfig(
+        case=case,
+        robot=robot,
+        networks=networks,
+        iterations=iterations,
+        hyper=_hyper(optimizer, lr, k_bp),
+        seed=seed,
+        checkpoints=marks,
+        eval_every=eval_every,
+    )
+    with _progress(iterations, f"{config.label} x{networks}") as bar:
+        result = run_experiment(config, lambda it: bar.update(bar.task_ids[0], completed=it))
+    summary = write_results(result, out, grid=grid)
+    succ = summary["success"]
+    assert isinstance(succ, dict)
+    print(
+        f"{config.label}: {succ['all_actions']}/{networks} networks with E_goal < 0.05 on every "
+        f"action (paper: {summary['paper_success_all_actions']}/100), "
+        f"{succ['mean_over_actions']}/{networks} by the mean; {result.wall_s:.0f} s; "
+        f"results in {out}"
+    )
+    print(f"developmental order: {summary['developmental_order']}")

@@ -1,0 +1,115 @@
+"""gymnasium environments of the PBIG task (Sec. 5 of the ASM paper) on either world.
+
+``import sims.gym`` registers ``ethobt/PBIG-kinematic-v0`` and ``ethobt/PBIG-bullet-v0``.
+Actions are the ten primitives of Table 2 (``Discrete(10)``); the observation is the
+Fig. 11 state encoding (``MultiDiscrete``); the continuous percepts are in ``info``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, SupportsFloat
+
+import gymnasium
+import numpy as np
+import numpy.typing as npt
+from gymnasium import spaces
+
+from ethobt.world import TABLE2_PRIMITIVES, Percepts
+from sims import arena
+
+#: Action index -> primitive name, in Table 2's order.
+ACTIONS: tuple[str, ...] = tuple(TABLE2_PRIMITIVES)
+
+#: Number of bins of each Fig. 11 feature (alpha, beta, gamma, delta).
+FIG11_SHAPE = (3, 4, 5, 3)
+ALIGN_THRESHOLD = 10.0  # deg: alpha's "threshold", the same as beta's first bin
+BEARING_CENTRE = 5.0  # deg: gamma's "box straight ahead"
+CLOSE, NEAR = 0.3, 0.6  # m: delta's bin edges (0.3 = the tasks' "box close")
+
+
+def fig11_state(percepts: Percepts) -> tuple[int, int, int, int]:
+    """Fig. 11 of the ASM paper: state = <alpha, beta, gamma, delta>.
+
+    With d = box.bearing - goal.bearing (wrapped into [-180, 180)):
+    alpha = 0 if |d| < 10 deg, 1 if the box is left of the goal (d > 0), else 2;
+    beta = 0, 1, 2 for |d| < 10, 70, 120 deg and 3 beyond (the paper stops at 120);
+    gamma, the box's bearing b: 0 for |b| <= 5, 1 for 5 < b <= 30, 2 for -30 <= b < -5,
+    3 for b > 30 and 4 for b < -30 (the camera's half field of view is 30 deg);
+    delta, which the paper also calls "according to the angle of a box", is taken as
+    the box distance: 0 up to 0.3 m, 1 up to 0.6 m, 2 beyond (or never seen).
+    """
+    b = float(percepts["box.bearing"])
+    d = (b - float(percepts["goal.bearing"]) + 180.0) % 360.0 - 180.0
+    alpha = 0 if abs(d) < ALIGN_THRESHOLD else 1 if d > 0 else 2
+    beta = sum(1 for edge in (ALIGN_THRESHOLD, 70.0, 120.0) if abs(d) >= edge)
+    if abs(b) <= BEARING_CENTRE:
+        gamma = 0
+    elif abs(b) <= arena.CAMERA_HALF_FOV:
+        gamma = 1 if b > 0 else 2
+    else:
+        gamma = 3 if b > 0 else 4
+    dist = float(percepts["box.dist"])
+    delta = 0 if dist <= CLOSE else 1 if dist <= NEAR else 2
+    return alpha, beta, gamma, delta
+
+
+class PBIGEnv(gymnasium.Env[npt.NDArray[np.int64], int]):
+    """Push the box into the goal: reward 1 on ``box_in_goal``; overruns end the episode.
+
+    ``start`` names a start of ``sims.arena.STARTS``; ``None`` draws ``left`` or ``right``
+    from the reset seed. Episodes are truncated after ``max_steps`` primitives.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": []}
+
+    def __init__(
+        self,
+        backend: str = "kinematic",
+        start: str | None = None,
+        max_steps: int = 300,
+        **world_params: Any,
+    ) -> None:
+        from sims import make_world
+
+        self.start = start
+        self.max_steps = max_steps
+        self.world = make_world(backend, primitives=TABLE2_PRIMITIVES, **world_params)
+        self.action_space = spaces.Discrete(len(ACTIONS))
+        self.observation_space = spaces.MultiDiscrete(FIG11_SHAPE)
+        self._steps = 0
+
+    def _observe(self, percepts: Percepts) -> tuple[npt.NDArray[np.int64], dict[str, Any]]:
+        info: dict[str, Any] = {k: v for k, v in percepts.items() if math.isfinite(float(v))}
+        return np.array(fig11_state(percepts), dtype=np.int64), info
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[npt.NDArray[np.int64], dict[str, Any]]:
+        super().reset(seed=seed)
+        start = (options or {}).get("start", self.start)
+        if start is None:
+            start = ("left", "right")[int(self.np_random.integers(2))]
+        world_seed = int(self.np_random.integers(2**31))
+        self._steps = 0
+        return self._observe(self.world.reset(seed=world_seed, start=start))
+
+    def step(
+        self, action: int
+    ) -> tuple[npt.NDArray[np.int64], SupportsFloat, bool, bool, dict[str, Any]]:
+        percepts = self.world.act(ACTIONS[int(action)])
+        self._steps += 1
+        goal = bool(percepts["box_in_goal"])
+        terminated = goal or bool(percepts["out_of_arena"])
+        truncated = not terminated and self._steps >= self.max_steps
+        obs, info = self._observe(percepts)
+        return obs, 1.0 if goal else 0.0, terminated, truncated, info
+
+    def close(self) -> None:
+        self.world.close()
+
+
+for _backend in ("kinematic", "bullet"):
+    _id = f"ethobt/PBIG-{_backend}-v0"
+    if _id not in gymnasium.registry:
+        gymnasium.register(id=_id, entry_point="sims.gym:PBIGEnv", kwargs={"backend": _backend})
