@@ -47,13 +47,14 @@ def _message(err: Any) -> str:
 
 
 def _loc(err: Any) -> tuple[tuple[str | int, ...], bool]:
-    """The document path of a pydantic error, without union/tag labels; key=True for keys."""
-    loc = list(err["loc"])
+    """Where to point for a pydantic error: the offending key itself for unknown keys,
+    the enclosing mapping for missing ones (yamlio skips union-member labels)."""
+    loc = tuple(err["loc"])
     if err["type"] == "extra_forbidden":
-        return tuple(loc), True
+        return loc, True
     if err["type"] == "missing":
-        return tuple(loc[:-1]), False
-    return tuple(loc), False
+        return loc[:-1], False
+    return loc, False
 
 
 def _pydantic_errors(doc: YamlDocument, error: ValidationError) -> list[TaskFileError]:
@@ -61,7 +62,6 @@ def _pydantic_errors(doc: YamlDocument, error: ValidationError) -> list[TaskFile
     seen: set[tuple[int, int, str]] = set()
     for err in error.errors():
         loc, key = _loc(err)
-        loc = _strip_labels(doc, loc)
         offset = int((err.get("ctx") or {}).get("offset", 0))
         item = doc.error(loc, _message(err), key=key, offset=offset)
         mark = (item.line, item.col, item.message)
@@ -69,29 +69,6 @@ def _pydantic_errors(doc: YamlDocument, error: ValidationError) -> list[TaskFile
             seen.add(mark)
             out.append(item)
     return out
-
-
-def _strip_labels(doc: YamlDocument, loc: tuple[str | int, ...]) -> tuple[str | int, ...]:
-    """Drop the union-member labels pydantic inserts (e.g. 'repeat', 'ExpressionDrive')."""
-    plain = doc.plain()
-    kept: list[str | int] = []
-    node: Any = plain
-    for part in loc:
-        if isinstance(node, dict) and part in node:
-            node = node[part]
-            kept.append(part)
-        elif isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node):
-            node = node[part]
-            kept.append(part)
-        elif isinstance(part, str) and (part[:1].isupper() or part in _UNION_LABELS):
-            continue
-        else:
-            kept.append(part)
-            break
-    return tuple(kept)
-
-
-_UNION_LABELS = {"repeat", "rules", "policy", "rnnpb", "bool", "float", "str", "int"}
 
 
 def load_task(path: str | Path) -> LoadedTask:
@@ -102,8 +79,6 @@ def load_task(path: str | Path) -> LoadedTask:
         raise TaskValidationError([err]) from None
     try:
         task = Task.model_validate(doc.plain())
-    except TaskFileError as err:
-        raise TaskValidationError([err]) from None
     except ValidationError as err:
         raise TaskValidationError(_pydantic_errors(doc, err)) from None
     refs = check_references(task)

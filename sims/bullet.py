@@ -92,7 +92,6 @@ class BulletWorld:
         self.calibration = calibration if calibration is not None else load_calibration()
         self.sensors = LogicalSensors()
         self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
-        self._build()
         self._seed, self._start = seed, start
         self.reset(seed, start)
 
@@ -168,6 +167,7 @@ class BulletWorld:
             known = ", ".join(arena.STARTS)
             raise ValueError(f"unknown start configuration '{name}' (known: {known})")
         cfg = arena.STARTS[name]
+        self._build()  # a fresh simulation: no contact caches carried between episodes
         x, y, heading = cfg.robot
         com = pb.multiplyTransforms((x, y, WHEEL_RADIUS), _quat(heading), *self._inertial)
         pb.resetBasePositionAndOrientation(self.robot, *com, physicsClientId=c)

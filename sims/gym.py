@@ -54,7 +54,7 @@ def fig11_state(percepts: Percepts) -> tuple[int, int, int, int]:
     return alpha, beta, gamma, delta
 
 
-class PBIGEnv(gymnasium.Env[npt.NDArray[np.int64], int]):
+class PBIGEnv(gymnasium.Env[npt.NDArray[np.int64], np.int64]):
     """Push the box into the goal: reward 1 on ``box_in_goal``; overruns end the episode.
 
     ``start`` names a start of ``sims.arena.STARTS``; ``None`` draws ``left`` or ``right``
@@ -76,7 +76,7 @@ class PBIGEnv(gymnasium.Env[npt.NDArray[np.int64], int]):
         self.max_steps = max_steps
         self.world = make_world(backend, primitives=TABLE2_PRIMITIVES, **world_params)
         self.action_space = spaces.Discrete(len(ACTIONS))
-        self.observation_space = spaces.MultiDiscrete(FIG11_SHAPE)
+        self.observation_space = spaces.MultiDiscrete(list(FIG11_SHAPE))
         self._steps = 0
 
     def _observe(self, percepts: Percepts) -> tuple[npt.NDArray[np.int64], dict[str, Any]]:
@@ -95,7 +95,7 @@ class PBIGEnv(gymnasium.Env[npt.NDArray[np.int64], int]):
         return self._observe(self.world.reset(seed=world_seed, start=start))
 
     def step(
-        self, action: int
+        self, action: np.int64
     ) -> tuple[npt.NDArray[np.int64], SupportsFloat, bool, bool, dict[str, Any]]:
         percepts = self.world.act(ACTIONS[int(action)])
         self._steps += 1

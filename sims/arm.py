@@ -1,0 +1,229 @@
+"""Arm worlds for imitated movements: the virtual two-joint arm and a three-joint pybullet arm.
+
+Both implement :class:`ethobt.world.JointWorld`. The two-joint arm (Sec. IV-B of the
+RNNPB paper) is kinematic: each control step the joints move a fraction ``gain`` of the
+way to their target. The three-joint arm (Sec. IV-C) is ``assets/arm3.urdf`` with the
+NAO right arm's shoulder pitch, shoulder roll and elbow roll limits under pybullet
+position control; targets reach the motors ``lag`` control steps late (actuator lag)
+and the sensed joints carry Gaussian noise, the "unexpected factors" eq. (11) copes with.
+
+Percepts: ``arm.q0..arm.q{n-1}`` (sensed, normalised 0-1), ``arm.t`` (control steps
+since reset), ``at_goal_A`` / ``at_goal_B`` (true posture within ``goal_tolerance`` of a
+goal), ``goal_A.visible`` / ``goal_B.visible`` (which goal is shown this episode: the
+``start`` of :meth:`reset`, "A" or "B", else drawn from the seed), and for the two-joint
+arm ``arm.hand.x`` / ``arm.hand.y``; ground truth under ``true.q*``.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections import deque
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import matplotlib.axes
+import numpy as np
+
+from ethobt.rnnpb.references import ARM2, ARM3, Robot, forward_kinematics
+from ethobt.world import Percepts, Primitive
+
+URDF = Path(__file__).with_name("assets") / "arm3.urdf"
+GOALS = ("A", "B")
+
+
+class _ArmWorld(ABC):
+    """Joint state, goal choice and percepts shared by both arms."""
+
+    robot: Robot
+
+    def __init__(
+        self, seed: int = 0, goal_tolerance: float = 0.05, sensor_noise: float = 0.0
+    ) -> None:
+        self.primitives: Mapping[str, Primitive] = {}
+        self.goal_tolerance = goal_tolerance
+        self.sensor_noise = sensor_noise
+        self._rng = np.random.default_rng(seed)
+        self.goal = "A"
+        self.t = 0
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints (2 or 3)."""
+        return len(self.robot.init)
+
+    def _choose_goal(self, seed: int | None, start: str | None) -> None:
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        if start is not None and start not in GOALS:
+            raise ValueError(f"unknown start {start!r}: the shown goal must be 'A' or 'B'")
+        self.goal = start or GOALS[int(self._rng.integers(len(GOALS)))]
+        self.t = 0
+
+    @abstractmethod
+    def _true_q(self) -> np.ndarray:
+        """The true normalised joint angles."""
+
+    def percepts(self) -> Percepts:
+        """The current percepts (sensed joints with noise, goal flags)."""
+        q = self._true_q()
+        sensed = np.clip(q + self._rng.normal(0.0, self.sensor_noise, q.shape), 0.0, 1.0)
+        out: dict[str, float | bool] = {f"arm.q{i}": float(v) for i, v in enumerate(sensed)}
+        out.update({f"true.q{i}": float(v) for i, v in enumerate(q)})
+        out["arm.t"] = float(self.t)
+        for g in GOALS:
+            dist = float(np.linalg.norm(q - np.asarray(self.robot.goals[g])))
+            out[f"at_goal_{g}"] = dist < self.goal_tolerance
+            out[f"goal_{g}.visible"] = self.goal == g
+        return out
+
+    def _check_targets(self, targets: Sequence[float]) -> np.ndarray:
+        arr = np.asarray(targets, dtype=float)
+        if arr.shape != (self.n_joints,) or not np.all(np.isfinite(arr)):
+            raise ValueError(f"expected {self.n_joints} finite joint targets, got {list(targets)}")
+        return np.clip(arr, 0.0, 1.0)
+
+    def act(self, primitive: str) -> Percepts:
+        """Arms have no primitive actions; rnnpb action patterns use :meth:`act_joints`."""
+        raise ValueError(f"unknown primitive {primitive!r}: the arm world is driven by joints")
+
+
+class VirtualArmWorld(_ArmWorld):
+    """The two-joint virtual arm of Fig. 5 (joints 0-180 degrees, normalised), kinematic."""
+
+    robot = ARM2
+
+    def __init__(
+        self,
+        seed: int = 0,
+        start: str | None = None,
+        gain: float = 1.0,
+        sensor_noise: float = 0.0,
+        goal_tolerance: float = 0.05,
+    ) -> None:
+        super().__init__(seed, goal_tolerance, sensor_noise)
+        if not 0.0 < gain <= 1.0:
+            raise ValueError(f"gain must be in (0, 1], got {gain}")
+        self.gain = gain
+        self.q = np.asarray(self.robot.init, dtype=float)
+        self.reset(seed, start)
+
+    def _true_q(self) -> np.ndarray:
+        return self.q.copy()
+
+    def reset(self, seed: int | None = None, start: str | None = None) -> Percepts:
+        """Back to the initial posture; show goal ``start`` ("A"/"B", else random)."""
+        self._choose_goal(seed, start)
+        self.q = np.asarray(self.robot.init, dtype=float)
+        return self.percepts()
+
+    def act_joints(self, targets: Sequence[float]) -> Percepts:
+        """Move each joint ``gain`` of the way to its normalised target."""
+        self.q = self.q + self.gain * (self._check_targets(targets) - self.q)
+        self.t += 1
+        return self.percepts()
+
+    def percepts(self) -> Percepts:
+        """Joint percepts plus the hand position in the plane."""
+        out = dict(super().percepts())
+        hand = forward_kinematics(self.q)[2]
+        out["arm.hand.x"], out["arm.hand.y"] = float(hand[0]), float(hand[1])
+        return out
+
+    def close(self) -> None:
+        """Nothing to release."""
+
+
+def draw_arm(ax: matplotlib.axes.Axes, q: Sequence[float], colour: str = "grey") -> None:
+    """Draw the two-joint arm at normalised posture q (shoulder, elbow, hand)."""
+    pts = forward_kinematics(np.asarray(q, dtype=float))
+    ax.plot(pts[:, 0], pts[:, 1], "-o", color=colour, lw=2)
+    ax.set_aspect("equal")
+
+
+class BulletArm3World(_ArmWorld):
+    """The NAO-like three-joint arm in pybullet with position control, lag and sensor noise."""
+
+    robot = ARM3
+    SUBSTEPS = 8  # physics steps of 1/240 s per control step (30 Hz control)
+
+    def __init__(
+        self,
+        seed: int = 0,
+        start: str | None = None,
+        lag: int = 1,
+        sensor_noise: float = 0.005,
+        max_velocity: float = 3.0,
+        goal_tolerance: float = 0.05,
+    ) -> None:
+        import pybullet as pb
+
+        super().__init__(seed, goal_tolerance, sensor_noise)
+        self._pb = pb
+        self._client = pb.connect(pb.DIRECT)
+        pb.setGravity(0, 0, -9.81, physicsClientId=self._client)
+        self._body = pb.loadURDF(str(URDF), useFixedBase=True, physicsClientId=self._client)
+        self._joints = [0, 1, 2]
+        info = [pb.getJointInfo(self._body, j, physicsClientId=self._client) for j in self._joints]
+        self._lower = np.array([i[8] for i in info])
+        self._upper = np.array([i[9] for i in info])
+        self.lag = lag
+        self.max_velocity = max_velocity
+        self._pending: deque[np.ndarray] = deque()
+        self.reset(seed, start)
+
+    def _to_rad(self, q: np.ndarray) -> np.ndarray:
+        return self._lower + q * (self._upper - self._lower)
+
+    def _true_q(self) -> np.ndarray:
+        states = self._pb.getJointStates(self._body, self._joints, physicsClientId=self._client)
+        rad = np.array([s[0] for s in states])
+        return np.clip((rad - self._lower) / (self._upper - self._lower), 0.0, 1.0)
+
+    def _command(self, q: np.ndarray) -> None:
+        for j, target in zip(self._joints, self._to_rad(q), strict=True):
+            self._pb.setJointMotorControl2(
+                self._body,
+                j,
+                self._pb.POSITION_CONTROL,
+                targetPosition=float(target),
+                force=5.0,
+                maxVelocity=self.max_velocity,
+                physicsClientId=self._client,
+            )
+
+    def reset(self, seed: int | None = None, start: str | None = None) -> Percepts:
+        """Arm to the initial posture, motors holding it; show goal ``start``."""
+        self._choose_goal(seed, start)
+        init = np.asarray(self.robot.init, dtype=float)
+        for j, rad in zip(self._joints, self._to_rad(init), strict=True):
+            self._pb.resetJointState(self._body, j, float(rad), physicsClientId=self._client)
+        self._pending = deque([init] * self.lag)
+        self._command(init)
+        return self.percepts()
+
+    def act_joints(self, targets: Sequence[float]) -> Percepts:
+        """Queue the targets; the motors get the ones from ``lag`` steps ago."""
+        self._pending.append(self._check_targets(targets))
+        self._command(self._pending.popleft())
+        for _ in range(self.SUBSTEPS):
+            self._pb.stepSimulation(physicsClientId=self._client)
+        self.t += 1
+        return self.percepts()
+
+    def close(self) -> None:
+        """Disconnect from pybullet."""
+        if self._client >= 0:
+            self._pb.disconnect(physicsClientId=self._client)
+            self._client = -1
+
+
+def make_arm_world(
+    robot: str = "arm2", seed: int = 0, start: str | None = None, **params: Any
+) -> VirtualArmWorld | BulletArm3World:
+    """Build ``VirtualArmWorld`` (``arm2``) or ``BulletArm3World`` (``arm3``) by name."""
+    if robot == "arm2":
+        return VirtualArmWorld(seed=seed, start=start, **params)
+    if robot == "arm3":
+        return BulletArm3World(seed=seed, start=start, **params)
+    raise ValueError(f"unknown arm {robot!r} (known: arm2, arm3)")
