@@ -106,9 +106,11 @@ def run(
 ) -> None:
     """Run a task on a simulated world and print what the robot did."""
     loaded = load(task)
-    bullet_only = {"gui": gui or None, "snapshots": snapshots}
-    if snapshots is not None:
-        bullet_only["snapshot_every"] = snapshot_every  # type: ignore[assignment]
+    bullet_only: dict[str, object] = {}
+    if gui or snapshots is not None:
+        if (world or loaded.task.world.backend) != "bullet":
+            fail("--gui and --snapshots need the physics world: add --world bullet")
+        bullet_only = {"gui": gui, "snapshots": snapshots, "snapshot_every": snapshot_every}
     the_world = make_world(loaded, world, seed, **bullet_only)
     interp = _interpreter(loaded)
     out: IO[str] | None = trace.open("w", encoding="utf-8") if trace else None
@@ -130,6 +132,75 @@ def run(
         plot_trajectory(result, plot, title=f"{loaded.task.name} ({start or 'default start'})")
         console.print(f"trajectory plot: {plot}")
     raise typer.Exit(0 if result.success else 1)
+
+
+@app.command()
+def learn(
+    task: Annotated[Path, typer.Argument(help="task YAML file; learned nodes are written into it")],
+    ap: Annotated[str | None, typer.Option(help="learn this action pattern (Sec. 5.4)")] = None,
+    sbm: Annotated[str | None, typer.Option(help="learn this SBM's DBMs (Sec. 5.5)")] = None,
+    method: Annotated[str | None, typer.Option(help="sprl | q | dyna")] = None,
+    episodes: Annotated[int | None, typer.Option(min=1, help="learning episodes")] = None,
+    seed: Annotated[int, typer.Option(help="seed of the learner and the world")] = 0,
+    world: Annotated[str | None, typer.Option(help="kinematic | bullet")] = None,
+    start: Annotated[str | None, typer.Option(help="start (default: alternate)")] = None,
+    dry_run: Annotated[bool, typer.Option(help="print the diff; write nothing")] = False,
+    resume: Annotated[bool, typer.Option(help="continue from the saved TASK.ltm.json")] = False,
+    plot: Annotated[Path | None, typer.Option(help="learning-curve PNG path")] = None,
+) -> None:
+    """Learn an action pattern or a DBM sequence by SPRL (or a baseline) and write it into TASK."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+    from ethobt import learning
+    from ethobt.plots import plot_curves
+    from ethobt.yamlio import TaskFileError
+
+    if (ap is None) == (sbm is None):
+        fail(f"{task}: give exactly one of --ap and --sbm")
+    if method is not None and method not in learning.METHODS:
+        fail(f"{task}: unknown method '{method}' (known: {', '.join(learning.METHODS)})")
+    loaded = load(task)
+    the_world = make_world(loaded, world, seed)
+    total = episodes or loaded.task.learning.episodes
+    target = f"ap {ap}" if ap else f"sbm {sbm}"
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn())
+    with Progress(*columns, console=errors, transient=True) as bar:
+        job = bar.add_task(f"learning {target}", total=total)
+
+        def advance(i: int, ep: learning.Episode) -> None:
+            verdict = "goal" if ep.success else ep.reason
+            shown = f"learning {target}: {ep.steps} steps, {verdict}"
+            bar.update(job, advance=1, description=shown)
+
+        learn_one = learning.learn_ap if ap is not None else learning.learn_sbm
+        try:
+            with user_errors(task):
+                result = learn_one(
+                    loaded,
+                    the_world,
+                    ap or sbm or "",
+                    method=method,
+                    episodes=total,
+                    seed=seed,
+                    start=start,
+                    resume=resume,
+                    on_episode=advance,
+                )
+        finally:
+            the_world.close()
+    steps = ", ".join(f"{e.steps}{'' if e.success else '×'}" for e in result.episodes)
+    console.print(f"{target} ({result.learner.method}): steps per episode {steps}  (× = failed)")
+    if dry_run:
+        sys.stdout.write(result.diff(loaded) or "(no change)\n")
+        return
+    try:
+        backup, ltm = learning.save(loaded, result)
+    except TaskFileError as err:
+        fail(str(err))
+    out = plot or task.with_name(f"{task.stem}.{ap or sbm}.png")
+    plot_curves({result.learner.method: result.curve}, out, title=f"{loaded.task.name}: {target}")
+    wrote = f"wrote {task} (previous version in {backup})" if backup else f"{task} unchanged"
+    console.print(f"{wrote}; learner state {ltm}; learning curve {out}", highlight=False)
 
 
 def _interpreter(loaded: LoadedTask) -> Interpreter:

@@ -43,12 +43,12 @@ def _progress(total: int, what: str) -> Iterator[Progress]:
         yield bar
 
 
-def _hyper(optimizer: str, lr: float | None, k_bp: float | None) -> Hyper:
+def _hyper(optimizer: str, lr: float | None, k_bp: float | None, teacher: bool) -> Hyper:
     if optimizer not in OPTIMIZERS:
         _fail(f"--optimizer: unknown optimizer {optimizer!r}; choose one of {OPTIMIZERS}")
     base = Hyper.default(optimizer)
     try:
-        return Hyper(optimizer, lr or base.lr, k_bp or base.k_bp)
+        return Hyper(optimizer, lr or base.lr, k_bp or base.k_bp, teacher)
     except ValueError as exc:
         _fail(f"--lr/--k-bp: {exc}")
 
@@ -70,20 +70,23 @@ def _parse_floats(text: str, option: str) -> list[float]:
 @imitate_app.command()
 def train(
     demos: Annotated[Path, typer.Argument(help="Demonstrations: CSV or .npz of joint sequences.")],
-    out: Annotated[Path, typer.Option(help="Model file to write (.npz).")] = Path(
-        "models/arm.npz"
-    ),
+    out: Annotated[Path, typer.Option(help="Model file to write (.npz).")] = Path("models/arm.npz"),
     iterations: Annotated[int, typer.Option(min=1)] = 20_000,
     networks: Annotated[int, typer.Option(min=1, help="Train K networks, keep the best.")] = 8,
     optimizer: Annotated[str, typer.Option(help="sgd (the paper) or adam.")] = "sgd",
     lr: Annotated[float | None, typer.Option(help="Learning rate eps for psi.")] = None,
     k_bp: Annotated[float | None, typer.Option(help="Learning rate k_bp for the PBs.")] = None,
+    teacher_forcing: Annotated[
+        bool, typer.Option(help="Feed the demonstrated joints as input while training.")
+    ] = False,
     hidden: Annotated[int, typer.Option(min=1)] = 60,
     context: Annotated[int, typer.Option(min=1)] = 40,
     t_start: Annotated[int, typer.Option(min=1, help="Steps of the waiting phase T_start.")] = 10,
     t_trans: Annotated[int, typer.Option(min=1, help="Steps of the transition T_trans.")] = 30,
     seed: int = 0,
-    png: Annotated[Path | None, typer.Option(help="Error-curve PNG (default: next to --out).")] = None,
+    png: Annotated[
+        Path | None, typer.Option(help="Error-curve PNG (default: next to --out).")
+    ] = None,
 ) -> None:
     """Train an RNNPB on demonstrated joint trajectories (eqs. 3-9)."""
     from ethobt.rnnpb.plots import plot_training_loss
@@ -97,11 +100,9 @@ def train(
         _fail(f"{demos}: {length} steps leave no T_end after T_start={t_start}, T_trans={t_trans}")
     timing = Timing(t_start, t_trans, length - t_start - t_trans)
     sizes = Sizes(seqs.shape[2], hidden, context, 2)
-    hyper = _hyper(optimizer, lr, k_bp)
+    hyper = _hyper(optimizer, lr, k_bp, teacher_forcing)
     seeds = [seed * 100_003 + k for k in range(networks)]
-    ens = Ensemble(
-        init_params(sizes, seeds), sizes, init_pb_internal(len(names), 2, seeds), hyper
-    )
+    ens = Ensemble(init_params(sizes, seeds), sizes, init_pb_internal(len(names), 2, seeds), hyper)
     refs = np.swapaxes(seqs, 0, 1)
     losses = np.empty((iterations, networks))
     with _progress(iterations, "training") as bar:
@@ -127,7 +128,7 @@ def train(
     )
     save_model(out, model)
     png = png or out.with_suffix(".png")
-    plot_training_loss(np.arange(iterations), losses[:, best], png)
+    plot_training_loss(np.arange(iterations, dtype=float), losses[:, best], png)
     print(f"saved {out} (network {best} of {networks}); error curve {png}")
     for i, name in enumerate(names):
         pb = ", ".join(f"{v:.3f}" for v in model.pb[i])
@@ -204,6 +205,9 @@ def experiment(
     optimizer: Annotated[str, typer.Option(help="sgd (the paper) or adam.")] = "sgd",
     lr: Annotated[float | None, typer.Option()] = None,
     k_bp: Annotated[float | None, typer.Option()] = None,
+    teacher_forcing: Annotated[
+        bool, typer.Option(help="Feed the demonstrated joints as input while training.")
+    ] = False,
     seed: int = 0,
     checkpoints: Annotated[str, typer.Option(help="Iterations kept for PB maps.")] = "0,8000",
     eval_every: Annotated[int, typer.Option(min=1)] = 500,
@@ -218,7 +222,7 @@ def experiment(
         robot=robot,
         networks=networks,
         iterations=iterations,
-        hyper=_hyper(optimizer, lr, k_bp),
+        hyper=_hyper(optimizer, lr, k_bp, teacher_forcing),
         seed=seed,
         checkpoints=marks,
         eval_every=eval_every,

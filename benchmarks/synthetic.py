@@ -136,7 +136,7 @@ def coinciding_stream(task: SyntheticTask, ticks: int, seed: int = 0) -> list[di
     for _ in range(ticks):
         w = rng.randrange(task.n_sbms)
         active: set[int] = set()
-        node: int | None = rng.randrange(len(task.children[w]))
+        node = rng.randrange(len(task.children[w]))
         active.add(node)
         while parents[w][node]:
             node = rng.choice(parents[w][node])

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import gc
+import importlib.metadata
 import sys
 import tempfile
 import time
@@ -25,7 +26,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import py_trees
+from rich import box
 from rich.console import Console
 from rich.table import Table
 
@@ -59,7 +62,7 @@ class Blackboard:
         self.visits = 0
 
 
-class Condition(py_trees.behaviour.Behaviour):  # type: ignore[misc]
+class Condition(py_trees.behaviour.Behaviour):
     """PF_i as a py_trees condition: SUCCESS when ``x_k > threshold``."""
 
     def __init__(self, name: str, key: str, board: Blackboard):
@@ -72,7 +75,7 @@ class Condition(py_trees.behaviour.Behaviour):  # type: ignore[misc]
         return Status.SUCCESS if self.board.percepts[self.key] > THRESHOLD else Status.FAILURE
 
 
-class Action(py_trees.behaviour.Behaviour):  # type: ignore[misc]
+class Action(py_trees.behaviour.Behaviour):
     """AP_i as a py_trees action: records itself and keeps RUNNING, like a motor behaviour."""
 
     def __init__(self, name: str, board: Blackboard):
@@ -93,7 +96,10 @@ def build_py_trees(task: SyntheticTask, board: Blackboard) -> py_trees.behaviour
             py_trees.composites.Sequence(
                 f"d{base + i}",
                 memory=False,
-                children=[Condition(f"pf{base + i}", f"x{base + i}", board), Action(f"ap{base + i}", board)],
+                children=[
+                    Condition(f"pf{base + i}", f"x{base + i}", board),
+                    Action(f"ap{base + i}", board),
+                ],
             )
             for i in task.priority(j)
         ]
@@ -107,21 +113,24 @@ def build_py_trees(task: SyntheticTask, board: Blackboard) -> py_trees.behaviour
 
 
 def ethobt_tick(interp: Interpreter) -> Callable[[Percepts], str | None]:
-    """One interpreter tick: eqs. (1)-(5) and selection, then one step of the winning AP."""
+    """One interpreter tick: eqs. (1)-(5) and selection, then one step of the AP that runs
+    (the selected DBM's, else the SBM's ``explore`` AP), as in :meth:`Interpreter.run`."""
     sbms, patterns = interp.sbms, interp.patterns
 
     def tick(percepts: Percepts) -> str | None:
         ev = interp.evaluate(percepts)
-        if ev.dbm is None:
-            return None
-        ap = sbms[ev.sbm].dbm_aps[ev.dbm]
-        patterns[ap].step(percepts)
+        sbm = sbms[ev.sbm]
+        ap = sbm.explore if ev.dbm is None else sbm.dbm_aps[ev.dbm]
+        if ap is not None:
+            patterns[ap].step(percepts)
         return ap
 
     return tick
 
 
-def pytrees_tick(root: py_trees.behaviour.Behaviour, board: Blackboard) -> Callable[[Percepts], str | None]:
+def pytrees_tick(
+    root: py_trees.behaviour.Behaviour, board: Blackboard
+) -> Callable[[Percepts], str | None]:
     def tick(percepts: Percepts) -> str | None:
         board.percepts = percepts
         board.selected = None
@@ -133,28 +142,32 @@ def pytrees_tick(root: py_trees.behaviour.Behaviour, board: Blackboard) -> Calla
 
 # ---------------------------------------------------------------------------- timing
 
+Tick = Callable[[Percepts], Any]
 
-def per_tick(tick: Callable[[Percepts], Any], stream: Sequence[Percepts], budget: float) -> float:
-    """Seconds per tick: best of 3 rounds, each cycling the stream for about ``budget`` s."""
-    for p in stream[:3]:
-        tick(p)
-    best = float("inf")
-    for _ in range(3):
-        n = 0
-        start = time.perf_counter()
-        while True:
-            for p in stream:
-                tick(p)
-            n += len(stream)
-            elapsed = time.perf_counter() - start
-            if elapsed >= budget:
-                break
-        best = min(best, elapsed / n)
+
+def _round(tick: Tick, stream: Sequence[Percepts], budget: float) -> float:
+    """Seconds per tick over one round: the stream cycled in chunks for about ``budget`` s."""
+    n, i, chunk = 0, 0, 10
+    start = time.perf_counter()
+    while True:
+        for _ in range(chunk):
+            tick(stream[i])
+            i = (i + 1) % len(stream)
+        n += chunk
+        elapsed = time.perf_counter() - start
+        if elapsed >= budget:
+            return elapsed / n
+
+
+def per_tick(
+    ticks: Sequence[Tick], stream: Sequence[Percepts], budget: float, rounds: int = 5
+) -> list[float]:
+    """Best of ``rounds`` interleaved rounds for each tick function (the machine is shared)."""
+    best = [float("inf")] * len(ticks)
+    for _ in range(rounds):
+        for k, tick in enumerate(ticks):
+            best[k] = min(best[k], _round(tick, stream, budget))
     return best
-
-
-def agreement(a: Callable[[Percepts], Any], b: Callable[[Percepts], Any], stream: Sequence[Percepts]) -> float:
-    return sum(a(p) == b(p) for p in stream) / len(stream)
 
 
 @dataclass
@@ -162,48 +175,185 @@ class Row:
     kind: Kind
     n_sbms: int
     n_dbms: int
-    load_s: float
+    load_s: float  # ethobt.load_task: YAML, pydantic model, reference checks
+    compile_s: float  # Interpreter(task)
     ethobt_s: float
     pytrees_s: float
-    visited: float
+    tried: float  # mean Sequence(PF, AP) pairs py_trees ticks per tick
     random_agree: float
 
+    @property
+    def ratio(self) -> float:
+        return self.pytrees_s / self.ethobt_s
 
-def measure(kind: Kind, n_sbms: int, n_dbms: int, directory: Path, ticks: int, budget: float) -> Row:
+
+def measure(kind: Kind, n_sbms: int, n_dbms: int, directory: Path, args: Any) -> Row:
     syn = generate(n_sbms, n_dbms, kind, seed=n_sbms + n_dbms)
     path = syn.write(directory)
     start = time.perf_counter()
-    interp = Interpreter(load_task(path).task)
+    loaded = load_task(path)
     load_s = time.perf_counter() - start
+    interp = Interpreter(loaded.task)
+    compile_s = time.perf_counter() - start - load_s
     board = Blackboard()
     ours, theirs = ethobt_tick(interp), pytrees_tick(build_py_trees(syn, board), board)
-    stream = coinciding_stream(syn, ticks, seed=1)
-    for t, p in enumerate(stream):
+    stream = coinciding_stream(syn, args.ticks, seed=1)
+    for t, p in enumerate(stream):  # the check before timing: same action on every tick
         a, b = ours(p), theirs(p)
         if a != b:
             raise SystemExit(f"{syn.name}: tick {t}: ethobt selects {a}, py_trees {b}")
+    timed = stream[: args.timing_sets]  # kept in cache, as percepts a world writes each tick
     board.visits = 0
-    for p in stream:
+    for p in timed:
         theirs(p)
-    visited = board.visits / len(stream)
-    random_agree = agreement(ours, theirs, random_stream(syn, min(ticks, 200), seed=2))
-    ethobt_s = per_tick(ours, stream, budget)
-    pytrees_s = per_tick(theirs, stream, budget)
-    return Row(kind, n_sbms, n_dbms, load_s, ethobt_s, pytrees_s, visited, random_agree)
+    tried = board.visits / len(timed)
+    randoms = random_stream(syn, 200, seed=2)
+    random_agree = sum(ours(p) == theirs(p) for p in randoms) / len(randoms)
+    ethobt_s, pytrees_s = per_tick([ours, theirs], timed, args.budget, args.rounds)
+    return Row(kind, n_sbms, n_dbms, load_s, compile_s, ethobt_s, pytrees_s, tried, random_agree)
+
+
+# ---------------------------------------------------------------------------- extra numbers
+
+
+def _rss_bytes() -> int:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * 4096
+
+
+def memory_of_loaded(directory: Path, kind: Kind, n: int) -> tuple[int, int, int]:
+    """(tracemalloc bytes held, RSS growth, DBMs) of a loaded, compiled n-DBM task."""
+    path = generate(1, n, kind, seed=n + 1).write(directory)
+    gc.collect()
+    rss = _rss_bytes()
+    tracemalloc.start()
+    loaded = load_task(path)
+    held = (loaded, Interpreter(loaded.task))
+    gc.collect()
+    current, _ = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    grown = _rss_bytes() - rss
+    del held, loaded
+    return current, grown, n
+
+
+def pbig_charging_tick(budget: float, rounds: int) -> tuple[float, int]:
+    """Seconds per interpreter tick of tasks/pbig_charging.yaml on recorded kinematic percepts."""
+    from sims.kinematic import KinematicWorld  # the world only records the percepts
+
+    task = load_task(ROOT / "tasks" / "pbig_charging.yaml").task
+    recorded: list[Percepts] = []
+    Interpreter(task).run(
+        KinematicWorld(primitives=task.primitive_table()),
+        on_tick=lambda tick, p, ev, ap, action: recorded.append(dict(p)),
+    )
+    interp = Interpreter(task)
+    (seconds,) = per_tick([ethobt_tick(interp)], recorded, budget, rounds)
+    return seconds, len(recorded)
+
+
+# ---------------------------------------------------------------------------- report
+
+
+def table(rows: Sequence[Row], markdown: bool) -> Table:
+    out = Table(
+        title="ethobt interpreter vs py_trees: one tick (same seeded percepts, same selections)",
+        box=box.MARKDOWN if markdown else box.SIMPLE_HEAVY,
+    )
+    heads = [
+        "shape", "SBMs", "DBMs", "load+validate ms", "compile ms", "ethobt ticks/s",
+        "py_trees ticks/s", "ratio", "ethobt µs/DBM", "py_trees µs/DBM tried", "DBMs tried",
+        "x10 DBMs: time x", "agree (random)",
+    ]  # fmt: skip
+    for h in heads:
+        out.add_column(h, justify="left" if h == "shape" else "right")
+    by_key = {(r.kind, r.n_sbms, r.n_dbms): r for r in rows}
+    for r in rows:
+        smaller = by_key.get((r.kind, r.n_sbms, r.n_dbms // 10))
+        growth = f"{r.ethobt_s / smaller.ethobt_s:.1f}" if smaller else "-"
+        out.add_row(
+            r.kind, str(r.n_sbms), f"{r.n_dbms:,}", f"{r.load_s * 1e3:,.0f}",
+            f"{r.compile_s * 1e3:,.0f}", f"{1 / r.ethobt_s:,.0f}", f"{1 / r.pytrees_s:,.0f}",
+            f"{r.ratio:.1f}", f"{r.ethobt_s * 1e6 / r.n_dbms:.3f}",
+            f"{r.pytrees_s * 1e6 / r.tried:.2f}", f"{r.tried:,.0f}", growth,
+            f"{r.random_agree:.0%}",
+        )  # fmt: skip
+    return out
+
+
+def targets(rows: Sequence[Row], pbig_s: float) -> list[tuple[str, bool | None, str]]:
+    """The issue's four targets: (what, met or None if not measured, the measured numbers)."""
+    by_key = {(r.kind, r.n_sbms, r.n_dbms): r for r in rows}
+    worst = min(rows, key=lambda r: r.ratio)
+    growths = [
+        (r.ethobt_s / by_key[(r.kind, r.n_sbms, 400)].ethobt_s, r)
+        for r in rows
+        if r.n_dbms == 4000 and (r.kind, r.n_sbms, 400) in by_key
+    ]
+    loads = [r for r in rows if r.n_dbms == 4000]
+    out: list[tuple[str, bool | None, str]] = [
+        (">= 3x py_trees ticks/s at every size", worst.ratio >= 3.0,
+         f"lowest {worst.ratio:.1f}x ({worst.kind}, {worst.n_sbms} SBMs, {worst.n_dbms} DBMs)"),
+    ]  # fmt: skip
+    if growths:
+        growth, g = max(growths, key=lambda x: x[0])
+        text = f"largest x{growth:.1f} ({g.kind}, {g.n_sbms} SBMs)"
+        out.append(("400 -> 4,000 DBMs: time per tick x <= 11", growth <= 11.0, text))
+    else:
+        out.append(("400 -> 4,000 DBMs: time per tick x <= 11", None, "not measured"))
+    if loads:
+        slow = max(loads, key=lambda r: r.load_s)
+        text = (
+            f"slowest {slow.load_s:.2f} s ({slow.kind}, {slow.n_sbms} SBMs); fastest "
+            f"{min(r.load_s for r in loads):.2f} s"
+        )
+        out.append(("load + validate a 4,000-DBM task < 1 s", slow.load_s < 1.0, text))
+    else:
+        out.append(("load + validate a 4,000-DBM task < 1 s", None, "not measured"))
+    out.append(("one tick of pbig_charging.yaml < 50 µs", pbig_s < 50e-6, f"{pbig_s * 1e6:.1f} µs"))
+    return out
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--ticks", type=int, default=100, help="distinct percept sets per stream")
-    parser.add_argument("--budget", type=float, default=0.2, help="seconds per timing round")
+    parser.add_argument(
+        "--timing-sets", type=int, default=8, help="percept sets cycled while timing"
+    )
+    parser.add_argument("--budget", type=float, default=0.1, help="seconds per timing round")
+    parser.add_argument("--rounds", type=int, default=5, help="timing rounds (best is kept)")
+    parser.add_argument("--markdown", action="store_true", help="print the table as Markdown")
+    parser.add_argument("--max-dbms", type=int, default=4000, help="skip larger sizes (quick run)")
     args = parser.parse_args(argv)
+    console = Console(width=250)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
+        held, grown, n = memory_of_loaded(Path(tmp), "tree", min(4000, args.max_dbms))
         for kind in ("chain", "tree"):
             for n_sbms, n_dbms in SIZES:
-                rows.append(measure(kind, n_sbms, n_dbms, Path(tmp), args.ticks, args.budget))
+                if n_dbms > args.max_dbms:
+                    continue
+                rows.append(measure(kind, n_sbms, n_dbms, Path(tmp), args))
                 r = rows[-1]
-                print(r, flush=True)
+                console.log(f"{r.kind} {r.n_sbms}x{r.n_dbms}: {r.ratio:.1f}x py_trees")
+    pbig_s, recorded = pbig_charging_tick(args.budget, args.rounds)
+    console.print(table(rows, args.markdown))
+    console.print(
+        f"Memory of a loaded {n:,}-DBM task (1 SBM, in-tree; LoadedTask + Interpreter): "
+        f"{held / 2**20:.1f} MiB held (tracemalloc), RSS grew {grown / 2**20:.1f} MiB."
+    )
+    console.print(
+        f"tasks/pbig_charging.yaml: {pbig_s * 1e6:.1f} µs per tick (evaluate + AP step, "
+        f"{recorded} percept sets recorded from a kinematic run, world excluded)."
+    )
+    for what, met, numbers in targets(rows, pbig_s):
+        mark = {True: "[bold green]MET[/]", False: "[bold red]MISSED[/]", None: "[dim]-[/]"}[met]
+        console.print(f"{mark} {what}: {numbers}", highlight=False)
+    console.print(
+        f"python {sys.version.split()[0]}, py_trees {importlib.metadata.version('py_trees')}, "
+        f"numpy {np.__version__}; selections checked on {args.ticks} percept sets, timed on a "
+        f"cycle of {args.timing_sets}, best of {args.rounds} rounds of {args.budget} s"
+    )
 
 
 if __name__ == "__main__":

@@ -32,9 +32,11 @@ import ast
 import math
 import operator
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
+
+import numpy as np
 
 from ethobt.world import Percepts
 
@@ -44,6 +46,9 @@ MAX_DEPTH = 50
 
 _Fn = Callable[[Percepts], Any]
 _NO_PERCEPTS: Percepts = {}
+#: ``(percept, operator, number)`` of an expression ``percept OP number``; operator None for a
+#: bare percept. See :attr:`Expression.simple`.
+Simple = tuple[str, str | None, float]
 
 
 class ExpressionError(ValueError):
@@ -78,6 +83,7 @@ class Expression:
     names: frozenset[str]
     _fn: _Fn = field(repr=False, compare=False)
     _constant: float | None = field(default=None, repr=False, compare=False)
+    _simple: Simple | None = field(default=None, repr=False, compare=False)
 
     def __call__(self, percepts: Percepts) -> float:
         try:
@@ -98,6 +104,12 @@ class Expression:
     def constant(self) -> float | None:
         """The value if the expression reads no percepts, else None."""
         return self._constant
+
+    @property
+    def simple(self) -> Simple | None:
+        """``(percept, op, number)`` if the expression is ``percept OP number`` (or a bare
+        percept, op None), the shape :class:`ExpressionBatch` vectorises; else None."""
+        return self._simple
 
 
 def compile_expression(source: str | int | float | bool) -> Expression:
@@ -256,7 +268,8 @@ class _Compiler:
                 f"expression is nested too deeply (more than {MAX_DEPTH} levels)", 0
             ) from None
         fn, constant = self.node(tree.body, 1)
-        return Expression(self.source, frozenset(self.names), fn, constant)
+        simple = None if constant is not None else _simple_form(tree.body, self.dotted)
+        return Expression(self.source, frozenset(self.names), fn, constant, simple)
 
     def absolute(self, lineno: int, col: int, utf8: bool = False) -> int:
         """0-based offset in the source of a parser position (line 1 has the added '(')."""
@@ -460,6 +473,125 @@ class _Compiler:
         if all(const is not None for _, const in parts):
             return self.fold(fn, node)
         return fn, None
+
+
+#: Comparison -> (its text, the text with the operands swapped).
+_SIMPLE_OPS: dict[type[ast.cmpop], tuple[str, str]] = {
+    ast.Lt: ("<", ">"),
+    ast.LtE: ("<=", ">="),
+    ast.Gt: (">", "<"),
+    ast.GtE: (">=", "<="),
+    ast.Eq: ("==", "=="),
+    ast.NotEq: ("!=", "!="),
+}
+
+
+def _simple_form(node: ast.expr, dotted: Callable[[ast.expr], str | None]) -> Simple | None:
+    """``(percept, op, number)`` of an already checked ``percept OP number`` or bare percept."""
+
+    def number(n: ast.expr) -> float | None:
+        if isinstance(n, ast.UnaryOp) and isinstance(n.op, ast.USub | ast.UAdd):
+            inner = number(n.operand)
+            return None if inner is None else (-inner if isinstance(n.op, ast.USub) else inner)
+        if isinstance(n, ast.Constant) and isinstance(n.value, bool | int | float):
+            return float(n.value)
+        if isinstance(n, ast.Name) and n.id in _YAML_CONSTANTS:
+            return _YAML_CONSTANTS[n.id]
+        return None
+
+    def percept(n: ast.expr) -> str | None:
+        if isinstance(n, ast.Name) and n.id in _YAML_CONSTANTS:
+            return None
+        return dotted(n) if isinstance(n, ast.Name | ast.Attribute) else None
+
+    name = percept(node)
+    if name is not None:
+        return name, None, 0.0
+    if not isinstance(node, ast.Compare) or len(node.ops) != 1:
+        return None
+    op, swapped = _SIMPLE_OPS[type(node.ops[0])]
+    left, right = node.left, node.comparators[0]
+    if (name := percept(left)) is not None and (value := number(right)) is not None:
+        return name, op, value
+    if (name := percept(right)) is not None and (value := number(left)) is not None:
+        return name, swapped, value
+    return None
+
+
+_UFUNCS: dict[str, Callable[[Any, Any], Any]] = {
+    "<": np.less,
+    "<=": np.less_equal,
+    ">": np.greater,
+    ">=": np.greater_equal,
+    "==": np.equal,
+    "!=": np.not_equal,
+}
+
+
+class ExpressionBatch:
+    """Many expressions evaluated on the same percepts: all signals of one interpreter tick.
+
+    With at least :attr:`VECTOR_MIN` expressions of the simple shape ``percept OP number``
+    (or a bare percept), those are evaluated with numpy: one C-level gather of their percepts,
+    one comparison per operator. The rest run their closures. The values equal calling each
+    expression; on any problem (a missing or non-numeric percept) every expression is called
+    in turn, so the error is the one that expression raises.
+    """
+
+    VECTOR_MIN = 32
+
+    def __init__(self, expressions: Sequence[Expression]):
+        self.expressions = tuple(expressions)
+        simple = [(i, e.simple) for i, e in enumerate(self.expressions) if e.simple is not None]
+        if len(simple) < self.VECTOR_MIN:
+            simple = []
+        vectorised = {i for i, _ in simple}
+        self._closures = [(i, e) for i, e in enumerate(self.expressions) if i not in vectorised]
+        self._fns = [e._fn for e in self.expressions]
+        keys = [form[0] for _, form in simple]
+        self._count = len(keys)
+        self._gather: Callable[[Percepts], Any] | None = (
+            operator.itemgetter(*keys) if len(keys) > 1 else None
+        )
+        self._groups: list[tuple[Any, Any, Callable[[Any, Any], Any] | None, Any]] = []
+        by_op: dict[str | None, list[int]] = {}
+        for k, (_, form) in enumerate(simple):
+            by_op.setdefault(form[1], []).append(k)
+        whole = len(by_op) == 1 and len(simple) == len(self.expressions)
+        for op, members in by_op.items():
+            rows = slice(None) if whole else np.array([simple[k][0] for k in members])
+            cols = slice(None) if len(by_op) == 1 else np.array(members)
+            limits = np.array([simple[k][1][2] for k in members])
+            self._groups.append((rows, cols, None if op is None else _UFUNCS[op], limits))
+
+    @property
+    def vectorised(self) -> bool:
+        return self._gather is not None
+
+    def array(self, percepts: Percepts) -> np.ndarray:
+        """Every expression's value, as a float array in the given order."""
+        if self._gather is None:
+            return np.array([e(percepts) for e in self.expressions], dtype=float)
+        try:
+            raw = np.fromiter(self._gather(percepts), dtype=float, count=self._count)
+        except (KeyError, TypeError, ValueError, OverflowError):
+            return np.array([e(percepts) for e in self.expressions], dtype=float)
+        out = np.empty(len(self.expressions))
+        for rows, cols, compare, limits in self._groups:
+            got = raw[cols]
+            out[rows] = got if compare is None else compare(got, limits)
+        for i, e in self._closures:
+            out[i] = e(percepts)
+        return out
+
+    def values(self, percepts: Percepts) -> list[float]:
+        """Every expression's value, as a list in the given order."""
+        if self._gather is not None:
+            return self.array(percepts).tolist()
+        try:  # the closures directly; on any error the Expression raises its own message
+            return [float(fn(percepts)) for fn in self._fns]
+        except Exception:
+            return [e(percepts) for e in self.expressions]
 
 
 def _fuzzy_and(a: _Fn, b: _Fn) -> _Fn:

@@ -4,18 +4,38 @@ Every tick all perception filters and releasers are evaluated once, then eqs.
 (1)-(2) for the DBMs of every SBM, eq. (5) for every SBM, and the winner acts:
 *exploit* runs the selected DBM's action pattern for one step; *explore* (no
 DBM with V > 0) asks the learner, else the SBM's ``explore`` AP.
+
+Speed (docs/performance.md): expressions are compiled once; the signals of a
+tick are one :class:`~ethobt.expr.ExpressionBatch` (numpy for many simple
+comparisons); each SBM's PF and releaser values are gathered by index in C;
+large DBM graphs use the vectorised :func:`~ethobt.motivation.dbm_values_array`
+(many small SBMs together, as one disjoint union), small ones the list loop of
+:func:`~ethobt.motivation.dbm_values`.
 """
 
 from __future__ import annotations
 
 import json
+import operator
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Literal
+from typing import IO, Any, Literal
 
-from ethobt.expr import Expression, compile_expression
-from ethobt.motivation import DbmGraph, dbm_values, sbm_value, select_dbm, select_sbm
+import numpy as np
+
+from ethobt.expr import Expression, ExpressionBatch, compile_expression
+from ethobt.motivation import (
+    VECTOR_MIN,
+    DbmGraph,
+    dbm_values,
+    dbm_values_array,
+    disjoint_union,
+    pays_to_vectorise,
+    sbm_value,
+    select_dbm,
+    select_sbm,
+)
 from ethobt.patterns import Action, ActionPattern, StateEncoder, build_patterns
 from ethobt.spec import DynamicDrive, Task, dbm_children
 from ethobt.world import JointWorld, Percepts, World
@@ -43,6 +63,86 @@ class CompiledSbm:
     goal: int | None
     terminal: bool
     explore: str | None
+
+
+_Pick = Callable[[Any], tuple[float, ...]]
+#: Per SBM: V (eq. (1)), V̂ (eq. (2)), V as an array where numpy computed it, and max V.
+_PerSbm = tuple[list[list[float]], list[list[float]], list[np.ndarray | None], list[float]]
+
+
+def _picker(keys: Sequence[int] | Sequence[str]) -> _Pick:
+    """``values -> tuple(values[k] for k in keys)``, done in C by ``itemgetter``."""
+    if len(keys) > 1:
+        return operator.itemgetter(*keys)
+    if keys:
+        only = keys[0]
+        return lambda values: (values[only],)
+    return lambda values: ()
+
+
+@dataclass(frozen=True)
+class _Gathers:
+    """How one SBM reads the tick's signals, prepared once."""
+
+    pf: _Pick
+    releaser: _Pick
+    perception: _Pick
+    drives: _Pick
+    vector: bool  # a large graph: numpy arrays of its PF and releaser values
+    pf_index: np.ndarray
+    releaser_index: np.ndarray
+
+    @classmethod
+    def of(cls, sbm: CompiledSbm) -> _Gathers:
+        return cls(
+            _picker(sbm.pf),
+            _picker(sbm.releaser),
+            _picker(sbm.perception),
+            _picker(sbm.drives),
+            pays_to_vectorise(sbm.graph),
+            np.array(sbm.pf, dtype=np.intp),
+            np.array(sbm.releaser, dtype=np.intp),
+        )
+
+
+@dataclass(frozen=True)
+class _Union:
+    """Every SBM's DBMs as one disjoint union, evaluated in one numpy pass per tick."""
+
+    graph: DbmGraph
+    bounds: list[tuple[int, int]]
+    pf_index: np.ndarray
+    releaser_index: np.ndarray
+    starts: np.ndarray  # where each SBM with DBMs starts, for the max of eq. (5)
+    filled: list[int]  # those SBMs
+
+    @classmethod
+    def of(cls, sbms: Sequence[CompiledSbm]) -> _Union | None:
+        """The union, or None where evaluating SBM by SBM is faster."""
+        if len(sbms) < 2 or sum(len(s.graph) for s in sbms) < VECTOR_MIN:
+            return None
+        graph, bounds = disjoint_union([s.graph for s in sbms])
+        if not pays_to_vectorise(graph):
+            return None
+        filled = [j for j, (a, b) in enumerate(bounds) if b > a]
+        return cls(
+            graph,
+            bounds,
+            np.array([i for s in sbms for i in s.pf], dtype=np.intp),
+            np.array([i for s in sbms for i in s.releaser], dtype=np.intp),
+            np.array([bounds[j][0] for j in filled], dtype=np.intp),
+            filled,
+        )
+
+    def values(self, signals: np.ndarray) -> _PerSbm:
+        """Per SBM: V, V̂, V as an array, and max V (0 for an SBM without DBMs)."""
+        va, vha = dbm_values_array(self.graph, signals[self.pf_index], signals[self.releaser_index])
+        v, vh = va.tolist(), vha.tolist()
+        best = [0.0] * len(self.bounds)
+        for j, m in zip(self.filled, np.maximum.reduceat(va, self.starts).tolist(), strict=True):
+            best[j] = m
+        arrays: list[np.ndarray | None] = [va[a:b] for a, b in self.bounds]
+        return [v[a:b] for a, b in self.bounds], [vh[a:b] for a, b in self.bounds], arrays, best
 
 
 @dataclass
@@ -126,11 +226,15 @@ class Interpreter:
         sources = [*task.perception.values(), *task.releasers.values()]
         self.signal_index = {name: i for i, name in enumerate(signal_names)}
         self.signals = [compile_expression(s) for s in sources]
+        self._batch = ExpressionBatch(self.signals)
         self.encoders = {n: StateEncoder(n, f) for n, f in task.state_encoders.items()}
         self.patterns: dict[str, ActionPattern] = build_patterns(
             task, self.encoders, base_dir or Path(".")
         )
         self.sbms = [self._compile_sbm(name) for name in task.sbms]
+        self._gathers = [_Gathers.of(sbm) for sbm in self.sbms]
+        self._union = _Union.of(self.sbms)
+        self._arrays = self._union is not None or any(g.vector for g in self._gathers)
         self.drives = DriveState(task)
 
     def _compile_sbm(self, name: str) -> CompiledSbm:
@@ -154,25 +258,47 @@ class Interpreter:
     def evaluate(self, percepts: Percepts, drives: Mapping[str, float] | None = None) -> Evaluation:
         """All values of eqs. (1)-(5) for these percepts, and the selection (eq. (4))."""
         levels = self.drives.values(percepts) if drives is None else drives
-        sig = [e(percepts) for e in self.signals]
-        sbm_vals: list[float] = []
+        if self._arrays:
+            array = self._batch.array(percepts)
+            sig = array.tolist()
+        else:
+            sig = self._batch.values(percepts)
+        if self._union is not None:
+            all_v, all_vh, arrays, best = self._union.values(array)
+        else:
+            all_v, all_vh, arrays, best = self._sbm_by_sbm(sig, array if self._arrays else None)
+        sbm_vals = [
+            sbm_value(get.drives(levels), get.perception(sig), sbm.effect_gain, (m,))
+            for sbm, get, m in zip(self.sbms, self._gathers, best, strict=True)
+        ]
+        chosen = select_sbm(sbm_vals)
+        chosen_values = arrays[chosen]
+        values = all_v[chosen] if chosen_values is None else chosen_values
+        dbm = select_dbm(self.sbms[chosen].graph, values)
+        return Evaluation(sig, sbm_vals, all_v, all_vh, chosen, dbm)
+
+    def _sbm_by_sbm(self, sig: list[float], array: np.ndarray | None) -> _PerSbm:
+        """Eqs. (1)-(2) per SBM: numpy for a large graph, the list loop for a small one."""
         all_v: list[list[float]] = []
         all_vh: list[list[float]] = []
-        for sbm in self.sbms:
-            v, vh = dbm_values(sbm.graph, [sig[i] for i in sbm.pf], [sig[i] for i in sbm.releaser])
-            all_v.append(v)
-            all_vh.append(vh)
-            sbm_vals.append(
-                sbm_value(
-                    [levels[d] for d in sbm.drives],
-                    [sig[i] for i in sbm.perception],
-                    sbm.effect_gain,
-                    v,
+        arrays: list[np.ndarray | None] = []
+        best: list[float] = []
+        for sbm, get in zip(self.sbms, self._gathers, strict=True):
+            if get.vector and array is not None:
+                va, vha = dbm_values_array(
+                    sbm.graph, array[get.pf_index], array[get.releaser_index]
                 )
-            )
-        chosen = select_sbm(sbm_vals)
-        dbm = select_dbm(self.sbms[chosen].graph, all_v[chosen])
-        return Evaluation(sig, sbm_vals, all_v, all_vh, chosen, dbm)
+                best.append(float(va.max()))
+                all_v.append(va.tolist())
+                all_vh.append(vha.tolist())
+                arrays.append(va)
+            else:
+                v, vh = dbm_values(sbm.graph, get.pf(sig), get.releaser(sig))
+                best.append(max(v, default=0.0))
+                all_v.append(v)
+                all_vh.append(vh)
+                arrays.append(None)
+        return all_v, all_vh, arrays, best
 
     def goal_reached(self, ev: Evaluation, sbm: int | None = None) -> bool:
         goal = self.sbms[ev.sbm if sbm is None else sbm].goal

@@ -3,13 +3,17 @@
 The DBMs of one SBM form an in-tree rooted at the goal (DESIGN.md "DBM order"):
 each node has at most one child, the next node towards the goal. A
 :class:`DbmGraph` stores that tree as flat arrays in topological order, so one
-tick is two linear passes over the nodes.
+tick is two linear passes over the nodes (:func:`dbm_values`), or a few numpy
+operations for a long chain (:func:`dbm_values_array`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
 
 
 def step(x: float) -> float:
@@ -29,6 +33,21 @@ class DbmGraph:
     child: tuple[int, ...]
     order: tuple[int, ...]
     depth: tuple[int, ...]
+    #: (node, child) for every node with a child, children before parents: the pass
+    #: that sums releasers towards the root.
+    down_links: tuple[tuple[int, int], ...] = field(init=False, repr=False, compare=False)
+    #: (node, child or -1) for every node, parents before children: the pass of eq. (1)-(2).
+    up_links: tuple[tuple[int, int], ...] = field(init=False, repr=False, compare=False)
+    #: True when node i's child is i + 1 and the last node is the only goal leaf.
+    is_chain: bool = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        up = tuple((i, self.child[i]) for i in self.order)
+        n = len(self.child)
+        object.__setattr__(self, "up_links", up)
+        object.__setattr__(self, "down_links", tuple((i, c) for i, c in reversed(up) if c >= 0))
+        chain = self.child == (*range(1, n), -1) if n else False
+        object.__setattr__(self, "is_chain", chain)
 
     @classmethod
     def from_children(cls, children: Sequence[int | None]) -> DbmGraph:
@@ -55,6 +74,48 @@ class DbmGraph:
     def __len__(self) -> int:
         return len(self.child)
 
+    @cached_property
+    def levels(self) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], ...]:
+        """Per depth, deepest first: (nodes sorted by child, their children, the distinct
+        children, where each distinct child's run starts) for the level-wise numpy pass."""
+        child = np.array(self.child, dtype=np.intp)
+        depth = np.array(self.depth, dtype=np.intp)
+        out = []
+        for d in range(int(depth.max(initial=0)), -1, -1):
+            nodes = np.flatnonzero(depth == d)
+            nodes = nodes[np.argsort(child[nodes], kind="stable")]
+            kids = child[nodes]
+            distinct, starts = np.unique(kids, return_index=True)
+            out.append((nodes, kids, distinct, starts))
+        return tuple(out)
+
+
+#: Graphs at least this large go through numpy if they are chains or have at least
+#: VECTOR_LEVEL_WIDTH nodes per depth level on average (measured: docs/performance.md).
+VECTOR_MIN = 64
+VECTOR_LEVEL_WIDTH = 40
+
+
+def pays_to_vectorise(graph: DbmGraph) -> bool:
+    """Whether :func:`dbm_values_array` beats the list loop of :func:`dbm_values` here."""
+    n = len(graph)
+    return n >= VECTOR_MIN and (graph.is_chain or VECTOR_LEVEL_WIDTH * len(graph.levels) <= n)
+
+
+def disjoint_union(graphs: Sequence[DbmGraph]) -> tuple[DbmGraph, list[tuple[int, int]]]:
+    """The in-trees of several SBMs as one graph, and each one's ``(start, stop)`` in it.
+
+    The trees share no node, so eqs. (1)-(2) on the union give each SBM's values in
+    one pass: the interpreter evaluates many small SBMs this way.
+    """
+    children: list[int | None] = []
+    bounds = []
+    for g in graphs:
+        base = len(children)
+        children.extend(None if c < 0 else base + c for c in g.child)
+        bounds.append((base, len(children)))
+    return DbmGraph.from_children(children), bounds
+
 
 def dbm_values(
     graph: DbmGraph, pf: Sequence[float], releaser: Sequence[float]
@@ -69,43 +130,103 @@ def dbm_values(
 
     Returns ``(V, V̂)`` indexed like the graph's nodes.
     """
-    child, order = graph.child, graph.order
-    n = len(child)
+    n = len(graph.child)
     downstream = [0.0] * n  # sum of releaser values strictly below each node
-    for i in reversed(order):
-        c = child[i]
-        if c >= 0:
-            downstream[i] = releaser[c] + downstream[c]
+    for i, c in graph.down_links:
+        downstream[i] = releaser[c] + downstream[c]
     incoming = [0.0] * n
     value = [0.0] * n
     passed = [0.0] * n
-    for i in order:
+    for i, c in graph.up_links:
         p = pf[i]
         acc = incoming[i] + p
         if p > 0.0:
             value[i] = acc
-        if downstream[i] > 0.0:
+        if downstream[i] > 0.0:  # so i has a child
             passed[i] = acc
-            c = child[i]
-            if c >= 0 and acc > incoming[c]:
+            if acc > incoming[c]:
                 incoming[c] = acc
     return value, passed
 
 
-def select_dbm(graph: DbmGraph, value: Sequence[float]) -> int | None:
+def dbm_values_array(
+    graph: DbmGraph, pf: np.ndarray, releaser: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`dbm_values` on float arrays, vectorised: level by level for an in-tree
+    (:func:`_tree_values`, for values that are not NaN), in one cumulative sum for a chain
+    of non-negative values.
+
+    On a chain with every ``V_R >= 0``, D(i) holds an active releaser exactly for
+    the nodes before the last active releaser r (r > 0), so every V̂ up to r is the
+    running sum of the PFs (the same additions in the same order as the loop) and
+    after it each node has its own PF only. Other values on a chain go through
+    :func:`dbm_values`, so the results are always identical.
+    """
+    n = len(pf)
+    if n == 0:
+        return np.zeros(0), np.zeros(0)
+    if not graph.is_chain and not (np.isnan(pf).any() or np.isnan(releaser).any()):
+        return _tree_values(graph, pf, releaser)
+    if not graph.is_chain or n < 2 or not (pf.min() >= 0.0 and releaser.min() >= 0.0):
+        v, vh = dbm_values(graph, pf.tolist(), releaser.tolist())
+        return np.array(v), np.array(vh)
+    released = np.flatnonzero(releaser[1:] > 0.0)
+    gated = int(released[-1]) + 1 if released.size else 0  # nodes 0 .. gated-1 pass on
+    acc = pf.copy()
+    np.cumsum(pf[: gated + 1], out=acc[: gated + 1])
+    value = np.where(pf > 0.0, acc, 0.0)
+    passed = np.zeros(n)
+    passed[:gated] = acc[:gated]
+    return value, passed
+
+
+def _tree_values(
+    graph: DbmGraph, pf: np.ndarray, releaser: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The loop of :func:`dbm_values` done one depth level at a time (same additions, same
+    maxima): a node's parents all lie one level deeper, so each level is a few array ops."""
+    n = len(pf)
+    levels = graph.levels
+    downstream = np.zeros(n)
+    for nodes, kids, _, _ in reversed(levels[:-1]):  # goal side first; depth 0 has no child
+        downstream[nodes] = releaser[kids] + downstream[kids]
+    gate = downstream > 0.0
+    incoming = np.zeros(n)
+    acc = np.empty(n)
+    for nodes, _, distinct, starts in levels:
+        level_acc = incoming[nodes] + pf[nodes]
+        acc[nodes] = level_acc
+        if distinct.size and distinct[0] < 0:  # goal leaves (depth 0) pass nothing on
+            break
+        sent = np.where(gate[nodes], level_acc, 0.0)
+        incoming[distinct] = np.maximum(np.maximum.reduceat(sent, starts), 0.0)
+    value = np.where(pf > 0.0, acc, 0.0)
+    passed = np.where(gate, acc, 0.0)
+    return value, passed
+
+
+def select_dbm(graph: DbmGraph, value: Sequence[float] | np.ndarray) -> int | None:
     """Eq. (4): index of the largest-valued DBM, or ``None`` when no DBM has V > 0.
 
     Ties go to the node nearer the goal, then to declaration order.
     """
-    best: int | None = None
-    for i, v in enumerate(value):
-        if v <= 0.0:
-            continue
-        if best is None or v > value[best]:
-            best = i
-        elif v == value[best] and graph.depth[i] < graph.depth[best]:
-            best = i
-    return best
+    if len(value) == 0:
+        return None
+    if isinstance(value, np.ndarray):
+        best = float(value.max())
+        ties = np.flatnonzero(value == best).tolist() if best > 0.0 else []
+    else:
+        values = value if isinstance(value, list) else list(value)
+        best = max(values)
+        first = values.index(best)
+        if values.count(best) == 1:
+            ties = [first] if best > 0.0 else []
+        else:
+            ties = [i for i in range(first, len(values)) if values[i] == best]
+    if not ties or not best > 0.0:
+        return None
+    depth = graph.depth
+    return min(ties, key=lambda i: (depth[i], i))
 
 
 def sbm_value(

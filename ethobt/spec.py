@@ -209,6 +209,18 @@ class DbmSpec(Strict):
         return self.releaser or self.pf
 
 
+class SbmLearningSpec(Strict):
+    """What DBM-sequence learning (Sec. 5.5 of the ASM paper) may use for one SBM."""
+
+    pfs: list[Name] = Field(
+        min_length=1, description="PFs whose pattern of activity is the learning state"
+    )
+    aps: list[Name] = Field(min_length=1, description="action patterns the learner may run")
+    starts: list[Name] = Field(
+        default_factory=list, description="start configurations, alternated per episode"
+    )
+
+
 class SbmSpec(Strict):
     """A static behavioural motivation: one task (eq. (5), Fig. 4)."""
 
@@ -219,6 +231,7 @@ class SbmSpec(Strict):
     terminal: bool = Field(True, description="reaching the goal ends the run")
     explore: Name | None = Field(None, description="AP run when no DBM is active (Fig. 5)")
     dbms: list[DbmSpec] = Field(default_factory=list)
+    learn: SbmLearningSpec | None = Field(None, description="DBM-sequence learning (Sec. 5.5)")
 
 
 class StateFeature(Strict):
@@ -253,6 +266,13 @@ class LearningSpec(Strict):
     episodes: int = Field(10, ge=1)
     max_steps: int = Field(300, ge=1, description="time bound of one learning episode")
     planning_steps: int = Field(10, ge=0, description="Dyna-Q planning steps per real step")
+    ap_max_steps: int = Field(
+        40, ge=1, description="primitives one AP may run in DBM-sequence learning (Sec. 5.5)"
+    )
+    hold: int = Field(
+        1, ge=1, description="AP learning: repeat a chosen primitive until the state changes, "
+        "at most this many times (1: choose every step)"
+    )
     exploration: ExplorationSpec = ExplorationSpec()
 
 
@@ -326,6 +346,11 @@ def check_references(task: Task) -> list[tuple[Loc, str]]:
             need(pf, task.perception, "perception filter", (*base, "perception", j))
         need(sbm.goal, task.perception, "perception filter", (*base, "goal"))
         need(sbm.explore, task.action_patterns, "action pattern", (*base, "explore"))
+        if sbm.learn is not None:
+            for j, pf in enumerate(sbm.learn.pfs):
+                need(pf, task.perception, "perception filter", (*base, "learn", "pfs", j))
+            for j, ap_name in enumerate(sbm.learn.aps):
+                need(ap_name, task.action_patterns, "action pattern", (*base, "learn", "aps", j))
         errors.extend(_check_dbms(task, sbm, base, need, signals))
     return errors
 

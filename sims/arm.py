@@ -38,9 +38,13 @@ class _ArmWorld(ABC):
     robot: Robot
 
     def __init__(
-        self, seed: int = 0, goal_tolerance: float = 0.05, sensor_noise: float = 0.0
+        self,
+        primitives: Mapping[str, Primitive] | None,
+        seed: int,
+        goal_tolerance: float,
+        sensor_noise: float,
     ) -> None:
-        self.primitives: Mapping[str, Primitive] = {}
+        self.primitives: Mapping[str, Primitive] = dict(primitives or {})
         self.goal_tolerance = goal_tolerance
         self.sensor_noise = sensor_noise
         self._rng = np.random.default_rng(seed)
@@ -84,8 +88,11 @@ class _ArmWorld(ABC):
         return np.clip(arr, 0.0, 1.0)
 
     def act(self, primitive: str) -> Percepts:
-        """Arms have no primitive actions; rnnpb action patterns use :meth:`act_joints`."""
-        raise ValueError(f"unknown primitive {primitive!r}: the arm world is driven by joints")
+        """A primitive holds the current posture for one control step (an arm has no base);
+        rnnpb action patterns move it with :meth:`act_joints`."""
+        if primitive not in self.primitives:
+            raise ValueError(f"unknown primitive {primitive!r}: the arm world is driven by joints")
+        return self.act_joints(self._true_q())
 
 
 class VirtualArmWorld(_ArmWorld):
@@ -95,13 +102,14 @@ class VirtualArmWorld(_ArmWorld):
 
     def __init__(
         self,
+        primitives: Mapping[str, Primitive] | None = None,
         seed: int = 0,
         start: str | None = None,
         gain: float = 1.0,
         sensor_noise: float = 0.0,
         goal_tolerance: float = 0.05,
     ) -> None:
-        super().__init__(seed, goal_tolerance, sensor_noise)
+        super().__init__(primitives, seed, goal_tolerance, sensor_noise)
         if not 0.0 < gain <= 1.0:
             raise ValueError(f"gain must be in (0, 1], got {gain}")
         self.gain = gain
@@ -149,6 +157,7 @@ class BulletArm3World(_ArmWorld):
 
     def __init__(
         self,
+        primitives: Mapping[str, Primitive] | None = None,
         seed: int = 0,
         start: str | None = None,
         lag: int = 1,
@@ -158,7 +167,7 @@ class BulletArm3World(_ArmWorld):
     ) -> None:
         import pybullet as pb
 
-        super().__init__(seed, goal_tolerance, sensor_noise)
+        super().__init__(primitives, seed, goal_tolerance, sensor_noise)
         self._pb = pb
         self._client = pb.connect(pb.DIRECT)
         pb.setGravity(0, 0, -9.81, physicsClientId=self._client)
@@ -218,12 +227,21 @@ class BulletArm3World(_ArmWorld):
             self._client = -1
 
 
+#: Backend names for ``sims.make_world``: the two-joint kinematic arm and the pybullet arm.
+ARM_BACKENDS = ("arm", "arm3")
+
+
 def make_arm_world(
-    robot: str = "arm2", seed: int = 0, start: str | None = None, **params: Any
+    backend: str = "arm",
+    *,
+    primitives: Mapping[str, Primitive] | None = None,
+    seed: int = 0,
+    start: str | None = None,
+    **params: Any,
 ) -> VirtualArmWorld | BulletArm3World:
-    """Build ``VirtualArmWorld`` (``arm2``) or ``BulletArm3World`` (``arm3``) by name."""
-    if robot == "arm2":
-        return VirtualArmWorld(seed=seed, start=start, **params)
-    if robot == "arm3":
-        return BulletArm3World(seed=seed, start=start, **params)
-    raise ValueError(f"unknown arm {robot!r} (known: arm2, arm3)")
+    """Build ``VirtualArmWorld`` (``arm``) or ``BulletArm3World`` (``arm3``) by backend name."""
+    if backend == "arm":
+        return VirtualArmWorld(primitives, seed=seed, start=start, **params)
+    if backend == "arm3":
+        return BulletArm3World(primitives, seed=seed, start=start, **params)
+    raise ValueError(f"unknown arm backend {backend!r} (known: {', '.join(ARM_BACKENDS)})")

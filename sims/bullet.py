@@ -11,8 +11,9 @@ own pose is dead-reckoned from the wheel encoders. Ground truth is under ``true.
 
 from __future__ import annotations
 
-import json
 import math
+import os
+import sys
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -23,7 +24,6 @@ import pybullet as pb
 from ethobt.world import TABLE2_PRIMITIVES, Percepts, Primitive
 from sims import arena
 from sims.perception import (
-    CALIBRATION_PATH,
     OBJECT_RGBA,
     AreaCalibration,
     CameraModel,
@@ -43,11 +43,16 @@ MAST_X = -0.04  # camera mast, metres ahead of the axle (so: behind it)
 CAMERA_HEIGHT = 0.25
 CAMERA_TILT = 25.0  # degrees down
 BOX_HEIGHT = 0.1
-TIME_STEP = 1.0 / 240.0
+BOX_MASS = 0.2  # kg: light enough to push
+BOX_FRICTION = 0.4  # times the floor's 1.0: the box stops when no longer pushed
+BUMPER_FRICTION = 0.2  # a smooth plastic face: the box slides along it
+TIME_STEP = 1.0 / 120.0
+SOLVER_ITERATIONS = 20  # fewer than pybullet's 50: enough for a handful of contacts
 WHEEL_SPEED = 6.0  # rad/s, about 0.21 m/s at the rim
 WHEEL_ACCEL = 60.0  # rad/s^2: no wheel slip at start and stop
 MOTOR_FORCE = 2.0  # N m
-MAX_STEPS = 240  # per primitive: one simulated second at most
+MAX_STEPS = 120  # per primitive: one simulated second at most
+PAN_PERIOD = 36  # primitives per pan scan (when scanning)
 
 
 def _quat(heading_deg: float) -> tuple[float, float, float, float]:
@@ -91,7 +96,14 @@ class BulletWorld:
         self.camera = CameraModel(half_fov=half_fov)
         self.calibration = calibration if calibration is not None else load_calibration()
         self.sensors = LogicalSensors()
+        if gui and sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
+            raise ValueError("the pybullet window needs a display, and DISPLAY is not set")
         self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
+        if gui:  # look down on the arena, without pybullet's side panels
+            pb.configureDebugVisualizer(pb.COV_ENABLE_GUI, 0, physicsClientId=self.client)
+            pb.resetDebugVisualizerCamera(2.6, 0.0, -65.0, (0.0, -0.2, 0.0),
+                                          physicsClientId=self.client)  # fmt: skip
+        self.odometry: Pose = (0.0, 0.0, 0.0)
         self._seed, self._start = seed, start
         self.reset(seed, start)
 
@@ -101,7 +113,8 @@ class BulletWorld:
         c = self.client
         pb.resetSimulation(physicsClientId=c)
         pb.setGravity(0, 0, -9.81, physicsClientId=c)
-        pb.setTimeStep(TIME_STEP, physicsClientId=c)
+        pb.setPhysicsEngineParameter(fixedTimeStep=TIME_STEP, numSolverIterations=SOLVER_ITERATIONS,
+                                     physicsClientId=c)  # fmt: skip
         plane = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=c)
         floor_vis = pb.createVisualShape(
             pb.GEOM_BOX, halfExtents=(2.5, 2.5, 0.001), rgbaColor=(0.85, 0.85, 0.82, 1),
@@ -123,14 +136,14 @@ class BulletWorld:
                      radius=arena.DOCK_RADIUS, length=0.002)  # fmt: skip
         half = arena.BOX_HALF
         self.box = pb.createMultiBody(
-            0.2,
+            BOX_MASS,
             pb.createCollisionShape(pb.GEOM_BOX, halfExtents=(half, half, BOX_HEIGHT / 2),
                                     physicsClientId=c),
             pb.createVisualShape(pb.GEOM_BOX, halfExtents=(half, half, BOX_HEIGHT / 2),
                                  rgbaColor=OBJECT_RGBA["box"], physicsClientId=c),
             physicsClientId=c,
         )  # fmt: skip
-        pb.changeDynamics(self.box, -1, lateralFriction=0.4, physicsClientId=c)
+        pb.changeDynamics(self.box, -1, lateralFriction=BOX_FRICTION, physicsClientId=c)
         self.robot = pb.loadURDF(str(URDF), (0, 0, WHEEL_RADIUS), physicsClientId=c)
         joints = {
             pb.getJointInfo(self.robot, j, physicsClientId=c)[1].decode(): j
@@ -141,8 +154,10 @@ class BulletWorld:
         self.camera_link = joints["tilt_joint"]  # a joint's index is its child link's index
         info = pb.getDynamicsInfo(self.robot, -1, physicsClientId=c)
         self._inertial = (info[3], info[4])  # the base's centre of mass in its URDF frame
-        for w in self.wheels:
+        for w in self.wheels:  # rubber tyres
             pb.changeDynamics(self.robot, w, lateralFriction=1.0, physicsClientId=c)
+        pb.changeDynamics(self.robot, joints["bumper_joint"], lateralFriction=BUMPER_FRICTION,
+                          physicsClientId=c)  # fmt: skip
         for name in ("rear_caster_joint", "front_skid_joint"):
             pb.changeDynamics(self.robot, joints[name], lateralFriction=0.0,
                               rollingFriction=0.0, physicsClientId=c)  # fmt: skip
@@ -158,7 +173,6 @@ class BulletWorld:
 
     def reset(self, seed: int | None = None, start: str | None = None) -> Percepts:
         """Put robot and box at a named start of ``sims.arena.STARTS`` and clear the beliefs."""
-        c = self.client
         if seed is not None:
             self._seed = seed
         self.rng = np.random.default_rng(self._seed)
@@ -168,25 +182,34 @@ class BulletWorld:
             raise ValueError(f"unknown start configuration '{name}' (known: {known})")
         cfg = arena.STARTS[name]
         self._build()  # a fresh simulation: no contact caches carried between episodes
-        x, y, heading = cfg.robot
-        com = pb.multiplyTransforms((x, y, WHEEL_RADIUS), _quat(heading), *self._inertial)
+        self.ticks = 0
+        self.place(cfg.robot, cfg.box)
+        self.battery = cfg.battery
+        self.sensors.reset()
+        self._settle(20)
+        return self._perceive()
+
+    def place(self, robot: Pose, box: tuple[float, float], box_yaw: float = 0.0) -> None:
+        """Set up a scene (episode start, calibration): robot and box at rest, camera aimed.
+
+        The odometry restarts at the true pose: the robot knows where it starts.
+        """
+        c = self.client
+        com = pb.multiplyTransforms((robot[0], robot[1], WHEEL_RADIUS), _quat(robot[2]),
+                                    *self._inertial)  # fmt: skip
         pb.resetBasePositionAndOrientation(self.robot, *com, physicsClientId=c)
         pb.resetBaseVelocity(self.robot, (0, 0, 0), (0, 0, 0), physicsClientId=c)
         for j in range(pb.getNumJoints(self.robot, physicsClientId=c)):
             pb.resetJointState(self.robot, j, 0.0, 0.0, physicsClientId=c)
         pb.resetJointState(self.robot, self.tilt_joint, math.radians(CAMERA_TILT),
                            physicsClientId=c)  # fmt: skip
-        pb.resetBasePositionAndOrientation(self.box, (*cfg.box, BOX_HEIGHT / 2), _quat(0.0),
+        pb.resetJointState(self.robot, self.pan_joint, math.radians(self._pan_target()),
+                           physicsClientId=c)  # fmt: skip
+        pb.resetBasePositionAndOrientation(self.box, (*box, BOX_HEIGHT / 2), _quat(box_yaw),
                                            physicsClientId=c)  # fmt: skip
         pb.resetBaseVelocity(self.box, (0, 0, 0), (0, 0, 0), physicsClientId=c)
-        self.battery = cfg.battery
-        self.ticks = 0
-        self.odometry: Pose = (x, y, heading)
+        self.odometry = robot
         self._encoders = self._wheel_angles()
-        self.sensors.reset()
-        self._settle(20)
-        self._encoders = self._wheel_angles()
-        return self._perceive()
 
     def act(self, primitive: str) -> Percepts:
         """Run one Table 2 primitive as wheel velocity commands, then perceive."""
@@ -223,12 +246,20 @@ class BulletWorld:
             self.robot, self.wheels, pb.VELOCITY_CONTROL, targetVelocities=velocities.tolist(),
             forces=[MOTOR_FORCE, MOTOR_FORCE], physicsClientId=self.client,
         )  # fmt: skip
-        pan = self.pan_centre + self.pan_scan * _triangle(self.ticks / 36.0)
         pb.setJointMotorControlArray(
             self.robot, (self.pan_joint, self.tilt_joint), pb.POSITION_CONTROL,
-            targetPositions=(math.radians(pan), math.radians(CAMERA_TILT)),
+            targetPositions=(math.radians(self._pan_target()), math.radians(CAMERA_TILT)),
             forces=(1.0, 1.0), physicsClientId=self.client,
         )  # fmt: skip
+
+    def _pan_target(self) -> float:
+        """Pan angle (deg): fixed at ``pan``, or a triangle-wave scan of ``pan_scan`` about it.
+
+        One scan period is ``PAN_PERIOD`` primitives.
+        """
+        phase = (self.ticks / PAN_PERIOD) % 1.0
+        wave = 4.0 * phase - 1.0 if phase < 0.5 else 3.0 - 4.0 * phase
+        return self.pan_centre + self.pan_scan * wave
 
     def _drive(self, angles: npt.NDArray[np.float64]) -> None:
         """Turn the wheels through ``angles`` (rad) on a trapezoidal velocity profile.
@@ -298,6 +329,12 @@ class BulletWorld:
         state = pb.getJointState(self.robot, self.pan_joint, physicsClientId=self.client)
         return math.degrees(state[0])
 
+    def camera_position(self) -> tuple[float, float, float]:
+        """The camera link's true position in the world."""
+        state = pb.getLinkState(self.robot, self.camera_link, computeForwardKinematics=True,
+                                physicsClientId=self.client)  # fmt: skip
+        return state[4][0], state[4][1], state[4][2]
+
     def render_camera(self) -> npt.NDArray[np.uint8]:
         """The robot camera's RGB image (TinyRenderer) from the camera link's pose."""
         state = pb.getLinkState(self.robot, self.camera_link, computeForwardKinematics=True,
@@ -345,7 +382,7 @@ class BulletWorld:
 
     def _geometric_detections(self) -> dict[str, Detection | None]:
         """Camera off: ideal detections from ground truth, for the objects in the field of view."""
-        pos = pb.getLinkState(self.robot, self.camera_link, physicsClientId=self.client)[4]
+        pos = self.camera_position()
         heading, pan = self.true_pose()[2], self.pan_angle()
         ranges = self._visible_ranges()
         found: dict[str, Detection | None] = {}
@@ -400,81 +437,3 @@ class BulletWorld:
         self.snapshots.mkdir(parents=True, exist_ok=True)
         imsave(self.snapshots / f"top_{self.ticks:05d}.png", self.render_top())
         imsave(self.snapshots / f"camera_{self.ticks:05d}.png", rgb)
-
-
-def _triangle(t: float) -> float:
-    """A triangle wave in [-1, 1] with period 1."""
-    f = t % 1.0
-    return 4 * f - 1 if f < 0.5 else 3 - 4 * f
-
-
-# -- calibration of blob area -> distance (Sec. 5.3) ---------------------------------------
-
-CALIBRATION_RANGES: Mapping[str, tuple[float, float]] = {
-    "box": (0.22, 1.8),
-    "goal": (0.45, 2.2),
-    "dock": (0.45, 2.2),
-}
-
-
-#: Direction (deg) from the camera to each object when calibrating: the box is seen from
-#: any side, the goal from the arena's centre line, the dock from the arena's middle.
-APPROACH: Mapping[str, float] = {"box": 90.0, "goal": 90.0, "dock": -135.0}
-
-
-def view_object(
-    world: BulletWorld, name: str, dist: float, bearing: float, yaw: float = 0.0
-) -> tuple[Detection | None, float, float]:
-    """Place the robot so that object ``name`` is ``dist`` m / ``bearing`` deg from the camera.
-
-    The box stands at the origin turned by ``yaw`` deg (or out of sight when another
-    object is viewed). Returns the detection in one rendered frame and the true bearing
-    and distance from the rendered camera pose. Used for calibration and tests.
-    """
-    c = world.client
-    centre = {"box": (0.0, 0.0), "goal": arena.GOAL_CENTRE, "dock": arena.DOCK_CENTRE}[name]
-    box_at = (*centre, BOX_HEIGHT / 2) if name == "box" else (5.0, 5.0, BOX_HEIGHT / 2)
-    pb.resetBasePositionAndOrientation(world.box, box_at, _quat(yaw), physicsClientId=c)
-    approach = math.radians(APPROACH[name])
-    heading = APPROACH[name] - bearing
-    h = math.radians(heading)
-    x = centre[0] - dist * math.cos(approach) - MAST_X * math.cos(h)
-    y = centre[1] - dist * math.sin(approach) - MAST_X * math.sin(h)
-    com = pb.multiplyTransforms((x, y, WHEEL_RADIUS), _quat(heading), *world._inertial)
-    pb.resetBasePositionAndOrientation(world.robot, *com, physicsClientId=c)
-    pb.resetJointState(world.robot, world.pan_joint, 0.0, physicsClientId=c)
-    pb.resetJointState(world.robot, world.tilt_joint, math.radians(CAMERA_TILT), physicsClientId=c)
-    pos = pb.getLinkState(world.robot, world.camera_link, computeForwardKinematics=True,
-                          physicsClientId=c)[4]  # fmt: skip
-    dx, dy = centre[0] - pos[0], centre[1] - pos[1]
-    true_bearing = float(wrap_deg(math.degrees(math.atan2(dy, dx)) - heading))
-    found = detect(world.render_camera(), world.camera, world.calibration, 0.0)[name]
-    return found, true_bearing, math.hypot(dx, dy)
-
-
-def calibrate(n: int = 120, seed: int = 0, path: Path = CALIBRATION_PATH) -> dict[str, object]:
-    """Fit and save the area -> distance power law of every object from rendered frames."""
-    rng = np.random.default_rng(seed)
-    world = BulletWorld(camera=False)
-    result: dict[str, object] = {}
-    for name, (lo, hi) in CALIBRATION_RANGES.items():
-        areas, dists = [], []
-        for d in np.geomspace(lo, hi, n):
-            bearing = rng.uniform(-0.6, 0.6) * world.camera.half_fov
-            found, _, true_dist = view_object(world, name, float(d), bearing, rng.uniform(0, 90))
-            if found is not None and not found.blob.touches_side:
-                areas.append(found.blob.area)
-                dists.append(true_dist)
-        fit = AreaCalibration.fit(areas, dists)
-        table = {
-            "areas": [round(a, 2) for a in fit.areas],
-            "dists": [round(d, 4) for d in fit.dists],
-        }
-        result[name] = {**table, "samples": len(areas)}
-    world.close()
-    path.write_text(json.dumps(result, indent=2) + "\n")
-    return result
-
-
-if __name__ == "__main__":
-    print(json.dumps(calibrate(), indent=2))

@@ -159,7 +159,7 @@ class AreaCalibration:
 
 
 def load_calibration(path: Path = CALIBRATION_PATH) -> dict[str, AreaCalibration]:
-    """The committed per-object area calibration (measured by ``sims.bullet.calibrate``)."""
+    """The committed per-object area calibration (measured by ``sims.calibration.calibrate``)."""
     data = json.loads(path.read_text())
     return {
         name: AreaCalibration(tuple(data[name]["areas"]), tuple(data[name]["dists"]))
@@ -216,7 +216,7 @@ class FilterParams:
     sigma_log_dist: float = 0.15  # relative distance error of the area calibration
     p_detect: float = 0.9  # P(seen | object in the field of view)
     p_clutter: float = 1e-3  # likelihood floor: a detection may be spurious
-    fov_margin: float = 3.0  # deg inside the image edge where a miss counts
+    fov_margin: float = 3.0  # a miss counts only this far (deg) inside the image edges
     diffusion: float = 0.004  # m of random drift per step (odometry error, unmodelled motion)
 
 
@@ -224,7 +224,7 @@ class GridFilter:
     """Histogram Bayes filter over one object's position in the odometry frame.
 
     Probabilistic Robotics Table 4.1: ``predict`` moves probability mass with the
-    motion model (diffusion, plus being pushed by the bumper for movable objects),
+    motion model (diffusion; a movable object is pushed out of the robot's footprint),
     ``update`` multiplies by the detection likelihood -- a bearing/distance Gaussian
     when seen, and ``1 - p_detect`` over the visible cells when not seen (negative
     information) -- and normalises.
@@ -304,10 +304,11 @@ class GridFilter:
         """
         p = self.params
         _, _, rng, bearing = self._relative(camera_pose)
+        lo, hi = visible_range
+        in_range = (rng > lo) & (rng < hi)
         if detection is None:
-            lo, hi = visible_range
             off_axis = np.abs(wrap_deg(bearing - pan))
-            visible = (off_axis < half_fov - p.fov_margin) & (rng > lo) & (rng < hi)
+            visible = (off_axis < half_fov - p.fov_margin) & in_range
             likelihood = np.where(visible, 1.0 - p.p_detect, 1.0)
         else:
             self.ever_seen = True
@@ -322,7 +323,8 @@ class GridFilter:
                 slack = np.clip(outward, 0.0, size)
                 db = (outward - slack) / p.sigma_bearing
                 dd = np.maximum(dd, 0.0)
-            likelihood = p.p_detect * np.exp(-0.5 * (db**2 + dd**2)) + p.p_clutter
+            gauss = np.exp(-0.5 * (db**2 + dd**2))
+            likelihood = p.p_detect * np.where(in_range, gauss, 0.0) + p.p_clutter
         posterior = self.belief * likelihood
         total = posterior.sum()
         self.belief = posterior / total if total > 1e-300 else likelihood / likelihood.sum()

@@ -24,8 +24,10 @@ from ethobt.rnnpb.pbmap import pb_map
 from ethobt.rnnpb.references import ReferenceSet, Timing, references
 from ethobt.rnnpb.training import Ensemble, Hyper, generate
 
-#: Threshold on the mean E_shape used for the developmental order (goal before means).
-SHAPE_THRESHOLD = 0.05
+#: Threshold on the mean E_shape for "means learned" (developmental order). A network that
+#: reaches the goals along each goal's average path has E_shape 0.046 (case 1), 0.070
+#: (case 2), 0.031 (arm3), so only a network that separates the styles gets below 0.02.
+SHAPE_THRESHOLD = 0.02
 #: The paper's success counts at 200,000 iterations (Sec. V-A and V-B).
 PAPER_COUNTS = {"arm2-case1": 36, "arm2-case2": 31, "arm3": 6}
 

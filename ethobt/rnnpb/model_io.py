@@ -81,9 +81,10 @@ class Model:
 def save_model(path: Path, model: Model) -> None:
     """Write ``model`` to ``path`` (.npz)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    arrays = {name: model._array(name) for name in _ARRAYS}
+    arrays: dict[str, np.ndarray] = {name: model._array(name) for name in _ARRAYS}
+    arrays["header"] = np.array(json.dumps(model.header()))
     with path.open("wb") as fh:
-        np.savez(fh, header=np.array(json.dumps(model.header())), **arrays)
+        np.savez(fh, allow_pickle=False, **arrays)
 
 
 def load_model(path: Path) -> Model:

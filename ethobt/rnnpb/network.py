@@ -25,7 +25,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, fields
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import DTypeLike, NDArray
 
 Array = NDArray[np.floating]
 
@@ -140,11 +140,34 @@ class Trace:
     teacher: Array | None = None  # (L, S, n_io) joint inputs when teacher-forced
 
 
-def initial_state(y0: Array, k: int, n_seq: int, sizes: Sizes, dtype: type) -> Array:
+def initial_state(y0: Array, k: int, n_seq: int, sizes: Sizes, dtype: DTypeLike) -> Array:
     """``s_0 = [y_0; c_0]`` with the context at 0.5; y0 is (n_io,), (S, n_io) or (K, S, n_io)."""
-    s0 = np.full((k, n_seq, sizes.n_out), CONTEXT_INIT, dtype=dtype)
+    s0: Array = np.full((k, n_seq, sizes.n_out), CONTEXT_INIT, dtype=dtype)
     s0[..., : sizes.n_io] = np.broadcast_to(y0, (k, n_seq, sizes.n_io))
     return s0
+
+
+class Workspace:
+    """Reusable big buffers of the training loop.
+
+    Allocating the (K, L, S, ...) trajectories afresh every iteration costs about as much
+    as the arithmetic (page faults on new memory), so an ensemble keeps them here.
+    """
+
+    def __init__(self) -> None:
+        self._buffers: dict[str, Array] = {}
+
+    def get(self, name: str, shape: tuple[int, ...], dtype: DTypeLike) -> Array:
+        """An uninitialised array of this shape, the same one on every call."""
+        buf = self._buffers.get(name)
+        if buf is None or buf.shape != shape or buf.dtype != np.dtype(dtype):
+            buf = np.empty(shape, dtype=dtype)
+            self._buffers[name] = buf
+        return buf
+
+
+def _buffer(work: Workspace | None, name: str, shape: tuple[int, ...], dtype: DTypeLike) -> Array:
+    return np.empty(shape, dtype=dtype) if work is None else work.get(name, shape, dtype)
 
 
 def _split_w21(params: Params, sizes: Sizes) -> tuple[Array, Array]:
@@ -161,6 +184,7 @@ def forward(
     start: Array,
     length: int,
     teacher: Array | None = None,
+    work: Workspace | None = None,
 ) -> Trace:
     """Eqs. (1)-(2) closed loop for ``length`` steps with static PBs x (K, S, P) in (0, 1).
 
@@ -168,7 +192,8 @@ def forward(
     state ``[y_0; c_0]`` of shape (K, S, n_out). With ``teacher`` (L, S, n_io) the joint
     input at step n is the demonstrated y_{n-1} instead of the generated one (teacher
     forcing; the context stays recurrent). The sigmoids are computed in place as
-    ``(tanh(a / 2) + 1) / 2`` with the 1/2 folded into the weights.
+    ``(tanh(a / 2) + 1) / 2`` with the 1/2 folded into the weights. With ``work`` the
+    trajectories are written into its buffers (valid until the next call).
     """
     k, n_seq, _ = x.shape
     dtype = params.w21.dtype
@@ -177,14 +202,16 @@ def forward(
     w32_t = np.ascontiguousarray(np.swapaxes(params.w32, 1, 2)) * dtype.type(0.5)
     bias_h = 0.5 * (np.matmul(x.astype(dtype), np.swapaxes(w_pb, 1, 2)) + params.b1[:, None, :])
     bias_o = 0.5 * params.b2[:, None, :]
-    s = np.empty((k, length, n_seq, sizes.n_out), dtype=dtype)
-    h = np.empty((k, length - 1, n_seq, sizes.n_hidden), dtype=dtype)
+    s = _buffer(work, "s", (k, length, n_seq, sizes.n_out), dtype)
+    h = _buffer(work, "h", (k, length - 1, n_seq, sizes.n_hidden), dtype)
     full = start.ndim == 3 and start.shape[-1] == sizes.n_out and sizes.n_context > 0
     s[:, 0] = start if full else initial_state(start, k, n_seq, sizes, dtype)
     inp = np.empty((k, n_seq, sizes.n_out), dtype=dtype)
     for n in range(1, length):
-        inp[...] = s[:, n - 1]
-        if teacher is not None:
+        if teacher is None:
+            inp = s[:, n - 1]
+        else:
+            inp[...] = s[:, n - 1]
             inp[..., : sizes.n_io] = teacher[n - 1]
         steps = ((h[:, n - 1], inp, w_rec_t, bias_h), (s[:, n], h[:, n - 1], w32_t, bias_o))
         for out, src, w, b in steps:
@@ -206,7 +233,12 @@ class Gradients:
 
 
 def backward(
-    params: Params, sizes: Sizes, trace: Trace, refs: Array, mask: Array | None = None
+    params: Params,
+    sizes: Sizes,
+    trace: Trace,
+    refs: Array,
+    mask: Array | None = None,
+    work: Workspace | None = None,
 ) -> Gradients:
     """BPTT of eqs. (5)-(9) for E = 1/2 sum mask * ||y_ref - y_gen||^2 over steps 1..L-1.
 
@@ -218,16 +250,19 @@ def backward(
     dtype = params.w21.dtype
     w_rec, w_pb = _split_w21(params, sizes)
     s1, h = trace.s[:, 1:], trace.h
-    err = np.zeros_like(s1)  # dE/ds_n from step n itself; context has no target
-    err[..., :io] = s1[..., :io] - refs[1:]
+    err = s1[..., :io] - refs[1:]  # dE/dy_n from step n itself; context has no target
     if mask is not None:
         err *= mask[1:, :, None]
     loss = 0.5 * np.einsum("klsi,klsi->k", err, err)
-    d_out = s1 * (1.0 - s1)  # becomes -delta_out/ctx of eqs. (5)-(6) in the loop
-    d_hid = h * (1.0 - h)  # becomes -delta_hid of eqs. (7)-(8)
+    d_out = _buffer(work, "d_out", s1.shape, dtype)  # -delta_out/ctx of eqs. (5)-(6)
+    np.subtract(1.0, s1, out=d_out)
+    d_out *= s1
+    d_hid = _buffer(work, "d_hid", h.shape, dtype)  # -delta_hid of eqs. (7)-(8)
+    np.subtract(1.0, h, out=d_hid)
+    d_hid *= h
     g_next = np.zeros((k, n_seq, sizes.n_out), dtype=dtype)  # dE/ds_n via step n+1
     for j in range(length - 2, -1, -1):
-        g_next += err[:, j]
+        g_next[..., :io] += err[:, j]
         d_out[:, j] *= g_next
         d_hid[:, j] *= np.matmul(d_out[:, j], params.w32)
         np.matmul(d_hid[:, j], w_rec, out=g_next)
@@ -238,11 +273,11 @@ def backward(
     d_out_k = d_out.reshape(*flat, sizes.n_out)
     d_hid_k = d_hid.reshape(*flat, sizes.n_hidden)
     g_w32 = np.matmul(np.swapaxes(d_out_k, 1, 2), h.reshape(*flat, sizes.n_hidden))
-    s_prev = trace.s[:, :-1].copy()
+    s_prev = trace.s[:, :-1]
     if trace.teacher is not None:
+        s_prev = s_prev.copy()
         s_prev[..., :io] = trace.teacher[:-1]
-    s_prev = s_prev.reshape(*flat, sizes.n_out)
-    g_w_rec = np.matmul(np.swapaxes(d_hid_k, 1, 2), s_prev)  # (K, H, n_out)
+    g_w_rec = np.matmul(np.swapaxes(d_hid_k, 1, 2), s_prev.reshape(*flat, sizes.n_out))
     d_hid_seq = d_hid.sum(axis=1)  # (K, S, H)
     g_w_pb = np.matmul(np.swapaxes(d_hid_seq, 1, 2), trace.x.astype(dtype))  # (K, H, P)
     g_w21 = np.concatenate([g_w_rec[..., :io], g_w_pb, g_w_rec[..., io:]], axis=-1)
@@ -259,12 +294,11 @@ def loss_and_gradients(
     refs: Array,
     mask: Array | None = None,
     teacher: bool = False,
+    work: Workspace | None = None,
 ) -> tuple[Trace, Gradients]:
     """One forward pass from the references' first postures (L, S, n_io) and its gradients."""
     forced = refs if teacher else None
-    trace = forward(
-        params, sizes, sigmoid(pb_internal), refs[0], refs.shape[0], forced
-    )
+    trace = forward(params, sizes, sigmoid(pb_internal), refs[0], refs.shape[0], forced)
     return trace, backward(params, sizes, trace, refs, mask)
 
 

@@ -108,7 +108,7 @@ CASE_STYLES: dict[int, dict[str, Style]] = {
     1: {"1": Style(bend=0.10), "2": Style(hop=ALPHA), "3": Style(bend=0.20)},
     2: {"1": Style(bend=0.15), "2": Style(hop=ALPHA), "3": Style(bend=-0.15)},
 }
-ARM3_STYLES = {"1": Style(), "2": Style(hop=ALPHA)}
+ARM3_STYLES = {"1": Style(), "2": Style(hop=2 * ALPHA)}
 
 
 @dataclass(frozen=True)

@@ -17,6 +17,7 @@ from ethobt.rnnpb.network import (
     Array,
     Params,
     Sizes,
+    Workspace,
     backward,
     forward,
     initial_state,
@@ -89,10 +90,12 @@ class Ensemble:
     pb_internal: Array  # (K, S, P)
     hyper: Hyper
     optimizer: Optimizer = field(init=False)
+    work: Workspace = field(init=False, repr=False)
     iteration: int = 0
 
     def __post_init__(self) -> None:
         self.optimizer = Optimizer(self.hyper)
+        self.work = Workspace()
 
     @property
     def pb(self) -> Array:
@@ -102,7 +105,13 @@ class Ensemble:
     def step(self, refs: Array, mask: Array | None = None) -> Array:
         """One BPTT iteration over all sequences (eq. 4); returns E per network before it."""
         _, grads = loss_and_gradients(
-            self.params, self.sizes, self.pb_internal, refs, mask, self.hyper.teacher_forcing
+            self.params,
+            self.sizes,
+            self.pb_internal,
+            refs,
+            mask,
+            self.hyper.teacher_forcing,
+            self.work,
         )
         arrays = [*self.params.arrays(), self.pb_internal]
         g = [*grads.params.arrays(), grads.pb_internal]

@@ -1,0 +1,171 @@
+"""RNNPB training throughput: the batched ensemble against a per-network loop and PyTorch.
+
+Measures network-iterations per second (one iteration = one BPTT pass over the six
+case-1 movements and one SGD update) for
+  (ensemble) the K-network ensemble of ethobt.rnnpb in one batched numpy computation,
+  (loop)     the same networks trained one at a time in a Python loop,
+  (torch)    a straightforward PyTorch autograd implementation of one network (CPU),
+all in the same run, plus the fraction of this machine's float32 matmul peak the ensemble
+reaches and the extrapolated wall time of the full case-1 experiment (100 x 200,000).
+Torch is optional (``pip install .[bench]``); without it that column is skipped.
+
+    python benchmarks/rnnpb_speed.py --networks 100 --iterations 30
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ethobt.rnnpb.network import Sizes, init_params, init_pb_internal
+from ethobt.rnnpb.references import references
+from ethobt.rnnpb.training import Ensemble, Hyper
+
+FULL_NETWORKS = 100
+FULL_ITERATIONS = 200_000
+
+
+def _refs() -> tuple[np.ndarray, Sizes]:
+    rs = references(1)
+    return np.swapaxes(rs.sequences, 0, 1).astype(np.float32), rs.robot.sizes
+
+
+def ensemble_rate(k: int, iterations: int) -> float:
+    """Network-iterations per second of one K-network ensemble."""
+    refs, sizes = _refs()
+    seeds = list(range(k))
+    ens = Ensemble(init_params(sizes, seeds), sizes, init_pb_internal(6, 2, seeds), Hyper())
+    ens.step(refs)  # warm-up
+    start = time.perf_counter()
+    for _ in range(iterations):
+        ens.step(refs)
+    return k * iterations / (time.perf_counter() - start)
+
+
+def loop_rate(k: int, iterations: int) -> float:
+    """Network-iterations per second training K single-network ensembles one after another."""
+    refs, sizes = _refs()
+    nets = [
+        Ensemble(init_params(sizes, [s]), sizes, init_pb_internal(6, 2, [s]), Hyper())
+        for s in range(k)
+    ]
+    nets[0].step(refs)
+    start = time.perf_counter()
+    for _ in range(iterations):
+        for net in nets:
+            net.step(refs)
+    return k * iterations / (time.perf_counter() - start)
+
+
+def torch_rate(iterations: int) -> float | None:
+    """Network-iterations per second of one RNNPB written plainly with torch autograd."""
+    try:
+        import torch
+    except ImportError:
+        return None
+    refs_np, sizes = _refs()
+    refs = torch.from_numpy(refs_np)
+    length, n_seq, io = refs.shape
+    gen = torch.Generator().manual_seed(0)
+
+    def uniform(*shape: int) -> torch.Tensor:
+        return (torch.rand(*shape, generator=gen) * 2 - 1).requires_grad_()
+
+    w21 = uniform(sizes.n_hidden, sizes.n_in)
+    b1 = uniform(sizes.n_hidden)
+    w32 = uniform(sizes.n_out, sizes.n_hidden)
+    b2 = uniform(sizes.n_out)
+    u = (torch.randn(n_seq, sizes.n_pb, generator=gen)).requires_grad_()
+    params = [w21, b1, w32, b2, u]
+
+    def step() -> None:
+        x = torch.sigmoid(u)
+        y = refs[0]
+        c = torch.full((n_seq, sizes.n_context), 0.5)
+        loss = torch.zeros(())
+        for n in range(1, length):
+            h = torch.sigmoid(torch.cat([y, x, c], dim=1) @ w21.T + b1)
+            out = torch.sigmoid(h @ w32.T + b2)
+            y, c = out[:, :io], out[:, io:]
+            loss = loss + 0.5 * ((y - refs[n]) ** 2).sum()
+        loss.backward()
+        with torch.no_grad():
+            for p in params:
+                assert p.grad is not None
+                p -= 0.01 * p.grad
+                p.grad.zero_()
+
+    step()
+    start = time.perf_counter()
+    for _ in range(iterations):
+        step()
+    return iterations / (time.perf_counter() - start)
+
+
+def matmul_peak() -> float:
+    """This machine's float32 GEMM rate (GFLOP/s) on 1024 x 1024 matrices."""
+    rng = np.random.default_rng(0)
+    a = rng.random((1024, 1024), dtype=np.float32)
+    b = rng.random((1024, 1024), dtype=np.float32)
+    a @ b
+    start = time.perf_counter()
+    for _ in range(20):
+        a @ b
+    return 2 * 1024**3 * 20 / (time.perf_counter() - start) / 1e9
+
+
+def flops_per_network_iteration(sizes: Sizes, length: int, n_seq: int) -> float:
+    """Multiply-adds x 2 of one BPTT iteration: 2 forward, 2 backward, 2 weight-gradient GEMMs."""
+    return 6 * 2 * (length - 1) * n_seq * sizes.n_out * sizes.n_hidden
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--networks", type=int, default=100)
+    parser.add_argument("--iterations", type=int, default=30)
+    parser.add_argument("--loop-networks", type=int, default=10)
+    parser.add_argument("--torch-iterations", type=int, default=20)
+    parser.add_argument("--json", type=Path, default=None)
+    args = parser.parse_args()
+
+    refs, sizes = _refs()
+    ens = ensemble_rate(args.networks, args.iterations)
+    loop = loop_rate(args.loop_networks, max(1, args.iterations // 3))
+    tor = torch_rate(args.torch_iterations)
+    peak = matmul_peak()
+    gflops = ens * flops_per_network_iteration(sizes, refs.shape[0], refs.shape[1]) / 1e9
+    full_s = FULL_NETWORKS * FULL_ITERATIONS / ens
+    rows = {
+        "ensemble_net_it_per_s": round(ens, 1),
+        "loop_net_it_per_s": round(loop, 1),
+        "torch_net_it_per_s": None if tor is None else round(tor, 1),
+        "ensemble_over_loop": round(ens / loop, 2),
+        "ensemble_over_torch": None if tor is None else round(ens / tor, 2),
+        "ensemble_gflops": round(gflops, 2),
+        "matmul_peak_gflops": round(peak, 1),
+        "fraction_of_peak": round(gflops / peak, 4),
+        "full_case1_run_minutes": round(full_s / 60, 1),
+        "networks": args.networks,
+        "iterations": args.iterations,
+    }
+    print(f"ensemble (K={args.networks}): {ens:10.1f} network-iterations/s")
+    print(f"loop     (one at a time): {loop:10.1f} network-iterations/s  ({ens / loop:.1f}x)")
+    if tor is None:
+        print("torch: skipped (torch is not installed; pip install '.[bench]')")
+    else:
+        print(f"torch    (one network):   {tor:10.1f} network-iterations/s  ({ens / tor:.1f}x)")
+    print(
+        f"ensemble {gflops:.1f} GFLOP/s of a {peak:.0f} GFLOP/s float32 matmul peak "
+        f"({100 * gflops / peak:.1f}%)"
+    )
+    print(f"full case-1 run (100 networks x 200,000 iterations): {full_s / 60:.0f} min")
+    if args.json is not None:
+        args.json.write_text(json.dumps(rows, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,27 @@
+"""Learning of action patterns and DBM sequences: SPRL (Fig. 6), Q-learning, Dyna-Q, Fig. 8."""
+
+from __future__ import annotations
+
+from ethobt.learning.episodes import Episode
+from ethobt.learning.insert import LearnedNode, grow_in_tree
+from ethobt.learning.ltm import GOAL, LongTermMemory
+from ethobt.learning.qlearning import DynaQ, QLearning
+from ethobt.learning.runner import METHODS, LearnRun, learn_ap, learn_sbm, ltm_path, save
+from ethobt.learning.sprl import Sprl
+
+__all__ = [
+    "GOAL",
+    "METHODS",
+    "DynaQ",
+    "Episode",
+    "LearnRun",
+    "LearnedNode",
+    "LongTermMemory",
+    "QLearning",
+    "Sprl",
+    "grow_in_tree",
+    "learn_ap",
+    "learn_sbm",
+    "ltm_path",
+    "save",
+]

@@ -1,0 +1,101 @@
+"""The gymnasium PBIG environments: spaces, Fig. 11 encoding, reward, termination, seeding."""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import sims.gym
+from ethobt.interpreter import Interpreter
+from ethobt.loading import load_task
+from sims import make_world
+from sims.gym import ACTIONS, fig11_state
+from tests.conftest import TASKS
+
+BACKENDS = ["kinematic", "bullet"]
+
+
+def percepts(box_bearing: float, goal_bearing: float, box_dist: float) -> dict[str, float]:
+    return {"box.bearing": box_bearing, "goal.bearing": goal_bearing, "box.dist": box_dist}
+
+
+def test_fig11_state_bins() -> None:
+    assert fig11_state(percepts(0.0, 3.0, 0.2)) == (0, 0, 0, 0)  # lined up, box close ahead
+    assert fig11_state(percepts(20.0, -30.0, 0.5)) == (1, 1, 1, 1)  # box 50 deg left of goal
+    assert fig11_state(percepts(-25.0, 70.0, 0.8)) == (2, 2, 2, 2)  # box 95 deg right
+    assert fig11_state(percepts(80.0, -60.0, 0.3)) == (1, 3, 3, 0)  # 140 deg apart
+    assert fig11_state(percepts(-40.0, 0.0, 10.0)) == (2, 1, 4, 2)  # never-seen distance
+    # the difference is wrapped: 170 and -170 deg are 20 deg apart
+    assert fig11_state(percepts(170.0, -170.0, 0.5))[:2] == (2, 1)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_env_passes_the_gymnasium_checker(backend: str) -> None:
+    env = gymnasium.make(f"ethobt/PBIG-{backend}-v0")
+    try:
+        assert env.action_space == gymnasium.spaces.Discrete(10)
+        assert env.observation_space == gymnasium.spaces.MultiDiscrete([3, 4, 5, 3])
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # the checker's warnings count as failures
+            check_env(env.unwrapped)
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_seeded_resets_are_reproducible(backend: str) -> None:
+    env = sims.gym.PBIGEnv(backend)
+    try:
+
+        def rollout(seed: int) -> list[object]:
+            obs, info = env.reset(seed=seed)
+            out: list[object] = [obs.tolist(), info["true.robot.x"]]
+            for action in (4, 4, 2, 0, 7, 3):
+                obs, reward, terminated, truncated, info = env.step(np.int64(action))
+                out += [obs.tolist(), reward, info["true.robot.x"], info["box.bearing"]]
+            return out
+
+        assert rollout(7) == rollout(7)
+        starts = {round(env.reset(seed=s)[1]["true.robot.x"], 2) for s in range(8)}
+        assert starts == {0.1, -0.1}  # the seed draws the left or the right start
+    finally:
+        env.close()
+
+
+def test_overrun_terminates_without_reward_and_time_limit_truncates() -> None:
+    env = sims.gym.PBIGEnv("kinematic", start="left", max_steps=5)
+    env.reset(seed=0)
+    back = np.int64(ACTIONS.index("BACK"))
+    results = [env.step(back) for _ in range(5)]
+    assert [r[3] for r in results] == [False] * 4 + [True]  # truncated at the limit
+    env = sims.gym.PBIGEnv("kinematic", start="left", max_steps=50)
+    env.reset(seed=0)
+    for _ in range(7):
+        obs, reward, terminated, truncated, info = env.step(back)
+    assert info["out_of_arena"] and terminated and not truncated and reward == 0.0
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_reward_one_when_the_box_reaches_the_goal(backend: str) -> None:
+    """Replay the hand-coded PBIG run's primitives through the env."""
+    loaded = load_task(TASKS / "pbig.yaml")
+    actions: list[str] = []
+    world = make_world(backend, primitives=loaded.task.primitive_table(), start="right")
+    result = Interpreter(loaded.task, loaded.path.parent).run(
+        world, start="right", on_tick=lambda tick, p, ev, ap, action: actions.append(str(action))
+    )
+    world.close()
+    assert result.success
+    env = sims.gym.PBIGEnv(backend, start="right")
+    env.reset(seed=0)
+    rewards = []
+    for name in actions:
+        obs, reward, terminated, truncated, info = env.step(np.int64(ACTIONS.index(name)))
+        rewards.append(reward)
+    env.close()
+    assert rewards == [0.0] * (len(actions) - 1) + [1.0]
+    assert terminated and info["box_in_goal"]

@@ -1,0 +1,84 @@
+"""`ethobt learn`: dry run, write-back of a policy table, --resume, and one-line bad input."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+from typer.testing import CliRunner
+
+from cli import app
+from ethobt.loading import load_task
+from ethobt.spec import PolicyPattern
+from tests.conftest import TASKS
+
+
+def invoke(*args: str) -> tuple[int, str, str]:
+    result = CliRunner().invoke(app, list(args))
+    return result.exit_code, result.stdout, result.stderr
+
+
+def copy(tmp_path: Path, name: str = "pbig_learn.yaml") -> Path:
+    path = tmp_path / name
+    shutil.copy(TASKS / name, path)
+    return path
+
+
+def test_dry_run_prints_the_diff_and_writes_nothing(tmp_path: Path) -> None:
+    path = copy(tmp_path)
+    args = ("--ap", "move_to_box", "--episodes", "3", "--seed", "2", "--dry-run")
+    code, out, _ = invoke("learn", str(path), *args)
+    assert code == 0, out
+    assert f"--- {path}" in out and "+    policy:" in out and "-    rules:" in out
+    assert path.read_text() == (TASKS / "pbig_learn.yaml").read_text()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pbig_learn.yaml"]
+
+
+def test_learn_writes_policy_ltm_and_curve_then_resumes(tmp_path: Path) -> None:
+    path = copy(tmp_path)
+    code, out, _ = invoke(
+        "learn", str(path), "--ap", "move_to_box", "--episodes", "4", "--seed", "2"
+    )
+    assert code == 0, out
+    assert "steps per episode" in out
+    ap = load_task(path).task.action_patterns["move_to_box"]
+    assert isinstance(ap, PolicyPattern) and ap.policy.state == "fig11" and ap.policy.table
+    assert (tmp_path / "pbig_learn.yaml.bak").read_text() == (TASKS / "pbig_learn.yaml").read_text()
+    assert (tmp_path / "pbig_learn.move_to_box.png").read_bytes()[:4] == b"\x89PNG"
+    saved = json.loads((tmp_path / "pbig_learn.ltm.json").read_text())
+    assert saved["learners"]["ap:move_to_box"]["episodes"] == 4
+    again = ("--ap", "move_to_box", "--episodes", "2", "--seed", "2", "--resume")
+    code, out, _ = invoke("learn", str(path), *again)
+    assert code == 0, out
+    saved = json.loads((tmp_path / "pbig_learn.ltm.json").read_text())
+    assert saved["learners"]["ap:move_to_box"]["episodes"] == 6
+    assert load_task(path).document.text.count("move_to_box:\n    policy:") == 1
+
+
+def test_nothing_learned_leaves_the_file_unchanged(tmp_path: Path) -> None:
+    path = copy(tmp_path)
+    code, out, _ = invoke("learn", str(path), "--ap", "move_to_box", "--episodes", "2")
+    assert code == 0 and "142×, 92×" in out and "unchanged" in out
+    assert path.read_text() == (TASKS / "pbig_learn.yaml").read_text()
+
+
+def test_bad_input_is_one_line_and_exit_2(tmp_path: Path) -> None:
+    path = copy(tmp_path)
+    cases = [
+        (["--ap", "fly"], f"{path}: unknown action pattern 'fly'"),
+        ([], f"{path}: give exactly one of --ap and --sbm"),
+        (["--ap", "push", "--method", "sarsa"], f"{path}: unknown method 'sarsa'"),
+        (["--ap", "push", "--start", "moon"], f"{path}: unknown start configuration 'moon'"),
+        (["--ap", "push", "--resume"], f"{path}: nothing saved for 'ap:push'"),
+        (["--sbm", "pbig"], f"{path}: SBM 'pbig' needs 'goal' and 'learn: {{pfs, aps}}'"),
+    ]
+    for extra, message in cases:
+        code, _, err = invoke("learn", str(path), *extra, "--episodes", "1")
+        assert code == 2, (extra, err)
+        assert err.startswith(message), (extra, err)
+        assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("ethobt: 1\nname: x\nsbms: {s: {goal: nope}}\n")
+    code, _, err = invoke("learn", str(broken), "--sbm", "s")
+    assert code == 2 and err.startswith(f"{broken}:3:")

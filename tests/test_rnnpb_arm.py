@@ -1,0 +1,56 @@
+"""The arm worlds of sims/arm.py: joint control, percepts and goal flags."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ethobt.rnnpb.references import ARM2
+from ethobt.world import TABLE2_PRIMITIVES, JointWorld, Primitive
+from sims.arm import VirtualArmWorld, make_arm_world
+
+
+def test_virtual_arm_moves_by_gain_and_flags_goals() -> None:
+    world = VirtualArmWorld(gain=0.5, seed=3)
+    assert isinstance(world, JointWorld)
+    p = world.reset(start="A")
+    assert (p["arm.q0"], p["arm.q1"]) == ARM2.init
+    assert p["goal_A.visible"] and not p["goal_B.visible"]
+    assert not p["at_goal_A"] and p["arm.t"] == 0
+    goal = np.asarray(ARM2.goals["A"])
+    p = world.act_joints(goal)
+    assert p["arm.q0"] == pytest.approx((ARM2.init[0] + goal[0]) / 2)
+    for _ in range(10):
+        p = world.act_joints(goal)
+    assert p["at_goal_A"] and not p["at_goal_B"] and p["arm.t"] == 11
+    hand = np.array([p["arm.hand.x"], p["arm.hand.y"]])
+    theta = np.deg2rad(goal * 180)
+    expected = [
+        np.cos(theta[0]) + 0.8 * np.cos(theta.sum()),
+        np.sin(theta[0]) + 0.8 * np.sin(theta.sum()),
+    ]
+    assert np.allclose(hand, expected, atol=1e-3)
+    with pytest.raises(ValueError, match="start"):
+        world.reset(start="C")
+
+
+def test_shown_goal_is_drawn_from_the_seed() -> None:
+    world = VirtualArmWorld()
+    shown = {world.reset(seed=s)["goal_A.visible"] for s in range(12)}
+    assert shown == {True, False}
+    a = [world.reset(seed=7)["goal_B.visible"] for _ in range(3)]
+    assert len(set(a)) == 1
+
+
+def test_primitives_hold_the_posture_and_factory() -> None:
+    world = make_arm_world("arm", primitives={"HOLD": Primitive(0, 0)}, start="B")
+    world.act_joints([0.5, 0.5])
+    before = world.percepts()
+    after = world.act("HOLD")
+    assert after["arm.q0"] == before["arm.q0"] and after["arm.t"] == 2
+    with pytest.raises(ValueError, match="unknown primitive"):
+        world.act("MOVE_F")
+    with pytest.raises(ValueError, match="arm backend"):
+        make_arm_world("arm9")
+    table2 = make_arm_world("arm", primitives=TABLE2_PRIMITIVES)
+    assert set(table2.primitives) == set(TABLE2_PRIMITIVES)
