@@ -270,8 +270,10 @@ class LearningSpec(Strict):
         40, ge=1, description="primitives one AP may run in DBM-sequence learning (Sec. 5.5)"
     )
     hold: int = Field(
-        1, ge=1, description="AP learning: repeat a chosen primitive until the state changes, "
-        "at most this many times (1: choose every step)"
+        1,
+        ge=1,
+        description="AP learning: repeat a chosen primitive until the state changes, "
+        "at most this many times (1: choose every step)",
     )
     exploration: ExplorationSpec = ExplorationSpec()
 
@@ -357,33 +359,45 @@ def check_references(task: Task) -> list[tuple[Loc, str]]:
 
 def _check_dbms(task: Task, sbm: SbmSpec, base: Loc, need: Any, signals: dict[str, Any]) -> list:
     errors: list[tuple[Loc, str]] = []
-    seen: set[str] = set()
+    names: dict[str, int] = {}
     for j, dbm in enumerate(sbm.dbms):
         loc: Loc = (*base, "dbms", j)
-        if dbm.name in seen:
+        if dbm.name in names:
             errors.append(((*loc, "name"), f"DBM name '{dbm.name}' is used twice in this SBM"))
-        seen.add(dbm.name)
+        names.setdefault(dbm.name, j)
+    for j, dbm in enumerate(sbm.dbms):
+        loc = (*base, "dbms", j)
         need(dbm.pf, task.perception, "perception filter", (*loc, "pf"))
         need(dbm.releaser, signals, "releaser or perception filter", (*loc, "releaser"))
         need(dbm.ap, task.action_patterns, "action pattern", (*loc, "ap"))
-        need(dbm.next, {d.name: d for d in sbm.dbms}, "DBM", (*loc, "next"))
+        need(dbm.next, names, "DBM", (*loc, "next"))
     if errors:
         return errors
-    children = dbm_children(sbm)
-    for start in range(len(children)):
-        path = [start]
-        node = children[start]
-        while node is not None:
-            if node in path:
-                ring = path[path.index(node) :]
-                cycle = " -> ".join(sbm.dbms[i].name for i in (*ring, node))
-                explicit = [i for i in ring if "next" in sbm.dbms[i].model_fields_set]
-                loc = (*base, "dbms", (explicit or ring)[0], "next")
-                errors.append((loc, f"'next' links form a cycle: {cycle}"))
-                return errors
-            path.append(node)
-            node = children[node]
+    ring = find_cycle(dbm_children(sbm))
+    if ring:
+        cycle = " -> ".join(sbm.dbms[i].name for i in (*ring, ring[0]))
+        explicit = [i for i in ring if "next" in sbm.dbms[i].model_fields_set]
+        errors.append(
+            ((*base, "dbms", (explicit or ring)[0], "next"), f"'next' links form a cycle: {cycle}")
+        )
     return errors
+
+
+def find_cycle(children: list[int | None]) -> list[int] | None:
+    """The nodes of one cycle of child links, in link order, or ``None``; O(nodes)."""
+    state = [0] * len(children)  # 0 unvisited, 1 on the current walk, 2 reaches a leaf
+    for start in range(len(children)):
+        walk: list[int] = []
+        node: int | None = start
+        while node is not None and state[node] == 0:
+            state[node] = 1
+            walk.append(node)
+            node = children[node]
+        if node is not None and state[node] == 1:
+            return walk[walk.index(node) :]
+        for i in walk:
+            state[i] = 2
+    return None
 
 
 def json_schema() -> dict[str, Any]:
