@@ -8,14 +8,17 @@ case-1 movements and one SGD update) for
 all in the same run, plus the fraction of this machine's float32 matmul peak the ensemble
 reaches and the extrapolated wall time of the full case-1 experiment (100 x 200,000).
 Torch is optional (``pip install .[bench]``); without it that column is skipped.
+On a loaded machine OpenBLAS's threads can make the small GEMMs far slower; compare
 
     python benchmarks/rnnpb_speed.py --networks 100 --iterations 30
+    OPENBLAS_NUM_THREADS=1 python benchmarks/rnnpb_speed.py --networks 100 --iterations 30
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 from pathlib import Path
 
@@ -149,6 +152,7 @@ def main() -> None:
         "matmul_peak_gflops": round(peak, 1),
         "fraction_of_peak": round(gflops / peak, 4),
         "full_case1_run_minutes": round(full_s / 60, 1),
+        "openblas_threads": os.environ.get("OPENBLAS_NUM_THREADS", "default"),
         "networks": args.networks,
         "iterations": args.iterations,
     }

@@ -269,6 +269,8 @@ class _Compiler:
             ) from None
         fn, constant = self.node(tree.body, 1)
         simple = None if constant is not None else _simple_form(tree.body, self.dotted)
+        if simple is not None and simple[1] is not None:
+            fn = _comparison(*simple)  # one closure instead of three: the common PF shape
         return Expression(self.source, frozenset(self.names), fn, constant, simple)
 
     def absolute(self, lineno: int, col: int, utf8: bool = False) -> int:
@@ -516,6 +518,21 @@ def _simple_form(node: ast.expr, dotted: Callable[[ast.expr], str | None]) -> Si
     if (name := percept(right)) is not None and (value := number(left)) is not None:
         return name, swapped, value
     return None
+
+
+def _comparison(name: str, op: str | None, value: float) -> _Fn:
+    """The closure of ``name OP value`` with the percept read and compared inline."""
+    if op == "<":
+        return lambda p: 1.0 if p[name] < value else 0.0
+    if op == "<=":
+        return lambda p: 1.0 if p[name] <= value else 0.0
+    if op == ">":
+        return lambda p: 1.0 if p[name] > value else 0.0
+    if op == ">=":
+        return lambda p: 1.0 if p[name] >= value else 0.0
+    if op == "==":
+        return lambda p: 1.0 if p[name] == value else 0.0
+    return lambda p: 1.0 if p[name] != value else 0.0
 
 
 _UFUNCS: dict[str, Callable[[Any, Any], Any]] = {

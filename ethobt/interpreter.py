@@ -20,13 +20,12 @@ import operator
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Any, Literal
+from typing import IO, Any, Literal, cast
 
 import numpy as np
 
 from ethobt.expr import Expression, ExpressionBatch, compile_expression
 from ethobt.motivation import (
-    VECTOR_MIN,
     DbmGraph,
     dbm_values,
     dbm_values_array,
@@ -66,8 +65,10 @@ class CompiledSbm:
 
 
 _Pick = Callable[[Any], tuple[float, ...]]
-#: Per SBM: V (eq. (1)), V̂ (eq. (2)), V as an array where numpy computed it, and max V.
-_PerSbm = tuple[list[list[float]], list[list[float]], list[np.ndarray | None], list[float]]
+#: One SBM's values: a list, or an array where numpy computed them (see :class:`Evaluation`).
+_Values = list[float] | np.ndarray
+#: Per SBM: V (eq. (1)), V̂ (eq. (2)) and max V.
+_PerSbm = tuple[list[_Values], list[_Values], list[float]]
 
 
 def _picker(keys: Sequence[int] | Sequence[str]) -> _Pick:
@@ -107,10 +108,13 @@ class _Gathers:
 
 @dataclass(frozen=True)
 class _Union:
-    """Every SBM's DBMs as one disjoint union, evaluated in one numpy pass per tick."""
+    """Every SBM's DBMs as one disjoint union: one pass of eqs. (1)-(2) per tick."""
 
     graph: DbmGraph
     bounds: list[tuple[int, int]]
+    vector: bool  # numpy; else the list loop over the union
+    pf: _Pick
+    releaser: _Pick
     pf_index: np.ndarray
     releaser_index: np.ndarray
     starts: np.ndarray  # where each SBM with DBMs starts, for the max of eq. (5)
@@ -118,43 +122,109 @@ class _Union:
 
     @classmethod
     def of(cls, sbms: Sequence[CompiledSbm]) -> _Union | None:
-        """The union, or None where evaluating SBM by SBM is faster."""
-        if len(sbms) < 2 or sum(len(s.graph) for s in sbms) < VECTOR_MIN:
+        """The union, or None where SBM by SBM is faster (one SBM, or some SBM is large
+        enough for numpy on its own while the union is not)."""
+        if len(sbms) < 2:
             return None
         graph, bounds = disjoint_union([s.graph for s in sbms])
-        if not pays_to_vectorise(graph):
+        vector = pays_to_vectorise(graph)
+        if not vector and any(pays_to_vectorise(s.graph) for s in sbms):
             return None
+        pf = [i for s in sbms for i in s.pf]
+        releaser = [i for s in sbms for i in s.releaser]
         filled = [j for j, (a, b) in enumerate(bounds) if b > a]
         return cls(
             graph,
             bounds,
-            np.array([i for s in sbms for i in s.pf], dtype=np.intp),
-            np.array([i for s in sbms for i in s.releaser], dtype=np.intp),
+            vector,
+            _picker(pf),
+            _picker(releaser),
+            np.array(pf, dtype=np.intp),
+            np.array(releaser, dtype=np.intp),
             np.array([bounds[j][0] for j in filled], dtype=np.intp),
             filled,
         )
 
-    def values(self, signals: np.ndarray) -> _PerSbm:
-        """Per SBM: V, V̂, V as an array, and max V (0 for an SBM without DBMs)."""
-        va, vha = dbm_values_array(self.graph, signals[self.pf_index], signals[self.releaser_index])
-        v, vh = va.tolist(), vha.tolist()
-        best = [0.0] * len(self.bounds)
+    def values(self, sig: list[float] | None, array: np.ndarray | None) -> _PerSbm:
+        """Per SBM: V, V̂ and max V (0 for an SBM without DBMs)."""
+        bounds = self.bounds
+        if array is None:
+            v, vh = dbm_values(self.graph, self.pf(sig), self.releaser(sig))
+            per_v: list[_Values] = [v[a:b] for a, b in bounds]
+            best = [max(v[a:b], default=0.0) for a, b in bounds]
+            return per_v, [vh[a:b] for a, b in bounds], best
+        va, vha = dbm_values_array(self.graph, array[self.pf_index], array[self.releaser_index])
+        best = [0.0] * len(bounds)
         for j, m in zip(self.filled, np.maximum.reduceat(va, self.starts).tolist(), strict=True):
             best[j] = m
-        arrays: list[np.ndarray | None] = [va[a:b] for a, b in self.bounds]
-        return [v[a:b] for a, b in self.bounds], [vh[a:b] for a, b in self.bounds], arrays, best
+        return [va[a:b] for a, b in bounds], [vha[a:b] for a, b in bounds], best
 
 
-@dataclass
 class Evaluation:
-    """Values of eqs. (1)-(5) for one set of percepts and the selection of eq. (4)."""
+    """Values of eqs. (1)-(5) for one set of percepts and the selection of eq. (4).
 
-    signals: list[float]
-    sbm_values: list[float]
-    dbm_values: list[list[float]]  # V of eq. (1), per SBM
-    dbm_passed: list[list[float]]  # V̂ of eq. (2), per SBM
-    sbm: int
-    dbm: int | None
+    ``signals`` (every PF and releaser, by signal index), ``dbm_values`` (V of eq. (1),
+    per SBM) and ``dbm_passed`` (V̂ of eq. (2), per SBM) are lists of floats. Where
+    numpy computed them they are kept as arrays and converted on first access, so a
+    tick that only acts on the selection builds no per-DBM lists.
+    """
+
+    __slots__ = ("_signals", "sbm_values", "_v", "_vh", "_lists", "sbm", "dbm")
+
+    def __init__(
+        self,
+        signals: _Values,
+        sbm_values: list[float],
+        dbm_values: list[_Values],
+        dbm_passed: list[_Values],
+        sbm: int,
+        dbm: int | None,
+    ):
+        self._signals = signals
+        self.sbm_values = sbm_values
+        self._v, self._vh = dbm_values, dbm_passed
+        self._lists = False
+        self.sbm = sbm
+        self.dbm = dbm
+
+    @property
+    def signals(self) -> list[float]:
+        values = self._signals
+        if isinstance(values, np.ndarray):
+            values = self._signals = values.tolist()
+        return values
+
+    @property
+    def dbm_values(self) -> list[list[float]]:
+        return self._as_lists()[0]
+
+    @property
+    def dbm_passed(self) -> list[list[float]]:
+        return self._as_lists()[1]
+
+    def signal(self, index: int) -> float:
+        """One signal's value, without building the list of all of them."""
+        return float(self._signals[index])
+
+    def _as_lists(self) -> tuple[list[list[float]], list[list[float]]]:
+        if not self._lists:
+            self._v = [x.tolist() if isinstance(x, np.ndarray) else x for x in self._v]
+            self._vh = [x.tolist() if isinstance(x, np.ndarray) else x for x in self._vh]
+            self._lists = True
+        return self._v, self._vh  # type: ignore[return-value]
+
+    def _fields(self) -> tuple[object, ...]:
+        return (self.signals, self.sbm_values, self.dbm_values, self.dbm_passed, self.sbm, self.dbm)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Evaluation) and self._fields() == other._fields()
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        names = ("signals", "sbm_values", "dbm_values", "dbm_passed", "sbm", "dbm")
+        shown = ", ".join(f"{n}={v!r}" for n, v in zip(names, self._fields(), strict=True))
+        return f"Evaluation({shown})"
 
 
 class DriveState:
@@ -234,7 +304,14 @@ class Interpreter:
         self.sbms = [self._compile_sbm(name) for name in task.sbms]
         self._gathers = [_Gathers.of(sbm) for sbm in self.sbms]
         self._union = _Union.of(self.sbms)
-        self._arrays = self._union is not None or any(g.vector for g in self._gathers)
+        if self._union is not None:
+            self._arrays = self._union.vector
+            lists = not self._union.vector
+        else:
+            self._arrays = any(g.vector for g in self._gathers)
+            lists = not all(g.vector for g in self._gathers)
+        #: whether a tick reads the signals as a list (list-loop SBMs, SBM perception)
+        self._lists_read = lists or any(sbm.perception for sbm in self.sbms)
         self.drives = DriveState(task)
 
     def _compile_sbm(self, name: str) -> CompiledSbm:
@@ -258,30 +335,31 @@ class Interpreter:
     def evaluate(self, percepts: Percepts, drives: Mapping[str, float] | None = None) -> Evaluation:
         """All values of eqs. (1)-(5) for these percepts, and the selection (eq. (4))."""
         levels = self.drives.values(percepts) if drives is None else drives
+        array: np.ndarray | None = None
+        sig: list[float] | None = None
         if self._arrays:
             array = self._batch.array(percepts)
-            sig = array.tolist()
+            if self._lists_read:
+                sig = array.tolist()
         else:
             sig = self._batch.values(percepts)
         if self._union is not None:
-            all_v, all_vh, arrays, best = self._union.values(array)
+            all_v, all_vh, best = self._union.values(sig, array)
         else:
-            all_v, all_vh, arrays, best = self._sbm_by_sbm(sig, array if self._arrays else None)
+            all_v, all_vh, best = self._sbm_by_sbm(sig, array)
         sbm_vals = [
             sbm_value(get.drives(levels), get.perception(sig), sbm.effect_gain, (m,))
             for sbm, get, m in zip(self.sbms, self._gathers, best, strict=True)
         ]
         chosen = select_sbm(sbm_vals)
-        chosen_values = arrays[chosen]
-        values = all_v[chosen] if chosen_values is None else chosen_values
-        dbm = select_dbm(self.sbms[chosen].graph, values)
-        return Evaluation(sig, sbm_vals, all_v, all_vh, chosen, dbm)
+        dbm = select_dbm(self.sbms[chosen].graph, all_v[chosen])
+        signals = sig if sig is not None else cast(np.ndarray, array)
+        return Evaluation(signals, sbm_vals, all_v, all_vh, chosen, dbm)
 
-    def _sbm_by_sbm(self, sig: list[float], array: np.ndarray | None) -> _PerSbm:
+    def _sbm_by_sbm(self, sig: list[float] | None, array: np.ndarray | None) -> _PerSbm:
         """Eqs. (1)-(2) per SBM: numpy for a large graph, the list loop for a small one."""
-        all_v: list[list[float]] = []
-        all_vh: list[list[float]] = []
-        arrays: list[np.ndarray | None] = []
+        all_v: list[_Values] = []
+        all_vh: list[_Values] = []
         best: list[float] = []
         for sbm, get in zip(self.sbms, self._gathers, strict=True):
             if get.vector and array is not None:
@@ -289,20 +367,18 @@ class Interpreter:
                     sbm.graph, array[get.pf_index], array[get.releaser_index]
                 )
                 best.append(float(va.max()))
-                all_v.append(va.tolist())
-                all_vh.append(vha.tolist())
-                arrays.append(va)
+                all_v.append(va)
+                all_vh.append(vha)
             else:
                 v, vh = dbm_values(sbm.graph, get.pf(sig), get.releaser(sig))
                 best.append(max(v, default=0.0))
                 all_v.append(v)
                 all_vh.append(vh)
-                arrays.append(None)
-        return all_v, all_vh, arrays, best
+        return all_v, all_vh, best
 
     def goal_reached(self, ev: Evaluation, sbm: int | None = None) -> bool:
         goal = self.sbms[ev.sbm if sbm is None else sbm].goal
-        return goal is not None and ev.signals[goal] > 0.0
+        return goal is not None and ev.signal(goal) > 0.0
 
     def run(
         self,

@@ -214,17 +214,20 @@ def select_dbm(graph: DbmGraph, value: Sequence[float] | np.ndarray) -> int | No
         return None
     if isinstance(value, np.ndarray):
         best = float(value.max())
-        ties = np.flatnonzero(value == best).tolist() if best > 0.0 else []
+        if not best > 0.0:
+            return None
+        ties = np.flatnonzero(value == best).tolist()
     else:
         values = value if isinstance(value, list) else list(value)
         best = max(values)
+        if not best > 0.0:
+            return None
         first = values.index(best)
         if values.count(best) == 1:
-            ties = [first] if best > 0.0 else []
-        else:
-            ties = [i for i in range(first, len(values)) if values[i] == best]
-    if not ties or not best > 0.0:
-        return None
+            return first
+        ties = [i for i in range(first, len(values)) if values[i] == best]
+    if len(ties) == 1:
+        return int(ties[0])
     depth = graph.depth
     return min(ties, key=lambda i: (depth[i], i))
 

@@ -1,32 +1,24 @@
-"""Task-file YAML: fast positioned loading, and write-back of learned nodes into the same file.
+"""Task-file YAML: fast, defensive loading with a 1-based line/column for every error.
 
 Loading composes the text with libyaml (PyYAML's C parser) into nodes that carry their marks,
 resolving plain scalars by the YAML 1.2 core schema exactly as ruamel.yaml does; positions,
 plain data, tag refusal and the alias/depth bounds all work on those nodes. Only when the fast
 path meets something it will not accept (a syntax error, a duplicate key, a non-core tag, deep
 nesting) is the text parsed again by ruamel.yaml's round-trip loader, purely to report the same
-positioned message. The ruamel round-trip tree itself (``YamlDocument.data``) is built lazily.
+positioned message.
 
-Write-back (:func:`apply_edits`, :func:`write_back`) splices new text into the original at the
-nodes' marks, so every byte outside the edited nodes stays as the user wrote it (ruamel's dump
-would re-space aligned ``key:   value`` pairs and flow mappings); the new fragments themselves
-are rendered by ruamel.yaml. Writing is atomic, keeps a ``.bak``, refuses a file changed on
-disk since it was loaded and re-validates the new text before replacing the file.
+Writing learned nodes back into the same file is :mod:`ethobt.yamledit`.
 """
 
 from __future__ import annotations
 
 import hashlib
-import io
 import math
-import os
 import re
-import tempfile
 from collections.abc import Sequence
-from dataclasses import dataclass
-from functools import cached_property, lru_cache
+from functools import lru_cache
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import yaml
 from ruamel.yaml import YAML
@@ -75,10 +67,12 @@ class _CoreTagComposer(Composer):
         return super().compose_node(parent, index)
 
 
-#: ruamel.yaml's YAML 1.2 implicit resolvers: first character -> [(tag, regex)].
-_PLAIN_RULES: dict[str | None, list[tuple[Any, re.Pattern[str]]]] = VersionedResolver(
-    version=(1, 2)
-).versioned_resolver
+#: ruamel.yaml's YAML 1.2 implicit resolvers: first character -> [(tag, regex)] (compiled
+#: here: ruamel keeps them lazy, which costs an attribute lookup per match).
+_PLAIN_RULES: dict[str | None, list[tuple[str, re.Pattern[str]]]] = {
+    first: [(str(tag), re.compile(rx.pattern, rx.flags)) for tag, rx in rules]
+    for first, rules in VersionedResolver(version=(1, 2)).versioned_resolver.items()
+}
 _MERGE = f"{_CORE}merge"
 #: Implicit tags outside the core set, renamed so explicit ones can still be refused.
 _TIMESTAMP = "ethobt:implicit-timestamp"
@@ -91,7 +85,7 @@ def _resolve_plain(value: str) -> str:
     rules = [*_PLAIN_RULES.get(value[:1], []), *_PLAIN_RULES.get(None, [])]
     for tag, regex in rules:
         if regex.match(value):
-            return _IMPLICIT.get(str(tag), str(tag))
+            return _IMPLICIT.get(tag, tag)
     return f"{_CORE}str"
 
 
@@ -109,14 +103,15 @@ class _FastLoader(CParser, yaml.resolver.BaseResolver):
 
 
 class _Unusual(Exception):
-    """The fast path saw something only the ruamel path can report faithfully."""
+    """The fast path saw something only the ruamel path can report faithfully: a duplicate
+    key, a non-core explicit tag, a scalar its tag cannot read, nesting beyond MAX_DEPTH."""
 
 
 def _one_line(text: str) -> str:
     return " ".join(text.split())
 
 
-def _is_container(node: Any) -> bool:
+def is_container(node: Any) -> bool:
     return isinstance(node, yaml.MappingNode | yaml.SequenceNode)
 
 
@@ -129,11 +124,6 @@ class YamlDocument:
         self.root = root
         self.digest = digest
         self._items: dict[int, dict[Any, tuple[Node, Node, bool]]] = {}
-
-    @cached_property
-    def data(self) -> Any:
-        """The ruamel.yaml round-trip tree of the text (built on first use)."""
-        return _ruamel_parse(self.path, self.text)
 
     # --- plain data ------------------------------------------------------------------------
     def plain(self, *, max_alias_nodes: int = MAX_ALIAS_NODES) -> Any:
@@ -153,9 +143,13 @@ class YamlDocument:
         def convert(node: Node, loc: tuple[str | int, ...], alias: tuple[str | int, ...] | None):
             nonlocal expanded
             if len(loc) > MAX_DEPTH:
+                if alias is None and id(node) not in seen:
+                    raise _Unusual  # nested in the text: ruamel reports it at the node
                 raise self.error(loc[:1], f"nesting deeper than {MAX_DEPTH} levels")
-            container = _is_container(node)
+            container = is_container(node)
             if container:
+                if node.tag not in CORE_TAGS:
+                    raise _Unusual
                 if id(node) in on_path:
                     return None
                 if alias is None and id(node) in seen:
@@ -193,9 +187,11 @@ class YamlDocument:
         merges: list[Node] = []
         for key_node, value_node in node.value:
             if key_node.tag == _MERGE:
-                merges.extend(value_node.value if _is_sequence(value_node) else [value_node])
+                merges.extend(value_node.value if is_sequence(value_node) else [value_node])
                 continue
             key = self._key(key_node, loc)
+            if key in own:
+                raise _Unusual  # a duplicate key
             own[key] = (key_node, value_node, False)
         for source in merges:
             if not isinstance(source, yaml.MappingNode):
@@ -207,7 +203,7 @@ class YamlDocument:
 
     def _key(self, node: Node, loc: Loc) -> Any:
         if not isinstance(node, yaml.ScalarNode):
-            kind = "CommentedKeySeq" if _is_sequence(node) else "CommentedKeyMap"
+            kind = "CommentedKeySeq" if is_sequence(node) else "CommentedKeyMap"
             raise self._at(node, f"mapping keys must be plain scalars, not {kind}")
         return self._scalar(node, loc, key=True)
 
@@ -225,12 +221,11 @@ class YamlDocument:
             if tag == f"{_CORE}float":
                 return _float(value)
         except (KeyError, ValueError):
-            pass
-        if tag == _TIMESTAMP:
-            stamp = yaml.SafeLoader("").construct_yaml_timestamp(node)
-            message = f"unquoted date or time {stamp.isoformat()}: quote it to use it as text"
-        else:
-            message = f"unsupported value '{value}' with tag {tag}"
+            raise _Unusual from None
+        if tag != _TIMESTAMP:
+            raise _Unusual  # an explicit non-core tag
+        stamp = yaml.SafeLoader("").construct_yaml_timestamp(node)
+        message = f"unquoted date or time {stamp.isoformat()}: quote it to use it as text"
         raise self.error(loc, message, key=key)
 
     def _at(self, node: Node, message: str) -> TaskFileError:
@@ -290,7 +285,7 @@ class YamlDocument:
                 fallback = _start(node) or (0, 0)
                 return value_node, fallback, fallback
             return value_node, _mark(value_node), _mark(key_node)
-        if _is_sequence(node) and isinstance(part, int) and not isinstance(part, bool):
+        if is_sequence(node) and isinstance(part, int) and not isinstance(part, bool):
             if not -len(node.value) <= part < len(node.value):
                 return None  # type: ignore[return-value]
             item = node.value[part]
@@ -320,7 +315,7 @@ class YamlDocument:
         return shift if shift < len(rest) else 0
 
 
-def _is_sequence(node: Any) -> bool:
+def is_sequence(node: Any) -> bool:
     return isinstance(node, yaml.SequenceNode)
 
 
@@ -330,7 +325,7 @@ def _mark(node: Node) -> tuple[int, int]:
 
 def _start(node: Node) -> tuple[int, int] | None:
     """0-based start of a mapping or sequence (its first key or item; '{'/'[' in flow style)."""
-    return _mark(node) if _is_container(node) else None
+    return _mark(node) if is_container(node) else None
 
 
 def _int(text: str) -> int:
@@ -416,49 +411,23 @@ def _ruamel_parse(path: Path, text: str) -> Any:
         raise TaskFileError(path, 1, 1, "the document is nested too deeply") from None
 
 
-def _check_composed(root: Node) -> None:
-    """Raise _Unusual on a duplicate key, a non-core explicit tag or nesting beyond MAX_DEPTH."""
-    seen: set[int] = set()
-    stack: list[tuple[Node, int]] = [(root, 0)]
-    while stack:
-        node, depth = stack.pop()
-        if id(node) in seen:
-            continue
-        seen.add(id(node))
-        if depth > MAX_DEPTH or (
-            node.tag not in CORE_TAGS and node.tag not in (_MERGE, _TIMESTAMP)
-        ):
-            raise _Unusual
-        if isinstance(node, yaml.MappingNode):
-            keys: set[Any] = set()
-            for key_node, _ in node.value:
-                if isinstance(key_node, yaml.ScalarNode) and key_node.tag != _MERGE:
-                    ident = (key_node.tag, key_node.value)
-                    if ident in keys:
-                        raise _Unusual
-                    keys.add(ident)
-            for key_node, value_node in reversed(node.value):  # document order: anchors first
-                stack.append((value_node, depth + 1))
-                stack.append((key_node, depth + 1))
-        elif _is_sequence(node):
-            stack.extend((item, depth + 1) for item in reversed(node.value))
-
-
 def _compose(path: Path, text: str) -> Node | None:
     """Nodes of ``text`` via libyaml; problems are reported through the ruamel path."""
     loader = _FastLoader(text)
     try:
-        root = loader.get_single_node()
-        if root is not None:
-            _check_composed(root)
-        return root
-    except (yaml.YAMLError, _Unusual, RecursionError) as exc:
-        _ruamel_parse(path, text)  # raises the positioned error ruamel gives for this text
-        mark = getattr(exc, "problem_mark", None)
-        line, col = (mark.line + 1, mark.column + 1) if mark is not None else (1, 1)
-        raise TaskFileError(path, line, col, _one_line(str(exc)) or "invalid YAML") from None
+        return loader.get_single_node()
+    except (yaml.YAMLError, RecursionError) as exc:
+        _reported_by_ruamel(path, text, getattr(exc, "problem_mark", None), str(exc))
     finally:
         loader.dispose()
+    raise AssertionError("unreachable")
+
+
+def _reported_by_ruamel(path: Path, text: str, mark: Any, message: str) -> NoReturn:
+    """Raise the positioned error ruamel gives for ``text`` (or ``message`` if it has none)."""
+    _ruamel_parse(path, text)
+    line, col = (mark.line + 1, mark.column + 1) if mark is not None else (1, 1)
+    raise TaskFileError(path, line, col, _one_line(message) or "invalid YAML")
 
 
 def load_yaml(path: Path, *, max_bytes: int = MAX_BYTES) -> YamlDocument:
@@ -474,172 +443,11 @@ def _document(path: Path, text: str, digest: str) -> YamlDocument:
     if root is None or (isinstance(root, yaml.ScalarNode) and root.tag == f"{_CORE}null"):
         raise TaskFileError(path, 1, 1, "file is empty: expected a mapping of task keys")
     if not isinstance(root, yaml.MappingNode):
-        found = "a list" if _is_sequence(root) else "a single value"
+        found = "a list" if is_sequence(root) else "a single value"
         raise TaskFileError(path, 1, 1, f"the top level must be a mapping of keys, found {found}")
     document = YamlDocument(path, text, root, digest)
-    document.plain()  # refuse alias bombs, recursion and non-plain values at load time
+    try:  # refuse alias bombs, recursion and non-plain values at load time
+        document.plain()
+    except _Unusual:
+        _reported_by_ruamel(path, text, None, "unsupported YAML")
     return document
-
-
-# --- write-back ----------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class Edit:
-    """Set the mapping entry at ``loc`` to ``value`` (added after the mapping's last entry if new).
-
-    With ``before`` set, ``loc`` names a non-empty block sequence and ``value`` (a list) is
-    inserted in front of its first item instead. Lists are written one flow item per line,
-    mappings in block style unless ``flow``; scalars and empty containers inline.
-    """
-
-    loc: tuple[str | int, ...]
-    value: Any
-    flow: bool = False
-    before: bool = False
-
-
-def render(value: Any, indent: int = 0, *, flow: bool = False) -> str:
-    """``value`` as YAML by ruamel.yaml; lines after the first are indented by ``indent``."""
-    if isinstance(value, list) and value and not flow:
-        return ("\n" + " " * indent).join(f"- {render(v, indent + 2, flow=True)}" for v in value)
-    out = YAML(typ="rt")
-    out.indent(mapping=2, sequence=4, offset=2)
-    out.width = 4096
-    out.default_flow_style = flow or not isinstance(value, dict) or not value
-    stream = io.StringIO()
-    out.dump(value, stream)
-    text = stream.getvalue().removesuffix("\n").removesuffix("\n...")
-    return ("\n" + " " * indent).join(text.split("\n"))
-
-
-def _is_block(value: Any, flow: bool) -> bool:
-    return isinstance(value, dict | list) and bool(value) and not flow
-
-
-def _leaf_end(node: Node) -> int:
-    """Index just past the last character of a node's content (not the comments after it)."""
-    while _is_container(node) and not node.flow_style and node.value:
-        last = node.value[-1]
-        node = last[1] if isinstance(node, yaml.MappingNode) else last
-    return int(node.end_mark.index)
-
-
-def _splice(doc: YamlDocument, edit: Edit) -> tuple[int, int, str]:
-    """(start, end, replacement) of one edit in ``doc.text``."""
-    text, where = doc.text, ".".join(map(str, edit.loc))
-    if edit.before:
-        seq = doc.node_at(edit.loc)
-        if seq is None or not _is_sequence(seq) or seq.flow_style or not seq.value:
-            raise ValueError(f"'{where}' is not a non-empty block list")
-        col, start = seq.start_mark.column, int(seq.start_mark.index)
-        return start, start, render(list(edit.value), col) + "\n" + " " * col
-    if isinstance(edit.loc[-1], int):  # replace one item of a list
-        item = doc.node_at(edit.loc)
-        if item is None:
-            raise ValueError(f"'{where}' does not exist")
-        start, col = int(item.start_mark.index), item.start_mark.column
-        return start, _leaf_end(item), render(edit.value, col, flow=edit.flow)
-    parent = doc.node_at(edit.loc[:-1])
-    if not isinstance(parent, yaml.MappingNode) or parent.flow_style:
-        raise ValueError(f"'{where}' is not in a block mapping")
-    block = _is_block(edit.value, edit.flow)
-    key_node = doc.key_node(edit.loc)
-    if key_node is None:  # a new entry on the line after the mapping's last one
-        col = parent.start_mark.column
-        at = text.find("\n", _leaf_end(parent))
-        at = len(text) if at < 0 else at
-        value = render(edit.value, col + 2, flow=edit.flow)
-        sep = "\n" + " " * (col + 2) if block else " "
-        return at, at, f"\n{' ' * col}{edit.loc[-1]}:{sep}{value}"
-    node = doc.node_at(edit.loc)
-    assert node is not None
-    start, end = int(node.start_mark.index), _leaf_end(node)
-    inline = node.start_mark.line == key_node.start_mark.line
-    colon = text.index(":", int(key_node.end_mark.index)) + 1
-    if block and not inline:  # keep the user's indentation of the block below the key
-        return start, end, render(edit.value, node.start_mark.column, flow=edit.flow)
-    indent = key_node.start_mark.column + 2
-    if not block:
-        return colon, end, " " + render(edit.value, indent, flow=True)
-    # the block goes below the key; a comment after the old inline value stays on the key's line
-    line_end = text.find("\n", end)
-    line_end = len(text) if line_end < 0 else line_end
-    comment = text[end:line_end].strip()
-    if comment:  # keep it at its column
-        line_start = text.rfind("\n", 0, colon) + 1
-        column = text.index(comment, end) - line_start
-        comment = " " * max(1, column - (colon - line_start)) + comment
-    return colon, line_end, f"{comment}\n{' ' * indent}{render(edit.value, indent)}"
-
-
-def apply_edits(doc: YamlDocument, edits: Sequence[Edit]) -> str:
-    """The document's text with the edits spliced in; everything else is left byte for byte."""
-    spans = sorted((_splice(doc, e) for e in edits), key=lambda s: s[0])
-    for (_, end, _), (start, _, _) in zip(spans, spans[1:], strict=False):
-        if start < end:
-            raise ValueError("overlapping edits")
-    out, pos = [], 0
-    for start, end, replacement in spans:
-        out.append(doc.text[pos:start])
-        out.append(replacement)
-        pos = end
-    out.append(doc.text[pos:])
-    return "".join(out)
-
-
-def write_back(doc: YamlDocument, new_text: str) -> Path:
-    """Atomically replace ``doc.path`` by ``new_text``; returns the ``.bak`` of the old version.
-
-    Refuses (TaskFileError) when the file on disk is no longer the text that was loaded, and
-    when ``new_text`` does not load as a valid task. The new text is written to a temporary
-    file beside the original, flushed, validated, and moved over it with ``os.replace``, so a
-    crash at any point leaves either the old or the new file, never a truncated one.
-    """
-    from ethobt.loading import TaskValidationError, load_task
-
-    path = doc.path
-    backup = path.with_name(path.name + ".bak")
-    _refuse_if_changed(doc)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    tmp = Path(tmp_name)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
-            handle.write(new_text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        try:
-            load_task(tmp)
-        except TaskValidationError as err:
-            detail = str(err).replace(str(tmp), str(path))
-            message = f"the updated file would not validate: {detail}"
-            raise TaskFileError(path, 1, 1, message) from None
-        os.chmod(tmp, path.stat().st_mode & 0o777)
-        write_atomic(backup, doc.text)
-        _refuse_if_changed(doc)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return backup
-
-
-def _refuse_if_changed(doc: YamlDocument) -> None:
-    try:
-        current = hashlib.sha256(doc.path.read_bytes()).hexdigest()
-    except OSError as exc:
-        raise TaskFileError(doc.path, 1, 1, f"cannot read file: {exc.strerror or exc}") from None
-    if current != doc.digest:
-        raise TaskFileError(
-            doc.path, 1, 1, "the file changed on disk since it was loaded; not overwritten"
-        )
-
-
-def write_atomic(target: Path, text: str) -> None:
-    """Write ``text`` to ``target`` through a temporary file and ``os.replace``."""
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
-            handle.write(text)
-        os.replace(tmp_name, target)
-    finally:
-        Path(tmp_name).unlink(missing_ok=True)

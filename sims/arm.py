@@ -68,6 +68,10 @@ class _ArmWorld(ABC):
     def _true_q(self) -> np.ndarray:
         """The true normalised joint angles."""
 
+    @abstractmethod
+    def act_joints(self, targets: Sequence[float] | np.ndarray) -> Percepts:
+        """Move the joints towards normalised targets for one control step."""
+
     def percepts(self) -> Percepts:
         """The current percepts (sensed joints with noise, goal flags)."""
         q = self._true_q()
@@ -81,7 +85,7 @@ class _ArmWorld(ABC):
             out[f"goal_{g}.visible"] = self.goal == g
         return out
 
-    def _check_targets(self, targets: Sequence[float]) -> np.ndarray:
+    def _check_targets(self, targets: Sequence[float] | np.ndarray) -> np.ndarray:
         arr = np.asarray(targets, dtype=float)
         if arr.shape != (self.n_joints,) or not np.all(np.isfinite(arr)):
             raise ValueError(f"expected {self.n_joints} finite joint targets, got {list(targets)}")
@@ -125,7 +129,7 @@ class VirtualArmWorld(_ArmWorld):
         self.q = np.asarray(self.robot.init, dtype=float)
         return self.percepts()
 
-    def act_joints(self, targets: Sequence[float]) -> Percepts:
+    def act_joints(self, targets: Sequence[float] | np.ndarray) -> Percepts:
         """Move each joint ``gain`` of the way to its normalised target."""
         self.q = self.q + self.gain * (self._check_targets(targets) - self.q)
         self.t += 1
@@ -211,7 +215,7 @@ class BulletArm3World(_ArmWorld):
         self._command(init)
         return self.percepts()
 
-    def act_joints(self, targets: Sequence[float]) -> Percepts:
+    def act_joints(self, targets: Sequence[float] | np.ndarray) -> Percepts:
         """Queue the targets; the motors get the ones from ``lag`` steps ago."""
         self._pending.append(self._check_targets(targets))
         self._command(self._pending.popleft())

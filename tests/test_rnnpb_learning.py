@@ -75,7 +75,7 @@ def test_goal_is_learned_before_means(trained: ExperimentResult) -> None:
     """Developmental order: E_goal < 0.05 is reached while E_shape is still above 0.02."""
     order = trained.developmental_order()
     assert order["shape_first"] == 0
-    assert order["goal_first"] + order["goal_only"] == 1
+    assert (order["goal_first"], order["goal_only"]) in {(1, 0), (0, 1)}
     goal_curve = trained.e_goal[:, 0].mean(axis=1)
     shape_curve = trained.e_shape[:, 0].mean(axis=1)
     reached = int(np.argmax(goal_curve < 0.05))
@@ -98,7 +98,7 @@ def _run(ap: RnnpbActionPattern, world: JointWorld, goal: str) -> dict[str, floa
     percepts = dict(world.reset(seed=1, start=goal))
     ap.reset()
     while not ap.finished:
-        percepts = dict(world.act_joints(ap.step(percepts)))
+        percepts = dict(world.act_joints(ap.step(percepts).tolist()))
     return percepts
 
 

@@ -3,14 +3,11 @@
 from __future__ import annotations
 
 import hashlib
-import io
 import time
 import tracemalloc
 from pathlib import Path
 
 import pytest
-from ruamel.yaml import YAML
-from ruamel.yaml.comments import CommentedMap
 
 from ethobt.yamlio import TaskFileError, YamlDocument, load_yaml
 
@@ -56,15 +53,9 @@ def doc(tmp_path: Path) -> YamlDocument:
     return load_yaml(write(tmp_path, TASK))
 
 
-def test_document_keeps_text_digest_and_round_trip_tree(doc: YamlDocument) -> None:
+def test_document_keeps_text_and_digest(doc: YamlDocument) -> None:
     assert doc.text == TASK
     assert doc.digest == hashlib.sha256(TASK.encode()).hexdigest()
-    assert isinstance(doc.data, CommentedMap)
-    out = io.StringIO()
-    YAML(typ="rt").dump(doc.data, out)
-    dumped = out.getvalue()  # comments and key order survive for the later write-back
-    assert dumped.startswith("# a comment\nethobt: 1\nsbms:\n")
-    assert dumped.index("perception:") > dumped.index("name: turn")
 
 
 def test_plain_gives_builtin_types(doc: YamlDocument) -> None:
