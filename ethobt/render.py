@@ -89,11 +89,12 @@ def render_text(interp: Interpreter, ev: Evaluation | None = None) -> Tree:
             learned = ""
             if "learned" in d:
                 lr = d["learned"]
-                learned = f" [magenta]learned r={lr['reliability']:.2f} ep={lr['episodes']}[/magenta]"
+                learned = (
+                    f" [magenta]learned r={lr['reliability']:.2f} ep={lr['episodes']}[/magenta]"
+                )
             pick = " [green]◀[/green]" if chosen else ""
-            node.add(
-                f"[yellow]{dname}[/yellow] pf={d['pf']}{rel} ap={d['ap']}{arrow}{vals}{learned}{pick}"
-            )
+            label = f"[yellow]{dname}[/yellow] pf={d['pf']}{rel} ap={d['ap']}{arrow}"
+            node.add(label + vals + learned + pick)
     return root
 
 
