@@ -7,7 +7,7 @@ into nested closures; user text is never passed to ``eval``/``exec``/``compile``
 Allowed: numeric and boolean literals (``true``/``false`` as well as ``True``/``False``),
 dotted percept names (``box.dist``: the whole dotted string is the percept key),
 ``and or not``, comparisons (chains too), ``+ - * /``, unary ``+ -``, ``x if c else y`` and
-the functions ``abs min max clip ramp bell step``.
+the functions ``abs min max clip ramp bell step wrap``.
 
 Semantics. Every value is a float; booleans count as 1.0/0.0. A perception filter's value is
 a degree of match, active when positive (the STEP of eq. (3) of the ASM paper), so:
@@ -20,6 +20,7 @@ a degree of match, active when positive (the STEP of eq. (3) of the ASM paper), 
 - ``ramp(x, lo, hi)``: 0 at or below lo, 1 at or above hi, linear between; with lo > hi it
   ramps down (1 at or below hi, 0 at or above lo); with lo == hi it is 1.0 if x >= lo.
 - ``bell(x, centre, width)`` = exp(-((x - centre) / width)^2).
+- ``wrap(a)``: an angle in degrees wrapped into (-180, 180], for differences of bearings.
 
 Subtrees of literals are folded at compile time (:attr:`Expression.constant`). Errors:
 :class:`ExpressionError` at compile time with the 0-based character offset of the offending
@@ -36,7 +37,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from ethobt.world import Percepts
+from ethobt.world import Percepts, wrap_degrees
 
 #: Longest accepted source text (characters) and deepest accepted syntax tree.
 MAX_SOURCE_LENGTH = 2000
@@ -158,6 +159,7 @@ _FUNCTIONS: dict[str, tuple[Callable[..., Any], int, int | None]] = {
     "min": (min, 2, None),
     "ramp": (_ramp, 3, 3),
     "step": (_step, 1, 1),
+    "wrap": (wrap_degrees, 1, 1),
 }
 _ALLOWED = ", ".join(sorted(_FUNCTIONS))
 

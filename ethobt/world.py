@@ -6,6 +6,7 @@ that satisfies :class:`World`.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
@@ -37,6 +38,12 @@ PERCEPT_NAMES: tuple[str, ...] = (
 
 #: Distance reported for an object that has never been seen (metres): "far away".
 UNKNOWN_DISTANCE = 10.0
+
+
+def wrap_degrees(angle: float) -> float:
+    """An angle in degrees wrapped into (-180, 180]."""
+    a = math.fmod(angle + 180.0, 360.0)
+    return (a + 360.0 if a <= 0.0 else a) - 180.0
 
 
 @dataclass(frozen=True)

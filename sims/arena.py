@@ -35,5 +35,7 @@ STARTS: Mapping[str, StartConfiguration] = {
     "left": StartConfiguration(robot=(0.1, -0.75, 90.0), box=(-0.2, -0.05)),
     "right": StartConfiguration(robot=(-0.1, -0.75, 90.0), box=(0.2, -0.05)),
     "low_battery": StartConfiguration(robot=(0.1, -0.75, 90.0), box=(-0.2, -0.05), battery=0.3),
+    # On the charging dock, facing +x: neither box nor goal in view (as after recharging).
+    "docked": StartConfiguration(robot=(*DOCK_CENTRE, 0.0), box=(-0.2, -0.05)),
 }
 DEFAULT_START = "left"

@@ -16,16 +16,8 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from ethobt.world import TABLE2_PRIMITIVES, UNKNOWN_DISTANCE, Percepts, Primitive
+from ethobt.world import TABLE2_PRIMITIVES, UNKNOWN_DISTANCE, Percepts, Primitive, wrap_degrees
 from sims import arena
-
-
-def wrap_degrees(angle: float) -> float:
-    """Angle in degrees wrapped into (-180, 180]."""
-    a = math.fmod(angle + 180.0, 360.0)
-    if a <= 0.0:
-        a += 360.0
-    return a - 180.0
 
 
 def relative(pose: tuple[float, float, float], point: tuple[float, float]) -> tuple[float, float]:

@@ -28,8 +28,8 @@ perception:
   nothing_seen: not box.seen and not goal.seen
   box_far:      box.seen and box.dist > 0.3
   # Near the box but not yet behind it as seen from the goal: circle around it.
-  box_close:    box.dist <= 0.3 and (abs(box.bearing - goal.bearing) > 10 or abs(box.bearing) >= 20)
-  lined_up:     box.dist <= 0.3 and abs(box.bearing - goal.bearing) <= 10 and abs(box.bearing) < 20
+  box_close:    box.dist <= 0.3 and (abs(wrap(box.bearing - goal.bearing)) > 10 or abs(box.bearing) >= 20)
+  lined_up:     box.dist <= 0.3 and abs(wrap(box.bearing - goal.bearing)) <= 10 and abs(box.bearing) < 20
   box_in_goal:  box_in_goal
 
 internal_states:               # drives (V_IS of eq. (5))
@@ -39,18 +39,21 @@ action_patterns:               # each yields one primitive per tick
   search: {repeat: [TURN_L]}
   move_to_box:
     rules:                     # first matching rule wins
+      - {if: "box.dist >= 10",    do: TURN_L}    # never seen yet: look around
+      - {if: "box.bearing > 30",  do: TURN_L}    # far off to the side: turn on the spot
+      - {if: "box.bearing < -30", do: TURN_R}
       - {if: "box.bearing > 5",  do: MOVE_FFL}
       - {if: "box.bearing < -5", do: MOVE_FFR}
       - {do: MOVE_F}
   turn:
     rules:
       # Behind the box already: turn on the spot to face it.
-      - {if: "abs(box.bearing - goal.bearing) <= 8 and box.bearing > 0", do: TURN_L}
-      - {if: "abs(box.bearing - goal.bearing) <= 8", do: TURN_R}
+      - {if: "abs(wrap(box.bearing - goal.bearing)) <= 8 and box.bearing > 0", do: TURN_L}
+      - {if: "abs(wrap(box.bearing - goal.bearing)) <= 8", do: TURN_R}
       # Goal left of the box: circle counter-clockwise with the box on the left.
-      - {if: "box.bearing < goal.bearing and box.bearing < 80", do: TURN_R}
-      - {if: "box.bearing < goal.bearing and box.bearing > 100", do: TURN_L}
-      - {if: "box.bearing < goal.bearing", do: MOVE_FL}
+      - {if: "wrap(box.bearing - goal.bearing) < 0 and box.bearing < 80", do: TURN_R}
+      - {if: "wrap(box.bearing - goal.bearing) < 0 and box.bearing > 100", do: TURN_L}
+      - {if: "wrap(box.bearing - goal.bearing) < 0", do: MOVE_FL}
       # Goal right of the box: circle clockwise with the box on the right.
       - {if: "box.bearing > -80", do: TURN_L}
       - {if: "box.bearing < -100", do: TURN_R}
@@ -59,8 +62,8 @@ action_patterns:               # each yields one primitive per tick
     # Keep the box ahead, offset against its error towards the goal: hitting the box
     # right of centre turns its path left, and vice versa.
     rules:
-      - {if: "2 * box.bearing - goal.bearing > 3",  do: MOVE_FFL}
-      - {if: "2 * box.bearing - goal.bearing < -3", do: MOVE_FFR}
+      - {if: "box.bearing + wrap(box.bearing - goal.bearing) > 3",  do: MOVE_FFL}
+      - {if: "box.bearing + wrap(box.bearing - goal.bearing) < -3", do: MOVE_FFR}
       - {do: MOVE_F}
 
 sbms:                          # static behavioural motivations = tasks

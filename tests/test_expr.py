@@ -271,3 +271,11 @@ def test_expressions_compare_by_source() -> None:
     assert compile_expression("x + 1") == compile_expression("x + 1")
     assert hash(compile_expression("x + 1")) == hash(compile_expression("x + 1"))
     assert "x + 1" in repr(compile_expression("x + 1"))
+
+
+def test_wrap_brings_bearing_differences_into_half_open_range() -> None:
+    expr = compile_expression("wrap(box.bearing - goal.bearing)")
+    assert expr({"box.bearing": 170.0, "goal.bearing": -170.0}) == pytest.approx(-20.0)
+    assert expr({"box.bearing": -170.0, "goal.bearing": 170.0}) == pytest.approx(20.0)
+    assert expr({"box.bearing": 90.0, "goal.bearing": -90.0}) == pytest.approx(180.0)
+    assert expr({"box.bearing": 5.0, "goal.bearing": 1.0}) == pytest.approx(4.0)

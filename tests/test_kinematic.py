@@ -6,9 +6,9 @@ import math
 
 import pytest
 
-from ethobt.world import PERCEPT_NAMES, UNKNOWN_DISTANCE, World
+from ethobt.world import PERCEPT_NAMES, UNKNOWN_DISTANCE, World, wrap_degrees
 from sims import arena
-from sims.kinematic import KinematicWorld, relative, wrap_degrees
+from sims.kinematic import KinematicWorld, relative
 
 
 def test_it_is_a_world_reporting_every_percept_name() -> None:

@@ -59,7 +59,7 @@ def test_learn_writes_policy_ltm_and_curve_then_resumes(tmp_path: Path) -> None:
 def test_nothing_learned_leaves_the_file_unchanged(tmp_path: Path) -> None:
     path = copy(tmp_path)
     code, out, _ = invoke("learn", str(path), "--ap", "move_to_box", "--episodes", "2")
-    assert code == 0 and "142×, 92×" in out and "unchanged" in out
+    assert code == 0 and "142×, 96×" in out and "unchanged" in out  # both episodes fail
     assert path.read_text() == (TASKS / "pbig_learn.yaml").read_text()
 
 
