@@ -16,6 +16,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from cli_imitate import imitate_app
 from ethobt.expr import ExpressionRuntimeError
 from ethobt.interpreter import Interpreter, RunResult, RunStopped
 from ethobt.loading import LoadedTask, TaskValidationError, load_task
@@ -272,15 +273,7 @@ def schema(
     console.print(f"wrote {out}", highlight=False)
 
 
-def _register_optional_apps() -> None:
-    try:
-        from cli_imitate import imitate_app
-    except ImportError:
-        return
-    app.add_typer(imitate_app, name="imitate", help="RNNPB imitation learning of arm movements.")
-
-
-_register_optional_apps()
+app.add_typer(imitate_app, name="imitate", help="RNNPB imitation learning of arm movements.")
 
 if __name__ == "__main__":
     app()

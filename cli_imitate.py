@@ -212,6 +212,9 @@ def experiment(
     checkpoints: Annotated[str, typer.Option(help="Iterations kept for PB maps.")] = "0,8000",
     eval_every: Annotated[int, typer.Option(min=1)] = 500,
     grid: Annotated[int, typer.Option(min=3, help="PB-map grid size.")] = 21,
+    recognize_iterations: Annotated[
+        int, typer.Option(min=1, help="BPTT steps recognising each PB (eq. 10).")
+    ] = 300,
 ) -> None:
     """Sec. V of the RNNPB paper: K networks, error curves, success counts, PB maps."""
     if robot not in ("arm2", "arm3"):
@@ -229,7 +232,7 @@ def experiment(
     )
     with _progress(iterations, f"{config.label} x{networks}") as bar:
         result = run_experiment(config, lambda it: bar.update(bar.task_ids[0], completed=it))
-    summary = write_results(result, out, grid=grid)
+    summary = write_results(result, out, grid, recognize_iterations)
     succ = summary["success"]
     assert isinstance(succ, dict)
     print(

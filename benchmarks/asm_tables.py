@@ -75,17 +75,17 @@ and start:
 
 {attempts}
 
-**Where we differ and why** (numbers from the 20-seed run). Our hand-coded APs need 78
-primitives in total, not 55: the robot
-starts 0.7 m from the box, so move-to-box is shorter than the paper's 24, but our hand-coded
-turn circles the box and with 5 % motion noise needs ~48 primitives (noise-free: 70 for the
-whole task). With one AP learned at a time the learned APs are close to the hand-coded ones and
-SPRL is the best of the three learners in every row (SPRL total 79 vs Q-learning 110 and Dyna-Q
-112; the paper: 65 vs 70), but the averages count successful runs only and a learned AP fails
-in a fair share of runs (the counts in parentheses). All three learned APs together rarely
-finish the task (last row): a policy learned from 10 successful trials covers the states those
-trials visited, and elsewhere its default primitive runs. SPRL also needs the fewest episodes to
-collect its 10 trials, most clearly for push.
+**Where we differ and why.** Our hand-coded total is above the paper's 55: the robot starts
+0.7 m from the box, so move-to-box is shorter than the paper's 24, but our hand-coded turn
+circles the box and with 5 % motion noise needs far more than the paper's 20 primitives
+(noise-free the whole task takes 70). With one AP learned at a time the learned APs stay within
+a small factor of the hand-coded ones; which of the three learners is best changes from row to
+row, so we do not reproduce the paper's clear SPRL < Q-learning ordering of the totals. The
+averages count successful runs only, and a learned AP fails in a fair share of runs (the counts
+in parentheses). All three learned APs together rarely finish the task (last row): a policy
+learned from 10 successful trials covers the states those trials visited, and elsewhere its
+default primitive runs. The episode counts show where SPRL's shortest-path update pays: it
+needs fewer episodes than Q-learning to collect its 10 successful trials.
 
 ## Fig. 13 analogue: primitives per trial
 
@@ -98,12 +98,11 @@ reached 10 successful trials (their number in parentheses); hand-coded is the me
 
 {fig13}
 
-**Where we differ** (20-seed run). The curves fall only slowly (start left: SPRL 306 → 224,
-Q-learning 328 → 204, Dyna-Q 244 → 245; start right: 219 → 160, 212 → 203, 274 → 213) and stay
-well above the hand-coded line; the paper's curves meet the hand-coded one within 10 trials.
-Exploration still dominates a trial here (softmax with T = 0.1 over ten primitives, and
-unvisited states are uniform), and at this granularity SPRL does not converge visibly faster
-than Q-learning; its advantage shows in the episode counts above.
+**Where we differ.** The curves fall only slowly and stay well above the hand-coded line; the
+paper's curves meet the hand-coded one within 10 trials. Exploration still dominates a trial
+here (softmax with T = 0.1 over ten primitives, and unvisited states are uniform), and at this
+granularity SPRL does not converge visibly faster than Q-learning; its advantage shows in the
+episode counts above.
 
 ## Table 4 analogue: DBM-sequence learning (Sec. 5.5)
 
@@ -114,13 +113,10 @@ episode (failed episodes included, with the APs they ran), episodes alternate th
 
 {table4}
 
-**Where we differ** (20-seed run). The shape is the paper's (many steps in the first
-episodes, a few once the
-shortest path is known): SPRL goes from 15.5 to 4.0 APs, with 18 of 20 seeds reaching the goal in
-each of the last 3 episodes. Our first episodes are shorter than the paper's 45 and the learned
-sequence shorter than its 7 because our four PFs partition the situations into only four states
-(the shortest learned sequences are 3–4 APs, e.g. move-to-box → turn → push). Q-learning gets
-there more slowly, Dyna-Q's random planning updates help early but its last episodes vary more.
+**Where we differ.** The shape is the paper's: many steps in the first episodes, a few once
+the shortest path is known. Our first episodes are shorter than the paper's 45 and the learned
+sequence shorter than its 7 because our four PFs partition the situations into only four
+states, so the shortest learned sequences are 3–4 APs (e.g. move-to-box → turn → push).
 
 ## Wall time per learning episode (kinematic world)
 

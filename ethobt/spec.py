@@ -56,7 +56,7 @@ class WorldSpec(Strict):
     """Which simulated (or real) world runs the task, and its defaults."""
 
     name: Name = "pbig"
-    backend: Literal["kinematic", "bullet"] = "kinematic"
+    backend: Literal["kinematic", "bullet", "arm", "arm3"] = "kinematic"
     seed: int = 0
     start: Name | None = None
     max_steps: int = Field(500, ge=1, le=1_000_000)

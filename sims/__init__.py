@@ -7,7 +7,7 @@ from typing import Any
 
 from ethobt.world import Primitive, World
 
-BACKENDS = ("kinematic", "bullet")
+BACKENDS = ("kinematic", "bullet", "arm", "arm3")
 
 
 def make_world(
@@ -27,4 +27,8 @@ def make_world(
         from sims.bullet import BulletWorld
 
         return BulletWorld(primitives, seed=seed, start=start, **params)
+    if backend in ("arm", "arm3"):
+        from sims.arm import make_arm_world
+
+        return make_arm_world(backend, primitives=primitives, seed=seed, start=start, **params)
     raise ValueError(f"unknown world backend '{backend}' (known: {', '.join(BACKENDS)})")

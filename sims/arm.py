@@ -249,3 +249,17 @@ def make_arm_world(
     if backend == "arm3":
         return BulletArm3World(primitives, seed=seed, start=start, **params)
     raise ValueError(f"unknown arm backend {backend!r} (known: {', '.join(ARM_BACKENDS)})")
+
+
+def run_movement(
+    world: VirtualArmWorld | BulletArm3World, pattern: Any, start: str | None = None
+) -> np.ndarray:
+    """Execute an ``RnnpbActionPattern`` on an arm from its initial posture (eq. (11) in the
+    loop) and return the true joint trajectory (L, n_joints), comparable with a reference."""
+    percepts = world.reset(start=start)
+    pattern.reset()
+    rows = [world._true_q()]
+    while not pattern.finished:
+        percepts = world.act_joints(pattern.step(percepts))
+        rows.append(world._true_q())
+    return np.asarray(rows)

@@ -4,7 +4,7 @@
 # Nagai, Sec. IV-B): the two-joint virtual arm starts at its initial posture; one
 # SBM picks reach-A or reach-B by perception filters, and each runs the closed-loop
 # movement of a trained network with the sensed joints blended in (eq. (11), a = 0.7).
-#   ethobt run tasks/arm_reach.yaml --start A
+#   ethobt run tasks/arm_reach.yaml --start A   (needs the "arm" world backend)
 #   ethobt run tasks/arm_reach.yaml --start B
 # The model is network 96 of `ethobt imitate experiment --case 1 --optimizer adam
 # --networks 100 --iterations 10000` (E_goal < 0.05 on all six movements).

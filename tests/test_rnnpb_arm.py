@@ -7,7 +7,7 @@ import pytest
 
 from ethobt.rnnpb.references import ARM2
 from ethobt.world import TABLE2_PRIMITIVES, JointWorld, Primitive
-from sims.arm import VirtualArmWorld, make_arm_world
+from sims.arm import VirtualArmWorld, draw_arm, make_arm_world
 
 
 def test_virtual_arm_moves_by_gain_and_flags_goals() -> None:
@@ -54,3 +54,40 @@ def test_primitives_hold_the_posture_and_factory() -> None:
         make_arm_world("arm9")
     table2 = make_arm_world("arm", primitives=TABLE2_PRIMITIVES)
     assert set(table2.primitives) == set(TABLE2_PRIMITIVES)
+
+
+def test_draw_arm_plots_shoulder_elbow_hand() -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots()
+    draw_arm(ax, [0.5, 0.0])
+    xs, ys = ax.lines[0].get_data()
+    assert np.allclose(xs, [0.0, 0.0, 0.0], atol=1e-12) and np.allclose(ys, [0.0, 1.0, 1.8])
+    plt.close(fig)
+
+
+def test_trained_arm3_movements_reach_their_goals_on_the_bullet_arm() -> None:
+    """demos/arm3_model.npz (network 89 of the arm3 Adam run) executed with eq. (11)."""
+    from pathlib import Path
+
+    from ethobt.rnnpb.metrics import errors
+    from ethobt.rnnpb.model_io import load_model
+    from ethobt.rnnpb.pattern import RnnpbActionPattern
+    from sims.arm import BulletArm3World, run_movement
+
+    path = Path(__file__).resolve().parent.parent / "demos" / "arm3_model.npz"
+    model = load_model(path)
+    world = BulletArm3World(lag=1, sensor_noise=0.005)
+    try:
+        for i, name in enumerate(model.names):
+            ap = RnnpbActionPattern(path, pb=model.pb[i].tolist())
+            traj = run_movement(world, ap, start=name[0])
+            assert traj.shape == (50, 3)
+            # measured: E_goal 0.004-0.014 for A1, A2, B1, B2 with this lag and noise
+            assert errors(model.demos[i], traj, model.timing).e_goal < 0.03, name
+            assert world.percepts()[f"at_goal_{name[0]}"]
+    finally:
+        world.close()

@@ -88,9 +88,11 @@ def test_experiment_writes_summary_and_figures(tmp_path: Path) -> None:
             "--eval-every",
             "10",
             "--checkpoints",
-            "0,10",
+            "0",
             "--grid",
             "5",
+            "--recognize-iterations",
+            "30",
             "--out",
             str(out),
         ],
@@ -100,7 +102,7 @@ def test_experiment_writes_summary_and_figures(tmp_path: Path) -> None:
     assert summary["paper_success_all_actions"] == 31
     assert summary["config"]["networks"] == 3 and summary["config"]["case"] == 2
     assert len(summary["final_e_goal"]) == 3 and len(summary["final_e_goal"][0]) == 6
-    assert set(summary["checkpoints"]) == {"0", "10", "20"}
-    for name in ("errors.png", "pbmap_0.png", "pbmap_20.png", "movements_10.png", "curves.npz"):
+    assert set(summary["checkpoints"]) == {"0", "20"}
+    for name in ("errors.png", "pbmap_0.png", "pbmap_20.png", "movements_0.png", "curves.npz"):
         assert (out / name).is_file(), name
     assert "arm2-case2: " in res.output

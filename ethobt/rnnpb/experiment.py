@@ -177,7 +177,9 @@ def run_experiment(
     )
 
 
-def write_results(result: ExperimentResult, out: Path, grid: int = 21) -> dict[str, object]:
+def write_results(
+    result: ExperimentResult, out: Path, grid: int = 21, recognize_iterations: int = 300
+) -> dict[str, object]:
     """Write summary.json, curves.npz, the selected network per checkpoint and the figures.
 
     Figures: ``errors.png`` (Fig. 9), ``pbmap_<it>.png`` and ``movements_<it>.png``
@@ -205,7 +207,7 @@ def write_results(result: ExperimentResult, out: Path, grid: int = 21) -> dict[s
     maps: dict[str, object] = {}
     for it, (params, pb) in sorted(result.checkpoints.items()):
         one = params.select(slice(k, k + 1))
-        pmap = pb_map(one, refs.robot.sizes, seqs, refs.timing, grid=grid)
+        pmap = pb_map(one, refs.robot.sizes, seqs, refs.timing, grid, recognize_iterations)
         plots.plot_pb_map(pmap, refs.names, out / f"pbmap_{it}.png", f"network {k}, iteration {it}")
         plots.plot_movements(
             seqs, pmap.generated, refs.names, out / f"movements_{it}.png", refs.robot.name == "arm2"

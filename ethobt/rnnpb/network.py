@@ -91,11 +91,6 @@ class Params:
         """A sub-ensemble (copies), e.g. one network as ``select(slice(k, k + 1))``."""
         return Params(*(np.array(a[index], copy=True) for a in self.arrays()))
 
-    def sizes(self, n_io: int, n_pb: int) -> Sizes:
-        """Layer sizes implied by the array shapes."""
-        hidden = int(self.w21.shape[1])
-        return Sizes(n_io, hidden, int(self.w32.shape[1]) - n_io, n_pb)
-
 
 def init_params(
     sizes: Sizes,
@@ -148,11 +143,8 @@ def initial_state(y0: Array, k: int, n_seq: int, sizes: Sizes, dtype: DTypeLike)
 
 
 class Workspace:
-    """Reusable big buffers of the training loop.
-
-    Allocating the (K, L, S, ...) trajectories afresh every iteration costs about as much
-    as the arithmetic (page faults on new memory), so an ensemble keeps them here.
-    """
+    """Reusable big buffers of the training loop: an ensemble keeps its (K, L, S, ...)
+    trajectories here instead of allocating them every iteration (about 3 % faster)."""
 
     def __init__(self) -> None:
         self._buffers: dict[str, Array] = {}
@@ -168,12 +160,6 @@ class Workspace:
 
 def _buffer(work: Workspace | None, name: str, shape: tuple[int, ...], dtype: DTypeLike) -> Array:
     return np.empty(shape, dtype=dtype) if work is None else work.get(name, shape, dtype)
-
-
-def _transposed(a: Array) -> Array:
-    """The last two axes swapped, contiguous: numpy's stacked matmul of a transposed view
-    can be 50x slower than copying first (measured for K = 1, 2,646 rows)."""
-    return np.ascontiguousarray(np.swapaxes(a, 1, 2))
 
 
 def _split_w21(params: Params, sizes: Sizes) -> tuple[Array, Array]:
@@ -278,12 +264,12 @@ def backward(
     flat = (k, (length - 1) * n_seq)
     d_out_k = d_out.reshape(*flat, sizes.n_out)
     d_hid_k = d_hid.reshape(*flat, sizes.n_hidden)
-    g_w32 = np.matmul(_transposed(d_out_k), h.reshape(*flat, sizes.n_hidden))
+    g_w32 = np.matmul(np.swapaxes(d_out_k, 1, 2), h.reshape(*flat, sizes.n_hidden))
     s_prev = trace.s[:, :-1]
     if trace.teacher is not None:
         s_prev = s_prev.copy()
         s_prev[..., :io] = trace.teacher[:-1]
-    g_w_rec = np.matmul(_transposed(d_hid_k), s_prev.reshape(*flat, sizes.n_out))
+    g_w_rec = np.matmul(np.swapaxes(d_hid_k, 1, 2), s_prev.reshape(*flat, sizes.n_out))
     d_hid_seq = d_hid.sum(axis=1)  # (K, S, H)
     g_w_pb = np.matmul(np.swapaxes(d_hid_seq, 1, 2), trace.x.astype(dtype))  # (K, H, P)
     g_w21 = np.concatenate([g_w_rec[..., :io], g_w_pb, g_w_rec[..., io:]], axis=-1)
