@@ -10,6 +10,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+from ethobt.world import Primitive
+
 HALF_SIZE = 1.0  # the arena spans [-1, 1] x [-1, 1]
 ROBOT_RADIUS = 0.12  # about 0.25 m across
 BOX_HALF = 0.075  # a 0.15 m square box
@@ -19,6 +21,16 @@ DOCK_CENTRE = (-0.75, -0.75)
 DOCK_RADIUS = 0.15  # docked: robot centre within this distance of the dock centre
 CAMERA_HALF_FOV = 30.0  # degrees either side of the optical axis
 CAMERA_RANGE = 2.5  # metres
+
+
+def battery_after(
+    level: float, primitive: Primitive, docked: bool, drain: float, charge_rate: float
+) -> float:
+    """Battery level after one primitive: drain ``drain * (0.5 + |forward|/40 mm + |turn|/10°)``,
+    then ``charge_rate`` more while docked (both worlds use this model)."""
+    moved = abs(primitive.forward) / 40.0 + abs(primitive.turn) / 10.0
+    level = max(0.0, level - drain * (0.5 + moved))
+    return min(1.0, level + charge_rate) if docked else level
 
 
 @dataclass(frozen=True)

@@ -224,10 +224,9 @@ class BulletWorld:
             travel *= 1.0 + self.motion_noise * self.rng.standard_normal(2)
         self._drive(travel / WHEEL_RADIUS)
         self.ticks += 1
-        moved = abs(prim.forward) / 40.0 + abs(prim.turn) / 10.0  # as in sims.kinematic
-        self.battery = max(0.0, self.battery - self.battery_drain * (0.5 + moved))
-        if self._docked():
-            self.battery = min(1.0, self.battery + self.charge_rate)
+        self.battery = arena.battery_after(
+            self.battery, prim, self._docked(), self.battery_drain, self.charge_rate
+        )
         self.sensors.predict(self.odometry, BUMPER_FRONT + arena.BOX_HALF)
         return self._perceive()
 

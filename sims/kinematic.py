@@ -82,10 +82,9 @@ class KinematicWorld:
             turn += abs(prim.turn) * self.motion_noise * float(self._rng.standard_normal())
         self._move(forward, turn)
         self.steps += 1
-        moved = abs(prim.forward) / 40.0 + abs(prim.turn) / 10.0
-        self.battery = max(0.0, self.battery - self.battery_drain * (0.5 + moved))
-        if self._docked():
-            self.battery = min(1.0, self.battery + self.charge_rate)
+        self.battery = arena.battery_after(
+            self.battery, prim, self._docked(), self.battery_drain, self.charge_rate
+        )
         return self._percepts()
 
     def close(self) -> None:

@@ -76,6 +76,29 @@ def _starts(start: str | None, configured: list[str]) -> list[str]:
     return [start] if start else (list(configured) or list(DEFAULT_STARTS))
 
 
+def _episodes(
+    learner: Learner,
+    count: int,
+    starts: list[str],
+    seed: int,
+    one: Callable[[int, str], Episode],
+    on_episode: OnEpisode | None,
+    successes: int | None = None,
+) -> list[Episode]:
+    """Run up to ``count`` episodes (seeded by the learner's episode number, starts in turn),
+    stopping early once ``successes`` of them reached the goal."""
+    done: list[Episode] = []
+    for i in range(count):
+        number = learner.episodes
+        episode = one(seed * 1000 + number, starts[number % len(starts)])
+        done.append(episode)
+        if on_episode is not None:
+            on_episode(i, episode)
+        if successes is not None and sum(e.success for e in done) >= successes:
+            break
+    return done
+
+
 def _prepare(
     loaded: LoadedTask, key: str, method: str | None, actions: list[str], seed: int, resume: bool
 ) -> Learner:
@@ -143,11 +166,12 @@ def learn_ap(
     key = f"ap:{ap}"
     learner = _prepare(loaded, key, method, list(task.primitives), seed, resume)
     subgoal = subgoal_signals(interp, sbm, dbm)
-    starts = _starts(start, [])
-    done: list[Episode] = []
-    for i in range(episodes or task.learning.episodes):
-        number = learner.episodes
-        episode = run_ap_episode(
+    done = _episodes(
+        learner,
+        episodes or task.learning.episodes,
+        _starts(start, []),
+        seed,
+        lambda episode_seed, episode_start: run_ap_episode(
             interp,
             world,
             learner,
@@ -155,16 +179,14 @@ def learn_ap(
             dbm=dbm,
             encoder=encoder,
             subgoal=subgoal,
-            seed=seed * 1000 + number,
-            start=starts[number % len(starts)],
+            seed=episode_seed,
+            start=episode_start,
             max_steps=task.learning.max_steps,
             hold=task.learning.hold,
-        )
-        done.append(episode)
-        if on_episode is not None:
-            on_episode(i, episode)
-        if successes is not None and sum(e.success for e in done) >= successes:
-            break
+        ),
+        on_episode,
+        successes,
+    )
     table = learner.q.greedy()
     if not table:  # no episode reached the subgoal: nothing to write
         return LearnRun(key, learner, done, [], loaded.document.text)
@@ -197,24 +219,25 @@ def learn_sbm(
     key = f"sbm:{sbm}"
     learner = _prepare(loaded, key, "sprl", list(spec.learn.aps), seed, resume)
     assert isinstance(learner, Sprl)
-    starts = _starts(start, spec.learn.starts)
-    done: list[Episode] = []
-    for i in range(episodes or task.learning.episodes):
-        number = learner.episodes
-        episode = run_dbm_episode(
+    goal, pfs = spec.goal, list(spec.learn.pfs)
+    done = _episodes(
+        learner,
+        episodes or task.learning.episodes,
+        _starts(start, spec.learn.starts),
+        seed,
+        lambda episode_seed, episode_start: run_dbm_episode(
             interp,
             world,
             learner,
-            pfs=list(spec.learn.pfs),
-            goal=spec.goal,
-            seed=seed * 1000 + number,
-            start=starts[number % len(starts)],
+            pfs=pfs,
+            goal=goal,
+            seed=episode_seed,
+            start=episode_start,
             max_steps=task.learning.max_steps,
             ap_max_steps=task.learning.ap_max_steps,
-        )
-        done.append(episode)
-        if on_episode is not None:
-            on_episode(i, episode)
+        ),
+        on_episode,
+    )
     nodes = grow_in_tree(learner.ltm, task.learning.threshold, usable=lambda s: s != NO_PF)
     edits = dbm_edits(task, sbm, nodes, episodes=learner.episodes, method=learner.method)
     text = apply_edits(loaded.document, edits) if edits else loaded.document.text
