@@ -86,7 +86,9 @@ def print_summary(task_name: str, result: RunResult) -> None:
     console.print(table)
     per_ap = ", ".join(f"{ap} {n}" for ap, n in result.primitives_per_ap().items())
     verdict = "[bold green]success[/]" if result.success else "[bold red]failure[/]"
-    console.print(f"{verdict}: {result.message} after {result.steps} primitives ({per_ap})")
+    console.print(
+        f"{verdict}: {result.message} after {result.steps} primitives ({per_ap})", soft_wrap=True
+    )
 
 
 @app.command()
@@ -190,7 +192,10 @@ def learn(
         finally:
             the_world.close()
     steps = ", ".join(f"{e.steps}{'' if e.success else '×'}" for e in result.episodes)
-    console.print(f"{target} ({result.learner.method}): steps per episode {steps}  (× = failed)")
+    console.print(
+        f"{target} ({result.learner.method}): steps per episode {steps}  (× = failed)",
+        soft_wrap=True,
+    )
     if dry_run:
         sys.stdout.write(result.diff(loaded) or "(no change)\n")
         return
@@ -201,7 +206,7 @@ def learn(
     out = plot or task.with_name(f"{task.stem}.{ap or sbm}.png")
     plot_curves({result.learner.method: result.curve}, out, title=f"{loaded.task.name}: {target}")
     wrote = f"wrote {task} (previous version in {backup})" if backup else f"{task} unchanged"
-    console.print(f"{wrote}; learner state {ltm}; learning curve {out}", highlight=False)
+    console.print(f"{wrote}; learner state {ltm}; learning curve {out}", soft_wrap=True)
 
 
 def _interpreter(loaded: LoadedTask) -> Interpreter:

@@ -22,7 +22,7 @@ import numpy.typing as npt
 import pybullet as pb
 
 from ethobt.world import TABLE2_PRIMITIVES, Percepts, Primitive
-from sims import arena
+from sims import arena, quiet_pybullet
 from sims.perception import (
     OBJECT_RGBA,
     AreaCalibration,
@@ -98,7 +98,7 @@ class BulletWorld:
         self.sensors = LogicalSensors()
         if gui and sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
             raise ValueError("the pybullet window needs a display, and DISPLAY is not set")
-        self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
+        self.client = quiet_pybullet.connect(pb.GUI if gui else pb.DIRECT)
         if gui:  # look down on the arena, without pybullet's side panels
             pb.configureDebugVisualizer(pb.COV_ENABLE_GUI, 0, physicsClientId=self.client)
             pb.resetDebugVisualizerCamera(2.6, 0.0, -65.0, (0.0, -0.2, 0.0),

@@ -15,8 +15,9 @@ Choices where the paper is silent (docs/reproduction-rnnpb.md):
 * a PB is stored as an internal value ``u`` with ``x = sigmoid(u)`` so PBs live in (0, 1);
 * the loss is ``E = 1/2 sum ||y_ref - y_gen||^2`` over sequences and steps (eq. 4).
 
-Trajectory arrays inside the ensemble have shape ``(K, L, S, ...)``: networks, steps,
-sequences, so that the sums over steps and sequences of eqs. (5)-(8) are one matmul each.
+Trajectory arrays inside the ensemble have shape ``(L, K, S, ...)``: steps, networks,
+sequences, so that each step's slice is contiguous; the sums over steps and sequences of
+eqs. (5)-(8) are one batched matmul each after one transposing copy.
 """
 
 from __future__ import annotations
@@ -127,12 +128,24 @@ def init_pb_internal(
 
 @dataclass
 class Trace:
-    """A forward pass: states ``[y_n; c_n]`` for n = 0..L-1 and hidden units for n = 1..L-1."""
+    """A forward pass in tanh form, time first: ``t = tanh(a / 2)`` of each layer's input
+    ``a``, so that the sigmoid unit is ``(t + 1) / 2`` (``t_out[0] = 2 s_0 - 1``)."""
 
-    s: Array  # (K, L, S, n_out); s[:, 0] = [y_0; 0.5]
-    h: Array  # (K, L-1, S, H)
+    t_out: Array  # (L, K, S, n_out): [y_n; c_n] in tanh form for n = 0..L-1
+    t_hid: Array  # (L-1, K, S, H): hidden units of steps 1..L-1
+    t_in: Array  # (L-1, K, S, n_out): the [y; c] inputs of steps 1..L-1 (t_out[:-1] unless forced)
     x: Array  # (K, S, P) the static PBs
     teacher: Array | None = None  # (L, S, n_io) joint inputs when teacher-forced
+
+    @property
+    def s(self) -> Array:
+        """States ``[y_n; c_n]`` (K, L, S, n_out); ``s[:, 0] = [y_0; c_0]``."""
+        return np.moveaxis(0.5 * (self.t_out + 1.0), 0, 1)
+
+    @property
+    def h(self) -> Array:
+        """Hidden units (K, L-1, S, H) of steps 1..L-1."""
+        return np.moveaxis(0.5 * (self.t_hid + 1.0), 0, 1)
 
 
 def initial_state(y0: Array, k: int, n_seq: int, sizes: Sizes, dtype: DTypeLike) -> Array:
@@ -143,8 +156,8 @@ def initial_state(y0: Array, k: int, n_seq: int, sizes: Sizes, dtype: DTypeLike)
 
 
 class Workspace:
-    """Reusable big buffers of the training loop: an ensemble keeps its (K, L, S, ...)
-    trajectories here instead of allocating them every iteration (about 3 % faster)."""
+    """Reusable big buffers of the training loop: an ensemble keeps its (L, K, S, ...)
+    trajectories here instead of allocating them every iteration."""
 
     def __init__(self) -> None:
         self._buffers: dict[str, Array] = {}
@@ -162,11 +175,29 @@ def _buffer(work: Workspace | None, name: str, shape: tuple[int, ...], dtype: DT
     return np.empty(shape, dtype=dtype) if work is None else work.get(name, shape, dtype)
 
 
+#: The step loops run over chunks of networks whose weights fit this many bytes, so that a
+#: chunk's weights stay in the 2 MiB L2 cache of this machine's cores (measured: a K = 100
+#: forward pass takes 5.5 ms in two chunks of 50, 8.5 ms in one).
+CHUNK_BYTES = 1 << 20
+
+
+def _chunks(k: int, bytes_per_network: int) -> list[slice]:
+    """Near-equal slices of the K axis, each with at most about CHUNK_BYTES of weights."""
+    n = min(k, max(1, -(-k * bytes_per_network // CHUNK_BYTES)))
+    bounds = [round(i * k / n) for i in range(n + 1)]
+    return [slice(lo, hi) for lo, hi in zip(bounds[:-1], bounds[1:], strict=True)]
+
+
 def _split_w21(params: Params, sizes: Sizes) -> tuple[Array, Array]:
     """W21 split into the recurrent columns ``[y; c]`` (K, H, n_out) and the PB columns."""
     io, pb = sizes.n_io, sizes.n_pb
     w_rec = np.concatenate([params.w21[..., :io], params.w21[..., io + pb :]], axis=-1)
     return w_rec, params.w21[..., io : io + pb]
+
+
+def _to_tanh(s: Array) -> Array:
+    """A sigmoid unit's value s in tanh form ``2 s - 1``."""
+    return 2.0 * s - 1.0
 
 
 def forward(
@@ -183,36 +214,44 @@ def forward(
     ``start`` is either the first posture y_0 (context then starts at 0.5) or a whole first
     state ``[y_0; c_0]`` of shape (K, S, n_out). With ``teacher`` (L, S, n_io) the joint
     input at step n is the demonstrated y_{n-1} instead of the generated one (teacher
-    forcing; the context stays recurrent). The sigmoids are computed in place as
-    ``(tanh(a / 2) + 1) / 2`` with the 1/2 folded into the weights. With ``work`` the
-    trajectories are written into its buffers (valid until the next call).
+    forcing; the context stays recurrent). With sigmoid(a) = (tanh(a / 2) + 1) / 2 every
+    layer is ``t' = tanh(t W / 4 + bias)`` on the tanh forms t: one matmul, one add, one
+    tanh per layer and step, the static PB term and the constants folded into the bias.
+    With ``work`` the trajectories are written into its buffers (valid until the next call).
     """
     k, n_seq, _ = x.shape
     dtype = params.w21.dtype
+    io, n_out, quarter = sizes.n_io, sizes.n_out, dtype.type(0.25)
+    x = x.astype(dtype, copy=False)
     w_rec, w_pb = _split_w21(params, sizes)
-    w_rec_t = np.ascontiguousarray(np.swapaxes(w_rec, 1, 2)) * dtype.type(0.5)
-    w32_t = np.ascontiguousarray(np.swapaxes(params.w32, 1, 2)) * dtype.type(0.5)
-    bias_h = 0.5 * (np.matmul(x.astype(dtype), np.swapaxes(w_pb, 1, 2)) + params.b1[:, None, :])
-    bias_o = 0.5 * params.b2[:, None, :]
-    s = _buffer(work, "s", (k, length, n_seq, sizes.n_out), dtype)
-    h = _buffer(work, "h", (k, length - 1, n_seq, sizes.n_hidden), dtype)
-    full = start.ndim == 3 and start.shape[-1] == sizes.n_out and sizes.n_context > 0
-    s[:, 0] = start if full else initial_state(start, k, n_seq, sizes, dtype)
-    inp = np.empty((k, n_seq, sizes.n_out), dtype=dtype)
-    for n in range(1, length):
-        if teacher is None:
-            inp = s[:, n - 1]
-        else:
-            inp[...] = s[:, n - 1]
-            inp[..., : sizes.n_io] = teacher[n - 1]
-        steps = ((h[:, n - 1], inp, w_rec_t, bias_h), (s[:, n], h[:, n - 1], w32_t, bias_o))
-        for out, src, w, b in steps:
-            np.matmul(src, w, out=out)
-            out += b
+    w_in = np.ascontiguousarray(np.swapaxes(w_rec, 1, 2)) * quarter  # (K, n_out, H)
+    w_out = np.ascontiguousarray(np.swapaxes(params.w32, 1, 2)) * quarter  # (K, H, n_out)
+    pb_term = np.matmul(x, np.swapaxes(w_pb, 1, 2)) + params.b1[:, None, :]
+    bias_h = 0.5 * pb_term + w_in.sum(axis=1)[:, None, :]  # (K, S, H)
+    bias_o = np.repeat((0.5 * params.b2 + w_out.sum(axis=1))[:, None, :], n_seq, axis=1)
+    t_out = _buffer(work, "t_out", (length, k, n_seq, n_out), dtype)
+    t_hid = _buffer(work, "t_hid", (length - 1, k, n_seq, sizes.n_hidden), dtype)
+    full = start.ndim == 3 and start.shape[-1] == n_out and sizes.n_context > 0
+    t_out[0] = _to_tanh(start if full else initial_state(start, k, n_seq, sizes, dtype))
+    t_in = t_out[:-1]
+    if teacher is not None:
+        t_in = _buffer(work, "t_in", (length - 1, k, n_seq, n_out), dtype)
+        demo = _to_tanh(np.asarray(teacher, dtype))
+    for c in _chunks(k, w_in[0].nbytes + w_out[0].nbytes):
+        w_in_c, w_out_c, bias_h_c, bias_o_c = w_in[c], w_out[c], bias_h[c], bias_o[c]
+        outs, hids, ins = t_out[:, c], t_hid[:, c], t_in[:, c]
+        for n in range(1, length):
+            inp, hid, out = ins[n - 1], hids[n - 1], outs[n]
+            if teacher is not None:
+                np.copyto(inp, outs[n - 1])
+                inp[..., :io] = demo[n - 1]
+            np.matmul(inp, w_in_c, out=hid)
+            hid += bias_h_c
+            np.tanh(hid, out=hid)
+            np.matmul(hid, w_out_c, out=out)
+            out += bias_o_c
             np.tanh(out, out=out)
-            out += 1.0
-            out *= 0.5
-    return Trace(s=s, h=h, x=x, teacher=teacher)
+    return Trace(t_out=t_out, t_hid=t_hid, t_in=t_in, x=x, teacher=teacher)
 
 
 @dataclass
@@ -222,6 +261,14 @@ class Gradients:
     params: Params
     pb_internal: Array  # (K, S, P)
     loss: Array  # (K,) E of eq. (4) with the 1/2 factor
+
+
+def _per_network(a: Array, name: str, work: Workspace | None) -> Array:
+    """(L-1, K, S, n) as (K, (L-1) S, n), contiguous: the rows one weight gradient sums."""
+    steps, k, n_seq, n = a.shape
+    buf = _buffer(work, name, (k, steps, n_seq, n), a.dtype)
+    np.copyto(buf, np.swapaxes(a, 0, 1))
+    return buf.reshape(k, steps * n_seq, n)
 
 
 def backward(
@@ -235,45 +282,59 @@ def backward(
     """BPTT of eqs. (5)-(9) for E = 1/2 sum mask * ||y_ref - y_gen||^2 over steps 1..L-1.
 
     refs is (L, S, n_io), shared by all networks; mask (L, S) weights steps (padding = 0).
-    The deltas of the paper are the negative of the gradients returned here.
+    The deltas of the paper are the negative of the gradients returned here. On the tanh
+    forms a sigmoid's derivative is (1 - t^2) / 4; the 1/4 factors are folded into the
+    back-propagating weights and into the injected errors.
     """
-    io = sizes.n_io
-    k, length, n_seq, _ = trace.s.shape
+    io, n_out = sizes.n_io, sizes.n_out
+    t_out, t_hid, t_in = trace.t_out, trace.t_hid, trace.t_in
+    length, k, n_seq, _ = t_out.shape
     dtype = params.w21.dtype
+    quarter = dtype.type(0.25)
     w_rec, w_pb = _split_w21(params, sizes)
-    s1, h = trace.s[:, 1:], trace.h
-    err = s1[..., :io] - refs[1:]  # dE/dy_n from step n itself; context has no target
-    if mask is not None:
-        err *= mask[1:, :, None]
-    loss = 0.5 * np.einsum("klsi,klsi->k", err, err)
-    d_out = _buffer(work, "d_out", s1.shape, dtype)  # -delta_out/ctx of eqs. (5)-(6)
-    np.subtract(1.0, s1, out=d_out)
-    d_out *= s1
-    d_hid = _buffer(work, "d_hid", h.shape, dtype)  # -delta_hid of eqs. (7)-(8)
-    np.subtract(1.0, h, out=d_hid)
-    d_hid *= h
-    g_next = np.zeros((k, n_seq, sizes.n_out), dtype=dtype)  # dE/ds_n via step n+1
-    for j in range(length - 2, -1, -1):
-        g_next[..., :io] += err[:, j]
-        d_out[:, j] *= g_next
-        d_hid[:, j] *= np.matmul(d_out[:, j], params.w32)
-        np.matmul(d_hid[:, j], w_rec, out=g_next)
-        if trace.teacher is not None:
-            g_next[..., :io] = 0.0  # the joint input was the demonstration, not y_n
-    # Weight gradients summed over steps and sequences in one batched matmul each.
-    flat = (k, (length - 1) * n_seq)
-    d_out_k = d_out.reshape(*flat, sizes.n_out)
-    d_hid_k = d_hid.reshape(*flat, sizes.n_hidden)
-    g_w32 = np.matmul(np.swapaxes(d_out_k, 1, 2), h.reshape(*flat, sizes.n_hidden))
-    s_prev = trace.s[:, :-1]
+    back_in = w_rec * quarter  # (K, H, n_out): dE/ds_{n-1} / 4 from delta_hid_n
     if trace.teacher is not None:
-        s_prev = s_prev.copy()
-        s_prev[..., :io] = trace.teacher[:-1]
-    g_w_rec = np.matmul(np.swapaxes(d_hid_k, 1, 2), s_prev.reshape(*flat, sizes.n_out))
-    d_hid_seq = d_hid.sum(axis=1)  # (K, S, H)
-    g_w_pb = np.matmul(np.swapaxes(d_hid_seq, 1, 2), trace.x.astype(dtype))  # (K, H, P)
+        back_in[..., :io] = 0.0  # the joint input was the demonstration, not y_{n-1}
+    back_out = params.w32 * quarter  # (K, n_out, H)
+    err = 0.5 * (t_out[1:, ..., :io] + 1.0) - refs[1:, None]  # (L-1, K, S, io): dE/dy_n
+    if mask is not None:
+        err *= mask[1:, None, :, None]
+    loss = 0.5 * np.einsum("lksi,lksi->k", err, err)
+    inject = _buffer(work, "inject", t_in.shape, dtype)  # dE/ds_n / 4 from step n itself
+    inject[..., io:] = 0.0
+    np.multiply(err, quarter, out=inject[..., :io])
+    d_out = _buffer(work, "d_out", t_in.shape, dtype)  # 1 - t^2, then -delta_out/ctx (5)-(6)
+    np.square(t_out[1:], out=d_out)
+    np.subtract(1.0, d_out, out=d_out)
+    d_hid = _buffer(work, "d_hid", t_hid.shape, dtype)  # 1 - t^2, then -delta_hid (7)-(8)
+    np.square(t_hid, out=d_hid)
+    np.subtract(1.0, d_hid, out=d_hid)
+    for c in _chunks(k, back_in[0].nbytes + back_out[0].nbytes):
+        back_in_c, back_out_c = back_in[c], back_out[c]
+        outs, hids, injs = d_out[:, c], d_hid[:, c], inject[:, c]
+        g = np.array(injs[length - 2])  # dE/ds_{L-1} / 4: only its own error
+        dh = np.empty(hids.shape[1:], dtype=dtype)
+        for j in range(length - 2, -1, -1):
+            if j < length - 2:
+                np.matmul(hids[j + 1], back_in_c, out=g)
+                g += injs[j]
+            np.multiply(outs[j], g, out=outs[j])
+            np.matmul(outs[j], back_out_c, out=dh)
+            hids[j] *= dh
+    # Weight gradients summed over steps and sequences in one batched matmul each; with
+    # unit = (t + 1) / 2 the constant half goes into a column sum.
+    d_out_k = _per_network(d_out, "d_out_k", work)
+    d_hid_k = _per_network(d_hid, "d_hid_k", work)
+    sum_out = d_out_k.sum(axis=1)  # (K, n_out) = dE/db2
+    d_hid_seq = d_hid.sum(axis=0)  # (K, S, H)
+    sum_hid = d_hid_seq.sum(axis=1)  # (K, H) = dE/db1
+    t_hid_k = _per_network(t_hid, "t_hid_k", work)
+    g_w32 = 0.5 * (np.matmul(np.swapaxes(d_out_k, 1, 2), t_hid_k) + sum_out[:, :, None])
+    t_in_k = _per_network(t_in, "t_in_k", work)
+    g_w_rec = 0.5 * (np.matmul(np.swapaxes(d_hid_k, 1, 2), t_in_k) + sum_hid[:, :, None])
+    g_w_pb = np.matmul(np.swapaxes(d_hid_seq, 1, 2), trace.x)  # (K, H, P)
     g_w21 = np.concatenate([g_w_rec[..., :io], g_w_pb, g_w_rec[..., io:]], axis=-1)
-    g_params = Params(g_w21, d_hid_seq.sum(axis=1), g_w32, d_out_k.sum(axis=1))
+    g_params = Params(g_w21, sum_hid, g_w32, sum_out)
     g_x = np.matmul(d_hid_seq, w_pb)  # eq. (9), (K, S, P)
     g_u = g_x * trace.x * (1.0 - trace.x)
     return Gradients(g_params, g_u.astype(dtype), loss)
@@ -290,10 +351,11 @@ def loss_and_gradients(
 ) -> tuple[Trace, Gradients]:
     """One forward pass from the references' first postures (L, S, n_io) and its gradients."""
     forced = refs if teacher else None
-    trace = forward(params, sizes, sigmoid(pb_internal), refs[0], refs.shape[0], forced)
-    return trace, backward(params, sizes, trace, refs, mask)
+    x = sigmoid(pb_internal)
+    trace = forward(params, sizes, x, refs[0], refs.shape[0], forced, work)
+    return trace, backward(params, sizes, trace, refs, mask, work)
 
 
 def joints(trace: Trace, sizes: Sizes) -> Array:
     """The generated joint trajectories of a pass, time first: (L, K, S, n_io)."""
-    return np.moveaxis(trace.s[..., : sizes.n_io], 1, 0)
+    return 0.5 * (trace.t_out[..., : sizes.n_io] + 1.0)
