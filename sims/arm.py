@@ -175,7 +175,7 @@ class BulletArm3World(_ArmWorld):
 
         super().__init__(primitives, seed, goal_tolerance, sensor_noise)
         self._pb = pb
-        self._client = quiet_pybullet.connect(pb.DIRECT)
+        self._client = int(quiet_pybullet.quietly(pb.connect, pb.DIRECT))
         pb.setGravity(0, 0, -9.81, physicsClientId=self._client)
         self._body = pb.loadURDF(str(URDF), useFixedBase=True, physicsClientId=self._client)
         self._joints = [0, 1, 2]

@@ -98,7 +98,7 @@ class BulletWorld:
         self.sensors = LogicalSensors()
         if gui and sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
             raise ValueError("the pybullet window needs a display, and DISPLAY is not set")
-        self.client = quiet_pybullet.connect(pb.GUI if gui else pb.DIRECT)
+        self.client = int(quiet_pybullet.quietly(pb.connect, pb.GUI if gui else pb.DIRECT))
         if gui:  # look down on the arena, without pybullet's side panels
             pb.configureDebugVisualizer(pb.COV_ENABLE_GUI, 0, physicsClientId=self.client)
             pb.resetDebugVisualizerCamera(2.6, 0.0, -65.0, (0.0, -0.2, 0.0),
@@ -111,7 +111,7 @@ class BulletWorld:
 
     def _build(self) -> None:
         c = self.client
-        pb.resetSimulation(physicsClientId=c)
+        quiet_pybullet.quietly(pb.resetSimulation, physicsClientId=c)
         pb.setGravity(0, 0, -9.81, physicsClientId=c)
         pb.setPhysicsEngineParameter(fixedTimeStep=TIME_STEP, numSolverIterations=SOLVER_ITERATIONS,
                                      physicsClientId=c)  # fmt: skip

@@ -1,8 +1,8 @@
-"""pybullet without the build banner its C library prints on standard output.
+"""pybullet calls without the build banner its C library prints on standard output.
 
 ``ethobt run --world bullet --quiet`` should print one line, but pybullet's
-first ``connect`` writes "pybullet build time: ..." straight to file descriptor
-1; :func:`connect` runs it with that descriptor pointed at the null device.
+``connect`` and ``resetSimulation`` write "pybullet build time: ..." straight to
+file descriptor 1; :func:`quietly` runs them with it pointed at the null device.
 """
 
 from __future__ import annotations
@@ -10,21 +10,21 @@ from __future__ import annotations
 import ctypes
 import os
 import sys
+from collections.abc import Callable
+from typing import Any
 
-import pybullet as pb
 
-
-def connect(mode: int) -> int:
-    """``pybullet.connect(mode)`` with its banner silenced; returns the client id."""
+def quietly(call: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
+    """``call(*args, **kwargs)`` with the C library's standard output discarded."""
     sys.stdout.flush()
     saved = os.dup(1)
     null = os.open(os.devnull, os.O_WRONLY)
     try:
         os.dup2(null, 1)
-        client = int(pb.connect(mode))
+        result = call(*args, **kwargs)
         ctypes.CDLL(None).fflush(None)  # C stdio may still hold the banner in its buffer
     finally:
         os.dup2(saved, 1)
         os.close(saved)
         os.close(null)
-    return client
+    return result
