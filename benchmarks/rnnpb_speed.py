@@ -3,15 +3,17 @@
 Measures network-iterations per second (one iteration = one BPTT pass over the six
 case-1 movements and one SGD update) for
   (ensemble) the K-network ensemble of ethobt.rnnpb in one batched numpy computation,
+             split over ``training.WORKERS`` processes (``ETHOBT_WORKERS``, default 2 here),
+  (1 proc)   the same ensemble in this process alone,
   (loop)     the same networks trained one at a time in a Python loop,
   (torch)    a straightforward PyTorch autograd implementation of one network (CPU),
 all in the same run, plus the fraction of this machine's float32 matmul peak the ensemble
 reaches and the extrapolated wall time of the full case-1 experiment (100 x 200,000).
 Torch is optional (``pip install .[bench]``); without it that column is skipped.
-On a loaded machine OpenBLAS's threads can make the small GEMMs far slower; compare
+The ensemble's GEMMs are all small enough for OpenBLAS to run them on the calling thread,
+so ``OPENBLAS_NUM_THREADS`` only changes the matmul peak measured here:
 
     python benchmarks/rnnpb_speed.py --networks 100 --iterations 30
-    OPENBLAS_NUM_THREADS=1 python benchmarks/rnnpb_speed.py --networks 100 --iterations 30
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ethobt.rnnpb import training
 from ethobt.rnnpb.network import Sizes, init_params, init_pb_internal
 from ethobt.rnnpb.references import references
 from ethobt.rnnpb.training import Ensemble, Hyper
@@ -37,16 +40,20 @@ def _refs() -> tuple[np.ndarray, Sizes]:
     return np.swapaxes(rs.sequences, 0, 1).astype(np.float32), rs.robot.sizes
 
 
-def ensemble_rate(k: int, iterations: int) -> float:
-    """Network-iterations per second of one K-network ensemble."""
+def ensemble_rate(k: int, iterations: int, workers: int) -> float:
+    """Network-iterations per second of one K-network ensemble on ``workers`` processes."""
     refs, sizes = _refs()
     seeds = list(range(k))
     ens = Ensemble(init_params(sizes, seeds), sizes, init_pb_internal(6, 2, seeds), Hyper())
-    ens.step(refs)  # warm-up
-    start = time.perf_counter()
-    for _ in range(iterations):
-        ens.step(refs)
-    return k * iterations / (time.perf_counter() - start)
+    saved, training.WORKERS = training.WORKERS, workers
+    try:
+        ens.step(refs)  # warm-up (starts the worker processes)
+        start = time.perf_counter()
+        for _ in range(iterations):
+            ens.step(refs)
+        return k * iterations / (time.perf_counter() - start)
+    finally:
+        training.WORKERS = saved
 
 
 def loop_rate(k: int, iterations: int) -> float:
@@ -136,7 +143,9 @@ def main() -> None:
     args = parser.parse_args()
 
     refs, sizes = _refs()
-    ens = ensemble_rate(args.networks, args.iterations)
+    workers = training.WORKERS
+    ens = ensemble_rate(args.networks, args.iterations, workers)
+    one = ens if workers == 1 else ensemble_rate(args.networks, args.iterations, 1)
     loop = loop_rate(args.loop_networks, max(1, args.iterations // 3))
     tor = torch_rate(args.torch_iterations)
     peak = matmul_peak()
@@ -144,6 +153,8 @@ def main() -> None:
     full_s = FULL_NETWORKS * FULL_ITERATIONS / ens
     rows = {
         "ensemble_net_it_per_s": round(ens, 1),
+        "workers": workers,
+        "one_process_net_it_per_s": round(one, 1),
         "loop_net_it_per_s": round(loop, 1),
         "torch_net_it_per_s": None if tor is None else round(tor, 1),
         "ensemble_over_loop": round(ens / loop, 2),
@@ -156,7 +167,8 @@ def main() -> None:
         "networks": args.networks,
         "iterations": args.iterations,
     }
-    print(f"ensemble (K={args.networks}): {ens:10.1f} network-iterations/s")
+    print(f"ensemble (K={args.networks}, {workers} proc): {ens:10.1f} network-iterations/s")
+    print(f"ensemble (K={args.networks}, 1 proc): {one:10.1f} network-iterations/s")
     print(f"loop     (one at a time): {loop:10.1f} network-iterations/s  ({ens / loop:.1f}x)")
     if tor is None:
         print("torch: skipped (torch is not installed; pip install '.[bench]')")

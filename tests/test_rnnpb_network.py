@@ -96,3 +96,22 @@ def test_generator_blend_follows_the_robot() -> None:
     assert np.allclose(gen.state[0, 0, :2], expected, atol=1e-6)
     with pytest.raises(ValueError, match="blend"):
         Generator(params, SIZES, pb, blend=1.5)
+
+
+def test_ensemble_split_over_processes_gives_the_same_gradients(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from ethobt.rnnpb import training
+
+    refs, _ = _problem()
+    seeds = list(range(2 * training.MIN_PER_WORKER))
+    params = init_params(SIZES, seeds, dtype=np.float64)
+    u = init_pb_internal(6, 2, seeds, dtype=np.float64)
+    alone = loss_and_gradients(params, SIZES, u, refs)[1]
+    monkeypatch.setattr(training, "WORKERS", 2)
+    split = training.ensemble_gradients(params, SIZES, u, refs)
+    assert len(training._workers) >= 1  # a worker process really took half the networks
+    for a, b in zip(alone.params.arrays(), split.params.arrays(), strict=True):
+        assert np.array_equal(a, b)
+    assert np.array_equal(alone.pb_internal, split.pb_internal)
+    assert np.array_equal(alone.loss, split.loss)

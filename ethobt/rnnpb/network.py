@@ -2,8 +2,8 @@
 
 Eqs. (1)-(2) of the RNNPB paper: a Jordan-type network whose input layer holds the
 previous output ``y``, the parametric bias ``x`` and the previous context ``c``; a
-sigmoid hidden layer; a sigmoid output layer ``[y; c]`` that is fed back. Every array
-carries the network index first, so the paper's 100 networks with different initial
+sigmoid hidden layer; a sigmoid output layer ``[y; c]`` that is fed back. Every parameter
+array carries the network index first, so the paper's 100 networks with different initial
 parameters train in one batched numpy computation with hand-written BPTT (eqs. 5-9).
 
 Choices where the paper is silent (docs/reproduction-rnnpb.md):
@@ -15,9 +15,11 @@ Choices where the paper is silent (docs/reproduction-rnnpb.md):
 * a PB is stored as an internal value ``u`` with ``x = sigmoid(u)`` so PBs live in (0, 1);
 * the loss is ``E = 1/2 sum ||y_ref - y_gen||^2`` over sequences and steps (eq. 4).
 
-Trajectory arrays inside the ensemble have shape ``(L, K, S, ...)``: steps, networks,
-sequences, so that each step's slice is contiguous; the sums over steps and sequences of
-eqs. (5)-(8) are one batched matmul each after one transposing copy.
+Trajectory arrays have shape ``(L, K, S, ...)``: steps, networks, sequences, so that each
+step's slice is contiguous for the per-step matmuls and element-wise passes; the sums over
+steps and sequences of eqs. (5)-(8) read them in place, S batched matmuls per weight.
+Units are kept in tanh form ``t = tanh(a / 2) = 2 sigmoid(a) - 1``, which saves two
+element-wise passes per layer and step (the paper's sigmoid units are ``(t + 1) / 2``).
 """
 
 from __future__ import annotations
@@ -128,7 +130,7 @@ def init_pb_internal(
 
 @dataclass
 class Trace:
-    """A forward pass in tanh form, time first: ``t = tanh(a / 2)`` of each layer's input
+    """A forward pass in tanh form, time first: ``t = tanh(a / 2)`` of each unit's net input
     ``a``, so that the sigmoid unit is ``(t + 1) / 2`` (``t_out[0] = 2 s_0 - 1``)."""
 
     t_out: Array  # (L, K, S, n_out): [y_n; c_n] in tanh form for n = 0..L-1
@@ -176,28 +178,32 @@ def _buffer(work: Workspace | None, name: str, shape: tuple[int, ...], dtype: DT
 
 
 #: The step loops run over chunks of networks whose weights fit this many bytes, so that a
-#: chunk's weights stay in the 2 MiB L2 cache of this machine's cores (measured: a K = 100
-#: forward pass takes 5.5 ms in two chunks of 50, 8.5 ms in one).
+#: chunk's weights stay in the 2 MiB L2 cache of this machine's cores (measured: the K = 100
+#: forward step loop takes 5.5 ms in two chunks of 50, 8.5 ms in one).
 CHUNK_BYTES = 1 << 20
 
 
 def _chunks(k: int, bytes_per_network: int) -> list[slice]:
-    """Near-equal slices of the K axis, each with at most about CHUNK_BYTES of weights."""
+    """Near-equal slices of the K axis with at most about CHUNK_BYTES of weights each."""
     n = min(k, max(1, -(-k * bytes_per_network // CHUNK_BYTES)))
     bounds = [round(i * k / n) for i in range(n + 1)]
     return [slice(lo, hi) for lo, hi in zip(bounds[:-1], bounds[1:], strict=True)]
 
 
-def _split_w21(params: Params, sizes: Sizes) -> tuple[Array, Array]:
+def _split_w21(w21: Array, sizes: Sizes) -> tuple[Array, Array]:
     """W21 split into the recurrent columns ``[y; c]`` (K, H, n_out) and the PB columns."""
     io, pb = sizes.n_io, sizes.n_pb
-    w_rec = np.concatenate([params.w21[..., :io], params.w21[..., io + pb :]], axis=-1)
-    return w_rec, params.w21[..., io : io + pb]
+    return np.concatenate([w21[..., :io], w21[..., io + pb :]], axis=-1), w21[..., io : io + pb]
 
 
 def _to_tanh(s: Array) -> Array:
     """A sigmoid unit's value s in tanh form ``2 s - 1``."""
     return 2.0 * s - 1.0
+
+
+def _bytes_per_network(params: Params) -> int:
+    """Bytes of one network's two weight matrices, for :func:`_chunks`."""
+    return int(params.w21[0].nbytes + params.w32[0].nbytes)
 
 
 def forward(
@@ -223,34 +229,38 @@ def forward(
     dtype = params.w21.dtype
     io, n_out, quarter = sizes.n_io, sizes.n_out, dtype.type(0.25)
     x = x.astype(dtype, copy=False)
-    w_rec, w_pb = _split_w21(params, sizes)
-    w_in = np.ascontiguousarray(np.swapaxes(w_rec, 1, 2)) * quarter  # (K, n_out, H)
-    w_out = np.ascontiguousarray(np.swapaxes(params.w32, 1, 2)) * quarter  # (K, H, n_out)
-    pb_term = np.matmul(x, np.swapaxes(w_pb, 1, 2)) + params.b1[:, None, :]
-    bias_h = 0.5 * pb_term + w_in.sum(axis=1)[:, None, :]  # (K, S, H)
-    bias_o = np.repeat((0.5 * params.b2 + w_out.sum(axis=1))[:, None, :], n_seq, axis=1)
     t_out = _buffer(work, "t_out", (length, k, n_seq, n_out), dtype)
     t_hid = _buffer(work, "t_hid", (length - 1, k, n_seq, sizes.n_hidden), dtype)
     full = start.ndim == 3 and start.shape[-1] == n_out and sizes.n_context > 0
     t_out[0] = _to_tanh(start if full else initial_state(start, k, n_seq, sizes, dtype))
     t_in = t_out[:-1]
+    demo = None
     if teacher is not None:
         t_in = _buffer(work, "t_in", (length - 1, k, n_seq, n_out), dtype)
         demo = _to_tanh(np.asarray(teacher, dtype))
-    for c in _chunks(k, w_in[0].nbytes + w_out[0].nbytes):
-        w_in_c, w_out_c, bias_h_c, bias_o_c = w_in[c], w_out[c], bias_h[c], bias_o[c]
+
+    def chunk(c: slice) -> None:
+        w_rec, w_pb = _split_w21(params.w21[c], sizes)
+        w_in = np.ascontiguousarray(np.swapaxes(w_rec, 1, 2)) * quarter  # (Kc, n_out, H)
+        w_out = np.ascontiguousarray(np.swapaxes(params.w32[c], 1, 2)) * quarter
+        pb_term = np.matmul(x[c], np.swapaxes(w_pb, 1, 2)) + params.b1[c, None, :]
+        bias_h = 0.5 * pb_term + w_in.sum(axis=1)[:, None, :]  # (Kc, S, H)
+        bias_o = np.repeat((0.5 * params.b2[c] + w_out.sum(axis=1))[:, None, :], n_seq, axis=1)
         outs, hids, ins = t_out[:, c], t_hid[:, c], t_in[:, c]
         for n in range(1, length):
             inp, hid, out = ins[n - 1], hids[n - 1], outs[n]
-            if teacher is not None:
+            if demo is not None:
                 np.copyto(inp, outs[n - 1])
                 inp[..., :io] = demo[n - 1]
-            np.matmul(inp, w_in_c, out=hid)
-            hid += bias_h_c
+            np.matmul(inp, w_in, out=hid)
+            hid += bias_h
             np.tanh(hid, out=hid)
-            np.matmul(hid, w_out_c, out=out)
-            out += bias_o_c
+            np.matmul(hid, w_out, out=out)
+            out += bias_o
             np.tanh(out, out=out)
+
+    for c in _chunks(k, _bytes_per_network(params)):
+        chunk(c)
     return Trace(t_out=t_out, t_hid=t_hid, t_in=t_in, x=x, teacher=teacher)
 
 
@@ -263,12 +273,15 @@ class Gradients:
     loss: Array  # (K,) E of eq. (4) with the 1/2 factor
 
 
-def _per_network(a: Array, name: str, work: Workspace | None) -> Array:
-    """(L-1, K, S, n) as (K, (L-1) S, n), contiguous: the rows one weight gradient sums."""
-    steps, k, n_seq, n = a.shape
-    buf = _buffer(work, name, (k, steps, n_seq, n), a.dtype)
-    np.copyto(buf, np.swapaxes(a, 0, 1))
-    return buf.reshape(k, steps * n_seq, n)
+def _step_sums(a: Array, b: Array, work: Workspace | None, name: str) -> Array:
+    """sum over steps and sequences of a_n^T b_n per network, (K, m, n), for a (L-1, K, S, m)
+    and b (L-1, K, S, n): S batched matmuls over the steps, read in place (no transposing
+    copy; each product is small enough for OpenBLAS to run it on the calling thread)."""
+    k, n_seq = a.shape[1:3]
+    per_seq = _buffer(work, name, (k, n_seq, a.shape[-1], b.shape[-1]), a.dtype)
+    np.matmul(np.moveaxis(a, 0, 2).swapaxes(-1, -2), np.moveaxis(b, 0, 2), out=per_seq)
+    summed: Array = per_seq.sum(axis=1)
+    return summed
 
 
 def backward(
@@ -284,60 +297,64 @@ def backward(
     refs is (L, S, n_io), shared by all networks; mask (L, S) weights steps (padding = 0).
     The deltas of the paper are the negative of the gradients returned here. On the tanh
     forms a sigmoid's derivative is (1 - t^2) / 4; the 1/4 factors are folded into the
-    back-propagating weights and into the injected errors.
+    back-propagating weights and into the injected errors. The weight gradients are summed
+    over steps and sequences; with unit = (t + 1) / 2 the constant half of each unit goes
+    into a column sum (the bias gradient).
     """
-    io, n_out = sizes.n_io, sizes.n_out
-    t_out, t_hid, t_in = trace.t_out, trace.t_hid, trace.t_in
+    io = sizes.n_io
+    t_out, t_hid, t_in, x = trace.t_out, trace.t_hid, trace.t_in, trace.x
     length, k, n_seq, _ = t_out.shape
     dtype = params.w21.dtype
     quarter = dtype.type(0.25)
-    w_rec, w_pb = _split_w21(params, sizes)
-    back_in = w_rec * quarter  # (K, H, n_out): dE/ds_{n-1} / 4 from delta_hid_n
-    if trace.teacher is not None:
-        back_in[..., :io] = 0.0  # the joint input was the demonstration, not y_{n-1}
-    back_out = params.w32 * quarter  # (K, n_out, H)
-    err = 0.5 * (t_out[1:, ..., :io] + 1.0) - refs[1:, None]  # (L-1, K, S, io): dE/dy_n
-    if mask is not None:
-        err *= mask[1:, None, :, None]
-    loss = 0.5 * np.einsum("lksi,lksi->k", err, err)
-    inject = _buffer(work, "inject", t_in.shape, dtype)  # dE/ds_n / 4 from step n itself
-    inject[..., io:] = 0.0
-    np.multiply(err, quarter, out=inject[..., :io])
-    d_out = _buffer(work, "d_out", t_in.shape, dtype)  # 1 - t^2, then -delta_out/ctx (5)-(6)
-    np.square(t_out[1:], out=d_out)
-    np.subtract(1.0, d_out, out=d_out)
-    d_hid = _buffer(work, "d_hid", t_hid.shape, dtype)  # 1 - t^2, then -delta_hid (7)-(8)
-    np.square(t_hid, out=d_hid)
-    np.subtract(1.0, d_hid, out=d_hid)
-    for c in _chunks(k, back_in[0].nbytes + back_out[0].nbytes):
-        back_in_c, back_out_c = back_in[c], back_out[c]
-        outs, hids, injs = d_out[:, c], d_hid[:, c], inject[:, c]
-        g = np.array(injs[length - 2])  # dE/ds_{L-1} / 4: only its own error
-        dh = np.empty(hids.shape[1:], dtype=dtype)
+    d_out = _buffer(work, "d_out", t_in.shape, dtype)  # -delta_out/ctx of eqs. (5)-(6)
+    d_hid = _buffer(work, "d_hid", t_hid.shape, dtype)  # -delta_hid of eqs. (7)-(8)
+    g = Params(*(np.empty_like(a) for a in params.arrays()))
+    g_u = np.empty_like(x)
+    loss = np.empty(k, dtype=dtype)
+
+    def chunk(c: slice) -> None:
+        w_rec, w_pb = _split_w21(params.w21[c], sizes)
+        back_in = w_rec * quarter  # (Kc, H, n_out): dE/ds_{n-1} / 4 from delta_hid_n
+        if trace.teacher is not None:
+            back_in[..., :io] = 0.0  # the joint input was the demonstration, not y_{n-1}
+        back_out = params.w32[c] * quarter  # (Kc, n_out, H)
+        t_outs, t_hids, d_outs, d_hids = t_out[1:, c], t_hid[:, c], d_out[:, c], d_hid[:, c]
+        err = 0.5 * (t_outs[..., :io] + 1.0) - refs[1:, None]  # (L-1, Kc, S, io): dE/dy_n
+        if mask is not None:
+            err *= mask[1:, None, :, None]
+        loss[c] = 0.5 * np.einsum("lksi,lksi->k", err, err)
+        err *= quarter  # dE/dy_n / 4 from step n itself; the context has no target
+        grad = np.zeros(d_outs.shape[1:], dtype=dtype)  # dE/ds_n / 4
+        grad_hid = np.empty(d_hids.shape[1:], dtype=dtype)
+        slope_out, slope_hid = np.empty_like(grad), np.empty_like(grad_hid)
         for j in range(length - 2, -1, -1):
             if j < length - 2:
-                np.matmul(hids[j + 1], back_in_c, out=g)
-                g += injs[j]
-            np.multiply(outs[j], g, out=outs[j])
-            np.matmul(outs[j], back_out_c, out=dh)
-            hids[j] *= dh
-    # Weight gradients summed over steps and sequences in one batched matmul each; with
-    # unit = (t + 1) / 2 the constant half goes into a column sum.
-    d_out_k = _per_network(d_out, "d_out_k", work)
-    d_hid_k = _per_network(d_hid, "d_hid_k", work)
-    sum_out = d_out_k.sum(axis=1)  # (K, n_out) = dE/db2
-    d_hid_seq = d_hid.sum(axis=0)  # (K, S, H)
-    sum_hid = d_hid_seq.sum(axis=1)  # (K, H) = dE/db1
-    t_hid_k = _per_network(t_hid, "t_hid_k", work)
-    g_w32 = 0.5 * (np.matmul(np.swapaxes(d_out_k, 1, 2), t_hid_k) + sum_out[:, :, None])
-    t_in_k = _per_network(t_in, "t_in_k", work)
-    g_w_rec = 0.5 * (np.matmul(np.swapaxes(d_hid_k, 1, 2), t_in_k) + sum_hid[:, :, None])
-    g_w_pb = np.matmul(np.swapaxes(d_hid_seq, 1, 2), trace.x)  # (K, H, P)
-    g_w21 = np.concatenate([g_w_rec[..., :io], g_w_pb, g_w_rec[..., io:]], axis=-1)
-    g_params = Params(g_w21, sum_hid, g_w32, sum_out)
-    g_x = np.matmul(d_hid_seq, w_pb)  # eq. (9), (K, S, P)
-    g_u = g_x * trace.x * (1.0 - trace.x)
-    return Gradients(g_params, g_u.astype(dtype), loss)
+                np.matmul(d_hids[j + 1], back_in, out=grad)
+            grad[..., :io] += err[j]
+            np.square(t_outs[j], out=slope_out)
+            np.subtract(1.0, slope_out, out=slope_out)
+            np.multiply(slope_out, grad, out=d_outs[j])
+            np.matmul(d_outs[j], back_out, out=grad_hid)
+            np.square(t_hids[j], out=slope_hid)
+            np.subtract(1.0, slope_hid, out=slope_hid)
+            np.multiply(slope_hid, grad_hid, out=d_hids[j])
+        sum_out = d_outs.sum(axis=0).sum(axis=1)  # (Kc, n_out) = dE/db2
+        d_hid_seq = d_hids.sum(axis=0)  # (Kc, S, H)
+        sum_hid = d_hid_seq.sum(axis=1)  # (Kc, H) = dE/db1
+        g_w32 = _step_sums(t_hids, d_outs, work, f"hid_out{c.start}").swapaxes(1, 2)
+        g_w_rec = _step_sums(d_hids, t_in[:, c], work, f"hid_in{c.start}")
+        g_w_rec += sum_hid[:, :, None]
+        np.multiply(g_w32 + sum_out[:, :, None], 0.5, out=g.w32[c])
+        g.w21[c, :, :io] = 0.5 * g_w_rec[..., :io]
+        g.w21[c, :, io + sizes.n_pb :] = 0.5 * g_w_rec[..., io:]
+        g.w21[c, :, io : io + sizes.n_pb] = np.matmul(np.swapaxes(d_hid_seq, 1, 2), x[c])
+        g.b1[c], g.b2[c] = sum_hid, sum_out
+        g_x = np.matmul(d_hid_seq, w_pb)  # eq. (9), (Kc, S, P)
+        g_u[c] = g_x * x[c] * (1.0 - x[c])
+
+    for c in _chunks(k, _bytes_per_network(params)):
+        chunk(c)
+    return Gradients(g, g_u, loss)
 
 
 def loss_and_gradients(

@@ -8,13 +8,17 @@ networks (Kingma & Ba, with eps and k_bp as the step sizes).
 
 from __future__ import annotations
 
+import multiprocessing
+import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from multiprocessing.connection import Connection
 
 import numpy as np
 
 from ethobt.rnnpb.network import (
     Array,
+    Gradients,
     Params,
     Sizes,
     Workspace,
@@ -28,6 +32,94 @@ from ethobt.rnnpb.network import (
 )
 
 OPTIMIZERS = ("sgd", "adam")
+
+#: Processes that share an ensemble's BPTT (``ETHOBT_WORKERS``; default the usable cores, at
+#: most 2). Processes, not threads: the step loops make thousands of small numpy calls per
+#: iteration and threads serialise on the GIL between them (measured 1.25x with 2 threads).
+_CORES = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+WORKERS = int(os.environ.get("ETHOBT_WORKERS", min(2, _CORES or 1)))
+
+#: An ensemble is split over processes only with at least this many networks per process:
+#: the parameters and gradients travel through a pipe every iteration.
+MIN_PER_WORKER = 16
+
+_workers: list[Connection] = []
+
+
+def _serve(conn: Connection) -> None:
+    """A worker process: gradients (or the exception) for each share it is sent."""
+    work = Workspace()
+    while True:
+        try:
+            params, sizes, pb_internal, refs, mask, teacher = conn.recv()
+        except EOFError:
+            return
+        try:
+            conn.send(loss_and_gradients(params, sizes, pb_internal, refs, mask, teacher, work)[1])
+        except Exception as exc:  # handed back to the caller
+            conn.send(exc)
+
+
+def _worker(i: int) -> Connection:
+    """The pipe to worker process i, forked on first use (daemonic: ends with this process)."""
+    while len(_workers) <= i:
+        context = multiprocessing.get_context("fork")
+        ours, theirs = context.Pipe()
+        context.Process(target=_serve, args=(theirs,), daemon=True).start()
+        theirs.close()
+        _workers.append(ours)
+    return _workers[i]
+
+
+def ensemble_gradients(
+    params: Params,
+    sizes: Sizes,
+    pb_internal: Array,
+    refs: Array,
+    mask: Array | None = None,
+    teacher: bool = False,
+    work: Workspace | None = None,
+) -> Gradients:
+    """:func:`loss_and_gradients` of a whole ensemble, its networks split over WORKERS
+    forked processes when there are enough of them; every network's arithmetic is the same
+    either way (the gradients are bitwise equal)."""
+    k = params.k
+    shares = max(1, min(WORKERS, k // MIN_PER_WORKER))
+    if shares == 1 or multiprocessing.current_process().daemon:  # a daemon cannot fork
+        return loss_and_gradients(params, sizes, pb_internal, refs, mask, teacher, work)[1]
+    bounds = [round(i * k / shares) for i in range(shares + 1)]
+    parts = [slice(lo, hi) for lo, hi in zip(bounds[:-1], bounds[1:], strict=True)]
+    remote = [_worker(i) for i in range(len(parts) - 1)]
+    for conn, c in zip(remote, parts[1:], strict=True):
+        conn.send((_part(params, c), sizes, pb_internal[c], refs, mask, teacher))
+    try:
+        local = loss_and_gradients(
+            _part(params, parts[0]), sizes, pb_internal[parts[0]], refs, mask, teacher, work
+        )[1]
+    finally:
+        answers = [conn.recv() for conn in remote]  # read even on an error: no stale answers
+    grads = [local, *(_checked(a) for a in answers)]
+    joined = Params(
+        *(np.concatenate(a) for a in zip(*(g.params.arrays() for g in grads), strict=True))
+    )
+    return Gradients(
+        joined,
+        np.concatenate([g.pb_internal for g in grads]),
+        np.concatenate([g.loss for g in grads]),
+    )
+
+
+def _checked(answer: Gradients | Exception) -> Gradients:
+    """A worker's answer; its exception is raised here."""
+    if isinstance(answer, Exception):
+        raise answer
+    grads: Gradients = answer
+    return grads
+
+
+def _part(params: Params, c: slice) -> Params:
+    """Networks c of an ensemble as views."""
+    return Params(*(a[c] for a in params.arrays()))
 
 
 @dataclass(frozen=True)
@@ -61,9 +153,13 @@ class Optimizer:
     eps: float = 1e-8
     step_count: int = 0
     moments: list[tuple[Array, Array]] = field(default_factory=list)
+    scratch: list[tuple[Array, Array]] = field(default_factory=list, repr=False)
 
     def update(self, arrays: list[Array], grads: list[Array], rates: list[float]) -> None:
-        """One step on every array in place (gradients of E, so we descend)."""
+        """One step on every array in place (gradients of E, so we descend).
+
+        Adam works in two scratch arrays per parameter array, in the textbook order of
+        operations (no temporaries allocated per step)."""
         self.step_count += 1
         if self.hyper.optimizer == "sgd":
             for a, g, r in zip(arrays, grads, rates, strict=True):
@@ -71,14 +167,24 @@ class Optimizer:
             return
         if not self.moments:
             self.moments = [(np.zeros_like(a), np.zeros_like(a)) for a in arrays]
+            self.scratch = [(np.empty_like(a), np.empty_like(a)) for a in arrays]
         c1 = 1.0 - self.beta1**self.step_count
         c2 = 1.0 - self.beta2**self.step_count
-        for a, g, r, (m, v) in zip(arrays, grads, rates, self.moments, strict=True):
+        moments = zip(arrays, grads, rates, self.moments, self.scratch, strict=True)
+        for a, g, r, (m, v), (s, t) in moments:
             m *= self.beta1
-            m += (1.0 - self.beta1) * g
+            np.multiply(g, 1.0 - self.beta1, out=s)
+            m += s
             v *= self.beta2
-            v += (1.0 - self.beta2) * g * g
-            a -= (r / c1) * m / (np.sqrt(v / c2) + self.eps)
+            np.multiply(g, 1.0 - self.beta2, out=s)
+            s *= g
+            v += s
+            np.multiply(m, r / c1, out=s)  # (r / c1) * m / (sqrt(v / c2) + eps)
+            np.divide(v, c2, out=t)
+            np.sqrt(t, out=t)
+            t += self.eps
+            s /= t
+            a -= s
 
 
 @dataclass
@@ -104,7 +210,7 @@ class Ensemble:
 
     def step(self, refs: Array, mask: Array | None = None) -> Array:
         """One BPTT iteration over all sequences (eq. 4); returns E per network before it."""
-        _, grads = loss_and_gradients(
+        grads = ensemble_gradients(
             self.params,
             self.sizes,
             self.pb_internal,
@@ -165,9 +271,10 @@ def recognize(
     u = np.broadcast_to(logit(m), (k, n_ref, *m.shape)).reshape(k, -1, sizes.n_pb).astype(dtype)
     batch = np.repeat(np.asarray(refs, dtype), m.shape[0], axis=1)  # (L, R*M, n_io)
     opt = Optimizer(Hyper("adam", rate, rate))
+    work = Workspace()
     for _ in range(iterations):
-        trace = forward(params, sizes, sigmoid(u), batch[0], length)
-        opt.update([u], [backward(params, sizes, trace, batch).pb_internal], [rate])
+        trace = forward(params, sizes, sigmoid(u), batch[0], length, work=work)
+        opt.update([u], [backward(params, sizes, trace, batch, work=work).pb_internal], [rate])
     x = sigmoid(u)
     e = generate(params, sizes, x, batch[0], length) - batch[:, None]
     loss = 0.5 * np.einsum("lksi,lksi->ks", e, e).reshape(k, n_ref, m.shape[0])
