@@ -169,9 +169,8 @@ class BulletArm3World(_ArmWorld):
         max_velocity: float = 3.0,
         goal_tolerance: float = 0.05,
     ) -> None:
-        import pybullet as pb
-
         from sims import quiet_pybullet
+        from sims.quiet_pybullet import pb
 
         super().__init__(primitives, seed, goal_tolerance, sensor_noise)
         self._pb = pb

@@ -19,7 +19,6 @@ from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
-import pybullet as pb
 
 from ethobt.world import TABLE2_PRIMITIVES, Percepts, Primitive
 from sims import arena, quiet_pybullet
@@ -34,6 +33,7 @@ from sims.perception import (
     load_calibration,
     wrap_deg,
 )
+from sims.quiet_pybullet import pb
 
 URDF = Path(__file__).with_name("assets") / "robot.urdf"
 WHEEL_RADIUS = 0.035

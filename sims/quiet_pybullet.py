@@ -1,13 +1,15 @@
-"""pybullet calls without the build banner its C library prints on standard output.
+"""pybullet calls without the build banner its C library prints.
 
 ``ethobt run --world bullet --quiet`` should print one line, but pybullet's
 ``connect`` and ``resetSimulation`` write "pybullet build time: ..." straight to
-file descriptor 1; :func:`quietly` runs them with it pointed at the null device.
+the process's standard streams; :func:`quietly` runs them with file descriptors
+1 and 2 pointed at the null device.
 """
 
 from __future__ import annotations
 
 import ctypes
+import importlib
 import os
 import sys
 from collections.abc import Callable
@@ -15,16 +17,23 @@ from typing import Any
 
 
 def quietly(call: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
-    """``call(*args, **kwargs)`` with the C library's standard output discarded."""
+    """``call(*args, **kwargs)`` with the C library's standard output and error discarded."""
     sys.stdout.flush()
-    saved = os.dup(1)
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
     null = os.open(os.devnull, os.O_WRONLY)
     try:
         os.dup2(null, 1)
+        os.dup2(null, 2)
         result = call(*args, **kwargs)
         ctypes.CDLL(None).fflush(None)  # C stdio may still hold the banner in its buffer
     finally:
-        os.dup2(saved, 1)
-        os.close(saved)
+        for fd, copy in enumerate(saved, start=1):
+            os.dup2(copy, fd)
+            os.close(copy)
         os.close(null)
     return result
+
+
+#: pybullet itself, imported quietly (the banner may come at import time too).
+pb: Any = quietly(importlib.import_module, "pybullet")
