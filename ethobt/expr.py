@@ -37,17 +37,32 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from ethobt.world import Percepts, wrap_degrees
+from ethobt.expr_library import (
+    ALLOWED_FUNCTIONS,
+    BINARY_OPERATORS,
+    COMPARISONS,
+    CONSTRUCTS,
+    FUNCTIONS,
+    OPERATOR_SHOWN,
+    OPERATOR_TEXT,
+    YAML_CONSTANTS,
+    Fn,
+    Simple,
+    chain,
+    comparison_closure,
+    const_fn,
+    fuzzy_and,
+    fuzzy_or,
+    pairwise,
+    simple_form,
+)
+from ethobt.world import Percepts
 
 #: Longest accepted source text (characters) and deepest accepted syntax tree.
 MAX_SOURCE_LENGTH = 2000
 MAX_DEPTH = 50
 
-_Fn = Callable[[Percepts], Any]
 _NO_PERCEPTS: Percepts = {}
-#: ``(percept, operator, number)`` of an expression ``percept OP number``; operator None for a
-#: bare percept. See :attr:`Expression.simple`.
-Simple = tuple[str, str | None, float]
 
 
 class ExpressionError(ValueError):
@@ -80,7 +95,7 @@ class Expression:
 
     source: str
     names: frozenset[str]
-    _fn: _Fn = field(repr=False, compare=False)
+    _fn: Fn = field(repr=False, compare=False)
     _constant: float | None = field(default=None, repr=False, compare=False)
     _simple: Simple | None = field(default=None, repr=False, compare=False)
 
@@ -115,10 +130,10 @@ def compile_expression(source: str | int | float | bool) -> Expression:
     """Validate and compile a YAML scalar (string, number or boolean) into an Expression."""
     if isinstance(source, bool):
         value = float(source)
-        return Expression("true" if source else "false", frozenset(), _const_fn(value), value)
+        return Expression("true" if source else "false", frozenset(), const_fn(value), value)
     if isinstance(source, int | float):
         value = _finite(source, 0)
-        return Expression(repr(source), frozenset(), _const_fn(value), value)
+        return Expression(repr(source), frozenset(), const_fn(value), value)
     if not isinstance(source, str):
         raise ExpressionError(
             f"an expression must be a string, number or boolean, not {type(source).__name__}", 0
@@ -126,100 +141,8 @@ def compile_expression(source: str | int | float | bool) -> Expression:
     return _Compiler(source).compile()
 
 
-# ---------------------------------------------------------------------------- functions
-
-
-def _clip(x: float, lo: float, hi: float) -> float:
-    return max(lo, min(x, hi))
-
-
-def _ramp(x: float, lo: float, hi: float) -> float:
-    if lo == hi:
-        return 1.0 if x >= lo else 0.0
-    t = (x - lo) / (hi - lo)
-    return 0.0 if t <= 0.0 else 1.0 if t >= 1.0 else t
-
-
-def _bell(x: float, centre: float, width: float) -> float:
-    t = (x - centre) / width
-    return math.exp(-t * t)
-
-
-def _step(x: float) -> float:
-    """Eq. (3) of the ASM paper: STEP(x) = 1 if x > 0 else 0."""
-    return 1.0 if x > 0 else 0.0
-
-
-#: name -> (implementation, minimum arity, maximum arity or None for "any").
-_FUNCTIONS: dict[str, tuple[Callable[..., Any], int, int | None]] = {
-    "abs": (abs, 1, 1),
-    "bell": (_bell, 3, 3),
-    "clip": (_clip, 3, 3),
-    "max": (max, 2, None),
-    "min": (min, 2, None),
-    "ramp": (_ramp, 3, 3),
-    "step": (_step, 1, 1),
-    "wrap": (wrap_degrees, 1, 1),
-}
-_ALLOWED = ", ".join(sorted(_FUNCTIONS))
-
-_BINOPS: dict[type[ast.operator], Callable[[Any, Any], Any]] = {
-    ast.Add: operator.add,
-    ast.Sub: operator.sub,
-    ast.Mult: operator.mul,
-    ast.Div: operator.truediv,
-}
-_CMPOPS: dict[type[ast.cmpop], Callable[[Any, Any], bool]] = {
-    ast.Lt: operator.lt,
-    ast.LtE: operator.le,
-    ast.Gt: operator.gt,
-    ast.GtE: operator.ge,
-    ast.Eq: operator.eq,
-    ast.NotEq: operator.ne,
-}
-_OP_TEXT: dict[type[ast.AST], str] = {
-    ast.Pow: "**",
-    ast.Mod: "%",
-    ast.FloorDiv: "//",
-    ast.MatMult: "@",
-    ast.LShift: "<<",
-    ast.RShift: ">>",
-    ast.BitOr: "|",
-    ast.BitXor: "^",
-    ast.BitAnd: "&",
-    ast.Is: "is",
-    ast.IsNot: "is",
-    ast.In: "in",
-    ast.NotIn: "not",
-}
-_OP_SHOWN = {ast.IsNot: "is not", ast.NotIn: "not in"}
-_CONSTRUCTS: dict[type[ast.AST], str] = {
-    ast.Subscript: "subscript",
-    ast.Lambda: "lambda",
-    ast.ListComp: "list comprehension",
-    ast.SetComp: "set comprehension",
-    ast.DictComp: "dict comprehension",
-    ast.GeneratorExp: "generator expression",
-    ast.List: "list",
-    ast.Tuple: "tuple",
-    ast.Set: "set",
-    ast.Dict: "dict",
-    ast.JoinedStr: "f-string",
-    ast.NamedExpr: "assignment expression ':='",
-    ast.Await: "await",
-    ast.Yield: "yield",
-    ast.YieldFrom: "yield from",
-    ast.Call: "a call",
-}
-_YAML_CONSTANTS = {"true": 1.0, "false": 0.0}
-
-
 def _describe(node: ast.AST) -> str:
-    return _CONSTRUCTS.get(type(node), type(node).__name__)
-
-
-def _const_fn(value: float) -> _Fn:
-    return lambda p: value
+    return CONSTRUCTS.get(type(node), type(node).__name__)
 
 
 def _finite(value: object, offset: int) -> float:
@@ -268,9 +191,9 @@ class _Compiler:
                 f"expression is nested too deeply (more than {MAX_DEPTH} levels)", 0
             ) from None
         fn, constant = self.node(tree.body, 1)
-        simple = None if constant is not None else _simple_form(tree.body, self.dotted)
+        simple = None if constant is not None else simple_form(tree.body, self.dotted)
         if simple is not None and simple[1] is not None:
-            fn = _comparison(*simple)  # one closure instead of three: the common PF shape
+            fn = comparison_closure(*simple)  # one closure instead of three: the common PF shape
         return Expression(self.source, frozenset(self.names), fn, constant, simple)
 
     def absolute(self, lineno: int, col: int, utf8: bool = False) -> int:
@@ -293,21 +216,21 @@ class _Compiler:
     def op_offset(self, left: ast.AST, right: ast.AST, op: ast.AST, fallback: ast.AST) -> int:
         """Offset of an operator token between two operands (ast does not record it)."""
         lo, hi = self.end(left), self.offset(right)
-        found = self.source.find(_OP_TEXT[type(op)], lo, hi)
+        found = self.source.find(OPERATOR_TEXT[type(op)], lo, hi)
         return found if found >= 0 else self.offset(fallback)
 
     def fail(self, message: str, node: ast.AST) -> ExpressionError:
         return ExpressionError(message, self.offset(node))
 
-    def fold(self, fn: _Fn, node: ast.AST) -> tuple[_Fn, float | None]:
+    def fold(self, fn: Fn, node: ast.AST) -> tuple[Fn, float | None]:
         """Evaluate a subtree that reads no percepts once, at compile time."""
         try:
             value = _finite(fn(_NO_PERCEPTS), self.offset(node))
         except ArithmeticError as exc:
             raise self.fail(f"constant subexpression fails: {exc}", node) from None
-        return _const_fn(value), value
+        return const_fn(value), value
 
-    def node(self, node: ast.expr, depth: int) -> tuple[_Fn, float | None]:
+    def node(self, node: ast.expr, depth: int) -> tuple[Fn, float | None]:
         """Compile one node: (closure, constant value or None)."""
         if depth > MAX_DEPTH:
             raise self.fail(f"expression is nested too deeply (more than {MAX_DEPTH} levels)", node)
@@ -329,11 +252,11 @@ class _Compiler:
             return self.call(node, depth)
         raise self.fail(f"{_describe(node)} is not allowed in an expression", node)
 
-    def constant(self, node: ast.Constant) -> tuple[_Fn, float | None]:
+    def constant(self, node: ast.Constant) -> tuple[Fn, float | None]:
         value = node.value
         if isinstance(value, bool | int | float):
             number = _finite(value, self.offset(node))
-            return _const_fn(number), number
+            return const_fn(number), number
         kinds = {str: "string literal", bytes: "bytes literal", complex: "complex number"}
         what = kinds.get(type(value), f"constant {value!r}")
         raise self.fail(f"{what} is not allowed in an expression", node)
@@ -349,10 +272,10 @@ class _Compiler:
         parts.append(node.id)
         return ".".join(reversed(parts))
 
-    def percept(self, node: ast.Name | ast.Attribute) -> tuple[_Fn, float | None]:
-        if isinstance(node, ast.Name) and node.id in _YAML_CONSTANTS:
-            value = _YAML_CONSTANTS[node.id]
-            return _const_fn(value), value
+    def percept(self, node: ast.Name | ast.Attribute) -> tuple[Fn, float | None]:
+        if isinstance(node, ast.Name) and node.id in YAML_CONSTANTS:
+            value = YAML_CONSTANTS[node.id]
+            return const_fn(value), value
         name = self.dotted(node)
         if name is None:
             inner: ast.expr = node
@@ -366,9 +289,9 @@ class _Compiler:
         self.names.add(name)
         return operator.itemgetter(name), None
 
-    def boolop(self, node: ast.BoolOp, depth: int) -> tuple[_Fn, float | None]:
+    def boolop(self, node: ast.BoolOp, depth: int) -> tuple[Fn, float | None]:
         parts = [self.node(v, depth + 1) for v in node.values]
-        pick = _fuzzy_and if isinstance(node.op, ast.And) else _fuzzy_or
+        pick = fuzzy_and if isinstance(node.op, ast.And) else fuzzy_or
         fn = parts[0][0]
         for other, _ in parts[1:]:
             fn = pick(fn, other)
@@ -376,9 +299,9 @@ class _Compiler:
             return self.fold(fn, node)
         return fn, None
 
-    def unaryop(self, node: ast.UnaryOp, depth: int) -> tuple[_Fn, float | None]:
+    def unaryop(self, node: ast.UnaryOp, depth: int) -> tuple[Fn, float | None]:
         a, const = self.node(node.operand, depth + 1)
-        fn: _Fn
+        fn: Fn
         if isinstance(node.op, ast.Not):
             fn = lambda p: 1.0 if a(p) <= 0 else 0.0  # noqa: E731
         elif isinstance(node.op, ast.USub):
@@ -389,33 +312,33 @@ class _Compiler:
             raise self.fail("operator '~' is not allowed in an expression", node)
         return self.fold(fn, node) if const is not None else (fn, None)
 
-    def binop(self, node: ast.BinOp, depth: int) -> tuple[_Fn, float | None]:
-        op = _BINOPS.get(type(node.op))
+    def binop(self, node: ast.BinOp, depth: int) -> tuple[Fn, float | None]:
+        op = BINARY_OPERATORS.get(type(node.op))
         if op is None:
-            shown = _OP_TEXT[type(node.op)]
+            shown = OPERATOR_TEXT[type(node.op)]
             offset = self.op_offset(node.left, node.right, node.op, node)
             raise ExpressionError(f"operator '{shown}' is not allowed in an expression", offset)
         (a, ca), (b, cb) = self.node(node.left, depth + 1), self.node(node.right, depth + 1)
-        fn: _Fn
+        fn: Fn
         if cb is not None:
             fn = lambda p: op(a(p), cb)  # noqa: E731
         else:
             fn = lambda p: op(a(p), b(p))  # noqa: E731
         return self.fold(fn, node) if ca is not None and cb is not None else (fn, None)
 
-    def compare(self, node: ast.Compare, depth: int) -> tuple[_Fn, float | None]:
+    def compare(self, node: ast.Compare, depth: int) -> tuple[Fn, float | None]:
         ops: list[Callable[[Any, Any], bool]] = []
         left: ast.expr = node.left
         for op, right in zip(node.ops, node.comparators, strict=True):
-            found = _CMPOPS.get(type(op))
+            found = COMPARISONS.get(type(op))
             if found is None:
-                shown = _OP_SHOWN.get(type(op), _OP_TEXT[type(op)])
+                shown = OPERATOR_SHOWN.get(type(op), OPERATOR_TEXT[type(op)])
                 offset = self.op_offset(left, right, op, node)
                 raise ExpressionError(f"operator '{shown}' is not allowed in an expression", offset)
             ops.append(found)
             left = right
         parts = [self.node(n, depth + 1) for n in [node.left, *node.comparators]]
-        fn: _Fn
+        fn: Fn
         if len(ops) == 1:
             (a, _), (b, cb), op1 = parts[0], parts[1], ops[0]
             if cb is not None:
@@ -424,12 +347,12 @@ class _Compiler:
                 fn = lambda p: 1.0 if op1(a(p), b(p)) else 0.0  # noqa: E731
         else:
             fns = [f for f, _ in parts]
-            fn = _chain(fns, ops)
+            fn = chain(fns, ops)
         if all(const is not None for _, const in parts):
             return self.fold(fn, node)
         return fn, None
 
-    def ifexp(self, node: ast.IfExp, depth: int) -> tuple[_Fn, float | None]:
+    def ifexp(self, node: ast.IfExp, depth: int) -> tuple[Fn, float | None]:
         c, cc = self.node(node.test, depth + 1)
         if cc is not None:  # a constant condition selects its branch at compile time
             live, dead = (node.body, node.orelse) if cc > 0 else (node.orelse, node.body)
@@ -441,15 +364,17 @@ class _Compiler:
         (a, _), (b, _) = self.node(node.body, depth + 1), self.node(node.orelse, depth + 1)
         return (lambda p: a(p) if c(p) > 0 else b(p)), None
 
-    def call(self, node: ast.Call, depth: int) -> tuple[_Fn, float | None]:
+    def call(self, node: ast.Call, depth: int) -> tuple[Fn, float | None]:
         name = self.dotted(node.func)
-        if name is None or name not in _FUNCTIONS:
+        if name is None or name not in FUNCTIONS:
             if name is None:
-                message = f"calling {_describe(node.func)} is not allowed (allowed: {_ALLOWED})"
+                message = (
+                    f"calling {_describe(node.func)} is not allowed (allowed: {ALLOWED_FUNCTIONS})"
+                )
             else:
-                message = f"function {name!r} is not allowed (allowed: {_ALLOWED})"
+                message = f"function {name!r} is not allowed (allowed: {ALLOWED_FUNCTIONS})"
             raise self.fail(message, node.func)
-        impl, lo, hi = _FUNCTIONS[name]
+        impl, lo, hi = FUNCTIONS[name]
         if node.keywords:
             raise self.fail(f"keyword arguments are not allowed in {name}()", node.keywords[0])
         for arg in node.args:
@@ -461,113 +386,17 @@ class _Compiler:
             raise self.fail(f"{name}() takes {want} argument{'s' * (want != '1')}, got {n}", node)
         parts = [self.node(arg, depth + 1) for arg in node.args]
         fns = [f for f, _ in parts]
-        fn: _Fn
+        fn: Fn
         if n == 1:
             (a,) = fns
             fn = lambda p: impl(a(p))  # noqa: E731
         elif hi is None:  # min/max of any arity: a chain of binary calls
             fn = fns[0]
             for other in fns[1:]:
-                fn = _pairwise(impl, fn, other)
+                fn = pairwise(impl, fn, other)
         else:
             a, b, c = fns
             fn = lambda p: impl(a(p), b(p), c(p))  # noqa: E731
         if all(const is not None for _, const in parts):
             return self.fold(fn, node)
         return fn, None
-
-
-#: Comparison -> (its text, the text with the operands swapped).
-_SIMPLE_OPS: dict[type[ast.cmpop], tuple[str, str]] = {
-    ast.Lt: ("<", ">"),
-    ast.LtE: ("<=", ">="),
-    ast.Gt: (">", "<"),
-    ast.GtE: (">=", "<="),
-    ast.Eq: ("==", "=="),
-    ast.NotEq: ("!=", "!="),
-}
-
-
-def _simple_form(node: ast.expr, dotted: Callable[[ast.expr], str | None]) -> Simple | None:
-    """``(percept, op, number)`` of an already checked ``percept OP number`` or bare percept."""
-
-    def number(n: ast.expr) -> float | None:
-        if isinstance(n, ast.UnaryOp) and isinstance(n.op, ast.USub | ast.UAdd):
-            inner = number(n.operand)
-            return None if inner is None else (-inner if isinstance(n.op, ast.USub) else inner)
-        if isinstance(n, ast.Constant) and isinstance(n.value, bool | int | float):
-            return float(n.value)
-        if isinstance(n, ast.Name) and n.id in _YAML_CONSTANTS:
-            return _YAML_CONSTANTS[n.id]
-        return None
-
-    def percept(n: ast.expr) -> str | None:
-        if isinstance(n, ast.Name) and n.id in _YAML_CONSTANTS:
-            return None
-        return dotted(n) if isinstance(n, ast.Name | ast.Attribute) else None
-
-    name = percept(node)
-    if name is not None:
-        return name, None, 0.0
-    if not isinstance(node, ast.Compare) or len(node.ops) != 1:
-        return None
-    op, swapped = _SIMPLE_OPS[type(node.ops[0])]
-    left, right = node.left, node.comparators[0]
-    if (name := percept(left)) is not None and (value := number(right)) is not None:
-        return name, op, value
-    if (name := percept(right)) is not None and (value := number(left)) is not None:
-        return name, swapped, value
-    return None
-
-
-def _comparison(name: str, op: str | None, value: float) -> _Fn:
-    """The closure of ``name OP value`` with the percept read and compared inline."""
-    if op == "<":
-        return lambda p: 1.0 if p[name] < value else 0.0
-    if op == "<=":
-        return lambda p: 1.0 if p[name] <= value else 0.0
-    if op == ">":
-        return lambda p: 1.0 if p[name] > value else 0.0
-    if op == ">=":
-        return lambda p: 1.0 if p[name] >= value else 0.0
-    if op == "==":
-        return lambda p: 1.0 if p[name] == value else 0.0
-    return lambda p: 1.0 if p[name] != value else 0.0
-
-
-def _fuzzy_and(a: _Fn, b: _Fn) -> _Fn:
-    def fn(p: Percepts) -> Any:
-        x, y = a(p), b(p)
-        return x if x <= y else y
-
-    return fn
-
-
-def _fuzzy_or(a: _Fn, b: _Fn) -> _Fn:
-    def fn(p: Percepts) -> Any:
-        x, y = a(p), b(p)
-        return x if x >= y else y
-
-    return fn
-
-
-def _pairwise(impl: Callable[[Any, Any], Any], a: _Fn, b: _Fn) -> _Fn:
-    return lambda p: impl(a(p), b(p))
-
-
-def _chain(fns: list[_Fn], ops: list[Callable[[Any, Any], bool]]) -> _Fn:
-    """A chained comparison ``a < b < c``: every operand is evaluated once, left to right."""
-    pairs = list(zip(ops, fns[1:], strict=True))
-    first = fns[0]
-
-    def fn(p: Percepts) -> float:
-        left = first(p)
-        result = 1.0
-        for op, f in pairs:
-            right = f(p)
-            if not op(left, right):
-                result = 0.0
-            left = right
-        return result
-
-    return fn
