@@ -156,7 +156,7 @@ def learn(
 
     from ethobt import learning
     from ethobt.plots import plot_curves
-    from ethobt.yamlio import TaskFileError
+    from ethobt.yamldoc import TaskFileError
 
     if (ap is None) == (sbm is None):
         fail(f"{task}: give exactly one of --ap and --sbm")

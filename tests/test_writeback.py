@@ -12,8 +12,8 @@ from ethobt.learning.insert import LearnedNode
 from ethobt.learning.ltm import GOAL
 from ethobt.learning.writeback import dbm_edits, policy_edit
 from ethobt.loading import LoadedTask, load_task
+from ethobt.yamldoc import TaskFileError
 from ethobt.yamledit import apply_edits, write_back
-from ethobt.yamlio import TaskFileError
 
 TASK = """\
 # top comment

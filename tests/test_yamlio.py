@@ -9,7 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from ethobt.yamlio import TaskFileError, YamlDocument, load_yaml
+from ethobt.yamldoc import TaskFileError, YamlDocument
+from ethobt.yamlio import load_yaml
 
 TASK = """\
 # a comment
