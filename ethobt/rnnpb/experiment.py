@@ -79,7 +79,7 @@ class ExperimentResult:
         }
 
     def developmental_order(self) -> dict[str, float | int | None]:
-        """Per network, the first iterations where the mean E_goal < 0.05 and E_shape < 0.05."""
+        """Per network, the first iterations where the mean E_goal < 0.05 and E_shape < 0.02."""
         goal_it = first_below(self.e_goal.mean(axis=2).T, self.iterations, GOAL_THRESHOLD)
         shape_it = first_below(self.e_shape.mean(axis=2).T, self.iterations, SHAPE_THRESHOLD)
         both = ~np.isnan(goal_it) & ~np.isnan(shape_it)
