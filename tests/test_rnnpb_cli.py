@@ -7,6 +7,7 @@ from pathlib import Path
 
 from typer.testing import CliRunner
 
+from benchmarks import rnnpb_table
 from cli_imitate import imitate_app
 from ethobt.rnnpb.model_io import load_model
 from ethobt.rnnpb.training import Hyper
@@ -106,3 +107,12 @@ def test_experiment_writes_summary_and_figures(tmp_path: Path) -> None:
     for name in ("errors.png", "pbmap_0.png", "pbmap_20.png", "movements_0.png", "curves.npz"):
         assert (out / name).is_file(), name
     assert "arm2-case2: " in res.output
+    table = runner.invoke(rnnpb_table.app, [str(out), "--early", "10"])
+    assert table.exit_code == 0, table.output
+    success_row, order_row = (
+        line for line in table.output.splitlines() if line.startswith("| arm2 case 2 | sgd |")
+    )
+    ok = summary["success"]["all_actions"]
+    assert success_row.startswith(f"| arm2 case 2 | sgd | 20 | **{ok}/3** |")
+    assert "| 31/100 |" in success_row
+    assert order_row.count("|") == 9
