@@ -65,7 +65,8 @@ def main(
     rows = [_rows(run, early) for run in runs]
     print(
         "| movements | optimiser | iterations | every action | mean over actions "
-        f"| every action at {early:,} | paper | mean E_goal | mean E_shape | wall time |"
+        f"| every action at {early:,} | paper (SGD, 200k) | mean E_goal | mean E_shape "
+        "| wall time |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|")
     print("\n".join(success for success, _ in rows))
