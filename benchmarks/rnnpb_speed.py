@@ -5,6 +5,7 @@ case-1 movements and one SGD update) for
   (ensemble) the K-network ensemble of ethobt.rnnpb in one batched numpy computation,
              split over ``training.WORKERS`` processes (``ETHOBT_WORKERS``, default 2 here),
   (1 proc)   the same ensemble in this process alone,
+  (adam)     the ensemble with Adam instead of SGD (its update runs in this process only),
   (loop)     the same networks trained one at a time in a Python loop,
   (torch)    a straightforward PyTorch autograd implementation of one network (CPU),
 all in the same run, plus the fraction of this machine's float32 matmul peak the ensemble
@@ -40,11 +41,12 @@ def _refs() -> tuple[np.ndarray, Sizes]:
     return np.swapaxes(rs.sequences, 0, 1).astype(np.float32), rs.robot.sizes
 
 
-def ensemble_rate(k: int, iterations: int, workers: int) -> float:
+def ensemble_rate(k: int, iterations: int, workers: int, hyper: Hyper | None = None) -> float:
     """Network-iterations per second of one K-network ensemble on ``workers`` processes."""
     refs, sizes = _refs()
     seeds = list(range(k))
-    ens = Ensemble(init_params(sizes, seeds), sizes, init_pb_internal(6, 2, seeds), Hyper())
+    pb = init_pb_internal(6, 2, seeds)
+    ens = Ensemble(init_params(sizes, seeds), sizes, pb, hyper or Hyper())
     saved, training.WORKERS = training.WORKERS, workers
     try:
         ens.step(refs)  # warm-up (starts the worker processes)
@@ -146,15 +148,18 @@ def main() -> None:
     workers = training.WORKERS
     ens = ensemble_rate(args.networks, args.iterations, workers)
     one = ens if workers == 1 else ensemble_rate(args.networks, args.iterations, 1)
+    adam = ensemble_rate(args.networks, args.iterations, workers, Hyper.default("adam"))
     loop = loop_rate(args.loop_networks, max(1, args.iterations // 3))
     tor = torch_rate(args.torch_iterations)
     peak = matmul_peak()
     gflops = ens * flops_per_network_iteration(sizes, refs.shape[0], refs.shape[1]) / 1e9
     full_s = FULL_NETWORKS * FULL_ITERATIONS / ens
+    full_adam_s = FULL_NETWORKS * FULL_ITERATIONS / adam
     rows = {
         "ensemble_net_it_per_s": round(ens, 1),
         "workers": workers,
         "one_process_net_it_per_s": round(one, 1),
+        "adam_net_it_per_s": round(adam, 1),
         "loop_net_it_per_s": round(loop, 1),
         "torch_net_it_per_s": None if tor is None else round(tor, 1),
         "ensemble_over_loop": round(ens / loop, 2),
@@ -163,12 +168,14 @@ def main() -> None:
         "matmul_peak_gflops": round(peak, 1),
         "fraction_of_peak": round(gflops / peak, 4),
         "full_case1_run_minutes": round(full_s / 60, 1),
+        "full_case1_adam_run_minutes": round(full_adam_s / 60, 1),
         "openblas_threads": os.environ.get("OPENBLAS_NUM_THREADS", "default"),
         "networks": args.networks,
         "iterations": args.iterations,
     }
     print(f"ensemble (K={args.networks}, {workers} proc): {ens:10.1f} network-iterations/s")
     print(f"ensemble (K={args.networks}, 1 proc): {one:10.1f} network-iterations/s")
+    print(f"ensemble (K={args.networks}, {workers} proc, Adam): {adam:10.1f} network-iterations/s")
     print(f"loop     (one at a time): {loop:10.1f} network-iterations/s  ({ens / loop:.1f}x)")
     if tor is None:
         print("torch: skipped (torch is not installed; pip install '.[bench]')")
@@ -179,6 +186,7 @@ def main() -> None:
         f"({100 * gflops / peak:.1f}%)"
     )
     print(f"full case-1 run (100 networks x 200,000 iterations): {full_s / 60:.0f} min")
+    print(f"the same with Adam: {full_adam_s / 60:.0f} min")
     if args.json is not None:
         args.json.write_text(json.dumps(rows, indent=2) + "\n")
 
