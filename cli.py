@@ -17,7 +17,7 @@ from rich.console import Console
 from rich.table import Table
 
 from cli_imitate import imitate_app
-from ethobt.expr import ExpressionRuntimeError
+from ethobt.expr.compiler import ExpressionRuntimeError
 from ethobt.interpreter import Interpreter, RunResult, RunStopped
 from ethobt.loading import LoadedTask, TaskValidationError, load_task
 from ethobt.patterns import PatternNotAvailable
@@ -156,7 +156,7 @@ def learn(
 
     from ethobt import learning
     from ethobt.plots import plot_curves
-    from ethobt.yamldoc import TaskFileError
+    from ethobt.yamlio.document import TaskFileError
 
     if (ap is None) == (sbm is None):
         fail(f"{task}: give exactly one of --ap and --sbm")

@@ -1,7 +1,7 @@
 """Eqs. (1)-(5) of the ASM paper for a whole task, compiled once and evaluated per tick.
 
 Speed (docs/performance.md): expressions are compiled once; the signals of a tick
-are one :class:`~ethobt.signals.ExpressionBatch` (numpy for many simple
+are one :class:`~ethobt.expr.signals.ExpressionBatch` (numpy for many simple
 comparisons); each SBM's PF and releaser values are gathered by index in C; large
 DBM graphs use the vectorised :func:`~ethobt.motivation.dbm_values_array` (many
 small SBMs together, as one disjoint union), small ones the list loop of
@@ -17,7 +17,8 @@ from typing import Any, cast
 
 import numpy as np
 
-from ethobt.expr import compile_expression
+from ethobt.expr.compiler import compile_expression
+from ethobt.expr.signals import ExpressionBatch
 from ethobt.motivation import (
     DbmGraph,
     dbm_values,
@@ -28,7 +29,6 @@ from ethobt.motivation import (
     select_dbm,
     select_sbm,
 )
-from ethobt.signals import ExpressionBatch
 from ethobt.spec import Task, dbm_children
 from ethobt.world import Percepts
 

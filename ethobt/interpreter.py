@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import IO, Literal
 
 from ethobt.evaluation import Evaluation, Evaluator
-from ethobt.expr import Expression, compile_expression
+from ethobt.expr.compiler import Expression, compile_expression
 from ethobt.patterns import Action, ActionPattern, StateEncoder, build_patterns
 from ethobt.spec import DynamicDrive, Task
 from ethobt.world import JointWorld, Percepts, World

@@ -1,6 +1,6 @@
 """Load a task file: YAML with positions -> pydantic model -> reference checks.
 
-Every problem becomes a :class:`~ethobt.yamldoc.TaskFileError` that names the file,
+Every problem becomes a :class:`~ethobt.yamlio.document.TaskFileError` that names the file,
 line and column of the key or value at fault.
 """
 
@@ -13,8 +13,8 @@ from typing import Any
 from pydantic import ValidationError
 
 from ethobt.spec import Task, check_references
-from ethobt.yamldoc import TaskFileError, YamlDocument
-from ethobt.yamlio import load_yaml
+from ethobt.yamlio.document import TaskFileError, YamlDocument
+from ethobt.yamlio.reader import load_yaml
 
 
 class TaskValidationError(Exception):

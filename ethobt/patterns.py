@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
-from ethobt.expr import Expression, compile_expression
+from ethobt.expr.compiler import Expression, compile_expression
 from ethobt.spec import (
     PolicyPattern,
     RepeatPattern,

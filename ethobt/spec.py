@@ -22,7 +22,7 @@ from pydantic import (
 )
 from pydantic_core import PydanticCustomError
 
-from ethobt.expr import ExpressionError, compile_expression
+from ethobt.expr.compiler import ExpressionError, compile_expression
 from ethobt.world import TABLE2_PRIMITIVES, Primitive
 
 DSL_VERSION = 1

@@ -1,4 +1,4 @@
-"""Positions, refusals and bounds of ethobt.yamlio (issue 2, part 3)."""
+"""Positions, refusals and bounds of ethobt.yamlio.reader (issue 2, part 3)."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from ethobt.yamldoc import TaskFileError, YamlDocument
-from ethobt.yamlio import load_yaml
+from ethobt.yamlio.document import TaskFileError, YamlDocument
+from ethobt.yamlio.reader import load_yaml
 
 TASK = """\
 # a comment

@@ -27,7 +27,7 @@ from ethobt.learning.writeback import dbm_edits, policy_edit
 from ethobt.loading import LoadedTask
 from ethobt.spec import LearningSpec, Task
 from ethobt.world import World
-from ethobt.yamledit import Edit, apply_edits, write_atomic, write_back
+from ethobt.yamlio.edit import Edit, apply_edits, write_atomic, write_back
 
 METHODS: dict[str, type[Learner]] = {"sprl": Sprl, "q": QLearning, "dyna": DynaQ}
 DEFAULT_STARTS = ("left", "right")  # Fig. 12: the two start configurations, alternated

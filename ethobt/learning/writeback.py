@@ -16,7 +16,7 @@ from ethobt.learning.insert import LearnedNode
 from ethobt.learning.ltm import GOAL
 from ethobt.learning.states import pf_for_state
 from ethobt.spec import Task
-from ethobt.yamledit import Edit
+from ethobt.yamlio.edit import Edit
 
 
 def learned_policy(encoder: str, table: dict[str, str], fallback: str) -> dict[str, Any]:

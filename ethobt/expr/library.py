@@ -1,6 +1,6 @@
 """What an expression may use: its functions, operator tables and the closures it compiles to.
 
-The compiler in :mod:`ethobt.expr` checks a parsed expression against these tables and
+The compiler in :mod:`ethobt.expr.compiler` checks a parsed expression against these tables and
 builds its value out of these closures; nothing here sees user text. ``step`` is the STEP
 function of eq. (3) of the ASM paper; ``and``/``or`` are the fuzzy min/max of DESIGN.md.
 """
@@ -18,7 +18,7 @@ from ethobt.world import Percepts, wrap_degrees
 #: A compiled (sub)expression: percepts -> value.
 Fn = Callable[[Percepts], Any]
 #: ``(percept, operator, number)`` of an expression ``percept OP number``; operator None for a
-#: bare percept. See :attr:`ethobt.expr.Expression.simple`.
+#: bare percept. See :attr:`ethobt.expr.compiler.Expression.simple`.
 Simple = tuple[str, str | None, float]
 
 

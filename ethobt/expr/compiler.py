@@ -37,7 +37,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from ethobt.expr_library import (
+from ethobt.expr.library import (
     ALLOWED_FUNCTIONS,
     BINARY_OPERATORS,
     COMPARISONS,

@@ -22,7 +22,7 @@ from typing import Any
 import yaml
 from ruamel.yaml import YAML
 
-from ethobt.yamldoc import Node, TaskFileError, YamlDocument, is_container, is_sequence
+from ethobt.yamlio.document import Node, TaskFileError, YamlDocument, is_container, is_sequence
 
 
 @dataclass(frozen=True)

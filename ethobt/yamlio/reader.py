@@ -7,7 +7,7 @@ path meets something it will not accept (a syntax error, a duplicate key, a non-
 nesting) is the text parsed again by ruamel.yaml's round-trip loader, purely to report the same
 positioned message.
 
-Writing learned nodes back into the same file is :mod:`ethobt.yamledit`.
+Writing learned nodes back into the same file is :mod:`ethobt.yamlio.edit`.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from ruamel.yaml.reader import ReaderError
 from ruamel.yaml.resolver import VersionedResolver
 from yaml.cyaml import CParser  # type: ignore[attr-defined]
 
-from ethobt.yamldoc import (
+from ethobt.yamlio.document import (
     CORE_TAG_PREFIX,
     CORE_TAGS,
     IMPLICIT_TIMESTAMP_TAG,

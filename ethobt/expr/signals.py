@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from ethobt.expr import Expression
+from ethobt.expr.compiler import Expression
 from ethobt.world import Percepts
 
 _UFUNCS: dict[str, Callable[[Any, Any], Any]] = {

@@ -1,7 +1,8 @@
 """A composed task file: its nodes turned into plain data, and any location turned into a
 1-based line and column (the positions every error message of :mod:`ethobt.loading` carries).
 
-:mod:`ethobt.yamlio` reads and composes the file; :mod:`ethobt.yamledit` writes back into it.
+:mod:`ethobt.yamlio.reader` reads and composes the file; :mod:`ethobt.yamlio.edit` writes back
+into it.
 """
 
 from __future__ import annotations
