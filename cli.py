@@ -23,6 +23,7 @@ from ethobt.loading import LoadedTask, TaskValidationError, load_task
 from ethobt.patterns import PatternNotAvailable
 from ethobt.render import FORMATS, render_dot, render_json, render_mermaid, render_text
 from ethobt.spec import json_schema
+from ethobt.trace import TraceWriter
 from ethobt.world import World
 
 app = typer.Typer(
@@ -119,7 +120,10 @@ def run(
     out: IO[str] | None = trace.open("w", encoding="utf-8") if trace else None
     try:
         with user_errors(task):
-            result = interp.run(the_world, seed=seed, start=start, max_steps=max_steps, trace=out)
+            observers = [TraceWriter(out)] if out is not None else []
+            result = interp.run(
+                the_world, seed=seed, start=start, max_steps=max_steps, observers=observers
+            )
     finally:
         if out is not None:
             out.close()

@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 from ethobt import Interpreter, load_task
+from ethobt.observers import EachTick
 from ethobt.world import TABLE2_PRIMITIVES
 from sims.kinematic import KinematicWorld
 
@@ -38,7 +39,7 @@ def interpreter_rate(repeats: int) -> tuple[float, int]:
     recorded: list[dict[str, float | bool]] = []
     interp.run(
         KinematicWorld(primitives=task.primitive_table()),
-        on_tick=lambda t, p, ev, ap, a: recorded.append(dict(p)),
+        observers=[EachTick(lambda r: recorded.append(dict(r.percepts)))],
     )
     t0 = time.perf_counter()
     for _ in range(repeats):

@@ -45,6 +45,7 @@ from benchmarks.synthetic import (  # noqa: E402
     random_stream,
 )
 from ethobt import Interpreter, load_task  # noqa: E402
+from ethobt.observers import EachTick  # noqa: E402
 from ethobt.world import Percepts  # noqa: E402
 
 Status = py_trees.common.Status
@@ -245,7 +246,7 @@ def pbig_charging_tick(budget: float, rounds: int) -> tuple[float, int]:
     recorded: list[Percepts] = []
     Interpreter(task).run(
         KinematicWorld(primitives=task.primitive_table()),
-        on_tick=lambda tick, p, ev, ap, action: recorded.append(dict(p)),
+        observers=[EachTick(lambda r: recorded.append(dict(r.percepts)))],
     )
     interp = Interpreter(task)
     (seconds,) = per_tick([ethobt_tick(interp)], recorded, budget, rounds)

@@ -10,19 +10,17 @@ The values themselves are :mod:`ethobt.evaluation`.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Literal
 
 from ethobt.evaluation import Evaluation, Evaluator
 from ethobt.expr.compiler import Expression, compile_expression
+from ethobt.observers import Mode, Observer, RunInfo, TickRecord
 from ethobt.patterns import Action, ActionPattern, StateEncoder, build_patterns
 from ethobt.spec import DynamicDrive, Task
 from ethobt.world import JointWorld, Percepts, World
 
-Mode = Literal["exploit", "explore"]
 #: A learner's hook for the explore branch of Fig. 5: (SBM name, percepts) -> action.
 Explorer = Callable[[str, Percepts], Action]
 
@@ -123,11 +121,17 @@ class Interpreter:
         start: str | None = None,
         max_steps: int | None = None,
         explorer: Explorer | None = None,
-        trace: IO[str] | None = None,
-        on_tick: Callable[[int, Percepts, Evaluation, str | None, Action], None] | None = None,
+        observers: Sequence[Observer] = (),
     ) -> RunResult:
-        """Run one episode until a terminal SBM's goal, ``max_steps`` or ``out_of_arena``."""
+        """Run one episode until a terminal SBM's goal, ``max_steps`` or ``out_of_arena``.
+
+        ``observers`` watch every tick (:mod:`ethobt.observers`); ``explorer`` is the learner's
+        hook for the explore branch of Fig. 5.
+        """
         limit = self.task.world.max_steps if max_steps is None else max_steps
+        info = RunInfo(self.task, world, seed, start, limit)
+        for observer in observers:
+            observer.start(info)
         percepts = world.reset(seed=seed, start=start)
         self.drives.reset()
         result = RunResult(success=False, reason="max_steps", steps=0)
@@ -166,14 +170,18 @@ class Interpreter:
             active = ap_name
             dbm_name = sbm.dbm_names[ev.dbm] if ev.dbm is not None else None
             self._extend_timeline(result.timeline, tick, sbm.name, dbm_name, ap_name, mode)
-            if on_tick is not None:
-                on_tick(tick, percepts, ev, ap_name, action)
-            if trace is not None:
-                self._write_trace(trace, tick, percepts, ev, ap_name, mode, action)
+            if observers:
+                record = TickRecord(
+                    tick, percepts, levels, ev, sbm.name, dbm_name, ap_name, mode, action
+                )
+                for observer in observers:
+                    observer.tick(record)
             self.drives.advance(self.patterns[ap_name].reduces if ap_name else {})
             percepts = _act(world, action)
             result.steps = tick + 1
         result.final = {k: v for k, v in percepts.items() if isinstance(v, float | int | bool)}
+        for observer in observers:
+            observer.end(result)
         return result
 
     def _step_pattern(self, name: str, percepts: Percepts, active: str | None) -> Action:
@@ -191,38 +199,6 @@ class Interpreter:
             last.end = tick + 1
         else:
             timeline.append(Segment(tick, tick + 1, sbm, dbm, ap, mode))
-
-    def _write_trace(
-        self,
-        out: IO[str],
-        tick: int,
-        percepts: Percepts,
-        ev: Evaluation,
-        ap: str | None,
-        mode: Mode,
-        action: Action,
-    ) -> None:
-        sbm = self.sbms[ev.sbm]
-        record = {
-            "tick": tick,
-            "percepts": dict(percepts),
-            "sbms": {s.name: ev.sbm_values[i] for i, s in enumerate(self.sbms)},
-            "dbms": {
-                s.name: {
-                    d: {"V": ev.dbm_values[i][j], "V_hat": ev.dbm_passed[i][j]}
-                    for j, d in enumerate(s.dbm_names)
-                }
-                for i, s in enumerate(self.sbms)
-            },
-            "selected": {
-                "sbm": sbm.name,
-                "dbm": None if ev.dbm is None else sbm.dbm_names[ev.dbm],
-                "ap": ap,
-                "mode": mode,
-            },
-            "action": action if isinstance(action, str) else list(map(float, action or [])),
-        }
-        out.write(json.dumps(record, default=float) + "\n")
 
 
 def _act(world: World, action: str | Sequence[float]) -> Percepts:

@@ -12,6 +12,7 @@ from gymnasium.utils.env_checker import check_env
 import sims.gym
 from ethobt.interpreter import Interpreter
 from ethobt.loading import load_task
+from ethobt.observers import EachTick
 from sims import make_world
 from sims.gym import ACTIONS, fig11_state
 from tests.conftest import TASKS
@@ -86,7 +87,7 @@ def test_reward_one_when_the_box_reaches_the_goal(backend: str) -> None:
     actions: list[str] = []
     world = make_world(backend, primitives=loaded.task.primitive_table(), start="right")
     result = Interpreter(loaded.task, loaded.path.parent).run(
-        world, start="right", on_tick=lambda tick, p, ev, ap, action: actions.append(str(action))
+        world, start="right", observers=[EachTick(lambda r: actions.append(str(r.action)))]
     )
     world.close()
     assert result.success

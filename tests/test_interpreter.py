@@ -8,6 +8,7 @@ import json
 import pytest
 
 from ethobt import Interpreter, load_task, run
+from ethobt.trace import TraceWriter
 from ethobt.world import TABLE2_PRIMITIVES
 from sims.kinematic import KinematicWorld
 from tests.conftest import TASKS, make_task
@@ -120,8 +121,15 @@ def test_hull_drive_grows_and_a_consummatory_ap_reduces_it() -> None:
 def test_trace_records_every_value_and_the_selection() -> None:
     task = load_task(TASKS / "pbig.yaml").task
     out = io.StringIO()
-    result = run(task, KinematicWorld(), max_steps=5, trace=out)
-    lines = [json.loads(line) for line in out.getvalue().splitlines()]
+    result = run(task, KinematicWorld(), max_steps=5, observers=[TraceWriter(out)])
+    header, *lines = [json.loads(line) for line in out.getvalue().splitlines()]
+    assert header == {
+        "ethobt_trace": 1,
+        "task": "pbig",
+        "seed": None,
+        "start": None,
+        "max_steps": 5,
+    }
     assert [r["tick"] for r in lines] == list(range(result.steps))
     first = lines[0]
     assert set(first["dbms"]["pbig"]) == {"search", "move_to_box", "turn", "push"}
