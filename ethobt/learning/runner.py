@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ethobt.fileio import write_atomic
 from ethobt.interpreter import Interpreter
 from ethobt.learning.episodes import Episode, run_ap_episode, run_dbm_episode
 from ethobt.learning.insert import LearnedNode, grow_in_tree
@@ -27,7 +28,7 @@ from ethobt.learning.writeback import dbm_edits, policy_edit
 from ethobt.loading import LoadedTask
 from ethobt.spec import LearningSpec, Task
 from ethobt.world import World
-from ethobt.yamlio.edit import Edit, apply_edits, write_atomic, write_back
+from ethobt.yamlio.edit import Edit, apply_edits, write_back
 
 METHODS: dict[str, type[Learner]] = {"sprl": Sprl, "q": QLearning, "dyna": DynaQ}
 DEFAULT_STARTS = ("left", "right")  # Fig. 12: the two start configurations, alternated

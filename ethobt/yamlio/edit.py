@@ -22,6 +22,7 @@ from typing import Any
 import yaml
 from ruamel.yaml import YAML
 
+from ethobt.fileio import write_atomic
 from ethobt.yamlio.document import Node, TaskFileError, YamlDocument, is_container, is_sequence
 
 
@@ -173,14 +174,3 @@ def _refuse_if_changed(doc: YamlDocument) -> None:
         raise TaskFileError(
             doc.path, 1, 1, "the file changed on disk since it was loaded; not overwritten"
         )
-
-
-def write_atomic(target: Path, text: str) -> None:
-    """Write ``text`` to ``target`` through a temporary file and ``os.replace``."""
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
-            handle.write(text)
-        os.replace(tmp_name, target)
-    finally:
-        Path(tmp_name).unlink(missing_ok=True)
