@@ -21,7 +21,8 @@ from ethobt.patterns import Action, ActionPattern, StateEncoder, build_patterns
 from ethobt.spec import DynamicDrive, Task
 from ethobt.world import JointWorld, Percepts, World
 
-#: A learner's hook for the explore branch of Fig. 5: (SBM name, percepts) -> action.
+#: A learner's hook for the explore branch of Fig. 5: (SBM name, percepts) -> action, or None
+#: to leave that SBM to its own ``explore`` AP.
 Explorer = Callable[[str, Percepts], Action]
 
 
@@ -121,14 +122,22 @@ class Interpreter:
         start: str | None = None,
         max_steps: int | None = None,
         explorer: Explorer | None = None,
+        patterns: Mapping[str, ActionPattern] | None = None,
+        until: Sequence[str] | None = None,
         observers: Sequence[Observer] = (),
     ) -> RunResult:
         """Run one episode until a terminal SBM's goal, ``max_steps`` or ``out_of_arena``.
 
-        ``observers`` watch every tick (:mod:`ethobt.observers`); ``explorer`` is the learner's
-        hook for the explore branch of Fig. 5.
+        This is the one tick loop of ethobt: runs, learning episodes and benchmarks all go
+        through it. ``observers`` watch every tick (:mod:`ethobt.observers`). A learner hooks in
+        as ``explorer`` (the explore branch of Fig. 5; it may return None for an SBM it does not
+        learn, which then explores with its own ``explore`` AP) or by replacing action patterns
+        (``patterns``, by name). ``until`` names PFs or releasers whose activity ends the run
+        with success instead of a terminal SBM's goal (an AP's subgoal, a non-terminal goal).
         """
         limit = self.task.world.max_steps if max_steps is None else max_steps
+        aps = self.patterns if patterns is None else {**self.patterns, **patterns}
+        stop_at = None if until is None else [self.signal_index[n] for n in until]
         info = RunInfo(self.task, world, seed, start, limit)
         for observer in observers:
             observer.start(info)
@@ -146,23 +155,27 @@ class Interpreter:
             if percepts.get("out_of_arena", False):
                 result.reason, result.message = "out_of_arena", "the robot left the arena"
                 break
-            if sbm.terminal and self.goal_reached(ev):
+            if stop_at is None and sbm.terminal and self.goal_reached(ev):
                 result.success, result.reason = True, "goal"
                 result.message = f"goal of '{sbm.name}' reached"
+                break
+            if stop_at is not None and any(ev.signal(i) > 0.0 for i in stop_at):
+                result.success, result.reason = True, "goal"
+                result.message = f"{' or '.join(until or ())} reached"
                 break
             if tick == limit:
                 result.message = f"no terminal goal reached within {limit} steps"
                 break
             mode: Mode = "exploit"
             ap_name = sbm.dbm_aps[ev.dbm] if ev.dbm is not None else None
-            action = self._step_pattern(ap_name, percepts, active) if ap_name else None
+            action = _step(aps, ap_name, percepts, active) if ap_name else None
             if action is None:
                 mode = "explore"
                 if explorer is not None:
                     ap_name, action = None, explorer(sbm.name, percepts)
-                elif sbm.explore is not None:
+                if action is None and sbm.explore is not None:
                     ap_name = sbm.explore
-                    action = self._step_pattern(ap_name, percepts, active)
+                    action = _step(aps, ap_name, percepts, active)
             if action is None:
                 why = "it has no active DBM, no learner and no 'explore' action pattern"
                 result.reason, result.message = "stopped", f"SBM '{sbm.name}' cannot act: {why}"
@@ -176,19 +189,13 @@ class Interpreter:
                 )
                 for observer in observers:
                     observer.tick(record)
-            self.drives.advance(self.patterns[ap_name].reduces if ap_name else {})
+            self.drives.advance(aps[ap_name].reduces if ap_name else {})
             percepts = _act(world, action)
             result.steps = tick + 1
         result.final = {k: v for k, v in percepts.items() if isinstance(v, float | int | bool)}
         for observer in observers:
             observer.end(result)
         return result
-
-    def _step_pattern(self, name: str, percepts: Percepts, active: str | None) -> Action:
-        ap = self.patterns[name]
-        if name != active:
-            ap.reset()
-        return ap.step(percepts)
 
     @staticmethod
     def _extend_timeline(
@@ -199,6 +206,16 @@ class Interpreter:
             last.end = tick + 1
         else:
             timeline.append(Segment(tick, tick + 1, sbm, dbm, ap, mode))
+
+
+def _step(
+    aps: Mapping[str, ActionPattern], name: str, percepts: Percepts, active: str | None
+) -> Action:
+    """One step of AP ``name``, reset first when it takes over from another AP."""
+    ap = aps[name]
+    if name != active:
+        ap.reset()
+    return ap.step(percepts)
 
 
 def _act(world: World, action: str | Sequence[float]) -> Percepts:

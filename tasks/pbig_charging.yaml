@@ -41,8 +41,8 @@ perception:
 
 internal_states:               # drives (V_IS of eq. (5))
   task_urge:   {value: 0.3}                 # constant urge to do the box task
-  # rises from 0 at a 75 % battery to 1 at 45 %: steep, so the switch is clean
-  energy_need: {value: "ramp(battery.level, 0.75, 0.45)"}
+  # rises from 0 at a 60 % battery to 1 at 30 %: steep, so the switch is clean
+  energy_need: {value: "ramp(battery.level, 0.6, 0.3)"}
 
 action_patterns:               # each yields one primitive per tick
   search: {repeat: [TURN_L]}
@@ -88,7 +88,7 @@ action_patterns:               # each yields one primitive per tick
 
 # Two SBMs compete through eq. (5). PBIG: 0.3 + 0.1 * max V_DBM. Charging:
 # energy_need + charging_now + 0.1 * max V_DBM, so it wins once the battery is
-# below about 0.6 and, once docked, holds on until the battery is full.
+# below about 0.5 and, once docked, holds on until the battery is full.
 sbms:                          # static behavioural motivations = tasks
   pbig:
     drives: [task_urge]        # sum of V_IS in eq. (5)

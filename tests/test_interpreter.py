@@ -37,9 +37,11 @@ def test_low_battery_selects_charging_and_a_full_one_pbig() -> None:
     assert names[interp.evaluate(_charging_percepts(1.0)).sbm] == "pbig"
 
 
-def test_pbig_charging_recharges_then_completes_the_box_task() -> None:
+def test_pbig_charging_breaks_off_to_recharge_then_completes_the_box_task() -> None:
     task = load_task(TASKS / "pbig_charging.yaml").task
-    result = run(task, KinematicWorld(primitives=task.primitive_table()))
+    # a hungrier battery than the file's, so that charging interrupts the box task
+    world = KinematicWorld(primitives=task.primitive_table(), battery_drain=0.006)
+    result = run(task, world, start="left")
     assert result.success and result.reason == "goal"
     sbms = [s.sbm for s in result.timeline]
     first_charge = sbms.index("charging")
