@@ -10,7 +10,7 @@ import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import IO, Annotated, NoReturn
+from typing import IO, TYPE_CHECKING, Annotated, NoReturn
 
 import typer
 from rich.console import Console
@@ -25,6 +25,9 @@ from ethobt.render import FORMATS, render_dot, render_json, render_mermaid, rend
 from ethobt.spec import json_schema
 from ethobt.trace import TraceWriter
 from ethobt.world import World
+
+if TYPE_CHECKING:
+    from ethobt.learning import Comparison, LearnRun
 
 app = typer.Typer(
     help="ethobt: motivation-based behaviour trees (SBM/DBM) with SPRL and RNNPB learning.",
@@ -147,59 +150,103 @@ def learn(
     ap: Annotated[str | None, typer.Option(help="learn this action pattern (Sec. 5.4)")] = None,
     sbm: Annotated[str | None, typer.Option(help="learn this SBM's DBMs (Sec. 5.5)")] = None,
     method: Annotated[str | None, typer.Option(help="sprl | q | dyna")] = None,
-    episodes: Annotated[int | None, typer.Option(min=1, help="learning episodes")] = None,
+    episodes: Annotated[
+        int | None,
+        typer.Option(min=1, help="budget of episodes (default: the task's learning.episodes)"),
+    ] = None,
     seed: Annotated[int, typer.Option(help="seed of the learner and the world")] = 0,
     world: Annotated[str | None, typer.Option(help="kinematic | bullet")] = None,
-    start: Annotated[str | None, typer.Option(help="start (default: alternate)")] = None,
+    start: Annotated[
+        str | None, typer.Option(help="learn and check from this start only (default: all)")
+    ] = None,
+    compete: Annotated[
+        bool, typer.Option(help="--sbm: the other SBMs compete during episodes (Sec. 5.5)")
+    ] = False,
+    force: Annotated[
+        bool, typer.Option(help="write even if the learned task does worse than the file")
+    ] = False,
     dry_run: Annotated[bool, typer.Option(help="print the diff; write nothing")] = False,
     resume: Annotated[bool, typer.Option(help="continue from the saved TASK.ltm.json")] = False,
-    plot: Annotated[Path | None, typer.Option(help="learning-curve PNG path")] = None,
+    plot: Annotated[Path | None, typer.Option(help="save a learning-curve PNG here")] = None,
 ) -> None:
-    """Learn an action pattern or a DBM sequence by SPRL (or a baseline) and write it into TASK."""
+    """Learn an action pattern or a DBM sequence by SPRL (or a baseline) and write it into TASK.
+
+    Learning stops once the learned behaviour, run greedily, reaches its goal from every start
+    for every check seed, or when the budget is spent. Before writing, the whole task (every
+    SBM competing) is run from every start, as read and as it would be written; a file is never
+    replaced by one that does worse unless --force is given.
+    """
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
     from ethobt import learning
-    from ethobt.plots import plot_curves
     from ethobt.yamlio.document import TaskFileError
 
     if (ap is None) == (sbm is None):
         fail(f"{task}: give exactly one of --ap and --sbm")
+    if compete and ap is not None:
+        fail(f"{task}: --compete is for --sbm (an AP is always learned inside the whole task)")
     if method is not None and method not in learning.METHODS:
         fail(f"{task}: unknown method '{method}' (known: {', '.join(learning.METHODS)})")
     loaded = load(task)
     the_world = make_world(loaded, world, seed)
-    total = episodes or loaded.task.learning.episodes
+    budget = episodes or loaded.task.learning.episodes
     target = f"ap {ap}" if ap else f"sbm {sbm}"
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn())
-    with Progress(*columns, console=errors, transient=True) as bar:
-        job = bar.add_task(f"learning {target}", total=total)
+    try:
+        with Progress(*columns, console=errors, transient=True) as bar:
+            job = bar.add_task(f"learning {target}", total=budget)
 
-        def advance(i: int, ep: learning.Episode) -> None:
-            verdict = "goal" if ep.success else ep.reason
-            shown = f"learning {target}: {ep.steps} steps, {verdict}"
-            bar.update(job, advance=1, description=shown)
+            def advance(i: int, ep: learning.Episode) -> None:
+                verdict = "goal" if ep.success else ep.reason
+                shown = f"learning {target}: {ep.steps} steps, {verdict}"
+                bar.update(job, advance=1, description=shown)
 
-        learn_one = learning.learn_ap if ap is not None else learning.learn_sbm
-        try:
             with user_errors(task):
-                result = learn_one(
-                    loaded,
-                    the_world,
-                    ap or sbm or "",
-                    method=method,
-                    episodes=total,
-                    seed=seed,
-                    start=start,
-                    resume=resume,
-                    on_episode=advance,
-                )
-        finally:
-            the_world.close()
-    steps = ", ".join(f"{e.steps}{'' if e.success else '×'}" for e in result.episodes)
-    console.print(
-        f"{target} ({result.learner.method}): steps per episode {steps}  (× = failed)",
-        soft_wrap=True,
-    )
+                if ap is not None:
+                    result = learning.learn_ap(
+                        loaded,
+                        the_world,
+                        ap,
+                        method=method,
+                        episodes=budget,
+                        seed=seed,
+                        start=start,
+                        resume=resume,
+                        on_episode=advance,
+                    )
+                else:
+                    result = learning.learn_sbm(
+                        loaded,
+                        the_world,
+                        sbm or "",
+                        method=method,
+                        episodes=budget,
+                        seed=seed,
+                        start=start,
+                        resume=resume,
+                        compete=compete,
+                        on_episode=advance,
+                    )
+        _print_learning(target, result, budget)
+        if not result.edits:
+            for line in result.why_not:
+                console.print(f"  {line}", soft_wrap=True)
+            console.print(f"{task}: nothing to write. {_LEARN_HINT}", soft_wrap=True)
+            raise typer.Exit(1)
+        with user_errors(task):
+            comparison = learning.compare(loaded, result, the_world)
+    finally:
+        the_world.close()
+    _print_comparison(comparison)
+    if comparison.worse and not force:
+        console.print(
+            f"{task}: not written: the learned task reaches its goal in "
+            f"{comparison.after.successes}/{comparison.after.runs} runs, the file as it is in "
+            f"{comparison.before.successes}/{comparison.before.runs}. {_LEARN_HINT} "
+            "(--force writes it anyway)",
+            soft_wrap=True,
+        )
+        raise typer.Exit(1)
     if dry_run:
         sys.stdout.write(result.diff(loaded) or "(no change)\n")
         return
@@ -207,10 +254,42 @@ def learn(
         backup, ltm = learning.save(loaded, result)
     except TaskFileError as err:
         fail(str(err))
-    out = plot or task.with_name(f"{task.stem}.{ap or sbm}.png")
-    plot_curves({result.learner.method: result.curve}, out, title=f"{loaded.task.name}: {target}")
     wrote = f"wrote {task} (previous version in {backup})" if backup else f"{task} unchanged"
-    console.print(f"{wrote}; learner state {ltm}; learning curve {out}", soft_wrap=True)
+    console.print(f"{wrote}; learner state {ltm}", soft_wrap=True)
+    if plot is not None:
+        from ethobt.plots import plot_curves
+
+        plot_curves(
+            {result.learner.method: result.curve}, plot, title=f"{loaded.task.name}: {target}"
+        )
+        console.print(f"learning curve {plot}", soft_wrap=True)
+
+
+_LEARN_HINT = "Try a larger --episodes budget, another --seed, or --resume to go on learning."
+
+
+def _print_learning(target: str, result: LearnRun, budget: int) -> None:
+    runs = result.episodes
+    reached = sum(e.success for e in runs)
+    head = f"{target} ({result.learner.method}): {len(runs)} episodes, {reached} reached the goal"
+    if result.verified:
+        rule = f"stopping rule met: every start reaches the goal ({result.check})"
+    elif result.check is not None:
+        rule = f"budget of {budget} spent; best check: {result.check}"
+    else:
+        rule = f"budget of {budget} spent; nothing learned reached the goal"
+    console.print(f"{head}; {rule}", soft_wrap=True)
+
+
+def _print_comparison(comparison: Comparison) -> None:
+    table = Table(title="whole task, every SBM competing: runs reaching the goal")
+    for column in ("start", "file as read", "learned"):
+        table.add_column(column)
+    for before, after in zip(comparison.before.scores, comparison.after.scores, strict=True):
+        table.add_row(
+            before.start, f"{before.successes}/{before.runs}", f"{after.successes}/{after.runs}"
+        )
+    console.print(table)
 
 
 def _interpreter(loaded: LoadedTask) -> Interpreter:

@@ -96,17 +96,46 @@ class RulesAP:
 
 @dataclass
 class PolicyAP:
+    """A table from encoded state to primitive, e.g. learned by SPRL.
+
+    A state the table lacks (one no trial visited) takes, with ``unseen="nearest"``, the
+    action of the nearest state in the table: least L1 distance between bin indices, ties to
+    the action most of the nearest states take, then to table order (docs/learning.md).
+    """
+
     name: str
     encoder: StateEncoder
     table: Mapping[str, str]
     default: str | None
     reduces: Mapping[str, float] = field(default_factory=dict)
+    unseen: str = "nearest"
+    _resolved: dict[str, str | None] = field(default_factory=dict, repr=False)
 
     def reset(self) -> None:
         pass
 
     def step(self, percepts: Percepts) -> Action:
-        return self.table.get(self.encoder.encode(percepts), self.default)
+        state = self.encoder.encode(percepts)
+        action = self.table.get(state)
+        if action is not None:
+            return action
+        if state not in self._resolved:
+            self._resolved[state] = self._nearest(state)
+        return self._resolved[state]
+
+    def _nearest(self, state: str) -> str | None:
+        if self.unseen != "nearest" or not self.table:
+            return self.default
+        here = [int(i) for i in state.split(",")]
+        best: list[str] = []
+        least = None
+        for key, action in self.table.items():
+            d = sum(abs(int(i) - j) for i, j in zip(key.split(","), here, strict=False))
+            if least is None or d < least:
+                least, best = d, [action]
+            elif d == least:
+                best.append(action)
+        return max(best, key=lambda a: (best.count(a), -best.index(a)))
 
 
 class PatternNotAvailable(RuntimeError):
@@ -149,7 +178,9 @@ def build_patterns(
             out[name] = RulesAP(name, rules, reduces)
         elif isinstance(ap, PolicyPattern):
             pol = ap.policy
-            out[name] = PolicyAP(name, encoders[pol.state], dict(pol.table), pol.default, reduces)
+            out[name] = PolicyAP(
+                name, encoders[pol.state], dict(pol.table), pol.default, reduces, pol.unseen
+            )
         else:
             out[name] = _rnnpb(name, ap, base_dir)
     return out

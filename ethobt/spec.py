@@ -122,6 +122,11 @@ class PolicySpec(Strict):
     state: Name = Field(description="name of a state encoder")
     table: dict[str, Name] = Field(default_factory=dict)
     default: Name | None = Field(None, description="primitive for states not in the table")
+    unseen: Literal["nearest", "default"] = Field(
+        "nearest",
+        description="a state not in the table takes the action of the nearest state that is "
+        "(L1 distance of bin indices), or 'default'",
+    )
 
 
 class RnnpbSpec(Strict):
@@ -263,7 +268,15 @@ class LearningSpec(Strict):
     gamma: float = Field(0.8, ge=0.0, le=1.0)
     eta: float = Field(0.2, ge=0.0, le=1.0)
     threshold: float = Field(0.8, ge=0.0, le=1.0, description="v_LTM needed to insert a DBM")
-    episodes: int = Field(10, ge=1)
+    episodes: int = Field(
+        200,
+        ge=1,
+        description="budget of learning episodes; learning stops earlier once the learned "
+        "behaviour reaches its goal from every start for every check seed",
+    )
+    check_seeds: int = Field(
+        3, ge=1, description="world seeds of the stopping rule and of the write-back check"
+    )
     max_steps: int = Field(300, ge=1, description="time bound of one learning episode")
     planning_steps: int = Field(10, ge=0, description="Dyna-Q planning steps per real step")
     ap_max_steps: int = Field(

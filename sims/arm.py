@@ -45,6 +45,7 @@ class _ArmWorld(ABC):
         sensor_noise: float,
     ) -> None:
         self.primitives: Mapping[str, Primitive] = dict(primitives or {})
+        self.starts: tuple[str, ...] = tuple(GOALS)  # every named start
         self.goal_tolerance = goal_tolerance
         self.sensor_noise = sensor_noise
         self._rng = np.random.default_rng(seed)

@@ -83,6 +83,7 @@ class BulletWorld:
         calibration: Mapping[str, AreaCalibration] | None = None,
     ) -> None:
         self.primitives: Mapping[str, Primitive] = dict(primitives)
+        self.starts: tuple[str, ...] = tuple(arena.STARTS)  # every named start
         self.motion_noise = motion_noise
         self.sensor_noise = sensor_noise  # std of Gaussian pixel noise, as a fraction of 255
         self.camera_range = camera_range

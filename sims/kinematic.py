@@ -42,6 +42,7 @@ class KinematicWorld:
         camera_range: float = arena.CAMERA_RANGE,
     ):
         self.primitives: Mapping[str, Primitive] = dict(primitives)
+        self.starts: tuple[str, ...] = tuple(arena.STARTS)  # every named start
         self.motion_noise = motion_noise
         self.sensor_noise = sensor_noise
         self.battery_drain = battery_drain

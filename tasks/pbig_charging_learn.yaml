@@ -122,7 +122,7 @@ learning:                      # SPRL of Fig. 6, Sec. 5.4 parameters
   gamma: 0.8
   eta: 0.2
   threshold: 0.8               # v_LTM a tuple needs to become a DBM (Fig. 8)
-  episodes: 10
+  episodes: 200                # budget; learning stops once the learned behaviour reaches its goal from every start
   max_steps: 600               # primitives per episode
   ap_max_steps: 40             # primitives one AP may run before the learner chooses again
   exploration: {kind: softmax, temperature: 0.05}

@@ -101,7 +101,8 @@ learning:                      # SPRL of Fig. 6 with the parameters of Sec. 5.4
   alpha: 0.8
   gamma: 0.8
   eta: 0.2
-  episodes: 10                 # trials, alternating the two starts of Fig. 12
+  episodes: 200                # budget; learning stops once the policy reaches the subgoal from every start
   max_steps: 300               # time bound of one episode (primitives)
+  check_seeds: 8               # world seeds per start of the stopping rule (the world is noisy)
   hold: 10                     # keep a chosen primitive until the Fig. 11 state changes (<= 10)
   exploration: {kind: softmax, temperature: 0.1}

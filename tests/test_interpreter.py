@@ -146,19 +146,37 @@ def test_trace_records_every_value_and_the_selection() -> None:
     assert first["action"] in TABLE2_PRIMITIVES and "box.dist" in first["percepts"]
 
 
-def test_policy_falls_back_to_default_then_to_explore() -> None:
-    task = make_task(
+def _policy_task(**policy: object) -> object:
+    return make_task(
         {"s": {"explore": "noop", "dbms": [{"name": "a", "pf": "always", "ap": "pol"}]}},
         {"always": "1"},
-        state_encoders={"side": [{"name": "b", "value": "box.bearing", "bins": [0]}]},
+        state_encoders={
+            "side": [
+                {"name": "b", "value": "box.bearing", "bins": [0]},
+                {"name": "d", "value": "box.dist", "bins": [0.5, 1.0, 2.0]},
+            ]
+        },
         action_patterns={
             "noop": {"repeat": ["BACK"]},
-            "pol": {"policy": {"state": "side", "table": {"1": "MOVE_F"}}},
+            "pol": {"policy": {"state": "side", **policy}},
         },
     )
-    interp = Interpreter(task)
+
+
+def test_policy_takes_the_nearest_learned_state_for_a_state_no_trial_visited() -> None:
+    interp = Interpreter(_policy_task(table={"1,0": "MOVE_F", "0,3": "TURN_L"}))  # type: ignore[arg-type]
     ap = interp.patterns["pol"]
-    assert ap.step({"box.bearing": 3.0}) == "MOVE_F"
-    assert ap.step({"box.bearing": -3.0}) is None
-    result = interp.run(KinematicWorld(start="left"), max_steps=1)  # box ahead-left: state 1
+    assert ap.step({"box.bearing": 3.0, "box.dist": 0.1}) == "MOVE_F"  # in the table
+    assert ap.step({"box.bearing": 3.0, "box.dist": 0.7}) == "MOVE_F"  # 1,1: one from 1,0
+    assert ap.step({"box.bearing": -3.0, "box.dist": 1.5}) == "TURN_L"  # 0,2: one from 0,3
+    result = interp.run(KinematicWorld(start="left"), max_steps=1)  # box ahead-left
     assert [(s.ap, s.mode) for s in result.timeline] == [("pol", "exploit")]
+
+
+def test_policy_with_unseen_default_falls_back_to_default_then_to_explore() -> None:
+    interp = Interpreter(_policy_task(table={"1,0": "MOVE_F"}, unseen="default"))  # type: ignore[arg-type]
+    ap = interp.patterns["pol"]
+    assert ap.step({"box.bearing": 3.0, "box.dist": 0.1}) == "MOVE_F"
+    assert ap.step({"box.bearing": -3.0, "box.dist": 0.1}) is None  # no default: explore
+    result = interp.run(KinematicWorld(start="right"), max_steps=1)  # box ahead-right
+    assert [(s.ap, s.mode) for s in result.timeline] == [("noop", "explore")]

@@ -25,42 +25,58 @@ def copy(tmp_path: Path, name: str = "pbig_learn.yaml") -> Path:
     return path
 
 
-def test_dry_run_prints_the_diff_and_writes_nothing(tmp_path: Path) -> None:
+def test_dry_run_prints_the_check_and_the_diff_and_writes_nothing(tmp_path: Path) -> None:
     path = copy(tmp_path)
-    args = ("--ap", "move_to_box", "--episodes", "3", "--seed", "2", "--dry-run")
-    code, out, _ = invoke("learn", str(path), *args)
+    code, out, _ = invoke("learn", str(path), "--ap", "turn", "--seed", "3", "--dry-run")
     assert code == 0, out
+    assert "stopping rule met: every start reaches the goal (left 8/8, right 8/8" in out
     assert f"--- {path}" in out and "+    policy:" in out and "-    rules:" in out
     assert path.read_text() == (TASKS / "pbig_learn.yaml").read_text()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["pbig_learn.yaml"]
 
 
-def test_learn_writes_policy_ltm_and_curve_then_resumes(tmp_path: Path) -> None:
+def test_learn_stops_at_the_rule_writes_policy_and_ltm_and_resumes(tmp_path: Path) -> None:
     path = copy(tmp_path)
-    code, out, _ = invoke(
-        "learn", str(path), "--ap", "move_to_box", "--episodes", "4", "--seed", "2"
-    )
+    code, out, _ = invoke("learn", str(path), "--ap", "move_to_box", "--seed", "2")
     assert code == 0, out
-    assert "steps per episode" in out
+    assert "stopping rule met" in out and "wrote" in out
     ap = load_task(path).task.action_patterns["move_to_box"]
     assert isinstance(ap, PolicyPattern) and ap.policy.state == "fig11" and ap.policy.table
+    assert ap.policy.unseen == "nearest"
     assert (tmp_path / "pbig_learn.yaml.bak").read_text() == (TASKS / "pbig_learn.yaml").read_text()
-    assert (tmp_path / "pbig_learn.move_to_box.png").read_bytes()[:4] == b"\x89PNG"
+    assert not list(tmp_path.glob("*.png"))  # a plot only with --plot
     saved = json.loads((tmp_path / "pbig_learn.ltm.json").read_text())
-    assert saved["learners"]["ap:move_to_box"]["episodes"] == 4
+    first = saved["learners"]["ap:move_to_box"]["episodes"]
+    assert 1 <= first < load_task(path).task.learning.episodes  # stopped well before the budget
     again = ("--ap", "move_to_box", "--episodes", "2", "--seed", "2", "--resume")
-    code, out, _ = invoke("learn", str(path), *again)
+    code, out, _ = invoke("learn", str(path), *again, "--plot", str(tmp_path / "curve.png"))
     assert code == 0, out
     saved = json.loads((tmp_path / "pbig_learn.ltm.json").read_text())
-    assert saved["learners"]["ap:move_to_box"]["episodes"] == 6
+    assert first < saved["learners"]["ap:move_to_box"]["episodes"] <= first + 2
     assert load_task(path).document.text.count("move_to_box:\n    policy:") == 1
+    assert (tmp_path / "curve.png").read_bytes()[:4] == b"\x89PNG"
 
 
-def test_nothing_learned_leaves_the_file_unchanged(tmp_path: Path) -> None:
+def test_nothing_learned_says_why_and_leaves_the_file_unchanged(tmp_path: Path) -> None:
     path = copy(tmp_path)
-    code, out, _ = invoke("learn", str(path), "--ap", "move_to_box", "--episodes", "2")
-    assert code == 0 and "142×, 96×" in out and "unchanged" in out  # both episodes fail
+    code, out, _ = invoke("learn", str(path), "--ap", "turn", "--episodes", "2", "--seed", "0")
+    assert code == 1
+    assert "no episode with 'turn' learning reached the task's goal" in out
+    assert "nothing to write. Try a larger --episodes budget" in out
     assert path.read_text() == (TASKS / "pbig_learn.yaml").read_text()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pbig_learn.yaml"]
+
+
+def test_a_task_that_would_do_worse_is_written_only_with_force(tmp_path: Path) -> None:
+    path = copy(tmp_path)
+    args = ("learn", str(path), "--ap", "turn", "--episodes", "2", "--seed", "1")
+    code, out, _ = invoke(*args)
+    assert code == 1 and "budget of 2 spent" in out
+    assert "not written: the learned task reaches its goal in" in out and "--force" in out
+    assert path.read_text() == (TASKS / "pbig_learn.yaml").read_text()
+    code, out, _ = invoke(*args, "--force")
+    assert code == 0 and "wrote" in out
+    assert isinstance(load_task(path).task.action_patterns["turn"], PolicyPattern)
 
 
 def test_bad_input_is_one_line_and_exit_2(tmp_path: Path) -> None:
@@ -68,6 +84,7 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path: Path) -> None:
     cases = [
         (["--ap", "fly"], f"{path}: unknown action pattern 'fly'"),
         ([], f"{path}: give exactly one of --ap and --sbm"),
+        (["--ap", "push", "--compete"], f"{path}: --compete is for --sbm"),
         (["--ap", "push", "--method", "sarsa"], f"{path}: unknown method 'sarsa'"),
         (["--ap", "push", "--start", "moon"], f"{path}: unknown start configuration 'moon'"),
         (["--ap", "push", "--resume"], f"{path}: nothing saved for 'ap:push'"),

@@ -68,7 +68,7 @@ action_patterns:
   go:                         # flow style kept
     policy:
       state: enc
-      default: MOVE_F
+      unseen: nearest
       table:
         0,1: MOVE_F
         1,0: TURN_L
@@ -106,7 +106,7 @@ def load(tmp_path: Path, text: str = TASK) -> LoadedTask:
 def learned_text(loaded: LoadedTask, nodes: list[LearnedNode] = NODES) -> str:
     edits = dbm_edits(loaded.task, "s", nodes, episodes=12, method="sprl")
     table = {"0,1": "MOVE_F", "1,0": "TURN_L", "1,1": "MOVE_F"}
-    edits.append(policy_edit("go", "enc", table, "MOVE_F"))
+    edits.append(policy_edit("go", "enc", table))
     return apply_edits(loaded.document, edits)
 
 

@@ -6,12 +6,22 @@ from ethobt.learning.episodes import Episode
 from ethobt.learning.insert import LearnedNode, grow_in_tree
 from ethobt.learning.ltm import GOAL, LongTermMemory
 from ethobt.learning.qlearning import DynaQ, QLearning
-from ethobt.learning.runner import METHODS, LearnRun, learn_ap, learn_sbm, ltm_path, save
+from ethobt.learning.runner import (
+    METHODS,
+    Comparison,
+    LearnRun,
+    compare,
+    learn_ap,
+    learn_sbm,
+    ltm_path,
+    save,
+)
 from ethobt.learning.sprl import Sprl
 
 __all__ = [
     "GOAL",
     "METHODS",
+    "Comparison",
     "DynaQ",
     "Episode",
     "LearnRun",
@@ -19,6 +29,7 @@ __all__ = [
     "LongTermMemory",
     "QLearning",
     "Sprl",
+    "compare",
     "grow_in_tree",
     "learn_ap",
     "learn_sbm",

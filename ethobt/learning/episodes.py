@@ -1,165 +1,224 @@
-"""One learning episode over a World, for an action pattern (Sec. 5.4) or a DBM sequence (5.5).
+"""Learning episodes, run by the interpreter's one tick loop with the learner hooked in.
 
-Both loops sit on the interpreter's compiled signals and patterns and on the World protocol;
-the learner (SPRL, Q-learning or Dyna-Q) picks every action. An episode ends at its goal
-(success), when the robot leaves the arena or at the time bound (failure; SPRL then leaves its
-model untouched).
+An action pattern (Sec. 5.4 of the ASM paper) is learned by putting a :class:`PolicyTrial` in
+its place: the task runs as written, and whenever its DBM is selected the learner picks the
+primitive. A DBM sequence (Sec. 5.5) is learned by a :class:`SequenceExplorer` on the explore
+branch of Fig. 5: while the SBM has no active DBM, the learner picks the action pattern to run.
+Both watch the loop as observers, so they see every tick, an interruption (another AP or SBM
+takes over) and the end of the episode: its goal (success), leaving the arena or the time bound
+(failure; SPRL then leaves its model untouched).
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 
-from ethobt.interpreter import Interpreter
+from ethobt.interpreter import Interpreter, RunResult
 from ethobt.learning.ltm import GOAL
 from ethobt.learning.states import PatternStates
 from ethobt.learning.tabular import Learner, Outcome
-from ethobt.motivation import select_dbm
-from ethobt.patterns import StateEncoder
+from ethobt.observers import RunInfo, TickRecord
+from ethobt.patterns import Action, StateEncoder
 from ethobt.world import Percepts, World
 
 
 @dataclass
 class Episode:
     success: bool
-    reason: str  # goal | out_of_arena | time_bound | lead_in
-    steps: int  # primitives chosen by the learner (AP) or action patterns run (DBM sequence)
-    primitives: int  # every primitive of the episode, lead-in included
+    reason: str  # goal | out_of_arena | max_steps | stopped | no_trial
+    steps: int  # primitives chosen by the learner (AP) or action patterns it ran (DBM sequence)
+    primitives: int  # every primitive of the episode
     seconds: float
 
 
-def _active(interp: Interpreter, percepts: Percepts, signals: list[int]) -> bool:
-    return any(interp.signals[i](percepts) > 0.0 for i in signals)
+def _outcome(result: RunResult) -> Outcome:
+    if result.success:
+        return "goal"
+    return "fail" if result.reason == "out_of_arena" else None
 
 
-def lead_in(
-    interp: Interpreter, world: World, percepts: Percepts, sbm: str, dbm: str, limit: int
-) -> tuple[Percepts, int] | None:
-    """Run the task's own APs until ``dbm`` is the selected DBM of ``sbm`` (eq. (4)).
+@dataclass
+class _Pending:
+    state: str
+    action: str
+    repeats: int = 1
 
-    This is where a turn or push episode starts: where the preceding action patterns leave
-    the robot. None if the robot leaves the arena, cannot act or ``limit`` runs out first.
+
+@dataclass
+class PolicyTrial:
+    """An AP whose every primitive the learner picks (an :class:`ActionPattern` and observer).
+
+    A chosen primitive is kept while the state stays the same, at most ``hold`` times; then
+    the transition (s, a, s') goes to the learner. When another AP takes over, the transition
+    ends in the goal if the AP's subgoal is active (a signal of ``subgoal``), else in the state
+    the robot is in at that tick. The episode runs on to the task's goal, and succeeds only if
+    the task does: a turn that lines the box up where it cannot be pushed teaches nothing.
     """
-    k = [s.name for s in interp.sbms].index(sbm)
-    compiled = interp.sbms[k]
-    target = compiled.dbm_names.index(dbm)
-    active: str | None = None
-    for steps in range(limit):
-        if percepts.get("out_of_arena", False):
+
+    name: str
+    learner: Learner
+    encoder: StateEncoder
+    subgoal: Sequence[int]
+    hold: int = 1
+    reduces: Mapping[str, float] = field(default_factory=dict)
+    choices: int = 0  # learner decisions this episode
+    primitives: int = 0  # primitives this AP produced this episode
+    _pending: _Pending | None = None
+
+    def reset(self) -> None:
+        pass
+
+    def step(self, percepts: Percepts) -> Action:
+        state = self.encoder.encode(percepts)
+        self.primitives += 1
+        pending = self._pending
+        if pending is not None:
+            if state == pending.state and pending.repeats < self.hold:
+                pending.repeats += 1
+                return pending.action
+            self.learner.step(pending.state, pending.action, state, None)
+        action = self.learner.act(state)
+        self._pending = _Pending(state, action)
+        self.choices += 1
+        return action
+
+    def start(self, info: RunInfo) -> None:
+        self._pending, self.choices, self.primitives = None, 0, 0
+
+    def tick(self, record: TickRecord) -> None:
+        pending = self._pending
+        if pending is None or record.ap == self.name:
+            return
+        if any(record.evaluation.signal(i) > 0.0 for i in self.subgoal):
+            self.learner.step(pending.state, pending.action, GOAL, "goal")
+        else:
+            following = self.encoder.encode(record.percepts)
+            self.learner.step(pending.state, pending.action, following, None)
+        self._pending = None
+
+    def end(self, result: RunResult) -> None:
+        _close(self.learner, self._pending, result, self.choices)
+        self._pending = None
+
+
+def _close(learner: Learner, pending: _Pending | None, result: RunResult, choices: int) -> None:
+    """The last transition of an episode (into the goal or out of the arena), then its end.
+
+    An episode in which the learner made no choice teaches nothing, and is closed as failed
+    so that SPRL does not reinforce its paths again without new evidence.
+    """
+    outcome = _outcome(result)
+    if pending is not None and outcome is not None:
+        following = GOAL if outcome == "goal" else pending.state
+        learner.step(pending.state, pending.action, following, outcome)
+    learner.end_episode(result.success and choices > 0)
+
+
+class SequenceExplorer:
+    """The explore hook of Fig. 5 for one SBM: the learner picks an AP per PF-pattern state.
+
+    The AP runs until the state changes or ``ap_max_steps`` primitives pass, then the learner
+    sees (s, AP, s'). If the SBM's own DBMs take over, the transition ends where they start; if
+    another SBM takes over, the interrupted transition is dropped (it says nothing about the AP).
+    """
+
+    def __init__(
+        self,
+        interp: Interpreter,
+        learner: Learner,
+        sbm: str,
+        pfs: Sequence[str],
+        ap_max_steps: int,
+    ) -> None:
+        self.learner = learner
+        self.sbm = sbm
+        self.states = PatternStates(interp, pfs)
+        self.patterns = interp.patterns
+        self.ap_max_steps = ap_max_steps
+        self.choices = 0
+        self._pending: _Pending | None = None
+
+    def __call__(self, sbm: str, percepts: Percepts) -> Action:
+        if sbm != self.sbm:
             return None
-        chosen = select_dbm(compiled.graph, interp.evaluate(percepts).dbm_values[k])
-        if chosen == target:
-            return percepts, steps
-        name = compiled.explore if chosen is None else compiled.dbm_aps[chosen]
-        if name is None:
-            return None
-        pattern = interp.patterns[name]
-        if name != active:
-            pattern.reset()
-            active = name
-        action = pattern.step(percepts)
-        if not isinstance(action, str):
-            return None
-        percepts = world.act(action)
-    return None
+        state = self.states.encode(percepts)
+        pending = self._pending
+        if pending is not None:
+            if state == pending.state and pending.repeats < self.ap_max_steps:
+                pending.repeats += 1
+                return self.patterns[pending.action].step(percepts)
+            self.learner.step(pending.state, pending.action, state, None)
+        name = self.learner.act(state)
+        pattern = self.patterns[name]
+        pattern.reset()
+        self._pending = _Pending(state, name)
+        self.choices += 1
+        return pattern.step(percepts)
+
+    def start(self, info: RunInfo) -> None:
+        self._pending, self.choices = None, 0
+
+    def tick(self, record: TickRecord) -> None:
+        pending = self._pending
+        if pending is None or (record.sbm == self.sbm and record.mode == "explore"):
+            return
+        if record.sbm == self.sbm:
+            following = self.states.encode(record.percepts)
+            self.learner.step(pending.state, pending.action, following, None)
+        self._pending = None
+
+    def end(self, result: RunResult) -> None:
+        _close(self.learner, self._pending, result, self.choices)
+        self._pending = None
 
 
 def run_ap_episode(
     interp: Interpreter,
     world: World,
-    learner: Learner,
+    trial: PolicyTrial,
     *,
-    sbm: str,
-    dbm: str,
-    encoder: StateEncoder,
-    subgoal: list[int],
     seed: int,
     start: str | None,
     max_steps: int,
-    hold: int = 1,
 ) -> Episode:
-    """Learn the AP of ``dbm`` for one episode: lead in, then primitives until the subgoal."""
+    """One AP-learning episode: the whole task with ``trial`` in place of its AP."""
     clock = time.perf_counter()
-    started = lead_in(interp, world, world.reset(seed=seed, start=start), sbm, dbm, max_steps)
-    if started is None:
-        learner.end_episode(False)
-        return Episode(False, "lead_in", 0, max_steps, time.perf_counter() - clock)
-    percepts, before = started
-    reason, steps = "time_bound", 0
-    if _active(interp, percepts, subgoal):
-        reason = "goal"
-    state = encoder.encode(percepts)
-    outcome: Outcome
-    while reason == "time_bound" and steps < max_steps:
-        action = learner.act(state)
-        for _ in range(min(hold, max_steps - steps)):
-            percepts = world.act(action)
-            steps += 1
-            outcome = None
-            if _active(interp, percepts, subgoal):
-                outcome, reason = "goal", "goal"
-            elif percepts.get("out_of_arena", False):
-                outcome, reason = "fail", "out_of_arena"
-            following = GOAL if outcome == "goal" else encoder.encode(percepts)
-            if outcome is not None or following != state:
-                break
-        learner.step(state, action, following, outcome)
-        state = following
-    learner.end_episode(reason == "goal")
-    return Episode(reason == "goal", reason, steps, before + steps, time.perf_counter() - clock)
+    result = interp.run(
+        world,
+        seed=seed,
+        start=start,
+        max_steps=max_steps,
+        patterns={trial.name: trial},
+        observers=[trial],
+    )
+    reason = result.reason if trial.choices else "no_trial"
+    success = result.success and trial.choices > 0
+    return Episode(success, reason, trial.primitives, result.steps, time.perf_counter() - clock)
 
 
 def run_dbm_episode(
     interp: Interpreter,
     world: World,
-    learner: Learner,
+    explorer: SequenceExplorer,
     *,
-    pfs: list[str],
     goal: str,
     seed: int,
     start: str | None,
     max_steps: int,
-    ap_max_steps: int,
 ) -> Episode:
-    """Learn a DBM sequence for one episode (Sec. 5.5).
-
-    The state is the pattern of active candidate PFs; an action is an action pattern, run
-    until the state changes, the goal PF becomes active or ``ap_max_steps`` primitives pass.
-    ``max_steps`` bounds the primitives of the whole episode.
-    """
+    """One DBM-sequence episode (Sec. 5.5): the task's SBMs compete; the learner explores."""
     clock = time.perf_counter()
-    states = PatternStates(interp, pfs)
-    goal_pf = interp.signals[interp.signal_index[goal]]
-    percepts = world.reset(seed=seed, start=start)
-    reason, steps, primitives = "time_bound", 0, 0
-    if goal_pf(percepts) > 0.0:
-        reason = "goal"
-    state = states.encode(percepts)
-    outcome: Outcome
-    while reason == "time_bound" and primitives < max_steps:
-        name = learner.act(state)
-        pattern = interp.patterns[name]
-        pattern.reset()
-        steps += 1
-        following = state
-        outcome = None
-        for _ in range(min(ap_max_steps, max_steps - primitives)):
-            action = pattern.step(percepts)
-            if not isinstance(action, str):
-                break
-            percepts = world.act(action)
-            primitives += 1
-            if goal_pf(percepts) > 0.0:
-                outcome, reason = "goal", "goal"
-                break
-            if percepts.get("out_of_arena", False):
-                outcome, reason = "fail", "out_of_arena"
-                break
-            following = states.encode(percepts)
-            if following != state:
-                break
-        learner.step(state, name, GOAL if outcome == "goal" else following, outcome)
-        state = following
-    learner.end_episode(reason == "goal")
-    return Episode(reason == "goal", reason, steps, primitives, time.perf_counter() - clock)
+    result = interp.run(
+        world,
+        seed=seed,
+        start=start,
+        max_steps=max_steps,
+        explorer=explorer,
+        until=[goal],
+        observers=[explorer],
+    )
+    reason = result.reason if explorer.choices else "no_trial"
+    success = result.success and explorer.choices > 0
+    return Episode(success, reason, explorer.choices, result.steps, time.perf_counter() - clock)

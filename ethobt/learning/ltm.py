@@ -51,33 +51,49 @@ class LongTermMemory:
     def shortest_path_tuples(self, goal: str = GOAL) -> list[Tuple]:
         """Fig. 7: the (s, a, s') on the shortest paths from every state to ``goal``.
 
-        networkx gives one shortest state path per state (unweighted, ties by insertion order).
-        Where several actions lead from s to the path's next state, the one that most often
-        produced that transition (count(s, a, s') / count(s, a, ·)) is on the path.
+        A step s -> s' costs the expected number of tries of its most reliable action,
+        ``1 / P(s' | s, a)`` with ``P = count(s, a, s') / count(s, a, ·)``. Where every action
+        always leads to the same state this is the paper's hop count; where an action only
+        sometimes gets there (a push that may lose the box), a longer but reliable path wins
+        (docs/learning.md). Ties go to insertion order.
         """
         if goal not in self.graph:
             return []
+        best = self._best_actions()
+        backwards = self.graph.reverse(copy=False)  # edge t -> s for every step s -> t
+        paths = nx.single_source_dijkstra_path(
+            backwards, goal, weight=lambda t, s, _: 1.0 / best[s, t][1]
+        )
         steps: dict[tuple[str, str], None] = {}
-        for path in nx.shortest_path(self.graph, target=goal).values():
-            for s, s_next in zip(path, path[1:], strict=False):
+        for path in paths.values():
+            forward = path[::-1]
+            for s, s_next in zip(forward, forward[1:], strict=False):
                 steps[s, s_next] = None
-        return [(s, self._most_reliable_action(s, s_next), s_next) for s, s_next in steps]
+        return [(s, best[s, s_next][0], s_next) for s, s_next in steps]
 
-    def _most_reliable_action(self, s: str, s_next: str) -> str:
-        def ratio(a: str) -> float:
-            total = sum(
-                d["count"] for _, _, k, d in self.graph.out_edges(s, keys=True, data=True) if k == a
-            )
-            return self.graph.edges[s, s_next, a]["count"] / total
-
-        actions = list(self.graph[s][s_next])
-        return max(actions, key=lambda a: (ratio(a), -actions.index(a)))
+    def _best_actions(self) -> dict[tuple[str, str], tuple[str, float]]:
+        """For every observed step s -> s': the action most likely to make it, and P."""
+        tries: dict[tuple[str, str], int] = {}
+        for s, _, a, d in self.graph.edges(keys=True, data=True):
+            tries[s, a] = tries.get((s, a), 0) + d["count"]
+        best: dict[tuple[str, str], tuple[str, float]] = {}
+        for s, t, a, d in self.graph.edges(keys=True, data=True):
+            p = d["count"] / tries[s, a]
+            if (s, t) not in best or p > best[s, t][1]:
+                best[s, t] = (a, p)
+        return best
 
     def reinforce(self, tuples: list[Tuple], eta: float) -> None:
-        """Fig. 6: ``v = η(1 − v) + v`` for every tuple on a shortest path."""
-        for s, a, s_next in tuples:
-            edge = self.graph.edges[s, s_next, a]
-            edge["v"] = eta * (1.0 - edge["v"]) + edge["v"]
+        """Fig. 6: ``v = η(1 − v) + v`` for every tuple on a shortest path.
+
+        Every other tuple moves towards 0 by the same rule, ``v = v − η v``, so that v_LTM is
+        how steadily a tuple has stayed on the shortest paths, and a tuple that was on them
+        once but no longer is drops back under the Fig. 8 threshold (docs/learning.md).
+        """
+        on_path = set(tuples)
+        for s, t, a, edge in self.graph.edges(keys=True, data=True):
+            target = 1.0 if (s, a, t) in on_path else 0.0
+            edge["v"] += eta * (target - edge["v"])
 
     def to_json(self) -> dict[str, Any]:
         """States (their order breaks ties between equally short paths) and tuples."""

@@ -1,31 +1,46 @@
-"""Learning runs behind ``ethobt learn``: episodes, the saved LTM, the edits to the task file.
+"""Learning runs behind ``ethobt learn``: episodes up to a stopping rule, checks, edits.
 
 ``learn_ap`` learns one action pattern from scratch over the task's primitives (Sec. 5.4 of
 the ASM paper) and yields a policy table; ``learn_sbm`` learns the DBM sequence of an SBM that
-has action patterns but no DBMs (Sec. 5.5) and yields Fig. 8 nodes. The learner's state
-(Q table, LTM, Dyna model) is kept in ``TASK.ltm.json`` beside the task, plain JSON, so that
-``--resume`` continues where the last run stopped.
+has action patterns but no DBMs (Sec. 5.5) and yields Fig. 8 nodes.
+
+``episodes`` is a budget. After every successful episode whose greedy result (the policy
+table, or the Fig. 8 in-tree) differs from the last one checked, that result is run greedily
+from every start of the world over ``learning.check_seeds`` world seeds; learning stops as soon
+as it reaches its goal in all of those runs. If the budget runs out first, the best result
+checked is kept (docs/learning.md, "Stopping rule"). The learner's state (Q table, LTM, Dyna
+model) is kept in ``TASK.ltm.json`` beside the task, so that ``--resume`` continues.
 """
 
 from __future__ import annotations
 
 import difflib
 import json
-from collections.abc import Callable
+import tempfile
+from collections.abc import Callable, Hashable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Generic, TypeVar
 
 from ethobt.fileio import write_atomic
 from ethobt.interpreter import Interpreter
-from ethobt.learning.episodes import Episode, run_ap_episode, run_dbm_episode
+from ethobt.learning.episodes import (
+    Episode,
+    PolicyTrial,
+    SequenceExplorer,
+    run_ap_episode,
+    run_dbm_episode,
+)
 from ethobt.learning.insert import LearnedNode, grow_in_tree
+from ethobt.learning.ltm import GOAL
 from ethobt.learning.qlearning import DynaQ, QLearning
 from ethobt.learning.sprl import Sprl
-from ethobt.learning.states import NO_PF, subgoal_signals
+from ethobt.learning.states import NO_PF, subgoal
 from ethobt.learning.tabular import Learner
+from ethobt.learning.verify import Verification, check_seeds, verify
 from ethobt.learning.writeback import dbm_edits, policy_edit
-from ethobt.loading import LoadedTask
+from ethobt.loading import LoadedTask, load_task
+from ethobt.patterns import PolicyAP
 from ethobt.spec import LearningSpec, Task
 from ethobt.world import World
 from ethobt.yamlio.edit import Edit, apply_edits, write_back
@@ -33,6 +48,7 @@ from ethobt.yamlio.edit import Edit, apply_edits, write_back
 METHODS: dict[str, type[Learner]] = {"sprl": Sprl, "q": QLearning, "dyna": DynaQ}
 DEFAULT_STARTS = ("left", "right")  # Fig. 12: the two start configurations, alternated
 OnEpisode = Callable[[int, Episode], None]
+Result = TypeVar("Result")
 
 
 def make_learner(method: str, actions: list[str], spec: LearningSpec, seed: int) -> Learner:
@@ -48,7 +64,7 @@ def ltm_path(task_path: Path) -> Path:
 
 @dataclass
 class LearnRun:
-    """The outcome of one ``learn`` call: episodes, learner and the text it would write."""
+    """The outcome of one ``learn`` call: episodes, learner, the check, the text it would write."""
 
     key: str  # "ap:<name>" or "sbm:<name>"
     learner: Learner
@@ -56,6 +72,9 @@ class LearnRun:
     edits: list[Edit]
     new_text: str
     nodes: list[LearnedNode] = field(default_factory=list)
+    check: Verification | None = None  # the stopping rule's check of what is written
+    verified: bool = False  # the stopping rule was met
+    why_not: list[str] = field(default_factory=list)  # what is still missing, in words
 
     @property
     def curve(self) -> list[int]:
@@ -73,31 +92,55 @@ class LearnRun:
         )
 
 
-def _starts(start: str | None, configured: list[str]) -> list[str]:
-    return [start] if start else (list(configured) or list(DEFAULT_STARTS))
+def world_starts(world: World) -> list[str]:
+    """The named starts a world declares (``world.starts``), else the two of Fig. 12."""
+    return list(getattr(world, "starts", None) or DEFAULT_STARTS)
 
 
-def _episodes(
+@dataclass
+class _Checked(Generic[Result]):
+    result: Result
+    check: Verification
+
+
+def _learn_until_verified(
     learner: Learner,
-    count: int,
-    starts: list[str],
+    budget: int,
+    starts: Sequence[str],
     seed: int,
-    one: Callable[[int, str], Episode],
+    episode: Callable[[int, str], Episode],
+    candidate: Callable[[], tuple[Hashable, Result] | None],
+    check: Callable[[Result], Verification],
     on_episode: OnEpisode | None,
-    successes: int | None = None,
-) -> list[Episode]:
-    """Run up to ``count`` episodes (seeded by the learner's episode number, starts in turn),
-    stopping early once ``successes`` of them reached the goal."""
+) -> tuple[list[Episode], _Checked[Result] | None, bool]:
+    """Episodes until the stopping rule holds or ``budget`` is spent; returns them, the best
+    checked result, and whether it met the rule.
+
+    Episode k has world seed ``seed * 1000 + k`` (k counts the learner's episodes) and its start
+    in turn from ``starts``, or, once a check failed, from the starts that check failed from.
+    """
     done: list[Episode] = []
-    for i in range(count):
+    best: _Checked[Result] | None = None
+    last: Hashable = None
+    turn = list(starts)
+    for i in range(budget):
         number = learner.episodes
-        episode = one(seed * 1000 + number, starts[number % len(starts)])
-        done.append(episode)
+        done.append(episode(seed * 1000 + number, turn[number % len(turn)]))
         if on_episode is not None:
-            on_episode(i, episode)
-        if successes is not None and sum(e.success for e in done) >= successes:
-            break
-    return done
+            on_episode(i, done[-1])
+        if not done[-1].success:
+            continue
+        found = candidate()
+        if found is None or found[0] == last:
+            continue
+        last, result = found
+        verdict = check(result)
+        if best is None or verdict.key() > best.check.key():
+            best = _Checked(result, verdict)
+        if verdict.complete:
+            return done, best, True
+        turn = [s for s in starts if s in verdict.failing_starts()] or list(starts)
+    return done, best, False
 
 
 def _prepare(
@@ -148,13 +191,11 @@ def learn_ap(
     start: str | None = None,
     resume: bool = False,
     on_episode: OnEpisode | None = None,
-    successes: int | None = None,
 ) -> LearnRun:
-    """Learn action pattern ``ap`` from scratch (Sec. 5.4); the result is a policy table.
-
-    With ``successes``, stop once that many episodes reached the subgoal (the paper's trials:
-    failed ones are excluded from learning), trying at most ``episodes`` times.
-    """
+    """Learn action pattern ``ap`` from scratch (Sec. 5.4) inside the whole task, up to the
+    stopping rule: with the greedy policy in its place, the task reaches its goal from every
+    start and seed (reaching the AP's subgoal is not enough: a turn that lines the box up
+    against a wall reaches it, and the push after it fails)."""
     task = loaded.task
     if ap not in task.action_patterns:
         raise ValueError(
@@ -166,33 +207,56 @@ def learn_ap(
     encoder = interp.encoders[encoder_name]
     key = f"ap:{ap}"
     learner = _prepare(loaded, key, method, list(task.primitives), seed, resume)
-    subgoal = subgoal_signals(interp, sbm, dbm)
-    done = _episodes(
+    goal = [interp.signal_index[name] for name in subgoal(task, sbm, dbm)]
+    reduces = dict(task.action_patterns[ap].reduces)
+    trial = PolicyTrial(ap, learner, encoder, goal, task.learning.hold, reduces)
+    starts = [start] if start else world_starts(world)
+    limit = task.learning.max_steps
+
+    def check(table: dict[str, str]) -> Verification:
+        policy = PolicyAP(ap, encoder, table, None, reduces)
+        seeds = check_seeds(task.learning.check_seeds)
+        return verify(interp, world, starts, seeds, patterns={ap: policy})
+
+    def candidate() -> tuple[Hashable, dict[str, str]] | None:
+        table = greedy_policy(learner)
+        return (tuple(sorted(table.items())), table) if table else None
+
+    done, best, verified = _learn_until_verified(
         learner,
         episodes or task.learning.episodes,
-        _starts(start, []),
+        starts,
         seed,
-        lambda episode_seed, episode_start: run_ap_episode(
-            interp,
-            world,
-            learner,
-            sbm=sbm,
-            dbm=dbm,
-            encoder=encoder,
-            subgoal=subgoal,
-            seed=episode_seed,
-            start=episode_start,
-            max_steps=task.learning.max_steps,
-            hold=task.learning.hold,
-        ),
+        lambda s, st: run_ap_episode(interp, world, trial, seed=s, start=st, max_steps=limit),
+        candidate,
+        check,
         on_episode,
-        successes,
     )
-    table = learner.q.greedy()
-    if not table:  # no episode reached the subgoal: nothing to write
-        return LearnRun(key, learner, done, [], loaded.document.text)
-    edits = [policy_edit(ap, encoder_name, table, next(iter(task.primitives)))]
-    return LearnRun(key, learner, done, edits, apply_edits(loaded.document, edits))
+    if best is None:
+        why = [f"no episode with '{ap}' learning reached the task's goal"]
+        return LearnRun(key, learner, done, [], loaded.document.text, why_not=why)
+    why = [] if verified else [f"with this '{ap}' the task fails from: {_misses(best.check)}"]
+    edits = [policy_edit(ap, encoder_name, best.result)]
+    text = apply_edits(loaded.document, edits)
+    return LearnRun(key, learner, done, edits, text, [], best.check, verified, why)
+
+
+def greedy_policy(learner: Learner) -> dict[str, str]:
+    """The policy a learner has learned: for SPRL the actions of its model's shortest paths
+    to the goal (Fig. 7), for every state in the LTM; for the Q-learning baselines the
+    greedy action of every state with a positive Q."""
+    if isinstance(learner, Sprl):
+        return {s: a for s, a, _ in learner.ltm.shortest_path_tuples()}
+    return learner.q.greedy()
+
+
+def _misses(check: Verification) -> str:
+    return ", ".join(str(s) for s in check.scores if s.successes < s.runs)
+
+
+def alone(task: Task, sbm: str) -> Task:
+    """The task with only SBM ``sbm``: learning it with no other SBM competing."""
+    return task.model_copy(update={"sbms": {sbm: task.sbms[sbm]}})
 
 
 def learn_sbm(
@@ -205,9 +269,15 @@ def learn_sbm(
     seed: int = 0,
     start: str | None = None,
     resume: bool = False,
+    compete: bool = False,
     on_episode: OnEpisode | None = None,
 ) -> LearnRun:
-    """Learn the DBM sequence of ``sbm`` (Sec. 5.5) and the Fig. 8 nodes to insert."""
+    """Learn the DBM sequence of ``sbm`` (Sec. 5.5) and the Fig. 8 nodes to insert, up to the
+    stopping rule: the learned DBMs reach the SBM's goal from every start and seed.
+
+    With ``compete`` the task's other SBMs compete during the episodes and the checks, as in
+    Sec. 5.5 (the charging SBM takes over when the battery runs low); else ``sbm`` runs alone.
+    """
     task = loaded.task
     spec = task.sbms.get(sbm)
     if spec is None:
@@ -216,33 +286,100 @@ def learn_sbm(
         raise ValueError(f"SBM '{sbm}' needs 'goal' and 'learn: {{pfs, aps}}' to learn DBMs")
     if (method or task.learning.method) != "sprl":
         raise ValueError("inserting DBMs (Fig. 8) needs the LTM reliabilities of --method sprl")
-    interp = Interpreter(task, loaded.path.parent)
+    setting = task if compete else alone(task, sbm)
+    interp = Interpreter(setting, loaded.path.parent)
     key = f"sbm:{sbm}"
     learner = _prepare(loaded, key, "sprl", list(spec.learn.aps), seed, resume)
     assert isinstance(learner, Sprl)
-    goal, pfs = spec.goal, list(spec.learn.pfs)
-    done = _episodes(
+    goal, limit = spec.goal, task.learning.max_steps
+    explorer = SequenceExplorer(interp, learner, sbm, spec.learn.pfs, task.learning.ap_max_steps)
+    starts = [start] if start else world_starts(world)
+    trained = [start] if start else (list(spec.learn.starts) or starts)
+
+    def nodes() -> list[LearnedNode]:
+        return grow_in_tree(learner.ltm, task.learning.threshold, usable=lambda s: s != NO_PF)
+
+    def candidate() -> tuple[Hashable, list[LearnedNode]] | None:
+        found = nodes()
+        return (tuple((n.state, n.action, n.next_state) for n in found), found) if found else None
+
+    def check(found: list[LearnedNode]) -> Verification:
+        text = apply_edits(loaded.document, _edits(task, sbm, found, learner))
+        learned = load_text(loaded, text)
+        greedy = Interpreter(learned if compete else alone(learned, sbm), loaded.path.parent)
+        seeds = check_seeds(task.learning.check_seeds)
+        return verify(greedy, world, starts, seeds, max_steps=limit, until=[goal])
+
+    done, best, verified = _learn_until_verified(
         learner,
         episodes or task.learning.episodes,
-        _starts(start, spec.learn.starts),
+        trained,
         seed,
-        lambda episode_seed, episode_start: run_dbm_episode(
-            interp,
-            world,
-            learner,
-            pfs=pfs,
-            goal=goal,
-            seed=episode_seed,
-            start=episode_start,
-            max_steps=task.learning.max_steps,
-            ap_max_steps=task.learning.ap_max_steps,
+        lambda s, st: run_dbm_episode(
+            interp, world, explorer, goal=goal, seed=s, start=st, max_steps=limit
         ),
+        candidate,
+        check,
         on_episode,
     )
-    nodes = grow_in_tree(learner.ltm, task.learning.threshold, usable=lambda s: s != NO_PF)
-    edits = dbm_edits(task, sbm, nodes, episodes=learner.episodes, method=learner.method)
+    found = best.result if best is not None else nodes()
+    edits = _edits(task, sbm, found, learner) if found else []
     text = apply_edits(loaded.document, edits) if edits else loaded.document.text
-    return LearnRun(key, learner, done, edits, text, nodes)
+    why = [] if verified else _unlearned_states(learner, found, task.learning.threshold)
+    if best is not None and not verified:
+        why.append(f"the learned DBMs miss the goal '{goal}' from: {_misses(best.check)}")
+    check_ = None if best is None else best.check
+    return LearnRun(key, learner, done, edits, text, found, check_, verified, why)
+
+
+def _edits(task: Task, sbm: str, found: list[LearnedNode], learner: Learner) -> list[Edit]:
+    return dbm_edits(task, sbm, found, episodes=learner.episodes, method=learner.method)
+
+
+def _unlearned_states(learner: Sprl, found: list[LearnedNode], threshold: float) -> list[str]:
+    """Each state the LTM saw that has no learned path to the goal, with its best tuple."""
+    placed = {n.state for n in found}
+    out = []
+    for state in learner.ltm.graph:
+        if state in placed or state in (GOAL, NO_PF):
+            continue
+        tuples = [(v, a, t) for s, a, t, v, _ in learner.ltm.tuples() if s == state]
+        v, a, t = max(tuples, default=(0.0, "-", "-"))
+        out.append(
+            f"no learned path to the goal from state '{state}' (its most reliable tuple, "
+            f"{a} -> {t}, has v_LTM {v:.2f}; a DBM needs more than {threshold})"
+        )
+    return out
+
+
+def load_text(loaded: LoadedTask, text: str) -> Task:
+    """The task ``text`` (an edited version of ``loaded``) describes, validated."""
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / loaded.path.name
+        write_atomic(path, text)
+        return load_task(path).task
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """The whole task, every SBM competing, as read (before) and as it would be written."""
+
+    before: Verification
+    after: Verification
+
+    @property
+    def worse(self) -> bool:
+        return self.after.successes < self.before.successes
+
+
+def compare(loaded: LoadedTask, run: LearnRun, world: World) -> Comparison:
+    """Greedy runs of the whole task before and after the edits, from every start and seed."""
+    seeds = check_seeds(loaded.task.learning.check_seeds)
+    starts = world_starts(world)
+    base = loaded.path.parent
+    before = verify(Interpreter(loaded.task, base), world, starts, seeds)
+    after = verify(Interpreter(load_text(loaded, run.new_text), base), world, starts, seeds)
+    return Comparison(before, after)
 
 
 def _read_state(path: Path) -> dict[str, Any]:

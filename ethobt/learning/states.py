@@ -46,13 +46,13 @@ def pf_for_state(task: Task, state: str) -> tuple[str, str | None]:
     return name, " and ".join(f"({task.perception[n]})" for n in names)
 
 
-def subgoal_signals(interp: Interpreter, sbm: str, dbm: str) -> list[int]:
-    """Signal indices whose activity ends an AP-learning episode with success.
+def subgoal(task: Task, sbm: str, dbm: str) -> list[str]:
+    """The PFs whose activity ends an AP-learning episode with success.
 
     An AP's subgoal is reached when the PF of any DBM downstream of the AP's DBM becomes
     active (move-to-box is done once turn or push would take over), or the SBM's goal.
     """
-    spec = interp.task.sbms[sbm]
+    spec = task.sbms[sbm]
     names = [d.name for d in spec.dbms]
     if dbm not in names:
         raise ValueError(f"SBM '{sbm}' has no DBM '{dbm}' (known: {', '.join(names)})")
@@ -60,8 +60,8 @@ def subgoal_signals(interp: Interpreter, sbm: str, dbm: str) -> list[int]:
     out = []
     node = children[names.index(dbm)]
     while node is not None:
-        out.append(interp.signal_index[spec.dbms[node].pf])
+        out.append(spec.dbms[node].pf)
         node = children[node]
     if spec.goal is not None:
-        out.append(interp.signal_index[spec.goal])
+        out.append(spec.goal)
     return out

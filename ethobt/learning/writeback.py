@@ -9,7 +9,6 @@ child (the item after it) changes.
 
 from __future__ import annotations
 
-from collections import Counter
 from typing import Any
 
 from ethobt.learning.insert import LearnedNode
@@ -19,16 +18,14 @@ from ethobt.spec import Task
 from ethobt.yamlio.edit import Edit
 
 
-def learned_policy(encoder: str, table: dict[str, str], fallback: str) -> dict[str, Any]:
-    """A ``policy`` AP body; its default (for states never valued) is the most frequent action."""
-    counts = Counter(table.values())
-    default = counts.most_common(1)[0][0] if counts else fallback
-    return {"policy": {"state": encoder, "default": default, "table": dict(table)}}
+def learned_policy(encoder: str, table: dict[str, str]) -> dict[str, Any]:
+    """A ``policy`` AP body; states no trial visited take the nearest learned state's action."""
+    return {"policy": {"state": encoder, "unseen": "nearest", "table": dict(table)}}
 
 
-def policy_edit(ap: str, encoder: str, table: dict[str, str], fallback: str) -> Edit:
-    """``action_patterns.<ap>`` becomes the learned ``{policy: {state, default, table}}``."""
-    return Edit(("action_patterns", ap), learned_policy(encoder, table, fallback))
+def policy_edit(ap: str, encoder: str, table: dict[str, str]) -> Edit:
+    """``action_patterns.<ap>`` becomes the learned ``{policy: {state, unseen, table}}``."""
+    return Edit(("action_patterns", ap), learned_policy(encoder, table))
 
 
 def dbm_edits(
