@@ -40,3 +40,19 @@ def test_learned_dbms_reach_the_goal_and_the_file_then_runs(tmp_path: Path) -> N
         result = CliRunner().invoke(app, ["run", str(path), "--start", start, "--quiet"])
         assert result.exit_code == 0, (start, result.output)
         assert result.output.startswith("success")
+
+
+def test_in_the_papers_setting_pbig_is_learned_while_charging_competes(tmp_path: Path) -> None:
+    path = tmp_path / "pbig_charging_learn.yaml"
+    shutil.copy(TASKS / "pbig_charging_learn.yaml", path)
+    for sbm, compete in (("charging", False), ("pbig", True)):
+        loaded = load_task(path)
+        prims = loaded.task.primitive_table()
+        run = learn_sbm(loaded, KinematicWorld(prims), sbm, seed=3, compete=compete)
+        assert run.verified, run.why_not
+        assert run.check is not None and run.check.complete
+        assert len(run.episodes) < loaded.task.learning.episodes  # stopped by the rule
+        save(loaded, run)
+    for start in ("left", "right", "low_battery", "docked"):
+        result = CliRunner().invoke(app, ["run", str(path), "--start", start, "--quiet"])
+        assert result.exit_code == 0, (start, result.output)

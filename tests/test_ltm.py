@@ -52,3 +52,27 @@ def test_reinforce_and_json_round_trip() -> None:
     again = LongTermMemory.from_json(json.loads(json.dumps(ltm.to_json())))
     assert again.tuples() == ltm.tuples()
     assert again.reliability("s2", "a", GOAL) == ltm.reliability("s2", "a", GOAL)
+
+
+def test_a_reliable_longer_path_beats_an_unreliable_shortcut() -> None:
+    ltm = LongTermMemory()
+    ltm.add("s", "push", GOAL)  # the shortcut worked once in four tries
+    for _ in range(3):
+        ltm.add("s", "push", "s")
+    for _ in range(4):
+        ltm.add("s", "turn", "m")  # expected tries: 1 + 1 = 2 < 4
+        ltm.add("m", "push", GOAL)
+    assert set(ltm.shortest_path_tuples()) == {("s", "turn", "m"), ("m", "push", GOAL)}
+    for _ in range(3):
+        ltm.add("s", "push", GOAL)  # now 4 in 7 tries: 1.75 expected tries
+    assert ("s", "push", GOAL) in set(ltm.shortest_path_tuples())
+
+
+def test_reliability_falls_again_once_a_tuple_leaves_the_shortest_paths() -> None:
+    ltm = small_ltm()
+    for _ in range(8):
+        ltm.reinforce([("s2", "a", GOAL), ("s1", "b", "s2")], 0.2)
+    assert ltm.reliability("s1", "b", "s2") > 0.8
+    ltm.reinforce([("s2", "a", GOAL), ("s1", "c", "s2")], 0.2)
+    assert abs(ltm.reliability("s1", "b", "s2") - 0.8 * (1 - 0.8**8)) < 1e-12  # v - ηv
+    assert ltm.reliability("s1", "c", "s2") == 0.2
