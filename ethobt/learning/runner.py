@@ -97,6 +97,15 @@ def world_starts(world: World) -> list[str]:
     return list(getattr(world, "starts", None) or DEFAULT_STARTS)
 
 
+@dataclass(frozen=True)
+class Protocol:
+    """When learning stops: at the stopping rule (the default), or after a fixed number of
+    episodes or of successful ones, as the paper's experiments count them (Sec. 5.4)."""
+
+    rule: bool = True
+    successes: int | None = None
+
+
 @dataclass
 class _Checked(Generic[Result]):
     result: Result
@@ -112,12 +121,15 @@ def _learn_until_verified(
     candidate: Callable[[], tuple[Hashable, Result] | None],
     check: Callable[[Result], Verification],
     on_episode: OnEpisode | None,
+    protocol: Protocol,
 ) -> tuple[list[Episode], _Checked[Result] | None, bool]:
     """Episodes until the stopping rule holds or ``budget`` is spent; returns them, the best
     checked result, and whether it met the rule.
 
     Episode k has world seed ``seed * 1000 + k`` (k counts the learner's episodes) and its start
     in turn from ``starts``, or, once a check failed, from the starts that check failed from.
+    The paper's fixed protocols (``protocol.rule`` off) run ``budget`` episodes, or stop at
+    ``protocol.successes`` successful ones, and check only the final result.
     """
     done: list[Episode] = []
     best: _Checked[Result] | None = None
@@ -128,6 +140,11 @@ def _learn_until_verified(
         done.append(episode(seed * 1000 + number, turn[number % len(turn)]))
         if on_episode is not None:
             on_episode(i, done[-1])
+        if not protocol.rule:
+            if protocol.successes is not None:
+                if sum(e.success for e in done) >= protocol.successes:
+                    break
+            continue
         if not done[-1].success:
             continue
         found = candidate()
@@ -140,6 +157,11 @@ def _learn_until_verified(
         if verdict.complete:
             return done, best, True
         turn = [s for s in starts if s in verdict.failing_starts()] or list(starts)
+    if not protocol.rule:
+        found = candidate()
+        if found is not None:
+            best = _Checked(found[1], check(found[1]))
+            return done, best, best.check.complete
     return done, best, False
 
 
@@ -191,6 +213,7 @@ def learn_ap(
     start: str | None = None,
     resume: bool = False,
     on_episode: OnEpisode | None = None,
+    protocol: Protocol = Protocol(),
 ) -> LearnRun:
     """Learn action pattern ``ap`` from scratch (Sec. 5.4) inside the whole task, up to the
     stopping rule: with the greedy policy in its place, the task reaches its goal from every
@@ -231,6 +254,7 @@ def learn_ap(
         candidate,
         check,
         on_episode,
+        protocol,
     )
     if best is None:
         why = [f"no episode with '{ap}' learning reached the task's goal"]
@@ -271,6 +295,7 @@ def learn_sbm(
     resume: bool = False,
     compete: bool = False,
     on_episode: OnEpisode | None = None,
+    protocol: Protocol = Protocol(),
 ) -> LearnRun:
     """Learn the DBM sequence of ``sbm`` (Sec. 5.5) and the Fig. 8 nodes to insert, up to the
     stopping rule: the learned DBMs reach the SBM's goal from every start and seed.
@@ -321,6 +346,7 @@ def learn_sbm(
         candidate,
         check,
         on_episode,
+        protocol,
     )
     found = best.result if best is not None else nodes()
     edits = _edits(task, sbm, found, learner) if found else []
