@@ -354,6 +354,14 @@ low, as in Sec. 5.5. "cut off": first episodes that hit the 600-primitive time b
 
 {table4}
 
+## Fig. 16(b): the DBM trees after learning
+
+Drawn from the YAML that `ethobt learn --sbm pbig`, then `--sbm charging`, wrote (seed 0;
+`python benchmarks/learned_tree.py`). The paper's Fig. 16(b) has the same shape: one chain per
+SBM from the root behaviour to the goal leaf.
+
+![Fig. 16(b) analogue](reproduction-asm-fig16b.png)
+
 ## Where SPRL beats Q-learning and Dyna-Q, and where it does not
 
 Lower is better; "lower" only where the 95 % intervals do not overlap.
