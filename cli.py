@@ -9,6 +9,7 @@ import json
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
+from functools import partial
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Annotated, NoReturn
 
@@ -201,32 +202,20 @@ def learn(
                 shown = f"learning {target}: {ep.steps} steps, {verdict}"
                 bar.update(job, advance=1, description=shown)
 
+            learn_one = (
+                partial(learning.learn_ap, loaded, the_world, ap)
+                if ap is not None
+                else partial(learning.learn_sbm, loaded, the_world, sbm or "", compete=compete)
+            )
             with user_errors(task):
-                if ap is not None:
-                    result = learning.learn_ap(
-                        loaded,
-                        the_world,
-                        ap,
-                        method=method,
-                        episodes=budget,
-                        seed=seed,
-                        start=start,
-                        resume=resume,
-                        on_episode=advance,
-                    )
-                else:
-                    result = learning.learn_sbm(
-                        loaded,
-                        the_world,
-                        sbm or "",
-                        method=method,
-                        episodes=budget,
-                        seed=seed,
-                        start=start,
-                        resume=resume,
-                        compete=compete,
-                        on_episode=advance,
-                    )
+                result = learn_one(
+                    method=method,
+                    episodes=budget,
+                    seed=seed,
+                    start=start,
+                    resume=resume,
+                    on_episode=advance,
+                )
         _print_learning(target, result, budget)
         if not result.edits:
             for line in result.why_not:
