@@ -1,32 +1,87 @@
 """The ``ethobt`` command line: parses, calls the ethobt library, prints.
 
 Bad input is one line per error (``FILE:LINE:COL: message``) and exit status 2.
+:class:`_Boundary` is the one error boundary: every error becomes one line and an exit status
+(docs/errors.md).
 """
 
 from __future__ import annotations
 
-import json
+import os
+import signal
 import sys
+
+
+def _interrupted_while_starting(signum: int, frame: object) -> None:
+    """Ctrl-C before a command runs (while the imports below load): no traceback."""
+    os.write(2, b"interrupted\n")
+    os._exit(130)
+
+
+signal.signal(signal.SIGINT, _interrupted_while_starting)
+
+import json
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
-from typing import IO, Annotated, NoReturn
+from typing import Annotated, Any, NoReturn
 
 import typer
 from rich.console import Console
 from rich.table import Table
+from typer.core import TyperGroup
 
 from cli_imitate import imitate_app
+from ethobt import errors as codes
+from ethobt.bounded import load_json
+from ethobt.errors import EthobtError
 from ethobt.expr.compiler import ExpressionRuntimeError
+from ethobt.fileio import locked, write_atomic
 from ethobt.interpreter import Interpreter, RunResult, RunStopped
 from ethobt.loading import LoadedTask, TaskValidationError, load_task
+from ethobt.observers import Observer
 from ethobt.patterns import PatternNotAvailable
 from ethobt.render import FORMATS, render_dot, render_json, render_mermaid, render_text
 from ethobt.spec import json_schema
-from ethobt.trace import TraceWriter
+from ethobt.trace import TraceWriter, open_trace
 from ethobt.world import World
 
+
+class _Boundary(TyperGroup):
+    """The one error boundary of the command line (docs/errors.md): every command runs inside
+    :meth:`invoke`, which turns every error into one line on stderr and a documented status."""
+
+    def invoke(self, ctx: Any) -> Any:  # usage errors and typer.Exit pass through
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        try:
+            return super().invoke(ctx)
+        except KeyboardInterrupt:
+            code, line = codes.EXIT_INTERRUPTED, "interrupted"
+        except EthobtError as err:
+            code, line = err.exit_code, str(err)
+        except MemoryError:
+            code = codes.EXIT_RESOURCES
+            line = "ethobt: out of memory; try smaller sizes (--steps, --hidden, --networks)"
+        except RecursionError:
+            code, line = codes.EXIT_RESOURCES, "ethobt: input nested too deeply (recursion limit)"
+        except UnicodeError as err:
+            code, line = codes.EXIT_BAD_INPUT, f"ethobt: text is not valid UTF-8: {err}"
+        except OSError as err:
+            code, line = codes.EXIT_OS, codes.os_error_line(err)
+        _say(line)
+        ctx.exit(code)
+
+
+def _say(message: str) -> None:
+    try:
+        sys.stderr.write(" ".join(message.split("\n")) + "\n")
+        sys.stderr.flush()
+    except (OSError, ValueError):
+        pass
+
+
 app = typer.Typer(
+    cls=_Boundary,
     help="ethobt: motivation-based behaviour trees (SBM/DBM) with SPRL and RNNPB learning.",
     no_args_is_help=True,
     add_completion=False,
@@ -77,7 +132,9 @@ def make_world(loaded: LoadedTask, backend: str | None, seed: int | None, **extr
 
 
 def print_summary(task_name: str, result: RunResult) -> None:
-    table = Table(title=f"{task_name}: timeline", show_lines=False)
+    shown, total = len(result.timeline), result.switches + 1
+    title = f"{task_name}: timeline" + (f" (last {shown} of {total})" if total > shown else "")
+    table = Table(title=title, show_lines=False)
     for col in ("ticks", "SBM", "DBM", "AP", "mode"):
         table.add_column(col)
     for seg in result.timeline:
@@ -115,18 +172,25 @@ def run(
         if (world or loaded.task.world.backend) != "bullet":
             fail("--gui and --snapshots need the physics world: add --world bullet")
         bullet_only = {"gui": gui, "snapshots": snapshots, "snapshot_every": snapshot_every}
+    if snapshot_every < 1:
+        fail(f"--snapshot-every must be at least 1, got {snapshot_every}")
+    recorder = None
+    if plot is not None:
+        from ethobt.plots import PathRecorder, figure_format
+
+        figure_format(plot)  # a bad extension is refused before the run
+        recorder = PathRecorder()
     the_world = make_world(loaded, world, seed, **bullet_only)
     interp = _interpreter(loaded)
-    out: IO[str] | None = trace.open("w", encoding="utf-8") if trace else None
     try:
-        with user_errors(task):
-            observers = [TraceWriter(out)] if out is not None else []
+        with user_errors(task), ExitStack() as stack:
+            observers: list[Observer] = [recorder] if recorder is not None else []
+            if trace is not None:
+                observers.append(TraceWriter(stack.enter_context(open_trace(trace))))
             result = interp.run(
                 the_world, seed=seed, start=start, max_steps=max_steps, observers=observers
             )
     finally:
-        if out is not None:
-            out.close()
         the_world.close()
     if quiet:
         verdict = "success" if result.success else "failure"
@@ -136,13 +200,16 @@ def run(
     if plot is not None:
         from ethobt.plots import plot_trajectory
 
-        plot_trajectory(result, plot, title=f"{loaded.task.name} ({start or 'default start'})")
+        assert recorder is not None
+        title = f"{loaded.task.name} ({start or 'default start'})"
+        plot_trajectory(recorder, result, plot, title=title)
         console.print(f"trajectory plot: {plot}")
     raise typer.Exit(0 if result.success else 1)
 
 
 @app.command()
 def learn(
+    ctx: typer.Context,
     task: Annotated[Path, typer.Argument(help="task YAML file; learned nodes are written into it")],
     ap: Annotated[str | None, typer.Option(help="learn this action pattern (Sec. 5.4)")] = None,
     sbm: Annotated[str | None, typer.Option(help="learn this SBM's DBMs (Sec. 5.5)")] = None,
@@ -159,13 +226,17 @@ def learn(
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
     from ethobt import learning
-    from ethobt.plots import plot_curves
+    from ethobt.plots import figure_format, plot_curves
     from ethobt.yamlio.document import TaskFileError
 
     if (ap is None) == (sbm is None):
         fail(f"{task}: give exactly one of --ap and --sbm")
     if method is not None and method not in learning.METHODS:
         fail(f"{task}: unknown method '{method}' (known: {', '.join(learning.METHODS)})")
+    if not dry_run:  # a second learn on this file refuses now, not after its episodes
+        ctx.with_resource(locked(task))
+    if plot is not None:
+        figure_format(plot)  # a bad extension is refused before learning
     loaded = load(task)
     the_world = make_world(loaded, world, seed)
     total = episodes or loaded.task.learning.episodes
@@ -234,10 +305,7 @@ def show_tree(
     interp = _interpreter(loaded)
     ev = None
     if at is not None:
-        try:
-            percepts = json.loads(at.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as err:
-            fail(f"{at}: cannot read percepts: {err}")
+        percepts = load_json(at, max_bytes=1_000_000, what="percepts file")
         if not isinstance(percepts, dict):
             fail(f"{at}: percepts must be a JSON object of name -> number or boolean")
         with user_errors(at):
@@ -277,12 +345,12 @@ def schema(
             fail(f"{out} is stale: run 'ethobt schema' to regenerate it", code=1)
         console.print(f"{out}: up to date", highlight=False)
         return
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text, encoding="utf-8")
+    write_atomic(out, text)
     console.print(f"wrote {out}", highlight=False)
 
 
 app.add_typer(imitate_app, name="imitate", help="RNNPB imitation learning of arm movements.")
+
 
 if __name__ == "__main__":
     app()

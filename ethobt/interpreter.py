@@ -10,12 +10,16 @@ The values themselves are :mod:`ethobt.evaluation`.
 
 from __future__ import annotations
 
+import math
+from collections import deque
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ethobt.errors import EthobtError
 from ethobt.evaluation import Evaluation, Evaluator
 from ethobt.expr.compiler import Expression, compile_expression
+from ethobt.finite import nan_error
 from ethobt.observers import Mode, Observer, RunInfo, TickRecord
 from ethobt.patterns import Action, ActionPattern, StateEncoder, build_patterns
 from ethobt.spec import DynamicDrive, Task
@@ -25,7 +29,7 @@ from ethobt.world import JointWorld, Percepts, World
 Explorer = Callable[[str, Percepts], Action]
 
 
-class RunStopped(RuntimeError):
+class RunStopped(EthobtError, RuntimeError):
     """The run cannot go on (e.g. nothing to explore with); the message says why."""
 
 
@@ -71,22 +75,30 @@ class Segment:
     mode: Mode
 
 
+#: Segments kept in ``RunResult.timeline``: a run's memory stays bounded however long it is
+#: (the whole run goes to the trace, or to :class:`ethobt.observers.PathRecorder`).
+TIMELINE_LIMIT = 1000
+
+
+def _recent() -> deque[Segment]:
+    return deque(maxlen=TIMELINE_LIMIT)
+
+
 @dataclass
 class RunResult:
+    """What a run did, in bounded memory: primitives per AP, switches, the recent timeline."""
+
     success: bool
     reason: str  # goal | max_steps | out_of_arena | stopped
     steps: int
     message: str = ""
-    timeline: list[Segment] = field(default_factory=list)
-    path: list[tuple[float, float]] = field(default_factory=list)
+    timeline: deque[Segment] = field(default_factory=_recent)  # the last TIMELINE_LIMIT
+    counts: dict[str, int] = field(default_factory=dict)  # primitives per AP ("(explore)")
+    switches: int = 0  # changes of the active SBM/DBM/AP/mode
     final: dict[str, float | bool] = field(default_factory=dict)
 
     def primitives_per_ap(self) -> dict[str, int]:
-        counts: dict[str, int] = {}
-        for seg in self.timeline:
-            key = seg.ap or "(explore)"
-            counts[key] = counts.get(key, 0) + seg.end - seg.start
-        return counts
+        return dict(self.counts)
 
 
 class Interpreter:
@@ -137,11 +149,11 @@ class Interpreter:
         result = RunResult(success=False, reason="max_steps", steps=0)
         active: str | None = None
         for tick in range(limit + 1):
-            result.path.append(
-                (float(percepts.get("robot.x", 0.0)), float(percepts.get("robot.y", 0.0)))
-            )
             levels = self.drives.values(percepts)
             ev = self.evaluate(percepts, levels)
+            if math.isnan(sum(percepts.values()) + sum(levels.values()) + sum(ev.sbm_values)):
+                names = list(self.signal_index)
+                raise nan_error(tick, percepts, levels, ev, names, [s.name for s in self.sbms])
             sbm = self.sbms[ev.sbm]
             if percepts.get("out_of_arena", False):
                 result.reason, result.message = "out_of_arena", "the robot left the arena"
@@ -169,7 +181,7 @@ class Interpreter:
                 break
             active = ap_name
             dbm_name = sbm.dbm_names[ev.dbm] if ev.dbm is not None else None
-            self._extend_timeline(result.timeline, tick, sbm.name, dbm_name, ap_name, mode)
+            self._extend_timeline(result, tick, sbm.name, dbm_name, ap_name, mode)
             if observers:
                 record = TickRecord(
                     tick, percepts, levels, ev, sbm.name, dbm_name, ap_name, mode, action
@@ -192,12 +204,17 @@ class Interpreter:
 
     @staticmethod
     def _extend_timeline(
-        timeline: list[Segment], tick: int, sbm: str, dbm: str | None, ap: str | None, mode: Mode
+        result: RunResult, tick: int, sbm: str, dbm: str | None, ap: str | None, mode: Mode
     ) -> None:
+        """Count the tick for its AP and extend the (bounded) recent timeline."""
+        key = ap or "(explore)"
+        result.counts[key] = result.counts.get(key, 0) + 1
+        timeline = result.timeline
         last = timeline[-1] if timeline else None
         if last and (last.sbm, last.dbm, last.ap, last.mode) == (sbm, dbm, ap, mode):
             last.end = tick + 1
         else:
+            result.switches += last is not None
             timeline.append(Segment(tick, tick + 1, sbm, dbm, ap, mode))
 
 

@@ -12,12 +12,13 @@ from typing import Any
 
 from pydantic import ValidationError
 
+from ethobt.errors import EthobtError
 from ethobt.spec import Task, check_references
 from ethobt.yamlio.document import TaskFileError, YamlDocument
 from ethobt.yamlio.reader import load_yaml
 
 
-class TaskValidationError(Exception):
+class TaskValidationError(EthobtError):
     """One or more positioned errors in a task file; ``str()`` gives one line per error."""
 
     def __init__(self, errors: list[TaskFileError]):

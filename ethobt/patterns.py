@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
+from ethobt.errors import EthobtError
 from ethobt.expr.compiler import Expression, compile_expression
 from ethobt.spec import (
     PolicyPattern,
@@ -109,7 +110,7 @@ class PolicyAP:
         return self.table.get(self.encoder.encode(percepts), self.default)
 
 
-class PatternNotAvailable(RuntimeError):
+class PatternNotAvailable(EthobtError, RuntimeError):
     """An action-pattern kind whose implementation cannot be loaded here."""
 
 

@@ -10,23 +10,58 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from ethobt.errors import PathError  # noqa: E402
+from ethobt.fileio import open_atomic  # noqa: E402
 from ethobt.interpreter import RunResult  # noqa: E402
+from ethobt.observers import RunInfo, TickRecord  # noqa: E402
 
 
-def plot_trajectory(result: RunResult, out: Path, title: str = "", half_size: float = 1.0) -> None:
+class PathRecorder:
+    """An observer keeping the robot's (x, y) at every tick and the AP that moved it: what
+    :func:`plot_trajectory` draws. It grows with the run, so only ``run --plot`` uses it."""
+
+    def __init__(self) -> None:
+        self.path: list[tuple[float, float]] = []
+        self.aps: list[str] = []  # the AP (or "(learner)") of each step from path[i]
+
+    def start(self, info: RunInfo) -> None:
+        self.path, self.aps = [], []
+
+    def tick(self, record: TickRecord) -> None:
+        p = record.percepts
+        self.path.append((float(p.get("robot.x", 0.0)), float(p.get("robot.y", 0.0))))
+        self.aps.append(record.ap or "(learner)")
+
+    def end(self, result: RunResult) -> None:
+        f = result.final
+        self.path.append((float(f.get("robot.x", 0.0)), float(f.get("robot.y", 0.0))))
+
+    def segments(self) -> list[tuple[str, int, int]]:
+        """(AP, first step, last step + 1) of every stretch of one AP."""
+        out: list[tuple[str, int, int]] = []
+        for i, ap in enumerate(self.aps):
+            if out and out[-1][0] == ap:
+                out[-1] = (ap, out[-1][1], i + 1)
+            else:
+                out.append((ap, i, i + 1))
+        return out
+
+
+def plot_trajectory(
+    recorded: PathRecorder, result: RunResult, out: Path, title: str = "", half_size: float = 1.0
+) -> None:
     """The robot's path coloured by active action pattern (cf. Fig. 14 of the ASM paper)."""
     fig, ax = plt.subplots(figsize=(5, 5))
     colours = plt.get_cmap("tab10")
     names: list[str] = []
-    for seg in result.timeline:
-        name = seg.ap or "(learner)"
+    for name, start, end in recorded.segments():
         label = None if name in names else name
         if label:
             names.append(name)
-        xs, ys = zip(*result.path[seg.start : seg.end + 1], strict=True)
+        xs, ys = zip(*recorded.path[start : end + 1], strict=True)
         ax.plot(xs, ys, "-", color=colours(names.index(name) % 10), lw=2, label=label)
-    if result.path:
-        ax.plot(*result.path[0], "ko", label="start")
+    if recorded.path:
+        ax.plot(*recorded.path[0], "ko", label="start")
     ax.set_xlim(-half_size, half_size)
     ax.set_ylim(-half_size, half_size)
     ax.set_aspect("equal")
@@ -36,7 +71,7 @@ def plot_trajectory(result: RunResult, out: Path, title: str = "", half_size: fl
     ax.set_title(f"{title}: {verdict} in {result.steps} primitives".strip(": "))
     ax.legend(loc="lower right", fontsize=8)
     ax.grid(True, alpha=0.3)
-    _save(fig, out)
+    save_figure(fig, out)
 
 
 def plot_curves(
@@ -63,11 +98,25 @@ def plot_curves(
         ax.set_title(title)
     ax.grid(True, alpha=0.3)
     ax.legend()
-    _save(fig, out)
+    save_figure(fig, out)
 
 
-def _save(fig: plt.Figure, out: Path) -> None:
-    out.parent.mkdir(parents=True, exist_ok=True)
+def figure_format(out: Path) -> str:
+    """The image format named by ``out``'s extension; PathError if matplotlib cannot write it
+    (checked before a run, so that a bad name never wastes one)."""
+    known = sorted(plt.figure().canvas.get_supported_filetypes())
+    plt.close("all")
+    kind = out.suffix.lower().lstrip(".")
+    if kind not in known:
+        raise PathError(out, f"unknown image format '{out.suffix}' (known: {', '.join(known)})")
+    return kind
+
+
+def save_figure(fig: plt.Figure, out: Path, dpi: int = 120) -> None:
+    """Save and close ``fig``, atomically (:mod:`ethobt.fileio`)."""
+    kind = figure_format(out)
     fig.tight_layout()
-    fig.savefig(out, dpi=120)
+    with open_atomic(out) as fh:
+        fig.savefig(fh, dpi=dpi, format=kind)
     plt.close(fig)
+

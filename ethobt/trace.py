@@ -7,9 +7,15 @@ the format live here too, so that there is one definition of it.
 
 from __future__ import annotations
 
+import gzip
+import io
 import json
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
 from typing import IO, Any
 
+from ethobt.fileio import open_atomic
 from ethobt.interpreter import RunResult
 from ethobt.observers import RunInfo, TickRecord
 from ethobt.spec import Task
@@ -62,3 +68,17 @@ class TraceWriter:
 
     def end(self, result: RunResult) -> None:
         self.out.flush()
+
+
+@contextmanager
+def open_trace(path: Path) -> Iterator[IO[str]]:
+    """The text stream a trace is written to: atomic (the file appears, complete, when the run
+    ends; :mod:`ethobt.fileio`) and gzip-compressed when the name ends in ``.gz``."""
+    with open_atomic(path) as raw:
+        packed = gzip.GzipFile(fileobj=raw, mode="wb", mtime=0) if path.suffix == ".gz" else None
+        text = io.TextIOWrapper(packed or raw, encoding="utf-8", newline="\n")
+        yield text
+        text.flush()
+        text.detach()
+        if packed is not None:
+            packed.close()  # writes the gzip trailer; leaves ``raw`` open

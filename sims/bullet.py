@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
+from ethobt.fileio import open_atomic
 from ethobt.world import TABLE2_PRIMITIVES, Percepts, Primitive
 from sims import arena, quiet_pybullet
 from sims.perception import (
@@ -433,6 +434,6 @@ class BulletWorld:
         from matplotlib.image import imsave
 
         assert self.snapshots is not None
-        self.snapshots.mkdir(parents=True, exist_ok=True)
-        imsave(self.snapshots / f"top_{self.ticks:05d}.png", self.render_top())
-        imsave(self.snapshots / f"camera_{self.ticks:05d}.png", rgb)
+        for kind, image in (("top", self.render_top()), ("camera", rgb)):
+            with open_atomic(self.snapshots / f"{kind}_{self.ticks:05d}.png") as fh:
+                imsave(fh, image, format="png")

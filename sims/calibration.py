@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ethobt.fileio import write_atomic
 from sims import arena
 from sims.bullet import MAST_X, BulletWorld
 from sims.perception import CALIBRATION_PATH, AreaCalibration, Detection, detect, wrap_deg
@@ -77,7 +78,7 @@ def calibrate(n: int = 120, seed: int = 0, path: Path = CALIBRATION_PATH) -> dic
         }
         result[name] = {**table, "samples": len(areas)}
     world.close()
-    path.write_text(json.dumps(result, indent=2) + "\n")
+    write_atomic(path, json.dumps(result, indent=2) + "\n")
     return result
 
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from ethobt.errors import PathError
 from ethobt.learning.insert import LearnedNode
 from ethobt.learning.ltm import GOAL
 from ethobt.learning.writeback import dbm_edits, policy_edit
@@ -140,8 +141,8 @@ def test_crash_while_replacing_leaves_the_original(tmp_path: Path, monkeypatch) 
             raise OSError("power cut")
         real_replace(src, dst)
 
-    monkeypatch.setattr("ethobt.yamlio.edit.os.replace", crash)
-    with pytest.raises(OSError, match="power cut"):
+    monkeypatch.setattr("ethobt.fileio.os.replace", crash)
+    with pytest.raises(PathError, match="power cut"):
         write_back(loaded.document, learned_text(loaded))
     assert loaded.path.read_text() == TASK
     assert sorted(p.name for p in tmp_path.iterdir()) == ["wb.yaml", "wb.yaml.bak"]
@@ -153,8 +154,8 @@ def test_crash_while_writing_leaves_the_original(tmp_path: Path, monkeypatch) ->
     def crash(fd: int) -> None:
         raise OSError("disk full")
 
-    monkeypatch.setattr("ethobt.yamlio.edit.os.fsync", crash)
-    with pytest.raises(OSError, match="disk full"):
+    monkeypatch.setattr("ethobt.fileio.os.fsync", crash)
+    with pytest.raises(PathError, match="disk full"):
         write_back(loaded.document, learned_text(loaded))
     assert loaded.path.read_text() == TASK
     assert [p.name for p in tmp_path.iterdir()] == ["wb.yaml"]

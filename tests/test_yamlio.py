@@ -273,7 +273,7 @@ def test_missing_and_unreadable_files(tmp_path: Path) -> None:
     with pytest.raises(TaskFileError) as info:
         load_yaml(tmp_path)
     assert (info.value.line, info.value.col) == (1, 1)
-    assert info.value.message.startswith("cannot read file: ")
+    assert info.value.message == "is a directory, not a task file"
 
 
 def test_complex_keys_are_refused(tmp_path: Path) -> None:

@@ -37,6 +37,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from ethobt.errors import EthobtError
 from ethobt.expr.library import (
     ALLOWED_FUNCTIONS,
     BINARY_OPERATORS,
@@ -74,7 +75,7 @@ class ExpressionError(ValueError):
         self.offset = offset
 
 
-class ExpressionRuntimeError(RuntimeError):
+class ExpressionRuntimeError(EthobtError, RuntimeError):
     """An expression could not be evaluated on the given percepts (e.g. division by zero)."""
 
 

@@ -16,7 +16,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ethobt.fileio import write_atomic
+from ethobt.bounded import finite_json, load_json
+from ethobt.errors import PathError
+from ethobt.fileio import Transaction
 from ethobt.interpreter import Interpreter
 from ethobt.learning.episodes import Episode, run_ap_episode, run_dbm_episode
 from ethobt.learning.insert import LearnedNode, grow_in_tree
@@ -249,26 +251,28 @@ def _read_state(path: Path) -> dict[str, Any]:
     if not path.exists():
         return {}
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as err:
-        raise ValueError(f"cannot read the saved LTM {path}: {err}") from None
+        data = load_json(path, what="LTM file")
+    except PathError as err:
+        raise PathError(path, f"cannot read the saved LTM: {err.message}") from None
     learners = data.get("learners") if isinstance(data, dict) else None
     if not isinstance(learners, dict):
-        raise ValueError(f"{path} is not an ethobt LTM file")
+        raise PathError(path, "is not an ethobt LTM file")
     return learners
 
 
 def save(loaded: LoadedTask, run: LearnRun) -> tuple[Path | None, Path]:
-    """Write the learned nodes into the task file (atomic, ``.bak`` kept) and the LTM beside it.
+    """Write the learned nodes into the task file (``.bak`` kept) and the LTM beside it, as one
+    transaction: after a crash both are old or both are new (:class:`ethobt.fileio.Transaction`).
 
     Returns (the backup, or None when the text did not change; the LTM file).
     """
-    backup = None
-    if run.new_text != loaded.document.text:
-        backup = write_back(loaded.document, run.new_text)
     path = ltm_path(loaded.path)
     learners = _read_state(path)
     learners[run.key] = run.learner.to_json()
     state = {"ethobt_ltm": 1, "task": loaded.task.name, "learners": learners}
-    write_atomic(path, json.dumps(state, indent=1, sort_keys=True) + "\n")
+    with Transaction() as tx:
+        backup = None
+        if run.new_text != loaded.document.text:
+            backup = write_back(loaded.document, run.new_text, tx)
+        tx.stage(path, json.dumps(finite_json(state), indent=1, sort_keys=True) + "\n")
     return backup, path

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ethobt.bounded import finite_json
+from ethobt.fileio import open_atomic, write_atomic
 from ethobt.rnnpb.metrics import GOAL_THRESHOLD, errors, first_below, successful, successful_mean
 from ethobt.rnnpb.model_io import Model, save_model
 from ethobt.rnnpb.network import Array, Params, init_params, init_pb_internal
@@ -191,12 +193,8 @@ def write_results(
     refs = result.refs
     seqs = np.swapaxes(refs.sequences, 0, 1)
     summary = result.summary()
-    np.savez(
-        out / "curves.npz",
-        iterations=result.iterations,
-        e_goal=result.e_goal,
-        e_shape=result.e_shape,
-    )
+    with open_atomic(out / "curves.npz") as fh:
+        np.savez(fh, iterations=result.iterations, e_goal=result.e_goal, e_shape=result.e_shape)
     plots.plot_error_curves(
         result.iterations,
         result.e_goal.mean(axis=(1, 2)),
@@ -230,5 +228,5 @@ def write_results(
             "recognized_e_shape": pmap.recognized_e_shape.round(5).tolist(),
         }
     summary["checkpoints"] = maps
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_atomic(out / "summary.json", json.dumps(finite_json(summary), indent=2) + "\n")
     return summary

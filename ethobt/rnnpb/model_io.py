@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ethobt.errors import EthobtError
+from ethobt.fileio import open_atomic, write_atomic
 from ethobt.rnnpb.network import Array, Params, Sizes
 from ethobt.rnnpb.references import Timing
 from ethobt.rnnpb.training import Hyper
@@ -24,7 +26,7 @@ VERSION = 1
 _ARRAYS = ("w21", "b1", "w32", "b2", "pb", "y0", "demos")
 
 
-class ModelFileError(ValueError):
+class ModelFileError(EthobtError, ValueError):
     """A model file that is missing, damaged or of the wrong kind; str() is one line."""
 
 
@@ -80,10 +82,9 @@ class Model:
 
 def save_model(path: Path, model: Model) -> None:
     """Write ``model`` to ``path`` (.npz)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
     arrays: dict[str, np.ndarray] = {name: model._array(name) for name in _ARRAYS}
     arrays["header"] = np.array(json.dumps(model.header()))
-    with path.open("wb") as fh:
+    with open_atomic(path) as fh:
         np.savez(fh, allow_pickle=False, **arrays)
 
 
@@ -177,9 +178,8 @@ def _read_csv(path: Path) -> dict[str, Array]:
 
 def save_demos_csv(path: Path, names: tuple[str, ...], sequences: Array) -> None:
     """Write sequences (S, L, n_io) in the CSV format :func:`load_demos` reads."""
-    path.parent.mkdir(parents=True, exist_ok=True)
     n_io = sequences.shape[-1]
     lines = [",".join(["sequence"] + [f"q{i}" for i in range(n_io)])]
     for name, seq in zip(names, sequences, strict=True):
         lines += [",".join([name] + [f"{v:.6f}" for v in row]) for row in seq]
-    path.write_text("\n".join(lines) + "\n")
+    write_atomic(path, "\n".join(lines) + "\n")

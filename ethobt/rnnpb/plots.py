@@ -10,6 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from ethobt.plots import save_figure  # noqa: E402
 from ethobt.rnnpb.network import Array  # noqa: E402
 from ethobt.rnnpb.pbmap import PbMap  # noqa: E402
 from ethobt.rnnpb.references import forward_kinematics  # noqa: E402
@@ -20,10 +21,7 @@ _COLOURS = {"1": "tab:red", "2": "tab:green", "3": "tab:blue"}
 
 
 def _save(fig: plt.Figure, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 def plot_error_curves(iterations: Array, e_goal: Array, e_shape: Array, path: Path) -> None:

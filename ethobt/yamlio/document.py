@@ -15,8 +15,11 @@ from typing import Any
 
 import yaml
 
+from ethobt.errors import TaskFileError
+
 MAX_ALIAS_NODES = 100_000
 MAX_DEPTH = 100
+MAX_INT_DIGITS = 64  # longer integers are refused before Python converts them
 CORE_TAG_PREFIX = "tag:yaml.org,2002:"
 CORE_TAGS = frozenset(
     f"{CORE_TAG_PREFIX}{name}" for name in ("str", "int", "float", "bool", "null", "map", "seq")
@@ -27,17 +30,6 @@ Node = Any  # a PyYAML node (ScalarNode, SequenceNode or MappingNode)
 MERGE_TAG = f"{CORE_TAG_PREFIX}merge"
 #: The tag of an unquoted date: composed by the fast path, refused as a value by ``plain()``.
 IMPLICIT_TIMESTAMP_TAG = "ethobt:implicit-timestamp"
-
-
-class TaskFileError(Exception):
-    """One positioned, user-facing error: ``str(e) == f"{path}:{line}:{col}: {message}"``."""
-
-    def __init__(self, path: Path, line: int, col: int, message: str) -> None:
-        super().__init__(f"{path}:{line}:{col}: {message}")
-        self.path = path
-        self.line = line
-        self.col = col
-        self.message = message
 
 
 class UnusualYaml(Exception):
@@ -52,12 +44,14 @@ def is_container(node: Any) -> bool:
 class YamlDocument:
     """A loaded task file: its exact text, composed nodes (with marks) and its sha256 digest."""
 
-    def __init__(self, path: Path, text: str, root: Node, digest: str) -> None:
+    def __init__(self, path: Path, text: str, root: Node, digest: str, bom: bool = False) -> None:
         self.path = path
-        self.text = text
+        self.text = text  # without the byte-order mark, if the file had one (``bom``)
         self.root = root
         self.digest = digest
+        self.bom = bom
         self._items: dict[int, dict[Any, tuple[Node, Node, bool]]] = {}
+        self._merging: set[int] = set()  # mappings whose merge keys are being followed
 
     # --- plain data ------------------------------------------------------------------------
     def plain(self, *, max_alias_nodes: int = MAX_ALIAS_NODES) -> Any:
@@ -127,11 +121,19 @@ class YamlDocument:
             if key in own:
                 raise UnusualYaml  # a duplicate key
             own[key] = (key_node, value_node, False)
-        for source in merges:
-            if not isinstance(source, yaml.MappingNode):
-                raise self.error(loc, "a merge key '<<' needs a mapping or a list of mappings")
-            for key, (key_node, value_node, _) in self._mapping(source, loc).items():
-                own.setdefault(key, (key_node, value_node, True))
+        self._merging.add(id(node))
+        try:
+            for source in merges:
+                if not isinstance(source, yaml.MappingNode):
+                    raise self.error(loc, "a merge key '<<' needs a mapping or a list of mappings")
+                if id(source) in self._merging:
+                    raise self._at(
+                        source, "a merge key '<<' merges a mapping into itself (a cycle)"
+                    )
+                for key, (key_node, value_node, _) in self._mapping(source, loc).items():
+                    own.setdefault(key, (key_node, value_node, True))
+        finally:
+            self._merging.discard(id(node))
         self._items[id(node)] = own
         return own
 
@@ -151,6 +153,10 @@ class YamlDocument:
             if tag == f"{CORE_TAG_PREFIX}bool":
                 return {"true": True, "false": False}[value.lower()]
             if tag == f"{CORE_TAG_PREFIX}int":
+                if len(value) > MAX_INT_DIGITS:
+                    raise self._at(
+                        node, f"integer of {len(value)} digits (the limit is {MAX_INT_DIGITS})"
+                    )
                 return parse_int(value)
             if tag == f"{CORE_TAG_PREFIX}float":
                 return parse_float(value)

@@ -3,17 +3,15 @@
 :func:`apply_edits` splices new text into the original at the nodes' marks, so every byte
 outside the edited nodes stays as the user wrote it (ruamel.yaml's dump would re-space aligned
 ``key:   value`` pairs and flow mappings); the new fragments themselves are rendered by
-ruamel.yaml. :func:`write_back` is atomic (temporary file + ``os.replace``), keeps a ``.bak``,
-refuses a file changed on disk since it was loaded and re-validates the new text before
-replacing the file.
+ruamel.yaml, with the file's line endings. :func:`write_back` goes through
+:mod:`ethobt.fileio` (atomic, symlinks followed, mode and BOM kept, ``.bak`` kept), refuses a
+file changed on disk since it was loaded and re-validates the new text before replacing it.
 """
 
 from __future__ import annotations
 
 import hashlib
 import io
-import os
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,7 +20,7 @@ from typing import Any
 import yaml
 from ruamel.yaml import YAML
 
-from ethobt.fileio import write_atomic
+from ethobt.fileio import Transaction, keep_backup, writable_target
 from ethobt.yamlio.document import Node, TaskFileError, YamlDocument, is_container, is_sequence
 
 
@@ -121,47 +119,51 @@ def apply_edits(doc: YamlDocument, edits: Sequence[Edit]) -> str:
     for (_, end, _), (start, _, _) in zip(spans, spans[1:], strict=False):
         if start < end:
             raise ValueError("overlapping edits")
+    eol = "\r\n" if "\r\n" in doc.text else "\n"  # new lines end as the file's lines do
     out, pos = [], 0
     for start, end, replacement in spans:
         out.append(doc.text[pos:start])
-        out.append(replacement)
+        out.append(replacement.replace("\n", eol) if eol != "\n" else replacement)
         pos = end
     out.append(doc.text[pos:])
     return "".join(out)
 
 
-def write_back(doc: YamlDocument, new_text: str) -> Path:
-    """Atomically replace ``doc.path`` by ``new_text``; returns the ``.bak`` of the old version.
+def file_bytes(doc: YamlDocument, text: str) -> bytes:
+    """``text`` encoded as the loaded file was: UTF-8, its byte-order mark kept."""
+    return ("\ufeff" if doc.bom else "").encode("utf-8") + text.encode("utf-8")
+
+
+def write_back(doc: YamlDocument, new_text: str, transaction: Transaction | None = None) -> Path:
+    """Replace ``doc.path`` by ``new_text``; returns the backup of the previous version.
 
     Refuses (TaskFileError) when the file on disk is no longer the text that was loaded, and
-    when ``new_text`` does not load as a valid task. The new text is written to a temporary
-    file beside the original, flushed, validated, and moved over it with ``os.replace``, so a
-    crash at any point leaves either the old or the new file, never a truncated one.
+    when ``new_text`` does not load as a valid task. The new text is staged in a temporary file
+    beside the original (through the symlink, BOM kept), validated there, and moved into place
+    by ``transaction`` (one of its own if None), so a crash leaves the old or the new file,
+    never a truncated one. The backup is :func:`ethobt.fileio.keep_backup`'s.
     """
     from ethobt.loading import TaskValidationError, load_task
 
     path = doc.path
-    backup = path.with_name(path.name + ".bak")
     _refuse_if_changed(doc)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    tmp = Path(tmp_name)
+    own = transaction is None
+    tx = Transaction() if transaction is None else transaction
     try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
-            handle.write(new_text)
-            handle.flush()
-            os.fsync(handle.fileno())
+        tmp = tx.stage(path, file_bytes(doc, new_text))
         try:
             load_task(tmp)
         except TaskValidationError as err:
             detail = str(err).replace(str(tmp), str(path))
             message = f"the updated file would not validate: {detail}"
             raise TaskFileError(path, 1, 1, message) from None
-        os.chmod(tmp, path.stat().st_mode & 0o777)
-        write_atomic(backup, doc.text)
+        backup = keep_backup(writable_target(path), file_bytes(doc, doc.text))
         _refuse_if_changed(doc)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    except BaseException:
+        tx.abort()
+        raise
+    if own:
+        tx.commit()
     return backup
 
 

@@ -26,6 +26,8 @@ from ruamel.yaml.reader import ReaderError
 from ruamel.yaml.resolver import VersionedResolver
 from yaml.cyaml import CParser  # type: ignore[attr-defined]
 
+from ethobt.bounded import read_bytes
+from ethobt.errors import PathError
 from ethobt.yamlio.document import (
     CORE_TAG_PREFIX,
     CORE_TAGS,
@@ -99,24 +101,11 @@ def _one_line(text: str) -> str:
 
 
 def _read_bounded(path: Path, max_bytes: int) -> bytes:
-    """The file's bytes; its size is checked before reading (and the read itself is bounded)."""
+    """The file's bytes: a regular file only, its size checked before reading."""
     try:
-        size = path.stat().st_size
-        if size > max_bytes:
-            raise TaskFileError(
-                path, 1, 1, f"file is {size} bytes, larger than the {max_bytes}-byte limit"
-            )
-        with path.open("rb") as handle:
-            raw = handle.read(max_bytes + 1)
-    except FileNotFoundError:
-        raise TaskFileError(path, 1, 1, "file not found") from None
-    except OSError as exc:
-        raise TaskFileError(path, 1, 1, f"cannot read file: {exc.strerror or exc}") from None
-    if len(raw) > max_bytes:
-        raise TaskFileError(
-            path, 1, 1, f"file is over {max_bytes} bytes, larger than the {max_bytes}-byte limit"
-        )
-    return raw
+        return read_bytes(path, max_bytes, "task file")
+    except PathError as err:
+        raise TaskFileError(path, 1, 1, err.message) from None
 
 
 def _decode(path: Path, raw: bytes) -> str:
@@ -187,17 +176,18 @@ def load_yaml(path: Path, *, max_bytes: int = MAX_BYTES) -> YamlDocument:
     path = Path(path)
     raw = _read_bounded(path, max_bytes)
     text = _decode(path, raw)
-    return _document(path, text, hashlib.sha256(raw).hexdigest())
+    bom = text.startswith("\ufeff")
+    return _document(path, text[1:] if bom else text, hashlib.sha256(raw).hexdigest(), bom)
 
 
-def _document(path: Path, text: str, digest: str) -> YamlDocument:
+def _document(path: Path, text: str, digest: str, bom: bool = False) -> YamlDocument:
     root = _compose(path, text)
     if root is None or (isinstance(root, yaml.ScalarNode) and root.tag == f"{CORE_TAG_PREFIX}null"):
         raise TaskFileError(path, 1, 1, "file is empty: expected a mapping of task keys")
     if not isinstance(root, yaml.MappingNode):
         found = "a list" if is_sequence(root) else "a single value"
         raise TaskFileError(path, 1, 1, f"the top level must be a mapping of keys, found {found}")
-    document = YamlDocument(path, text, root, digest)
+    document = YamlDocument(path, text, root, digest, bom)
     try:  # refuse alias bombs, recursion and non-plain values at load time
         document.plain()
     except UnusualYaml:
