@@ -17,6 +17,7 @@ import numpy as np
 import typer
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
+from ethobt.bounded import ensure_fits
 from ethobt.rnnpb.experiment import ExperimentConfig, run_experiment, write_results
 from ethobt.rnnpb.metrics import errors
 from ethobt.rnnpb.model_io import Model, ModelFileError, load_demos, load_model, save_model
@@ -51,6 +52,14 @@ def _hyper(optimizer: str, lr: float | None, k_bp: float | None, teacher: bool) 
         return Hyper(optimizer, lr or base.lr, k_bp or base.k_bp, teacher)
     except ValueError as exc:
         _fail(f"--lr/--k-bp: {exc}")
+
+
+def rnnpb_bytes(sizes: Sizes, networks: int, sequences: int, steps: int, iterations: int) -> float:
+    """A generous estimate of the bytes training or generating allocates: psi with its
+    gradients and optimiser moments, the activations BPTT keeps per step, the loss curve."""
+    psi = sizes.n_hidden * (sizes.n_in + 1) + sizes.n_out * (sizes.n_hidden + 1)
+    layers = sizes.n_in + sizes.n_hidden + sizes.n_out
+    return 8.0 * (networks * (6 * psi + 4 * steps * sequences * layers) + iterations * networks)
 
 
 def _load_model(path: Path) -> Model:
@@ -100,6 +109,7 @@ def train(
         _fail(f"{demos}: {length} steps leave no T_end after T_start={t_start}, T_trans={t_trans}")
     timing = Timing(t_start, t_trans, length - t_start - t_trans)
     sizes = Sizes(seqs.shape[2], hidden, context, 2)
+    ensure_fits(rnnpb_bytes(sizes, networks, len(names), length, iterations), "training")
     hyper = _hyper(optimizer, lr, k_bp, teacher_forcing)
     seeds = [seed * 100_003 + k for k in range(networks)]
     ens = Ensemble(init_params(sizes, seeds), sizes, init_pb_internal(len(names), 2, seeds), hyper)
@@ -186,6 +196,7 @@ def generate_cmd(
     if len(values) != m.sizes.n_pb or not all(0.0 < v < 1.0 for v in values):
         _fail(f"--pb: need {m.sizes.n_pb} values in (0, 1), got {pb!r}")
     length = steps or m.timing.length
+    ensure_fits(rnnpb_bytes(m.sizes, 1, 1, length, 0), f"generating {length} steps")
     x = np.asarray(values)[None, None]
     gen = generate(m.params, m.sizes, x, m.y0, length)[:, 0, 0]
     if png is not None:

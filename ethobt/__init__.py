@@ -31,9 +31,21 @@ __all__ = [
 __version__ = "0.1.0"
 
 
+_compiled: dict[int, tuple[Task, Interpreter]] = {}
+
+
 def evaluate(task: Task, percepts: Percepts, drives: dict[str, float] | None = None) -> Evaluation:
-    """Values of eqs. (1)-(5) for one set of percepts, and the selected SBM and DBM."""
-    return Interpreter(task).evaluate(percepts, drives)
+    """Values of eqs. (1)-(5) for one set of percepts, and the selected SBM and DBM.
+
+    The compiled interpreter of the last few tasks is kept, so that calling this per tick
+    costs what :meth:`Interpreter.evaluate` costs.
+    """
+    hit = _compiled.get(id(task))
+    if hit is None or hit[0] is not task:
+        if len(_compiled) >= 8:
+            _compiled.pop(next(iter(_compiled)))
+        hit = _compiled[id(task)] = (task, Interpreter(task))
+    return hit[1].evaluate(percepts, drives)
 
 
 def run(task: Task, world: World, base_dir: Path | None = None, **options: Any) -> RunResult:

@@ -14,7 +14,7 @@ import stat
 from pathlib import Path
 from typing import Any
 
-from ethobt.errors import EXIT_OS, PathError
+from ethobt.errors import EXIT_OS, LimitExceeded, PathError
 
 MAX_JSON_BYTES = 10_000_000
 MAX_DEPTH = 100
@@ -117,3 +117,22 @@ def finite_json(value: Any) -> Any:
     if isinstance(value, list | tuple):
         return [finite_json(v) for v in value]
     return value
+
+
+def memory_limit() -> int:
+    """Bytes one piece of work may allocate: half the memory the system has available now."""
+    try:
+        available = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError):
+        available = 8 << 30
+    return max(available // 2, 64 << 20)
+
+
+def ensure_fits(nbytes: float, what: str) -> None:
+    """Refuse work whose arrays would not fit in memory, before it starts (LimitExceeded)."""
+    limit = memory_limit()
+    if nbytes > limit:
+        raise LimitExceeded(
+            f"{what} needs about {nbytes / 2**20:,.0f} MiB, more than the {limit / 2**20:,.0f} MiB "
+            "this machine can give it; choose smaller sizes"
+        )

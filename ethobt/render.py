@@ -12,6 +12,7 @@ from typing import Any
 
 from rich.tree import Tree
 
+from ethobt.bounded import finite_json
 from ethobt.interpreter import Evaluation, Interpreter
 from ethobt.spec import dbm_children
 
@@ -61,7 +62,8 @@ def tree_data(interp: Interpreter, ev: Evaluation | None = None) -> dict[str, An
 
 
 def render_json(interp: Interpreter, ev: Evaluation | None = None) -> str:
-    return json.dumps(tree_data(interp, ev), indent=2)
+    """Always valid JSON: a value that is not finite is written as null."""
+    return json.dumps(finite_json(tree_data(interp, ev)), indent=2, allow_nan=False)
 
 
 def _fmt(x: float) -> str:
@@ -98,26 +100,33 @@ def render_text(interp: Interpreter, ev: Evaluation | None = None) -> Tree:
     return root
 
 
-def _ident(*parts: str) -> str:
-    return "_".join(parts).replace("-", "_")
+def _node_ids(data: dict[str, Any]) -> dict[tuple[str, str], str]:
+    """A unique identifier for every DBM, by position (``s0_d1``): names joined with ``_``
+    would merge SBM ``a``'s DBM ``b_c`` with SBM ``a_b``'s DBM ``c``."""
+    return {
+        (name, dname): f"s{i}_d{j}"
+        for i, (name, sbm) in enumerate(data["sbms"].items())
+        for j, dname in enumerate(sbm["dbms"])
+    }
 
 
 def render_dot(interp: Interpreter, ev: Evaluation | None = None) -> str:
     """Graphviz DOT: one cluster per SBM, DBM edges point towards the goal."""
     data = tree_data(interp, ev)
+    ids = _node_ids(data)
     lines = [f'digraph "{data["task"]}" {{', "  rankdir=LR;", "  node [shape=box];"]
-    for name, sbm in data["sbms"].items():
-        lines.append(f'  subgraph "cluster_{name}" {{')
+    for i, (name, sbm) in enumerate(data["sbms"].items()):
+        lines.append(f'  subgraph "cluster_{i}" {{')
         value = f"\\nV={_fmt(sbm['value'])}" if "value" in sbm else ""
         lines.append(f'    label="SBM {name}{value}";')
         for dname, d in sbm["dbms"].items():
             vals = f"\\nV={_fmt(d['value'])} V̂={_fmt(d['passed'])}" if "value" in d else ""
             label = f"{dname}\\npf: {d['pf']}\\nap: {d['ap']}{vals}"
             style = ", style=dashed" if "learned" in d else ""
-            lines.append(f'    {_ident(name, dname)} [label="{label}"{style}];')
+            lines.append(f'    {ids[name, dname]} [label="{label}"{style}];')
         for dname, d in sbm["dbms"].items():
             if d["next"]:
-                lines.append(f"    {_ident(name, dname)} -> {_ident(name, d['next'])};")
+                lines.append(f"    {ids[name, dname]} -> {ids[name, d['next']]};")
         lines.append("  }")
     lines.append("}")
     return "\n".join(lines) + "\n"
@@ -126,15 +135,16 @@ def render_dot(interp: Interpreter, ev: Evaluation | None = None) -> str:
 def render_mermaid(interp: Interpreter, ev: Evaluation | None = None) -> str:
     """Mermaid flowchart: one subgraph per SBM."""
     data = tree_data(interp, ev)
+    ids = _node_ids(data)
     lines = ["flowchart LR"]
-    for name, sbm in data["sbms"].items():
-        lines.append(f'  subgraph {_ident("sbm", name)}["SBM {name}"]')
+    for i, (name, sbm) in enumerate(data["sbms"].items()):
+        lines.append(f'  subgraph s{i}["SBM {name}"]')
         for dname, d in sbm["dbms"].items():
             vals = f"<br/>V={_fmt(d['value'])} V̂={_fmt(d['passed'])}" if "value" in d else ""
             label = f"{dname}<br/>pf: {d['pf']}<br/>ap: {d['ap']}{vals}"
-            lines.append(f'    {_ident(name, dname)}["{label}"]')
+            lines.append(f'    {ids[name, dname]}["{label}"]')
         for dname, d in sbm["dbms"].items():
             if d["next"]:
-                lines.append(f"    {_ident(name, dname)} --> {_ident(name, d['next'])}")
+                lines.append(f"    {ids[name, dname]} --> {ids[name, d['next']]}")
         lines.append("  end")
     return "\n".join(lines) + "\n"

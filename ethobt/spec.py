@@ -8,11 +8,13 @@ action pattern uses and the shape of each SBM's DBM in-tree.
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Any, Literal
 
 from pydantic import (
     AfterValidator,
     BaseModel,
+    BeforeValidator,
     ConfigDict,
     Discriminator,
     Field,
@@ -49,7 +51,30 @@ Name = Annotated[str, Field(pattern=r"^[A-Za-z_][A-Za-z0-9_]*$", max_length=100)
 
 
 class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", populate_by_name=True)
+    """Unknown keys are errors, and so are NaN and infinity in every number of the DSL."""
+
+    model_config = ConfigDict(extra="forbid", populate_by_name=True, allow_inf_nan=False)
+
+
+#: World parameters by name ending: the range their value must lie in (``>= 0`` or ``> 0``).
+PARAM_RANGES = {"_noise": (">=", 0.0), "_drain": (">=", 0.0), "_rate": (">", 0.0)}
+
+
+def _finite_param(value: object) -> object:
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ValueError(f"world parameters must be finite numbers, got {value}")
+    return value
+
+
+ParamValue = Annotated[float | bool | str, BeforeValidator(_finite_param)]
+
+
+def _check_param(name: str, value: float | bool | str) -> None:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return
+    for ending, (op, bound) in PARAM_RANGES.items():
+        if name.endswith(ending) and not (value >= bound if op == ">=" else value > bound):
+            raise ValueError(f"world parameter '{name}' must be {op} {bound:g}, got {value:g}")
 
 
 class WorldSpec(Strict):
@@ -60,9 +85,16 @@ class WorldSpec(Strict):
     seed: int = 0
     start: Name | None = None
     max_steps: int = Field(500, ge=1, le=1_000_000)
-    params: dict[Name, float | bool | str] = Field(
+    params: dict[Name, ParamValue] = Field(
         default_factory=dict, description="backend keyword arguments, e.g. motion_noise"
     )
+
+    @field_validator("params")
+    @classmethod
+    def _ranges(cls, params: dict[str, float | bool | str]) -> dict[str, float | bool | str]:
+        for name, value in params.items():
+            _check_param(name, value)
+        return params
 
 
 class PrimitiveSpec(Strict):

@@ -69,9 +69,9 @@ def test_show_tree_text_dot_and_mermaid() -> None:
     code, text = invoke("show-tree", PBIG)
     assert code == 0 and "SBM pbig" in text and "move_to_box" in text
     _, dot = invoke("show-tree", PBIG, "--format", "dot")
-    assert dot.startswith('digraph "pbig"') and "pbig_turn -> pbig_push;" in dot
+    assert dot.startswith('digraph "pbig"') and "s0_d2 -> s0_d3;" in dot
     _, mermaid = invoke("show-tree", PBIG, "--format", "mermaid")
-    assert mermaid.startswith("flowchart LR") and "pbig_turn --> pbig_push" in mermaid
+    assert mermaid.startswith("flowchart LR") and "s0_d2 --> s0_d3" in mermaid
 
 
 def test_show_tree_bad_format_and_bad_percepts(tmp_path: Path) -> None:

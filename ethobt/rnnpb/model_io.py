@@ -9,13 +9,16 @@ demonstrations themselves (so that ``recognize`` can report errors against them)
 from __future__ import annotations
 
 import json
+import math
 import zipfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
+from numpy.lib import format as npformat
 
-from ethobt.errors import EthobtError
+from ethobt.bounded import parse_json, read_bytes
+from ethobt.errors import EthobtError, PathError
 from ethobt.fileio import open_atomic, write_atomic
 from ethobt.rnnpb.network import Array, Params, Sizes
 from ethobt.rnnpb.references import Timing
@@ -24,10 +27,24 @@ from ethobt.rnnpb.training import Hyper
 FORMAT = "ethobt-rnnpb"
 VERSION = 1
 _ARRAYS = ("w21", "b1", "w32", "b2", "pb", "y0", "demos")
+MAX_MODEL_BYTES = 1 << 28  # 256 MiB: a 60-hidden-unit model is well under 1 MiB
 
 
 class ModelFileError(EthobtError, ValueError):
     """A model file that is missing, damaged or of the wrong kind; str() is one line."""
+
+
+def expected_shapes(s: Sizes, timing: Timing, sequences: int) -> dict[str, tuple[int, ...]]:
+    """The shape of every array of a model file, from the sizes in its header."""
+    return {
+        "w21": (1, s.n_hidden, s.n_in),
+        "b1": (1, s.n_hidden),
+        "w32": (1, s.n_out, s.n_hidden),
+        "b2": (1, s.n_out),
+        "pb": (sequences, s.n_pb),
+        "y0": (s.n_io,),
+        "demos": (sequences, timing.length, s.n_io),
+    }
 
 
 @dataclass
@@ -45,17 +62,7 @@ class Model:
     iterations: int = 0
 
     def __post_init__(self) -> None:
-        s = self.sizes
-        expected = {
-            "w21": (1, s.n_hidden, s.n_in),
-            "b1": (1, s.n_hidden),
-            "w32": (1, s.n_out, s.n_hidden),
-            "b2": (1, s.n_out),
-            "pb": (len(self.names), s.n_pb),
-            "y0": (s.n_io,),
-            "demos": (len(self.names), self.timing.length, s.n_io),
-        }
-        for name, shape in expected.items():
+        for name, shape in expected_shapes(self.sizes, self.timing, len(self.names)).items():
             arr = self._array(name)
             if arr.shape != shape:
                 raise ValueError(f"array {name} has shape {arr.shape}, expected {shape}")
@@ -95,34 +102,75 @@ def load_model(path: Path) -> Model:
     if not zipfile.is_zipfile(path):
         raise ModelFileError(f"{path}: not an .npz model file (not a zip archive)")
     try:
+        shapes = check_archive(path)
+        missing = [n for n in ("header", *_ARRAYS) if n not in shapes]
+        if missing:
+            raise ModelFileError(f"{path}: not an RNNPB model file (missing {', '.join(missing)})")
         with np.load(path, allow_pickle=False) as data:
-            contents = {name: np.array(data[name]) for name in data.files}
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-        raise ModelFileError(f"{path}: not a readable .npz model file ({exc})") from None
-    missing = [n for n in ("header", *_ARRAYS) if n not in contents]
-    if missing:
-        raise ModelFileError(f"{path}: not an RNNPB model file (missing {', '.join(missing)})")
-    try:
-        head = json.loads(str(contents["header"]))
-        if head.get("format") != FORMAT:
-            raise ValueError(f"format is {head.get('format')!r}, expected {FORMAT!r}")
-        if head.get("version") != VERSION:
-            raise ValueError(f"version {head.get('version')} is not supported (need {VERSION})")
+            head = parse_json(str(data["header"]), path)
+            if not isinstance(head, dict):
+                raise ValueError("the header is not a JSON object")
+            if head.get("format") != FORMAT:
+                raise ValueError(f"format is {head.get('format')!r}, expected {FORMAT!r}")
+            if head.get("version") != VERSION:
+                raise ValueError(f"version {head.get('version')} is not supported (need {VERSION})")
+            sizes, timing = Sizes(**head["sizes"]), Timing(**head["timing"])
+            names = tuple(str(n) for n in head["names"])
+            for name, shape in expected_shapes(sizes, timing, len(names)).items():
+                if shapes[name] != shape:  # checked before the array is read
+                    raise ValueError(f"array {name} has shape {shapes[name]}, expected {shape}")
+            contents = {name: np.array(data[name]) for name in _ARRAYS}
         dtype = contents["w21"].dtype
         params = Params(*(contents[n].astype(dtype) for n in ("w21", "b1", "w32", "b2")))
         return Model(
             params=params,
-            sizes=Sizes(**head["sizes"]),
-            timing=Timing(**head["timing"]),
+            sizes=sizes,
+            timing=timing,
             hyper=Hyper(**head["hyper"]),
-            names=tuple(str(n) for n in head["names"]),
+            names=names,
             pb=contents["pb"],
             y0=contents["y0"],
             demos=contents["demos"],
             iterations=int(head["iterations"]),
         )
+    except ModelFileError:
+        raise
+    except PathError as exc:
+        raise ModelFileError(f"{path}: damaged model header ({exc.message})") from None
+    except (OSError, EOFError, zipfile.BadZipFile) as exc:
+        raise ModelFileError(f"{path}: not a readable .npz model file ({exc})") from None
     except (ValueError, KeyError, TypeError) as exc:
         raise ModelFileError(f"{path}: damaged model file ({exc})") from None
+
+
+def check_archive(path: Path, max_bytes: int = MAX_MODEL_BYTES) -> dict[str, tuple[int, ...]]:
+    """Read every member's ``.npy`` header before any array is loaded: plain (non-object)
+    dtypes, a member size that matches its header, and at most ``max_bytes`` in all (a model
+    whose header claims terabytes, or a zip bomb, is refused before anything is allocated)."""
+    total, shapes = 0, {}
+    with zipfile.ZipFile(path) as archive:
+        for info in archive.infolist():
+            if not info.filename.endswith(".npy"):
+                raise ModelFileError(f"{path}: unexpected member {info.filename!r}")
+            with archive.open(info) as member:
+                version = npformat.read_magic(member)
+                read = npformat.read_array_header_1_0
+                if version != (1, 0):
+                    read = npformat.read_array_header_2_0
+                shape, _, dtype = read(member, max_header_size=10_000)
+                header_end = member.tell()
+            if dtype.hasobject:
+                raise ModelFileError(f"{path}: {info.filename} holds Python objects")
+            nbytes = math.prod(shape) * dtype.itemsize
+            total += nbytes
+            if total > max_bytes:
+                raise ModelFileError(
+                    f"{path}: arrays of over {max_bytes} bytes (the limit); not loaded"
+                )
+            if info.file_size != header_end + nbytes:
+                raise ModelFileError(f"{path}: {info.filename} does not match its header")
+            shapes[info.filename.removesuffix(".npy")] = tuple(shape)
+    return shapes
 
 
 def load_demos(path: Path) -> tuple[tuple[str, ...], Array]:
@@ -146,18 +194,22 @@ def load_demos(path: Path) -> tuple[tuple[str, ...], Array]:
         arr = np.stack(seqs)
         if not np.all(np.isfinite(arr)) or arr.min() < 0.0 or arr.max() > 1.0:
             raise ValueError("joint values must be finite and normalised to [0, 1]")
+    except PathError as exc:
+        raise ModelFileError(str(exc)) from None
     except (OSError, ValueError, KeyError, zipfile.BadZipFile) as exc:
         raise ModelFileError(f"{path}: {exc}") from None
     return tuple(named), arr
 
 
 def _read_npz(path: Path) -> dict[str, Array]:
+    check_archive(path)
     with np.load(path, allow_pickle=False) as data:
         return {name: np.array(data[name]) for name in data.files}
 
 
 def _read_csv(path: Path) -> dict[str, Array]:
-    lines = [ln.strip() for ln in path.read_text().splitlines() if ln.strip()]
+    text = read_bytes(path, MAX_MODEL_BYTES, "demonstration file").decode("utf-8")
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
     if len(lines) < 2:
         raise ValueError("expected a header row and at least one data row")
     header = [c.strip() for c in lines[0].split(",")]

@@ -8,6 +8,7 @@ networks (Kingma & Ba, with eps and k_bp as the step sizes).
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 import os
 from collections.abc import Callable
@@ -134,6 +135,8 @@ class Hyper:
     def __post_init__(self) -> None:
         if self.optimizer not in OPTIMIZERS:
             raise ValueError(f"unknown optimizer {self.optimizer!r}; choose one of {OPTIMIZERS}")
+        if not (math.isfinite(self.lr) and math.isfinite(self.k_bp)):
+            raise ValueError("learning rates must be finite numbers")
         if self.lr <= 0 or self.k_bp <= 0:
             raise ValueError("learning rates must be positive")
 
