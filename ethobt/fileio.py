@@ -83,16 +83,28 @@ def writable_target(target: Path | str) -> Path:
     return path
 
 
-def clean_temporaries(path: Path) -> None:
-    """Remove the temporaries of ``path`` left behind by processes that no longer run."""
-    prefix = f".{path.name}."
+def _temporary_owner(name: str) -> tuple[str, int] | None:
+    """(target name, PID) of a temporary ``.NAME.PID.RANDOM.tmp``; None for any other name."""
+    if not (name.startswith(".") and name.endswith(".tmp")):
+        return None
+    parts = name[1:-4].rsplit(".", 2)
+    if len(parts) != 3 or not parts[1].isdigit():
+        return None
+    return parts[0], int(parts[1])
+
+
+def clean_temporaries(directory: Path, name: str | None = None) -> None:
+    """Remove the temporaries in ``directory`` (of file ``name`` only, if given) that processes
+    which no longer run left behind."""
     try:
-        names = [p for p in path.parent.iterdir() if p.name.endswith(".tmp")]
+        names = [p for p in directory.iterdir() if p.name.endswith(".tmp")]
     except OSError:
         return
     for leftover in names:
-        pid = _pid_of(leftover.name, prefix)
-        if pid is not None and not _alive(pid):
+        owner = _temporary_owner(leftover.name)
+        if owner is None or (name is not None and owner[0] != name):
+            continue
+        if not _alive(owner[1]):
             leftover.unlink(missing_ok=True)
 
 
@@ -121,7 +133,7 @@ def open_atomic(target: Path | str) -> Iterator[BinaryIO]:
     """A binary file object for writing ``target``; it replaces ``target`` only when the block
     ends without an error (text writers wrap it, e.g. in ``io.TextIOWrapper``)."""
     path = writable_target(target)
-    clean_temporaries(path)
+    clean_temporaries(path.parent, path.name)
     try:
         fd, tmp = _temporary(path)
     except OSError as err:
@@ -184,8 +196,8 @@ class Transaction:
 
     def stage(self, target: Path | str, data: str | bytes) -> Path:
         """Write the new content of ``target`` beside it; returns the temporary (to check it)."""
-        path = writable_target(target)
-        clean_temporaries(path)
+        path = writable_target(target).absolute()  # the journal must not depend on the cwd
+        clean_temporaries(path.parent, path.name)
         try:
             fd, tmp = _temporary(path)
             self.staged.append((tmp, path))
@@ -266,6 +278,7 @@ def recover(path: Path | str) -> None:
         except (OSError, ValueError, KeyError, TypeError):
             continue  # not one of ours
         _finish(journal, pairs)
+    clean_temporaries(directory)
 
 
 def writable_parent(path: Path | str) -> Path:

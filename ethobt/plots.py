@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from functools import cache
 from pathlib import Path
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.backend_bases import FigureCanvasBase  # noqa: E402
 
 from ethobt.errors import PathError  # noqa: E402
 from ethobt.fileio import open_atomic  # noqa: E402
@@ -101,11 +103,15 @@ def plot_curves(
     save_figure(fig, out)
 
 
+@cache
+def _image_formats() -> list[str]:
+    return sorted(FigureCanvasBase.get_supported_filetypes())
+
+
 def figure_format(out: Path) -> str:
     """The image format named by ``out``'s extension; PathError if matplotlib cannot write it
     (checked before a run, so that a bad name never wastes one)."""
-    known = sorted(plt.figure().canvas.get_supported_filetypes())
-    plt.close("all")
+    known = _image_formats()
     kind = out.suffix.lower().lstrip(".")
     if kind not in known:
         raise PathError(out, f"unknown image format '{out.suffix}' (known: {', '.join(known)})")
