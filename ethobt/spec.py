@@ -41,9 +41,17 @@ def _check_expression(value: str | float | bool) -> str | float | bool:
     return value
 
 
+def _finite_number(value: object) -> object:
+    """Refuse NaN and infinity before a union type tries (and reports) each of its members."""
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ValueError(f"must be a finite number, got {value}")
+    return value
+
+
 #: An expression over percepts (DESIGN.md "Expressions"), or a constant.
 Expr = Annotated[
     bool | float | str,
+    BeforeValidator(_finite_number),
     AfterValidator(_check_expression),
     Field(json_schema_extra={"description": "safe expression over percept names"}),
 ]
@@ -60,13 +68,7 @@ class Strict(BaseModel):
 PARAM_RANGES = {"_noise": (">=", 0.0), "_drain": (">=", 0.0), "_rate": (">", 0.0)}
 
 
-def _finite_param(value: object) -> object:
-    if isinstance(value, float) and not math.isfinite(value):
-        raise ValueError(f"world parameters must be finite numbers, got {value}")
-    return value
-
-
-ParamValue = Annotated[float | bool | str, BeforeValidator(_finite_param)]
+ParamValue = Annotated[float | bool | str, BeforeValidator(_finite_number)]
 
 
 def _check_param(name: str, value: float | bool | str) -> None:
