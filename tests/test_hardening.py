@@ -17,7 +17,7 @@ from numpy.lib import format as npformat
 from typer.testing import CliRunner
 
 from cli import app
-from ethobt.errors import EXIT_BAD_INPUT, EXIT_LOCKED, EXIT_OS
+from ethobt.errors import EXIT_LOCKED, EXIT_OS
 from ethobt.fileio import locked
 from tests.conftest import ROOT, TASKS
 
