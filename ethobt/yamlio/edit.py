@@ -65,6 +65,14 @@ def _leaf_end(node: Node) -> int:
     return int(node.end_mark.index)
 
 
+def _line_end(text: str, index: int) -> int:
+    """Where the line holding ``index`` ends: before its ``\n`` or ``\r\n`` (or the text's end)."""
+    at = text.find("\n", index)
+    if at < 0:
+        return len(text)
+    return at - 1 if at > index and text[at - 1] == "\r" else at
+
+
 def _splice(doc: YamlDocument, edit: Edit) -> tuple[int, int, str]:
     """(start, end, replacement) of one edit in ``doc.text``."""
     text, where = doc.text, ".".join(map(str, edit.loc))
@@ -87,8 +95,7 @@ def _splice(doc: YamlDocument, edit: Edit) -> tuple[int, int, str]:
     key_node = doc.key_node(edit.loc)
     if key_node is None:  # a new entry on the line after the mapping's last one
         col = parent.start_mark.column
-        at = text.find("\n", _leaf_end(parent))
-        at = len(text) if at < 0 else at
+        at = _line_end(text, _leaf_end(parent))
         value = render(edit.value, col + 2, flow=edit.flow)
         sep = "\n" + " " * (col + 2) if block else " "
         return at, at, f"\n{' ' * col}{edit.loc[-1]}:{sep}{value}"
@@ -103,8 +110,7 @@ def _splice(doc: YamlDocument, edit: Edit) -> tuple[int, int, str]:
     if not block:
         return colon, end, " " + render(edit.value, indent, flow=True)
     # the block goes below the key; a comment after the old inline value stays on the key's line
-    line_end = text.find("\n", end)
-    line_end = len(text) if line_end < 0 else line_end
+    line_end = _line_end(text, end)
     comment = text[end:line_end].strip()
     if comment:  # keep it at its column
         line_start = text.rfind("\n", 0, colon) + 1
