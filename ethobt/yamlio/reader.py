@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import re
+import warnings
 from functools import lru_cache
 from pathlib import Path
 from typing import Any, NoReturn
@@ -126,7 +127,9 @@ def _ruamel_parse(path: Path, text: str) -> Any:
     yaml_rt.Composer = _CoreTagComposer
     yaml_rt.max_depth = MAX_DEPTH
     try:
-        return yaml_rt.load(text)
+        with warnings.catch_warnings():  # e.g. a reused anchor: valid YAML, no extra output
+            warnings.simplefilter("ignore")
+            return yaml_rt.load(text)
     except MaxDepthExceededError as exc:
         mark = exc.problem_mark
         raise TaskFileError(
