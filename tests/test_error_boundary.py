@@ -1,0 +1,163 @@
+"""The CLI's one error boundary, unique node ids in the renderers, bounded run summaries, the
+cached ``ethobt.evaluate`` and the write-back of symlinked, BOM and CRLF task files."""
+
+from __future__ import annotations
+
+import gzip
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+import ethobt
+from cli import app
+from ethobt.errors import EXIT_INTERRUPTED
+from ethobt.interpreter import TIMELINE_LIMIT, Interpreter
+from ethobt.loading import load_task
+from ethobt.render import render_dot, render_mermaid
+from tests.conftest import ROOT, TASKS, make_task
+
+
+@pytest.mark.parametrize("delay", [0.3, 0.8, 2.5])
+def test_ctrl_c_at_any_moment_exits_130_without_a_traceback(tmp_path: Path, delay: float) -> None:
+    """During the imports (the first second) and during an endless run. (Before Python's own
+    start-up has finished, some 50 ms, Python itself reports the interrupt.)"""
+    endless = tmp_path / "endless.yaml"
+    text = (TASKS / "pbig_charging.yaml").read_text()  # runs 10^6 ticks (benchmarks/soak.py)
+    endless.write_text(text.replace("\n  pbig:\n", "\n  pbig:\n    terminal: false\n", 1))
+    cmd = [sys.executable, str(ROOT / "cli.py"), "run", str(endless), "--max-steps", "1000000"]
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    child = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    time.sleep(delay)
+    child.send_signal(signal.SIGINT)
+    _, err = child.communicate(timeout=60)
+    assert child.returncode in (EXIT_INTERRUPTED, -signal.SIGINT), err
+    assert b"Traceback" not in err and b"KeyboardInterrupt" not in err, err
+    if child.returncode == EXIT_INTERRUPTED:
+        assert err.strip() == b"interrupted"
+
+
+def test_an_os_error_is_one_line_with_the_path() -> None:
+    result = CliRunner().invoke(app, ["schema", "--out", "/proc/no/such/dir/schema.json"])
+    assert result.exit_code == 3
+    assert result.stderr.strip().startswith("/proc/no/such/dir/schema.json: cannot write")
+
+
+def test_dot_and_mermaid_ids_never_merge_two_dbms() -> None:
+    task = make_task(
+        {
+            "a": {"dbms": [{"name": "b_c", "pf": "p", "ap": "noop"}]},
+            "a_b": {"dbms": [{"name": "c", "pf": "p", "ap": "noop"}]},
+        },
+        {"p": "x"},
+    )
+    interp = Interpreter(task)
+    for text in (render_dot(interp), render_mermaid(interp)):
+        assert "s0_d0" in text and "s1_d0" in text
+        assert "a_b_c" not in text
+
+
+def test_a_long_run_keeps_a_bounded_timeline_but_exact_counts() -> None:
+    task = make_task(
+        {
+            "s": {
+                "dbms": [
+                    {"name": "a", "pf": "pa", "ap": "noop", "next": None},
+                    {"name": "b", "pf": "pb", "ap": "other", "next": None},
+                ]
+            }
+        },
+        {"pa": "t.odd", "pb": "1 - t.odd"},
+        action_patterns={"noop": {"repeat": ["TURN_L"]}, "other": {"repeat": ["TURN_R"]}},
+    )
+
+    class Flip:
+        primitives: dict[str, object] = {}
+
+        def __init__(self) -> None:
+            self.t = 0
+
+        def reset(self, seed: int | None = None, start: str | None = None) -> dict:
+            self.t = 0
+            return {"t.odd": 0.0}
+
+        def act(self, primitive: str) -> dict:
+            self.t += 1
+            return {"t.odd": float(self.t % 2)}
+
+        def close(self) -> None:
+            pass
+
+    steps = 3 * TIMELINE_LIMIT
+    result = Interpreter(task).run(Flip(), max_steps=steps)  # type: ignore[arg-type]
+    assert len(result.timeline) == TIMELINE_LIMIT
+    assert result.switches == steps - 1
+    assert result.primitives_per_ap() == {"noop": steps // 2, "other": steps // 2}
+    assert result.timeline[-1].end == steps
+
+
+def test_ethobt_evaluate_reuses_the_compiled_interpreter(monkeypatch: pytest.MonkeyPatch) -> None:
+    task = load_task(TASKS / "pbig.yaml").task
+    percepts = {
+        "box.seen": True,
+        "box.dist": 0.1,
+        "box.bearing": 0.0,
+        "box_in_goal": False,
+        "goal.seen": True,
+        "goal.dist": 0.5,
+        "goal.bearing": 0.0,
+    }
+    first = ethobt.evaluate(task, percepts)
+    built: list[object] = []
+    monkeypatch.setattr(ethobt, "Interpreter", lambda *a: built.append(a) or Interpreter(*a))
+    assert ethobt.evaluate(task, percepts) == first
+    assert built == []
+
+
+def _learn(path: Path) -> CliRunner:
+    result = CliRunner().invoke(
+        app, ["learn", str(path), "--ap", "move_to_box", "--episodes", "2", "--seed", "2"]
+    )
+    assert result.exit_code == 0, result.stderr
+    return result
+
+
+def test_learning_into_a_symlink_writes_through_and_keeps_the_mode(tmp_path: Path) -> None:
+    real = tmp_path / "real"
+    real.mkdir()
+    shutil.copy(TASKS / "pbig_learn.yaml", real / "t.yaml")
+    (real / "t.yaml").chmod(0o640)
+    link = tmp_path / "t.yaml"
+    link.symlink_to(real / "t.yaml")
+    _learn(link)
+    assert link.is_symlink()
+    assert "policy:" in (real / "t.yaml").read_text()
+    assert (real / "t.yaml").stat().st_mode & 0o777 == 0o640
+
+
+def test_learning_keeps_the_bom_and_crlf_line_endings(tmp_path: Path) -> None:
+    text = (TASKS / "pbig_learn.yaml").read_text().replace("\n", "\r\n")
+    path = tmp_path / "t.yaml"
+    path.write_bytes(b"\xef\xbb\xbf" + text.encode())
+    _learn(path)
+    data = path.read_bytes()
+    assert data.startswith(b"\xef\xbb\xbf") and b"policy:" in data
+    assert data.count(b"\n") == data.count(b"\r\n")
+    assert (tmp_path / "t.yaml.bak").read_bytes() == b"\xef\xbb\xbf" + text.encode()
+
+
+def test_a_gzip_trace_holds_the_header_and_every_tick(tmp_path: Path) -> None:
+    out = tmp_path / "run.jsonl.gz"
+    args = ["run", str(TASKS / "pbig.yaml"), "--quiet", "--max-steps", "30", "--trace", str(out)]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code in (0, 1), result.stderr
+    lines = gzip.decompress(out.read_bytes()).decode().splitlines()
+    assert json.loads(lines[0])["ethobt_trace"] == 1
+    assert [json.loads(line)["tick"] for line in lines[1:]] == list(range(len(lines) - 1))
