@@ -26,6 +26,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from ethobt.fileio import write_atomic  # noqa: E402
 from ethobt.interpreter import Interpreter  # noqa: E402
 from ethobt.learning import learn_ap  # noqa: E402
 from ethobt.learning.episodes import Episode, run_dbm_episode  # noqa: E402
@@ -353,7 +354,7 @@ def main() -> None:
         "wall": wall,
         "runs": t3["runs"],
     }
-    args.out.write_text(TEMPLATE.format(**numbers), encoding="utf-8")
+    write_atomic(args.out, TEMPLATE.format(**numbers))
     print(f"wrote {args.out} ({wall:.0f} s)")
 
 

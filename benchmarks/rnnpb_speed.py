@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ethobt.fileio import write_atomic
 from ethobt.rnnpb import training
 from ethobt.rnnpb.network import Sizes, init_params, init_pb_internal
 from ethobt.rnnpb.references import references
@@ -188,7 +189,7 @@ def main() -> None:
     print(f"full case-1 run (100 networks x 200,000 iterations): {full_s / 60:.0f} min")
     print(f"the same with Adam: {full_adam_s / 60:.0f} min")
     if args.json is not None:
-        args.json.write_text(json.dumps(rows, indent=2) + "\n")
+        write_atomic(args.json, json.dumps(rows, indent=2) + "\n")
 
 
 if __name__ == "__main__":
