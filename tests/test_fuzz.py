@@ -18,6 +18,7 @@ from pathlib import Path
 
 from ethobt.expr.compiler import ExpressionError, ExpressionRuntimeError, compile_expression
 from ethobt.loading import TaskValidationError, load_task
+from tests.test_bad_input import GOOD
 
 TOKENS = [
     "a",
@@ -74,34 +75,16 @@ TOKENS = [
     "inf",
 ]
 PERCEPTS = {"a": 1.0, "b.c": -0.5, "box.dist": 0.3, "x.y.z": 2.0, "nan": 0.0, "inf": 1.0}
-SEED_TASK = """\
-ethobt: 1
-name: tiny
-world: {name: pbig, backend: kinematic, seed: 0, params: {motion_noise: 0.1}}
-perception:
-  near: box.dist < 0.3
-  far: box.dist >= 0.3
-internal_states:
-  urge: {value: 0.3}
-  hunger: {initial: 0.1, growth: 0.01, min: 0, max: 1}
-action_patterns:
-  go: {repeat: [MOVE_F], reduces: {hunger: 0.5}}
-  steer:
-    rules:
-      - {if: "box.bearing > 5", do: MOVE_FFL}
-      - {do: MOVE_F}
-sbms:
-  pbig:
-    drives: [urge]
-    effect_gain: 0.1
-    goal: near
-    dbms: &chain
-      - {name: approach, pf: far, ap: steer}
-      - {name: arrive, pf: near, ap: go}
-  other:
-    <<: {drives: [hunger]}
-    dbms: *chain
-"""
+#: test_bad_input's valid task with anchors, a merge key, drives and world parameters added.
+SEED_TASK = (
+    GOOD.replace(
+        "    dbms:\n", "    drives: [urge]\n    effect_gain: 0.1\n    dbms: &chain\n"
+    ).replace("{repeat: [MOVE_F]}", "{repeat: [MOVE_F], reduces: {hunger: 0.5}}")
+    + "  other:\n    <<: {drives: [hunger]}\n    dbms: *chain\n"
+    + "world: {name: pbig, backend: kinematic, seed: 0, params: {motion_noise: 0.1}}\n"
+    + "internal_states:\n  urge: {value: 0.3}\n"
+    + "  hunger: {initial: 0.1, growth: 0.01, min: 0, max: 1}\n"
+)
 FRAGMENTS = [
     "&a",
     "*a",
