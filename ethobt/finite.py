@@ -1,4 +1,5 @@
-"""Naming the value that became NaN in a tick, once the tick loop's cheap check fired.
+"""Finite numbers: the DSL's checks (no NaN or infinity, world-parameter ranges) and, at run
+time, naming the value that became NaN in a tick once the tick loop's cheap check fired.
 
 The loop adds up the tick's percepts, internal states and SBM values (eq. (5)) and tests the
 one sum with ``math.isnan``: NaN anywhere makes the sum NaN, so a healthy tick pays one sum.
@@ -10,10 +11,33 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING
 
 from ethobt.errors import NonFiniteValue
-from ethobt.evaluation import Evaluation
-from ethobt.world import Percepts
+
+if TYPE_CHECKING:
+    from ethobt.evaluation import Evaluation
+    from ethobt.world import Percepts
+
+#: World parameters by name ending: the range their value must lie in (``>= 0`` or ``> 0``).
+PARAM_RANGES = {"_noise": (">=", 0.0), "_drain": (">=", 0.0), "_rate": (">", 0.0)}
+
+
+def finite_number(value: object) -> object:
+    """Refuse NaN and infinity (a pydantic before-validator: it runs before a union type tries,
+    and reports, each of its members)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ValueError(f"must be a finite number, got {value}")
+    return value
+
+
+def check_param(name: str, value: float | bool | str) -> None:
+    """A world parameter's range, by its name's ending (``motion_noise >= 0``, ...)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return
+    for ending, (op, bound) in PARAM_RANGES.items():
+        if name.endswith(ending) and not (value >= bound if op == ">=" else value > bound):
+            raise ValueError(f"world parameter '{name}' must be {op} {bound:g}, got {value:g}")
 
 
 def _nan(value: object) -> bool:

@@ -8,7 +8,6 @@ action pattern uses and the shape of each SBM's DBM in-tree.
 
 from __future__ import annotations
 
-import math
 from typing import Annotated, Any, Literal
 
 from pydantic import (
@@ -25,6 +24,7 @@ from pydantic import (
 from pydantic_core import PydanticCustomError
 
 from ethobt.expr.compiler import ExpressionError, compile_expression
+from ethobt.finite import check_param, finite_number
 from ethobt.world import TABLE2_PRIMITIVES, Primitive
 
 DSL_VERSION = 1
@@ -41,17 +41,10 @@ def _check_expression(value: str | float | bool) -> str | float | bool:
     return value
 
 
-def _finite_number(value: object) -> object:
-    """Refuse NaN and infinity before a union type tries (and reports) each of its members."""
-    if isinstance(value, float) and not math.isfinite(value):
-        raise ValueError(f"must be a finite number, got {value}")
-    return value
-
-
 #: An expression over percepts (DESIGN.md "Expressions"), or a constant.
 Expr = Annotated[
     bool | float | str,
-    BeforeValidator(_finite_number),
+    BeforeValidator(finite_number),
     AfterValidator(_check_expression),
     Field(json_schema_extra={"description": "safe expression over percept names"}),
 ]
@@ -64,21 +57,6 @@ class Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", populate_by_name=True, allow_inf_nan=False)
 
 
-#: World parameters by name ending: the range their value must lie in (``>= 0`` or ``> 0``).
-PARAM_RANGES = {"_noise": (">=", 0.0), "_drain": (">=", 0.0), "_rate": (">", 0.0)}
-
-
-ParamValue = Annotated[float | bool | str, BeforeValidator(_finite_number)]
-
-
-def _check_param(name: str, value: float | bool | str) -> None:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        return
-    for ending, (op, bound) in PARAM_RANGES.items():
-        if name.endswith(ending) and not (value >= bound if op == ">=" else value > bound):
-            raise ValueError(f"world parameter '{name}' must be {op} {bound:g}, got {value:g}")
-
-
 class WorldSpec(Strict):
     """Which simulated (or real) world runs the task, and its defaults."""
 
@@ -87,7 +65,7 @@ class WorldSpec(Strict):
     seed: int = 0
     start: Name | None = None
     max_steps: int = Field(500, ge=1, le=1_000_000)
-    params: dict[Name, ParamValue] = Field(
+    params: dict[Name, Annotated[float | bool | str, BeforeValidator(finite_number)]] = Field(
         default_factory=dict, description="backend keyword arguments, e.g. motion_noise"
     )
 
@@ -95,7 +73,7 @@ class WorldSpec(Strict):
     @classmethod
     def _ranges(cls, params: dict[str, float | bool | str]) -> dict[str, float | bool | str]:
         for name, value in params.items():
-            _check_param(name, value)
+            check_param(name, value)
         return params
 
 
