@@ -76,7 +76,7 @@ class Segment:
 
 
 #: Segments kept in ``RunResult.timeline``: a run's memory stays bounded however long it is
-#: (the whole run goes to the trace, or to :class:`ethobt.observers.PathRecorder`).
+#: (the whole run goes to the trace, or to :class:`ethobt.plots.PathRecorder` for --plot).
 TIMELINE_LIMIT = 1000
 
 
