@@ -156,7 +156,15 @@ def run(
     seed: Annotated[int | None, typer.Option(help="world seed")] = None,
     start: Annotated[str | None, typer.Option(help="named start configuration")] = None,
     max_steps: Annotated[int | None, typer.Option(help="stop after this many primitives")] = None,
-    trace: Annotated[Path | None, typer.Option(help="write a per-tick JSON Lines trace")] = None,
+    trace: Annotated[
+        Path | None, typer.Option(help="write a per-tick JSON Lines trace (*.gz: compressed)")
+    ] = None,
+    trace_part_mb: Annotated[
+        float | None, typer.Option(min=0.001, help="rotate the trace: parts of this many MB")
+    ] = None,
+    trace_keep: Annotated[
+        int | None, typer.Option(min=1, help="with --trace-part-mb: keep the newest N parts")
+    ] = None,
     plot: Annotated[Path | None, typer.Option(help="save a trajectory PNG")] = None,
     gui: Annotated[bool, typer.Option(help="open the pybullet window (bullet world)")] = False,
     snapshots: Annotated[
@@ -186,7 +194,9 @@ def run(
         with user_errors(task), ExitStack() as stack:
             observers: list[Observer] = [recorder] if recorder is not None else []
             if trace is not None:
-                observers.append(TraceWriter(stack.enter_context(open_trace(trace))))
+                part = None if trace_part_mb is None else int(trace_part_mb * 1e6)
+                opened = stack.enter_context(open_trace(trace, part, trace_keep))
+                observers.append(TraceWriter(opened))
             result = interp.run(
                 the_world, seed=seed, start=start, max_steps=max_steps, observers=observers
             )

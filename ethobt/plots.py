@@ -125,4 +125,3 @@ def save_figure(fig: plt.Figure, out: Path, dpi: int = 120) -> None:
     with open_atomic(out) as fh:
         fig.savefig(fh, dpi=dpi, format=kind)
     plt.close(fig)
-

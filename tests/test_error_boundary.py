@@ -161,3 +161,30 @@ def test_a_gzip_trace_holds_the_header_and_every_tick(tmp_path: Path) -> None:
     lines = gzip.decompress(out.read_bytes()).decode().splitlines()
     assert json.loads(lines[0])["ethobt_trace"] == 1
     assert [json.loads(line)["tick"] for line in lines[1:]] == list(range(len(lines) - 1))
+
+
+def test_a_rotated_trace_is_complete_parts_each_with_the_header(tmp_path: Path) -> None:
+    out = tmp_path / "run.jsonl"
+    args = [
+        "run",
+        str(TASKS / "pbig.yaml"),
+        "--quiet",
+        "--trace",
+        str(out),
+        "--trace-part-mb",
+        "0.02",
+        "--trace-keep",
+        "2",
+    ]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.stderr
+    parts = sorted(tmp_path.iterdir())
+    assert [p.name for p in parts][-1].startswith("run.") and len(parts) == 2  # older dropped
+    first_ticks = []
+    for part in parts:
+        lines = [json.loads(line) for line in part.read_text().splitlines()]
+        assert lines[0]["ethobt_trace"] == 1
+        ticks = [line["tick"] for line in lines[1:]]
+        assert ticks == list(range(ticks[0], ticks[0] + len(ticks)))
+        first_ticks.append(ticks[0])
+    assert first_ticks[0] > 0 and sorted(first_ticks) == first_ticks
