@@ -2,13 +2,14 @@
 
 A FIFO, a device (``/dev/zero``) or a directory is refused at once, before a byte is read (it
 is opened non-blocking and checked with ``fstat``); a file larger than the limit is refused
-before it is read. JSON is parsed with the same limits as task YAML, and refuses ``NaN`` and
-``Infinity``, which are not JSON.
+before it is read. JSON is parsed with the same limits as task YAML, and refuses ``NaN``,
+``Infinity`` (not JSON) and numbers too large for a float (``1e400``).
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
 import stat
 from pathlib import Path
@@ -63,6 +64,13 @@ def _int(text: str) -> int:
     return int(text)
 
 
+def _float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):
+        raise ValueError(f"{text} is not a finite number")
+    return value
+
+
 def _constant(name: str) -> float:
     raise ValueError(f"{name} is not a number JSON allows")
 
@@ -85,7 +93,7 @@ def _depth(value: Any, limit: int) -> int:
 def parse_json(text: str, where: Path | str, max_depth: int = MAX_DEPTH) -> Any:
     """``json.loads`` with the limits; every problem is a PathError naming ``where``."""
     try:
-        value = json.loads(text, parse_int=_int, parse_constant=_constant)
+        value = json.loads(text, parse_int=_int, parse_float=_float, parse_constant=_constant)
     except json.JSONDecodeError as err:
         raise PathError(where, f"line {err.lineno} column {err.colno}: {err.msg}") from None
     except ValueError as err:

@@ -204,6 +204,7 @@ CASES: list[tuple[str, Setup, int, str]] = [
     ("deep percepts JSON", lambda t: _percepts(t, "[" * 100_000), 2, "nested deeper"),
     ("5000-digit percept", lambda t: _percepts(t, '{"box.dist": ' + "1" * 5000 + "}"), 2, "digits"),
     ("NaN percept token", lambda t: _percepts(t, '{"box.dist": NaN}'), 2, "NaN"),
+    ("infinite percept", lambda t: _percepts(t, '{"box.dist": 1e400}'), 2, "not a finite number"),
     ("non-UTF-8 percepts", lambda t: _percepts(t, b'{"a": "\xff"}'), 2, "UTF-8"),
     ("percepts not an object", lambda t: _percepts(t, "[1, 2]"), 2, "JSON object"),
     (
