@@ -31,6 +31,7 @@ sys.path.insert(0, str(ROOT))
 
 import sims  # noqa: E402
 from benchmarks.stats import mean_ci, mean_text  # noqa: E402
+from ethobt.fileio import write_atomic  # noqa: E402
 from ethobt.interpreter import Interpreter, RunResult  # noqa: E402
 from ethobt.learning import Protocol, learn_ap, learn_sbm, save  # noqa: E402
 from ethobt.learning.episodes import SequenceExplorer, run_dbm_episode  # noqa: E402
@@ -307,7 +308,7 @@ def main() -> None:
         table4=table4_text(t4),
         verdicts=verdicts(t3, t4),
     )
-    args.out.write_text(text, encoding="utf-8")
+    write_atomic(args.out, text)
     print(f"wrote {args.out} ({time.perf_counter() - clock:.0f} s)")
 
 

@@ -10,7 +10,6 @@ the README does), and draws each SBM's in-tree as the written file declares it: 
 from __future__ import annotations
 
 import argparse
-import io
 import shutil
 import sys
 import tempfile
@@ -25,9 +24,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 import sims  # noqa: E402
-from ethobt.fileio import write_atomic  # noqa: E402
 from ethobt.learning import learn_sbm, save  # noqa: E402
 from ethobt.loading import load_task  # noqa: E402
+from ethobt.plots import save_figure  # noqa: E402
 from ethobt.spec import Task, dbm_children  # noqa: E402
 
 
@@ -85,10 +84,7 @@ def draw(task: Task, out: Path, title: str) -> None:
         ax.set_ylim(0, 1.05)
         ax.axis("off")
     fig.suptitle(title)
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    write_atomic(out, buffer.getvalue())
+    save_figure(fig, out, dpi=110)
 
 
 def main() -> None:

@@ -13,6 +13,7 @@ from typing import Annotated, Any, Literal
 from pydantic import (
     AfterValidator,
     BaseModel,
+    BeforeValidator,
     ConfigDict,
     Discriminator,
     Field,
@@ -23,6 +24,7 @@ from pydantic import (
 from pydantic_core import PydanticCustomError
 
 from ethobt.expr.compiler import ExpressionError, compile_expression
+from ethobt.finite import check_param, finite_number
 from ethobt.world import TABLE2_PRIMITIVES, Primitive
 
 DSL_VERSION = 1
@@ -42,6 +44,7 @@ def _check_expression(value: str | float | bool) -> str | float | bool:
 #: An expression over percepts (DESIGN.md "Expressions"), or a constant.
 Expr = Annotated[
     bool | float | str,
+    BeforeValidator(finite_number),
     AfterValidator(_check_expression),
     Field(json_schema_extra={"description": "safe expression over percept names"}),
 ]
@@ -49,7 +52,9 @@ Name = Annotated[str, Field(pattern=r"^[A-Za-z_][A-Za-z0-9_]*$", max_length=100)
 
 
 class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", populate_by_name=True)
+    """Unknown keys are errors, and so are NaN and infinity in every number of the DSL."""
+
+    model_config = ConfigDict(extra="forbid", populate_by_name=True, allow_inf_nan=False)
 
 
 class WorldSpec(Strict):
@@ -60,9 +65,16 @@ class WorldSpec(Strict):
     seed: int = 0
     start: Name | None = None
     max_steps: int = Field(500, ge=1, le=1_000_000)
-    params: dict[Name, float | bool | str] = Field(
+    params: dict[Name, Annotated[float | bool | str, BeforeValidator(finite_number)]] = Field(
         default_factory=dict, description="backend keyword arguments, e.g. motion_noise"
     )
+
+    @field_validator("params")
+    @classmethod
+    def _ranges(cls, params: dict[str, float | bool | str]) -> dict[str, float | bool | str]:
+        for name, value in params.items():
+            check_param(name, value)
+        return params
 
 
 class PrimitiveSpec(Strict):
