@@ -44,6 +44,7 @@ from benchmarks.synthetic import (  # noqa: E402
     generate,
     random_stream,
 )
+from benchmarks.ticking import ethobt_tick, per_tick, print_targets  # noqa: E402
 from ethobt import Interpreter, load_task  # noqa: E402
 from ethobt.observers import EachTick  # noqa: E402
 from ethobt.world import Percepts  # noqa: E402
@@ -110,25 +111,6 @@ def build_py_trees(task: SyntheticTask, board: Blackboard) -> py_trees.behaviour
     return root
 
 
-# ---------------------------------------------------------------------------- ethobt side
-
-
-def ethobt_tick(interp: Interpreter) -> Callable[[Percepts], str | None]:
-    """One interpreter tick: eqs. (1)-(5) and selection, then one step of the AP that runs
-    (the selected DBM's, else the SBM's ``explore`` AP), as in :meth:`Interpreter.run`."""
-    sbms, patterns = interp.sbms, interp.patterns
-
-    def tick(percepts: Percepts) -> str | None:
-        ev = interp.evaluate(percepts)
-        sbm = sbms[ev.sbm]
-        ap = sbm.explore if ev.dbm is None else sbm.dbm_aps[ev.dbm]
-        if ap is not None:
-            patterns[ap].step(percepts)
-        return ap
-
-    return tick
-
-
 def pytrees_tick(
     root: py_trees.behaviour.Behaviour, board: Blackboard
 ) -> Callable[[Percepts], str | None]:
@@ -139,36 +121,6 @@ def pytrees_tick(
         return board.selected
 
     return tick
-
-
-# ---------------------------------------------------------------------------- timing
-
-Tick = Callable[[Percepts], Any]
-
-
-def _round(tick: Tick, stream: Sequence[Percepts], budget: float) -> float:
-    """Seconds per tick over one round: the stream cycled in chunks for about ``budget`` s."""
-    n, i, chunk = 0, 0, 10
-    start = time.perf_counter()
-    while True:
-        for _ in range(chunk):
-            tick(stream[i])
-            i = (i + 1) % len(stream)
-        n += chunk
-        elapsed = time.perf_counter() - start
-        if elapsed >= budget:
-            return elapsed / n
-
-
-def per_tick(
-    ticks: Sequence[Tick], stream: Sequence[Percepts], budget: float, rounds: int = 5
-) -> list[float]:
-    """Best of ``rounds`` interleaved rounds for each tick function (the machine is shared)."""
-    best = [float("inf")] * len(ticks)
-    for _ in range(rounds):
-        for k, tick in enumerate(ticks):
-            best[k] = min(best[k], _round(tick, stream, budget))
-    return best
 
 
 @dataclass
@@ -347,9 +299,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         f"tasks/pbig_charging.yaml: {pbig_s * 1e6:.1f} µs per tick (evaluate + AP step, "
         f"{recorded} percept sets recorded from a kinematic run, world excluded)."
     )
-    for what, met, numbers in targets(rows, pbig_s):
-        mark = {True: "[bold green]MET[/]", False: "[bold red]MISSED[/]", None: "[dim]-[/]"}[met]
-        console.print(f"{mark} {what}: {numbers}", highlight=False)
+    print_targets(console, targets(rows, pbig_s))
     console.print(
         f"python {sys.version.split()[0]}, py_trees {importlib.metadata.version('py_trees')}, "
         f"numpy {np.__version__}; selections checked on {args.ticks} percept sets, timed on a "

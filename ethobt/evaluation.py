@@ -5,7 +5,9 @@ are one :class:`~ethobt.expr.signals.ExpressionBatch` (numpy for many simple
 comparisons); each SBM's PF and releaser values are gathered by index in C; large
 DBM graphs use the vectorised :func:`~ethobt.motivation.dbm_values_array` (many
 small SBMs together, as one disjoint union), small ones the list loop of
-:func:`~ethobt.motivation.dbm_values`.
+:func:`~ethobt.motivation.dbm_values`; a small task is one generated function
+(:mod:`ethobt.unrolled`). Percepts handed over as a :class:`~ethobt.world.PerceptVector`
+are read by slot: the slots are looked up once per layout (:meth:`Evaluator.bind`).
 """
 
 from __future__ import annotations
@@ -17,8 +19,8 @@ from typing import Any, cast
 
 import numpy as np
 
-from ethobt.expr.compiler import compile_expression
-from ethobt.expr.signals import ExpressionBatch
+from ethobt.expr.compiler import Expression, ExpressionRuntimeError, compile_expression
+from ethobt.expr.signals import BoundBatch, ExpressionBatch, percept_reader
 from ethobt.motivation import (
     DbmGraph,
     dbm_values,
@@ -30,7 +32,12 @@ from ethobt.motivation import (
     select_sbm,
 )
 from ethobt.spec import Task, dbm_children
-from ethobt.world import Percepts
+from ethobt.unrolled import Unrolled, simple_keys, unroll
+from ethobt.world import PerceptLayout, Percepts, PerceptVector
+
+#: What a failing unrolled tick may raise; the general path then raises the error that
+#: the expression concerned raises (a missing or non-numeric percept, a closure's error).
+_FALL_BACK = (LookupError, TypeError, ValueError, ArithmeticError, ExpressionRuntimeError)
 
 
 @dataclass(frozen=True)
@@ -232,6 +239,19 @@ class Evaluator:
             lists = not all(g.vector for g in self._gathers)
         #: whether a tick reads the signals as a list (list-loop SBMs, SBM perception)
         self._lists_read = lists or any(sbm.perception for sbm in self.sbms)
+        self._raw = _picker(simple_keys(self.signals))
+        self._unrolled: Unrolled | None = (
+            None if self._arrays else unroll(self.signals, self.sbms, Evaluation)
+        )
+        self._bound: _Bound | None = None
+
+    def bind(self, layout: PerceptLayout) -> _Bound:
+        """The slots of every percept the signals read, in vectors of ``layout`` (once per
+        layout; :class:`~ethobt.expr.compiler.MissingPerceptError` if one is missing)."""
+        bound = self._bound
+        if bound is None or bound.layout is not layout:
+            bound = self._bound = _Bound(self._batch.bind(layout), layout, self.signals)
+        return bound
 
     def _compile_sbm(self, task: Task, name: str) -> CompiledSbm:
         sbm = task.sbms[name]
@@ -253,6 +273,18 @@ class Evaluator:
 
     def evaluate(self, percepts: Percepts, levels: Mapping[str, float]) -> Evaluation:
         """All values of eqs. (1)-(5) for these percepts and drive levels, and eq. (4)."""
+        if type(percepts) is PerceptVector:
+            bound = self._bound
+            if bound is None or bound.layout is not percepts.layout:
+                bound = self.bind(percepts.layout)
+            if self._unrolled is not None:
+                return self._unrolled(bound.raw(percepts), bound.closures(percepts), levels)
+            return self._evaluate_vector(bound, percepts, levels)
+        if self._unrolled is not None:
+            try:
+                return self._unrolled(self._raw(percepts), percepts, levels)
+            except _FALL_BACK:
+                pass  # the general path raises the expression's own error
         array: np.ndarray | None = None
         sig: list[float] | None = None
         if self._arrays:
@@ -261,6 +293,26 @@ class Evaluator:
                 sig = array.tolist()
         else:
             sig = self._batch.values(percepts)
+        return self._evaluate_signals(sig, array, levels)
+
+    def _evaluate_vector(
+        self, bound: _Bound, vector: PerceptVector, levels: Mapping[str, float]
+    ) -> Evaluation:
+        """:meth:`evaluate` of the general path, reading the percepts by slot."""
+        array: np.ndarray | None = None
+        sig: list[float] | None = None
+        if self._arrays:
+            array = bound.batch.array(vector)
+            if self._lists_read:
+                sig = array.tolist()
+        else:
+            sig = bound.batch.values(vector)
+        return self._evaluate_signals(sig, array, levels)
+
+    def _evaluate_signals(
+        self, sig: list[float] | None, array: np.ndarray | None, levels: Mapping[str, float]
+    ) -> Evaluation:
+        """Eqs. (1)-(5) and eq. (4) from the tick's signals (a list, an array or both)."""
         if self._union is not None:
             all_v, all_vh, best = self._union.values(sig, array)
         else:
@@ -295,3 +347,23 @@ class Evaluator:
                 all_v.append(v)
                 all_vh.append(vh)
         return all_v, all_vh, best
+
+
+class _Bound:
+    """An :class:`Evaluator` bound to one percept layout: the signals' slots, and the slots
+    of the simple signals' percepts (the ``raw`` of :mod:`ethobt.unrolled`)."""
+
+    def __init__(self, batch: BoundBatch, layout: PerceptLayout, signals: Sequence[Expression]):
+        self.batch = batch
+        self.layout = layout
+        #: the percepts of the signals that :mod:`ethobt.unrolled` runs as closures
+        self.closures = percept_reader(layout, (e for e in signals if e.simple is None))
+        keys = simple_keys(signals)
+        self._raw = _picker(layout.slots(keys))
+        self._small = len(layout) <= 4 * len(keys)  # read from a list, else from the array
+
+    def raw(self, vector: PerceptVector) -> tuple[Any, ...]:
+        """The values of the simple signals' percepts (``raw`` of :mod:`ethobt.unrolled`)."""
+        if vector._list is not None or self._small:
+            return self._raw(vector.as_list())
+        return self._raw(vector.values)

@@ -1,15 +1,19 @@
 """The World protocol the interpreter drives, and the percept names every backend reports.
 
 ethobt never imports a simulator: a user drives a real robot by writing one class
-that satisfies :class:`World`.
+that satisfies :class:`World`. A world hands over its percepts as a plain mapping, or,
+on the fast path, as a :class:`PerceptVector`: numbers in the fixed slots of a
+:class:`PerceptLayout`, which the compiled task binds to once (docs/performance.md).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
+
+import numpy as np
 
 #: A flat mapping of dotted percept names to numbers or flags.
 Percepts = Mapping[str, float | bool]
@@ -35,6 +39,86 @@ PERCEPT_NAMES: tuple[str, ...] = (
     "robot.heading",
     "out_of_arena",
 )
+
+
+class PerceptLayout:
+    """The slots of a world's percept vectors: each percept name's index, fixed once.
+
+    A world makes one layout and hands every tick's percepts over in it; the compiled
+    task looks the slots of the percepts it reads up once per layout
+    (:meth:`slots`), so a tick reads by index instead of by name.
+    """
+
+    __slots__ = ("names", "index")
+
+    def __init__(self, names: Iterable[str]):
+        self.names: tuple[str, ...] = tuple(names)
+        self.index: dict[str, int] = {name: i for i, name in enumerate(self.names)}
+        if len(self.index) != len(self.names):
+            raise ValueError("a percept layout names each percept once")
+
+    def slots(self, names: Iterable[str]) -> tuple[int, ...]:
+        """The slot of each name; ``KeyError(name)`` for the first one the layout lacks."""
+        index = self.index
+        return tuple(index[name] for name in names)
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+    def __repr__(self) -> str:
+        return f"PerceptLayout({len(self.names)} percepts)"
+
+
+class PerceptVector(Mapping[str, float | bool]):
+    """One tick's percepts as numbers in the slots of a :class:`PerceptLayout`.
+
+    ``values`` is a float64 array or a list of numbers (booleans allowed) in layout order.
+    The interpreter reads the slots it bound to (:mod:`ethobt.evaluation`); everything
+    else (action patterns, drives, observers) reads it as the usual read-only mapping, so
+    a world needs no second interface. The vector must not change once handed over.
+    """
+
+    __slots__ = ("layout", "values", "_list", "_array")
+
+    def __init__(self, layout: PerceptLayout, values: Sequence[float | bool] | np.ndarray):
+        if len(values) != len(layout.names):
+            raise ValueError(f"{len(values)} percept values for a layout of {len(layout.names)}")
+        self.layout = layout
+        self.values = values
+        self._list: list[float | bool] | None = values if isinstance(values, list) else None
+        self._array: np.ndarray | None = None
+
+    def as_list(self) -> list[float | bool]:
+        """The values as a Python list (made once)."""
+        if self._list is None:
+            self._list = np.asarray(self.values).tolist()
+        return self._list
+
+    def as_array(self) -> np.ndarray:
+        """The values as a float64 array (made once; booleans become 1.0/0.0)."""
+        if self._array is None:
+            self._array = np.asarray(self.values, dtype=np.float64)
+        return self._array
+
+    def __getitem__(self, name: str) -> float | bool:
+        return self.as_list()[self.layout.index[name]]
+
+    def get(self, name: str, default: float | bool | None = None) -> float | bool | None:  # type: ignore[override]
+        slot = self.layout.index.get(name)
+        return default if slot is None else self.as_list()[slot]
+
+    def __contains__(self, name: object) -> bool:
+        return name in self.layout.index
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.layout.names)
+
+    def __len__(self) -> int:
+        return len(self.layout.names)
+
+    def __repr__(self) -> str:
+        return f"PerceptVector({dict(self)!r})"
+
 
 #: Distance reported for an object that has never been seen (metres): "far away".
 UNKNOWN_DISTANCE = 10.0

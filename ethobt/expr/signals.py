@@ -3,18 +3,20 @@
 Many PFs have the shape ``percept OP number``; with enough of them, one C-level
 gather of their percepts and one numpy comparison per operator replace the
 closures (docs/performance.md). The values always equal calling each expression.
+A batch bound to a :class:`~ethobt.world.PerceptLayout` (:meth:`ExpressionBatch.bind`)
+reads a :class:`~ethobt.world.PerceptVector` by slot instead of by name.
 """
 
 from __future__ import annotations
 
 import operator
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 import numpy as np
 
-from ethobt.expr.compiler import Expression
-from ethobt.world import Percepts
+from ethobt.expr.compiler import Expression, MissingPerceptError
+from ethobt.world import PerceptLayout, Percepts, PerceptVector
 
 _UFUNCS: dict[str, Callable[[Any, Any], Any]] = {
     "<": np.less,
@@ -47,6 +49,7 @@ class ExpressionBatch:
         self._closures = [(i, e) for i, e in enumerate(self.expressions) if i not in vectorised]
         self._fns = [e._fn for e in self.expressions]
         keys = [form[0] for _, form in simple]
+        self._keys = tuple(keys)
         self._count = len(keys)
         self._gather: Callable[[Percepts], Any] | None = (
             operator.itemgetter(*keys) if len(keys) > 1 else None
@@ -74,6 +77,10 @@ class ExpressionBatch:
             raw = np.fromiter(self._gather(percepts), dtype=float, count=self._count)
         except (KeyError, TypeError, ValueError, OverflowError):
             return np.array([e(percepts) for e in self.expressions], dtype=float)
+        return self._combine(raw, percepts)
+
+    def _combine(self, raw: np.ndarray, percepts: Percepts) -> np.ndarray:
+        """Every value, from the gathered simple percepts ``raw`` and the other closures."""
         out = np.empty(len(self.expressions))
         for rows, cols, compare, limits in self._groups:
             got = raw[cols]
@@ -90,3 +97,56 @@ class ExpressionBatch:
             return [float(fn(percepts)) for fn in self._fns]
         except Exception:
             return [e(percepts) for e in self.expressions]
+
+    def bind(self, layout: PerceptLayout) -> BoundBatch:
+        """This batch reading vectors of ``layout``; :class:`MissingPerceptError` (of the
+        first expression concerned) if the layout lacks a percept some expression reads."""
+        return BoundBatch(self, layout)
+
+
+class BoundBatch:
+    """An :class:`ExpressionBatch` for the vectors of one layout: the slots are looked up once.
+
+    The simple expressions of a vectorised batch are one fancy index of the vector's array;
+    everything else runs the closures on a dict of just the percepts the expressions read.
+    """
+
+    def __init__(self, batch: ExpressionBatch, layout: PerceptLayout):
+        for e in batch.expressions:
+            for name in sorted(e.names):
+                if name not in layout.index:
+                    raise MissingPerceptError(e.source, name)
+        self.batch = batch
+        self.layout = layout
+        self._index = np.array(layout.slots(batch._keys), dtype=np.intp)
+        self.mapping = percept_reader(layout, (e for _, e in batch._closures))
+        """The percepts the closures read, as a dict."""
+
+    def array(self, vector: PerceptVector) -> np.ndarray:
+        """Every expression's value, as :meth:`ExpressionBatch.array` gives it."""
+        batch = self.batch
+        if batch._gather is None:
+            return batch.array(self.mapping(vector))
+        raw = vector.as_array()[self._index]
+        return batch._combine(raw, self.mapping(vector))
+
+    def values(self, vector: PerceptVector) -> list[float]:
+        """Every expression's value, as :meth:`ExpressionBatch.values` gives it."""
+        if self.batch._gather is not None:
+            return self.array(vector).tolist()
+        return self.batch.values(self.mapping(vector))
+
+
+def percept_reader(
+    layout: PerceptLayout, expressions: Iterable[Expression]
+) -> Callable[[PerceptVector], dict[str, float | bool]]:
+    """``vector -> {name: value}`` for just the percepts these expressions read: what their
+    closures need, made in one C-level gather of the slots."""
+    names = sorted({n for e in expressions for n in e.names})
+    if not names:
+        return lambda vector: {}
+    if len(names) == 1:
+        name, slot = names[0], layout.index[names[0]]
+        return lambda vector: {name: vector.as_list()[slot]}
+    gather = operator.itemgetter(*layout.slots(names))
+    return lambda vector: dict(zip(names, gather(vector.as_list()), strict=True))
