@@ -366,4 +366,4 @@ class _Bound:
         """The values of the simple signals' percepts (``raw`` of :mod:`ethobt.unrolled`)."""
         if vector._list is not None or self._small:
             return self._raw(vector.as_list())
-        return self._raw(vector.values)
+        return self._raw(vector.data)

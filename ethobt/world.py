@@ -72,32 +72,32 @@ class PerceptLayout:
 class PerceptVector(Mapping[str, float | bool]):
     """One tick's percepts as numbers in the slots of a :class:`PerceptLayout`.
 
-    ``values`` is a float64 array or a list of numbers (booleans allowed) in layout order.
+    ``data`` is a float64 array or a list of numbers (booleans allowed) in layout order.
     The interpreter reads the slots it bound to (:mod:`ethobt.evaluation`); everything
     else (action patterns, drives, observers) reads it as the usual read-only mapping, so
     a world needs no second interface. The vector must not change once handed over.
     """
 
-    __slots__ = ("layout", "values", "_list", "_array")
+    __slots__ = ("layout", "data", "_list", "_array")
 
-    def __init__(self, layout: PerceptLayout, values: Sequence[float | bool] | np.ndarray):
-        if len(values) != len(layout.names):
-            raise ValueError(f"{len(values)} percept values for a layout of {len(layout.names)}")
+    def __init__(self, layout: PerceptLayout, data: Sequence[float | bool] | np.ndarray):
+        if len(data) != len(layout.names):
+            raise ValueError(f"{len(data)} percept values for a layout of {len(layout.names)}")
         self.layout = layout
-        self.values = values
-        self._list: list[float | bool] | None = values if isinstance(values, list) else None
+        self.data = data
+        self._list: list[float | bool] | None = data if isinstance(data, list) else None
         self._array: np.ndarray | None = None
 
     def as_list(self) -> list[float | bool]:
         """The values as a Python list (made once)."""
         if self._list is None:
-            self._list = np.asarray(self.values).tolist()
+            self._list = np.asarray(self.data).tolist()
         return self._list
 
     def as_array(self) -> np.ndarray:
         """The values as a float64 array (made once; booleans become 1.0/0.0)."""
         if self._array is None:
-            self._array = np.asarray(self.values, dtype=np.float64)
+            self._array = np.asarray(self.data, dtype=np.float64)
         return self._array
 
     def __getitem__(self, name: str) -> float | bool:
