@@ -59,8 +59,8 @@ class CompiledSbm:
 _Pick = Callable[[Any], tuple[float, ...]]
 #: One SBM's values: a list, or an array where numpy computed them (see :class:`Evaluation`).
 _Values = list[float] | np.ndarray
-#: Per SBM: V (eq. (1)), V̂ (eq. (2)) and max V.
-_PerSbm = tuple[list[_Values], list[_Values], list[float]]
+#: Per SBM: V (eq. (1)), V̂ (eq. (2)) and max V (a list, or an array from numpy).
+_PerSbm = tuple[list[_Values], list[_Values], _Values]
 
 
 def _picker(keys: Sequence[int] | Sequence[str]) -> _Pick:
@@ -73,6 +73,19 @@ def _picker(keys: Sequence[int] | Sequence[str]) -> _Pick:
     return lambda values: ()
 
 
+#: Signal indices to gather into an array, or None where they are all signals in order.
+_Index = np.ndarray | None
+
+
+def _index(indices: Sequence[int], n_signals: int) -> _Index:
+    return None if list(indices) == list(range(n_signals)) else np.array(indices, dtype=np.intp)
+
+
+def _take(array: np.ndarray, index: _Index) -> np.ndarray:
+    """The signals ``index`` names (the array itself for None: eqs. (1)-(2) never write it)."""
+    return array if index is None else array[index]
+
+
 @dataclass(frozen=True)
 class _Gathers:
     """How one SBM reads the tick's signals, prepared once."""
@@ -82,19 +95,19 @@ class _Gathers:
     perception: _Pick
     drives: _Pick
     vector: bool  # a large graph: numpy arrays of its PF and releaser values
-    pf_index: np.ndarray
-    releaser_index: np.ndarray
+    pf_index: _Index
+    releaser_index: _Index
 
     @classmethod
-    def of(cls, sbm: CompiledSbm) -> _Gathers:
+    def of(cls, sbm: CompiledSbm, n_signals: int) -> _Gathers:
         return cls(
             _picker(sbm.pf),
             None if sbm.releaser == sbm.pf else _picker(sbm.releaser),
             _picker(sbm.perception),
             _picker(sbm.drives),
             pays_to_vectorise(sbm.graph),
-            np.array(sbm.pf, dtype=np.intp),
-            np.array(sbm.releaser, dtype=np.intp),
+            _index(sbm.pf, n_signals),
+            _index(sbm.releaser, n_signals),
         )
 
 
@@ -107,13 +120,13 @@ class _Union:
     vector: bool  # numpy; else the list loop over the union
     pf: _Pick
     releaser: _Pick
-    pf_index: np.ndarray
-    releaser_index: np.ndarray
+    pf_index: _Index
+    releaser_index: _Index
     starts: np.ndarray  # where each SBM with DBMs starts, for the max of eq. (5)
     filled: list[int]  # those SBMs
 
     @classmethod
-    def of(cls, sbms: Sequence[CompiledSbm]) -> _Union | None:
+    def of(cls, sbms: Sequence[CompiledSbm], n_signals: int) -> _Union | None:
         """The union, or None where SBM by SBM is faster (one SBM, or some SBM is large
         enough for numpy on its own while the union is not)."""
         if len(sbms) < 2:
@@ -131,8 +144,8 @@ class _Union:
             vector,
             _picker(pf),
             _picker(releaser),
-            np.array(pf, dtype=np.intp),
-            np.array(releaser, dtype=np.intp),
+            _index(pf, n_signals),
+            _index(releaser, n_signals),
             np.array([bounds[j][0] for j in filled], dtype=np.intp),
             filled,
         )
@@ -145,11 +158,12 @@ class _Union:
             per_v: list[_Values] = [v[a:b] for a, b in bounds]
             best = [max(v[a:b], default=0.0) for a, b in bounds]
             return per_v, [vh[a:b] for a, b in bounds], best
-        va, vha = dbm_values_array(self.graph, array[self.pf_index], array[self.releaser_index])
-        best = [0.0] * len(bounds)
-        for j, m in zip(self.filled, np.maximum.reduceat(va, self.starts).tolist(), strict=True):
-            best[j] = m
-        return [va[a:b] for a, b in bounds], [vha[a:b] for a, b in bounds], best
+        va, vha = dbm_values_array(
+            self.graph, _take(array, self.pf_index), _take(array, self.releaser_index)
+        )
+        maxima = np.zeros(len(bounds))
+        maxima[self.filled] = np.maximum.reduceat(va, self.starts)
+        return [va[a:b] for a, b in bounds], [vha[a:b] for a, b in bounds], maxima
 
 
 class Evaluation:
@@ -229,8 +243,8 @@ class Evaluator:
         self.signals = [compile_expression(s) for s in sources]
         self._batch = ExpressionBatch(self.signals)
         self.sbms = [self._compile_sbm(task, name) for name in task.sbms]
-        self._gathers = [_Gathers.of(sbm) for sbm in self.sbms]
-        self._union = _Union.of(self.sbms)
+        self._gathers = [_Gathers.of(sbm, len(self.signals)) for sbm in self.sbms]
+        self._union = _Union.of(self.sbms, len(self.signals))
         if self._union is not None:
             self._arrays = self._union.vector
             lists = not self._union.vector
@@ -240,6 +254,9 @@ class Evaluator:
         #: whether a tick reads the signals as a list (list-loop SBMs, SBM perception)
         self._lists_read = lists or any(sbm.perception for sbm in self.sbms)
         self._raw = _picker(simple_keys(self.signals))
+        plain = not any(sbm.drives or sbm.perception for sbm in self.sbms)
+        #: effect gains, where eq. (5) is the effect term alone for every SBM
+        self._gains = np.array([s.effect_gain for s in self.sbms]) if plain else None
         self._unrolled: Unrolled | None = (
             None if self._arrays else unroll(self.signals, self.sbms, Evaluation)
         )
@@ -317,10 +334,15 @@ class Evaluator:
             all_v, all_vh, best = self._union.values(sig, array)
         else:
             all_v, all_vh, best = self._sbm_by_sbm(sig, array)
-        sbm_vals = [
-            sbm_value(get.drives(levels), get.perception(sig), sbm.effect_gain, (m,))
-            for sbm, get, m in zip(self.sbms, self._gathers, best, strict=True)
-        ]
+        if self._gains is not None and isinstance(best, np.ndarray):
+            # eq. (5) without drives and SBM perception: 0 + 0 + effect, as sbm_value sums it
+            sbm_vals = (self._gains * best + 0.0).tolist()
+        else:
+            best = best.tolist() if isinstance(best, np.ndarray) else best
+            sbm_vals = [
+                sbm_value(get.drives(levels), get.perception(sig), sbm.effect_gain, (m,))
+                for sbm, get, m in zip(self.sbms, self._gathers, best, strict=True)
+            ]
         chosen = select_sbm(sbm_vals)
         dbm = select_dbm(self.sbms[chosen].graph, all_v[chosen])
         signals = sig if sig is not None else cast(np.ndarray, array)
@@ -334,7 +356,7 @@ class Evaluator:
         for sbm, get in zip(self.sbms, self._gathers, strict=True):
             if get.vector and array is not None:
                 va, vha = dbm_values_array(
-                    sbm.graph, array[get.pf_index], array[get.releaser_index]
+                    sbm.graph, _take(array, get.pf_index), _take(array, get.releaser_index)
                 )
                 best.append(float(va.max()))
                 all_v.append(va)

@@ -4,7 +4,7 @@ The DBMs of one SBM form an in-tree rooted at the goal (DESIGN.md "DBM order"):
 each node has at most one child, the next node towards the goal. A
 :class:`DbmGraph` stores that tree as flat arrays in topological order, so one
 tick is two linear passes over the nodes (:func:`dbm_values`), or a few numpy
-operations for a long chain (:func:`dbm_values_array`).
+operations for a large graph (:func:`dbm_values_array`).
 """
 
 from __future__ import annotations
@@ -89,17 +89,74 @@ class DbmGraph:
             out.append((nodes, kids, distinct, starts))
         return tuple(out)
 
+    @cached_property
+    def preorder(self) -> Preorder:
+        """The graph as a forest rooted at its goal leaves, in depth-first preorder."""
+        return Preorder.of(self.child)
 
-#: Graphs at least this large go through numpy if they are chains or have at least
-#: VECTOR_LEVEL_WIDTH nodes per depth level on average (measured: docs/performance.md).
+
+@dataclass(frozen=True)
+class Preorder:
+    """Depth-first preorder of the in-tree seen from its goal leaves (a parent of the DBM
+    graph is a descendant here), for :func:`_forest_values`.
+
+    ``order[t]`` is the node at position t and ``position[i]`` the position of node i;
+    the nodes upstream of the node at t (its subtree) sit at ``t .. end[t] - 1``. The range
+    maxima over those subtrees use a sparse table of ``levels`` rows: the maximum over
+    positions ``t .. end[t] - 1`` is the larger of the flat entries ``first[t]`` and
+    ``second[t]``.
+    """
+
+    order: np.ndarray
+    position: np.ndarray
+    end: np.ndarray
+    levels: int
+    first: np.ndarray
+    second: np.ndarray
+
+    @classmethod
+    def of(cls, child: Sequence[int]) -> Preorder:
+        n = len(child)
+        parents: list[list[int]] = [[] for _ in range(n)]
+        for i, c in enumerate(child):
+            if c >= 0:
+                parents[c].append(i)
+        order: list[int] = []
+        size = [1] * n
+        for root in (i for i, c in enumerate(child) if c < 0):
+            stack = [root]
+            while stack:
+                node = stack.pop()
+                order.append(node)
+                stack.extend(reversed(parents[node]))
+        for node in reversed(order):  # descendants come after their ancestor
+            if child[node] >= 0:
+                size[child[node]] += size[node]
+        at = np.array(order, dtype=np.intp)
+        sizes = np.array(size, dtype=np.intp)[at]
+        start = np.arange(n, dtype=np.intp)
+        k = np.zeros(n, dtype=np.intp)
+        if n:
+            k = np.floor(np.log2(sizes)).astype(np.intp)
+        span = np.left_shift(1, k)
+        position = np.empty(n, dtype=np.intp)
+        position[at] = start
+        return cls(
+            at, position, start + sizes, int(k.max(initial=0)) + 1, k * n + start,
+            k * n + start + sizes - span,
+        )  # fmt: skip
+
+
+#: Graphs at least this large go through numpy; where :func:`_forest_values` does not apply,
+#: trees with fewer than VECTOR_LEVEL_WIDTH nodes per depth level on average take the list
+#: loop instead of the level loop (measured: docs/performance.md).
 VECTOR_MIN = 64
 VECTOR_LEVEL_WIDTH = 40
 
 
 def pays_to_vectorise(graph: DbmGraph) -> bool:
     """Whether :func:`dbm_values_array` beats the list loop of :func:`dbm_values` here."""
-    n = len(graph)
-    return n >= VECTOR_MIN and (graph.is_chain or VECTOR_LEVEL_WIDTH * len(graph.levels) <= n)
+    return len(graph) >= VECTOR_MIN
 
 
 def disjoint_union(graphs: Sequence[DbmGraph]) -> tuple[DbmGraph, list[tuple[int, int]]]:
@@ -152,9 +209,10 @@ def dbm_values(
 def dbm_values_array(
     graph: DbmGraph, pf: np.ndarray, releaser: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`dbm_values` on float arrays, vectorised: level by level for an in-tree
-    (:func:`_tree_values`, for values that are not NaN), in one cumulative sum for a chain
-    of non-negative values.
+    """:func:`dbm_values` on float arrays, vectorised: in one cumulative sum for a chain of
+    non-negative values; for other graphs with whole-number PFs in a few operations over the
+    preorder (:func:`_forest_values`), else level by level (:func:`_tree_values`, for values
+    that are not NaN).
 
     On a chain with every ``V_R >= 0``, D(i) holds an active releaser exactly for
     the nodes before the last active releaser r (r > 0), so every V̂ up to r is the
@@ -165,7 +223,10 @@ def dbm_values_array(
     n = len(pf)
     if n == 0:
         return np.zeros(0), np.zeros(0)
-    if not graph.is_chain and not (np.isnan(pf).any() or np.isnan(releaser).any()):
+    if not graph.is_chain and _sums_exact(pf, releaser):
+        return _forest_values(graph.preorder, pf, releaser)
+    wide = VECTOR_LEVEL_WIDTH * len(graph.levels) <= n
+    if not graph.is_chain and wide and not (np.isnan(pf).any() or np.isnan(releaser).any()):
         return _tree_values(graph, pf, releaser)
     if not graph.is_chain or n < 2 or not (pf.min() >= 0.0 and releaser.min() >= 0.0):
         v, vh = dbm_values(graph, pf.tolist(), releaser.tolist())
@@ -203,6 +264,65 @@ def _tree_values(
     value = np.where(pf > 0.0, acc, 0.0)
     passed = np.where(gate, acc, 0.0)
     return value, passed
+
+
+#: Whole numbers up to this size, and their sums, are exact in float64.
+_EXACT = float(2**53)
+
+
+def _sums_exact(pf: np.ndarray, releaser: np.ndarray) -> bool:
+    """Whether every PF is a whole number >= 0 and every releaser >= 0 (no NaN), with
+    ``(n + 1) * sum(PF) + n <= 2**53``: then every sum of PFs, also packed with a count of at
+    most n as in :func:`_forest_values`, is exact in any order, and a sum of releasers is
+    positive exactly when one of them is (crisp PFs, comparisons and their ``and/or/not``,
+    always qualify)."""
+    n = len(pf)
+    return bool(
+        releaser.min() >= 0.0
+        and pf.min() >= 0.0
+        and pf.sum() * (n + 1) + n <= _EXACT
+        and np.array_equal(np.floor(pf), pf)
+    )
+
+
+def _forest_values(
+    tree: Preorder, pf: np.ndarray, releaser: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The values of :func:`dbm_values` in a fixed number of array operations, whatever the
+    depth, when :func:`_sums_exact` holds.
+
+    Links into node i pass iff i's releaser or one downstream is active. Then every link
+    upstream of i passes too, so ``in_i + V_PF_i`` is the largest PF sum along a path from
+    some node u upstream of i down to i: ``max D(u) - D(i) + V_PF_i``, with D the PF sum from
+    a node down to its goal leaf. D and A, the number of active releasers from a node down,
+    are one prefix sum over the preorder of ``PF * (n + 1) + active`` (D and A are its
+    quotient and remainder); the maximum over a subtree is a sparse-table range maximum.
+    With exact sums these are the loop's values exactly.
+    """
+    n = len(pf)
+    at, end = tree.order, tree.end
+    on = releaser[at] > 0.0  # in preorder
+    p = pf[at]
+    p += 0.0  # -0.0 becomes 0.0, as in the loop's sums
+    packed = p * float(n + 1)
+    packed += on
+    upstream = np.bincount(end, weights=packed, minlength=n + 1)[:n]
+    np.subtract(packed, upstream, out=upstream)
+    down, active = np.divmod(np.cumsum(upstream), float(n + 1))
+    table = np.empty((tree.levels, n))
+    table[0] = down
+    for k in range(1, tree.levels):
+        half, valid = 1 << (k - 1), n - (1 << k) + 1
+        np.maximum(table[k - 1, :valid], table[k - 1, half : half + valid], out=table[k, :valid])
+    flat = table.ravel()
+    acc = np.maximum(flat[tree.first], flat[tree.second])
+    acc -= down
+    acc += p
+    np.copyto(acc, p, where=active == 0.0)  # links into the node do not pass: V_PF alone
+    where = tree.position
+    acc = acc[where]  # finite and >= 0, so masking by multiplication is exact
+    gate = active > on  # an active releaser strictly downstream: STEP of eq. (2)
+    return acc * (pf > 0.0), acc * gate[where]
 
 
 def select_dbm(graph: DbmGraph, value: Sequence[float] | np.ndarray) -> int | None:

@@ -118,7 +118,9 @@ class BoundBatch:
                     raise MissingPerceptError(e.source, name)
         self.batch = batch
         self.layout = layout
-        self._index = np.array(layout.slots(batch._keys), dtype=np.intp)
+        slots = layout.slots(batch._keys)
+        #: None where the simple expressions read the whole vector in order
+        self._index = None if slots == tuple(range(len(layout))) else np.array(slots, np.intp)
         self.mapping = percept_reader(layout, (e for _, e in batch._closures))
         """The percepts the closures read, as a dict."""
 
@@ -127,7 +129,8 @@ class BoundBatch:
         batch = self.batch
         if batch._gather is None:
             return batch.array(self.mapping(vector))
-        raw = vector.as_array()[self._index]
+        raw = vector.as_array()
+        raw = raw if self._index is None else raw[self._index]
         return batch._combine(raw, self.mapping(vector))
 
     def values(self, vector: PerceptVector) -> list[float]:
