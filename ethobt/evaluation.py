@@ -81,6 +81,11 @@ def _index(indices: Sequence[int], n_signals: int) -> _Index:
     return None if list(indices) == list(range(n_signals)) else np.array(indices, dtype=np.intp)
 
 
+def _crisp(signals: Sequence[Expression], indices: Sequence[int]) -> bool:
+    """Whether all these signals are comparisons (``percept OP number``: 1.0 or 0.0)."""
+    return all((s := signals[i].simple) is not None and s[1] is not None for i in indices)
+
+
 def _take(array: np.ndarray, index: _Index) -> np.ndarray:
     """The signals ``index`` names (the array itself for None: eqs. (1)-(2) never write it)."""
     return array if index is None else array[index]
@@ -97,17 +102,19 @@ class _Gathers:
     vector: bool  # a large graph: numpy arrays of its PF and releaser values
     pf_index: _Index
     releaser_index: _Index
+    crisp: bool  # every PF and releaser is a comparison: 0.0 or 1.0
 
     @classmethod
-    def of(cls, sbm: CompiledSbm, n_signals: int) -> _Gathers:
+    def of(cls, sbm: CompiledSbm, signals: Sequence[Expression]) -> _Gathers:
         return cls(
             _picker(sbm.pf),
             None if sbm.releaser == sbm.pf else _picker(sbm.releaser),
             _picker(sbm.perception),
             _picker(sbm.drives),
             pays_to_vectorise(sbm.graph),
-            _index(sbm.pf, n_signals),
-            _index(sbm.releaser, n_signals),
+            _index(sbm.pf, len(signals)),
+            _index(sbm.releaser, len(signals)),
+            _crisp(signals, (*sbm.pf, *sbm.releaser)),
         )
 
 
@@ -124,9 +131,10 @@ class _Union:
     releaser_index: _Index
     starts: np.ndarray  # where each SBM with DBMs starts, for the max of eq. (5)
     filled: list[int]  # those SBMs
+    crisp: bool  # every PF and releaser is a comparison: 0.0 or 1.0
 
     @classmethod
-    def of(cls, sbms: Sequence[CompiledSbm], n_signals: int) -> _Union | None:
+    def of(cls, sbms: Sequence[CompiledSbm], signals: Sequence[Expression]) -> _Union | None:
         """The union, or None where SBM by SBM is faster (one SBM, or some SBM is large
         enough for numpy on its own while the union is not)."""
         if len(sbms) < 2:
@@ -144,10 +152,11 @@ class _Union:
             vector,
             _picker(pf),
             _picker(releaser),
-            _index(pf, n_signals),
-            _index(releaser, n_signals),
+            _index(pf, len(signals)),
+            _index(releaser, len(signals)),
             np.array([bounds[j][0] for j in filled], dtype=np.intp),
             filled,
+            _crisp(signals, (*pf, *releaser)),
         )
 
     def values(self, sig: list[float] | None, array: np.ndarray | None) -> _PerSbm:
@@ -159,7 +168,10 @@ class _Union:
             best = [max(v[a:b], default=0.0) for a, b in bounds]
             return per_v, [vh[a:b] for a, b in bounds], best
         va, vha = dbm_values_array(
-            self.graph, _take(array, self.pf_index), _take(array, self.releaser_index)
+            self.graph,
+            _take(array, self.pf_index),
+            _take(array, self.releaser_index),
+            self.crisp,
         )
         maxima = np.zeros(len(bounds))
         maxima[self.filled] = np.maximum.reduceat(va, self.starts)
@@ -243,8 +255,8 @@ class Evaluator:
         self.signals = [compile_expression(s) for s in sources]
         self._batch = ExpressionBatch(self.signals)
         self.sbms = [self._compile_sbm(task, name) for name in task.sbms]
-        self._gathers = [_Gathers.of(sbm, len(self.signals)) for sbm in self.sbms]
-        self._union = _Union.of(self.sbms, len(self.signals))
+        self._gathers = [_Gathers.of(sbm, self.signals) for sbm in self.sbms]
+        self._union = _Union.of(self.sbms, self.signals)
         if self._union is not None:
             self._arrays = self._union.vector
             lists = not self._union.vector
@@ -356,7 +368,10 @@ class Evaluator:
         for sbm, get in zip(self.sbms, self._gathers, strict=True):
             if get.vector and array is not None:
                 va, vha = dbm_values_array(
-                    sbm.graph, _take(array, get.pf_index), _take(array, get.releaser_index)
+                    sbm.graph,
+                    _take(array, get.pf_index),
+                    _take(array, get.releaser_index),
+                    get.crisp,
                 )
                 best.append(float(va.max()))
                 all_v.append(va)

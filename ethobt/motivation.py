@@ -207,12 +207,13 @@ def dbm_values(
 
 
 def dbm_values_array(
-    graph: DbmGraph, pf: np.ndarray, releaser: np.ndarray
+    graph: DbmGraph, pf: np.ndarray, releaser: np.ndarray, crisp: bool = False
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`dbm_values` on float arrays, vectorised: in one cumulative sum for a chain of
     non-negative values; for other graphs with whole-number PFs in a few operations over the
     preorder (:func:`_forest_values`), else level by level (:func:`_tree_values`, for values
-    that are not NaN).
+    that are not NaN). ``crisp`` promises that every value is 0.0 or 1.0 (comparisons), so
+    that no value needs checking.
 
     On a chain with every ``V_R >= 0``, D(i) holds an active releaser exactly for
     the nodes before the last active releaser r (r > 0), so every V̂ up to r is the
@@ -223,12 +224,12 @@ def dbm_values_array(
     n = len(pf)
     if n == 0:
         return np.zeros(0), np.zeros(0)
-    if not graph.is_chain and _sums_exact(pf, releaser):
+    if not graph.is_chain and ((crisp and n < CRISP_MAX) or _sums_exact(pf, releaser)):
         return _forest_values(graph.preorder, pf, releaser)
     wide = VECTOR_LEVEL_WIDTH * len(graph.levels) <= n
     if not graph.is_chain and wide and not (np.isnan(pf).any() or np.isnan(releaser).any()):
         return _tree_values(graph, pf, releaser)
-    if not graph.is_chain or n < 2 or not (pf.min() >= 0.0 and releaser.min() >= 0.0):
+    if not graph.is_chain or n < 2 or not (crisp or (pf.min() >= 0.0 and releaser.min() >= 0.0)):
         v, vh = dbm_values(graph, pf.tolist(), releaser.tolist())
         return np.array(v), np.array(vh)
     released = np.flatnonzero(releaser[1:] > 0.0)
@@ -268,19 +269,25 @@ def _tree_values(
 
 #: Whole numbers up to this size, and their sums, are exact in float64.
 _EXACT = float(2**53)
+#: Crisp graphs smaller than this meet :func:`_sums_exact` whatever their values.
+CRISP_MAX = 2**25
+
+
+def _packing(n: int) -> float:
+    """The power of two above n: the factor that packs a PF sum with a count <= n."""
+    return float(1 << n.bit_length())
 
 
 def _sums_exact(pf: np.ndarray, releaser: np.ndarray) -> bool:
     """Whether every PF is a whole number >= 0 and every releaser >= 0 (no NaN), with
-    ``(n + 1) * sum(PF) + n <= 2**53``: then every sum of PFs, also packed with a count of at
-    most n as in :func:`_forest_values`, is exact in any order, and a sum of releasers is
-    positive exactly when one of them is (crisp PFs, comparisons and their ``and/or/not``,
-    always qualify)."""
+    ``K * sum(PF) + n <= 2**53`` (K: the power of two above n): then every sum of PFs, also
+    packed with a count of at most n as in :func:`_forest_values`, is exact in any order,
+    and a sum of releasers is positive exactly when one of them is."""
     n = len(pf)
     return bool(
         releaser.min() >= 0.0
         and pf.min() >= 0.0
-        and pf.sum() * (n + 1) + n <= _EXACT
+        and pf.sum() * _packing(n) + n <= _EXACT
         and np.array_equal(np.floor(pf), pf)
     )
 
@@ -295,8 +302,9 @@ def _forest_values(
     upstream of i passes too, so ``in_i + V_PF_i`` is the largest PF sum along a path from
     some node u upstream of i down to i: ``max D(u) - D(i) + V_PF_i``, with D the PF sum from
     a node down to its goal leaf. D and A, the number of active releasers from a node down,
-    are one prefix sum over the preorder of ``PF * (n + 1) + active`` (D and A are its
-    quotient and remainder); the maximum over a subtree is a sparse-table range maximum.
+    are one prefix sum over the preorder of ``PF * K + active`` (K a power of two above n,
+    so D and A are its exact quotient and remainder); the maximum over a subtree is a
+    sparse-table range maximum.
     With exact sums these are the loop's values exactly.
     """
     n = len(pf)
@@ -304,11 +312,15 @@ def _forest_values(
     on = releaser[at] > 0.0  # in preorder
     p = pf[at]
     p += 0.0  # -0.0 becomes 0.0, as in the loop's sums
-    packed = p * float(n + 1)
+    k = _packing(n)
+    packed = p * k
     packed += on
     upstream = np.bincount(end, weights=packed, minlength=n + 1)[:n]
     np.subtract(packed, upstream, out=upstream)
-    down, active = np.divmod(np.cumsum(upstream), float(n + 1))
+    np.add.accumulate(upstream, out=upstream)  # PF sum * K + active count, node to goal
+    down = upstream * (1.0 / k)
+    np.floor(down, out=down)
+    active = upstream - down * k
     table = np.empty((tree.levels, n))
     table[0] = down
     for k in range(1, tree.levels):
