@@ -146,12 +146,13 @@ class _Union:
         pf = [i for s in sbms for i in s.pf]
         releaser = [i for s in sbms for i in s.releaser]
         filled = [j for j, (a, b) in enumerate(bounds) if b > a]
+        pick = _picker(pf)
         return cls(
             graph,
             bounds,
             vector,
-            _picker(pf),
-            _picker(releaser),
+            pick,
+            pick if releaser == pf else _picker(releaser),  # the same: one array per tick
             _index(pf, len(signals)),
             _index(releaser, len(signals)),
             np.array([bounds[j][0] for j in filled], dtype=np.intp),
@@ -167,12 +168,9 @@ class _Union:
             per_v: list[_Values] = [v[a:b] for a, b in bounds]
             best = [max(v[a:b], default=0.0) for a, b in bounds]
             return per_v, [vh[a:b] for a, b in bounds], best
-        va, vha = dbm_values_array(
-            self.graph,
-            _take(array, self.pf_index),
-            _take(array, self.releaser_index),
-            self.crisp,
-        )
+        pf = _take(array, self.pf_index)
+        releaser = pf if self.releaser is self.pf else _take(array, self.releaser_index)
+        va, vha = dbm_values_array(self.graph, pf, releaser, self.crisp)
         maxima = np.zeros(len(bounds))
         maxima[self.filled] = np.maximum.reduceat(va, self.starts)
         return [va[a:b] for a, b in bounds], [vha[a:b] for a, b in bounds], maxima
@@ -367,12 +365,9 @@ class Evaluator:
         best: list[float] = []
         for sbm, get in zip(self.sbms, self._gathers, strict=True):
             if get.vector and array is not None:
-                va, vha = dbm_values_array(
-                    sbm.graph,
-                    _take(array, get.pf_index),
-                    _take(array, get.releaser_index),
-                    get.crisp,
-                )
+                pfs = _take(array, get.pf_index)
+                rels = pfs if get.releaser is None else _take(array, get.releaser_index)
+                va, vha = dbm_values_array(sbm.graph, pfs, rels, get.crisp)
                 best.append(float(va.max()))
                 all_v.append(va)
                 all_vh.append(vha)

@@ -225,7 +225,7 @@ def dbm_values_array(
     if n == 0:
         return np.zeros(0), np.zeros(0)
     if not graph.is_chain and ((crisp and n < CRISP_MAX) or _sums_exact(pf, releaser)):
-        return _forest_values(graph.preorder, pf, releaser)
+        return _forest_values(graph.preorder, pf, releaser, crisp)
     wide = VECTOR_LEVEL_WIDTH * len(graph.levels) <= n
     if not graph.is_chain and wide and not (np.isnan(pf).any() or np.isnan(releaser).any()):
         return _tree_values(graph, pf, releaser)
@@ -293,7 +293,7 @@ def _sums_exact(pf: np.ndarray, releaser: np.ndarray) -> bool:
 
 
 def _forest_values(
-    tree: Preorder, pf: np.ndarray, releaser: np.ndarray
+    tree: Preorder, pf: np.ndarray, releaser: np.ndarray, crisp: bool = False
 ) -> tuple[np.ndarray, np.ndarray]:
     """The values of :func:`dbm_values` in a fixed number of array operations, whatever the
     depth, when :func:`_sums_exact` holds.
@@ -305,16 +305,21 @@ def _forest_values(
     are one prefix sum over the preorder of ``PF * K + active`` (K a power of two above n,
     so D and A are its exact quotient and remainder); the maximum over a subtree is a
     sparse-table range maximum.
-    With exact sums these are the loop's values exactly.
+    With exact sums these are the loop's values exactly. ``crisp``: every value is 0.0 or 1.0.
     """
     n = len(pf)
     at, end = tree.order, tree.end
-    on = releaser[at] > 0.0  # in preorder
-    p = pf[at]
-    p += 0.0  # -0.0 becomes 0.0, as in the loop's sums
     k = _packing(n)
-    packed = p * k
-    packed += on
+    p = pf[at]  # in preorder
+    on: np.ndarray
+    if crisp and releaser is pf:  # each DBM's own PF releases it: active is the PF itself
+        on = p
+        packed = p * (k + 1.0)
+    else:
+        on = releaser[at] > 0.0
+        p += 0.0  # -0.0 becomes 0.0, as in the loop's sums
+        packed = p * k
+        packed += on
     upstream = np.bincount(end, weights=packed, minlength=n + 1)[:n]
     np.subtract(packed, upstream, out=upstream)
     np.add.accumulate(upstream, out=upstream)  # PF sum * K + active count, node to goal
@@ -334,7 +339,7 @@ def _forest_values(
     where = tree.position
     acc = acc[where]  # finite and >= 0, so masking by multiplication is exact
     gate = active > on  # an active releaser strictly downstream: STEP of eq. (2)
-    return acc * (pf > 0.0), acc * gate[where]
+    return acc * (pf if crisp else pf > 0.0), acc * gate[where]
 
 
 def select_dbm(graph: DbmGraph, value: Sequence[float] | np.ndarray) -> int | None:
@@ -344,6 +349,8 @@ def select_dbm(graph: DbmGraph, value: Sequence[float] | np.ndarray) -> int | No
     """
     if len(value) == 0:
         return None
+    if isinstance(value, np.ndarray) and len(value) < VECTOR_MIN:
+        value = value.tolist()  # the list path below is faster for a small SBM
     if isinstance(value, np.ndarray):
         best = float(value.max())
         if not best > 0.0:
