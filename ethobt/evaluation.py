@@ -20,7 +20,7 @@ from typing import Any, cast
 import numpy as np
 
 from ethobt.expr.compiler import Expression, ExpressionRuntimeError, compile_expression
-from ethobt.expr.signals import BoundBatch, ExpressionBatch, percept_reader
+from ethobt.expr.signals import BoundBatch, ExpressionBatch
 from ethobt.motivation import (
     DbmGraph,
     dbm_values,
@@ -32,7 +32,7 @@ from ethobt.motivation import (
     select_sbm,
 )
 from ethobt.spec import Task, dbm_children
-from ethobt.unrolled import Unrolled, simple_keys, unroll
+from ethobt.unrolled import Unrolled, closure_signals, simple_keys, unroll
 from ethobt.world import PerceptLayout, Percepts, PerceptVector
 
 #: What a failing unrolled tick may raise; the general path then raises the error that
@@ -270,6 +270,7 @@ class Evaluator:
         self._unrolled: Unrolled | None = (
             None if self._arrays else unroll(self.signals, self.sbms, Evaluation)
         )
+        self._fns = tuple(self.signals[k]._fn for k in closure_signals(self.signals))
         self._bound: _Bound | None = None
 
     def bind(self, layout: PerceptLayout) -> _Bound:
@@ -305,13 +306,17 @@ class Evaluator:
             if bound is None or bound.layout is not percepts.layout:
                 bound = self.bind(percepts.layout)
             if self._unrolled is not None:
-                return self._unrolled(bound.raw(percepts), bound.closures(percepts), levels)
+                try:
+                    values = percepts.as_list()
+                    return self._unrolled(bound.raw(percepts), values, levels, bound.fns)
+                except _FALL_BACK:
+                    pass  # the general path raises the expression's own error
             return self._evaluate_vector(bound, percepts, levels)
         if self._unrolled is not None:
             try:
-                return self._unrolled(self._raw(percepts), percepts, levels)
+                return self._unrolled(self._raw(percepts), percepts, levels, self._fns)
             except _FALL_BACK:
-                pass  # the general path raises the expression's own error
+                pass
         array: np.ndarray | None = None
         sig: list[float] | None = None
         if self._arrays:
@@ -388,8 +393,8 @@ class _Bound:
     def __init__(self, batch: BoundBatch, layout: PerceptLayout, signals: Sequence[Expression]):
         self.batch = batch
         self.layout = layout
-        #: the percepts of the signals that :mod:`ethobt.unrolled` runs as closures
-        self.closures = percept_reader(layout, (e for e in signals if e.simple is None))
+        #: the closures of :mod:`ethobt.unrolled`, reading the vector's list by slot
+        self.fns = tuple(signals[k].bind(layout.index) for k in closure_signals(signals))
         keys = simple_keys(signals)
         self._raw = _picker(layout.slots(keys))
         self._small = len(layout) <= 4 * len(keys)  # read from a list, else from the array

@@ -8,9 +8,10 @@ in the same order, so the values are identical to the general path.
 
 The source is generated from the compiled task, never from user text: it names only
 generated identifiers (``s3``, ``a0_2``), slot numbers and floats written by ``repr``
-(finite numbers only, else they are bound as values). Percept and drive names, the
-expressions that are not of the simple ``percept OP number`` shape (their closures),
-gains and graphs are values in the function's namespace.
+(finite numbers only, else they are bound as values). Percept and drive names, gains and
+graphs are values in the function's namespace; the expressions that are not of the
+simple ``percept OP number`` shape run their closures, passed in as ``fns`` (read by
+name from a mapping, or by slot from a percept vector's list: :meth:`Expression.bind`).
 """
 
 from __future__ import annotations
@@ -21,7 +22,6 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 from ethobt.motivation import select_dbm, select_sbm
-from ethobt.world import Percepts
 
 if TYPE_CHECKING:
     from ethobt.evaluation import CompiledSbm, Evaluation
@@ -30,8 +30,9 @@ if TYPE_CHECKING:
 #: the generated function would only grow).
 UNROLL_MAX = 320
 
-#: ``(simple percept values, percepts for the other closures, drive levels) -> Evaluation``
-Unrolled = Callable[[Sequence[Any], Percepts, Mapping[str, float]], "Evaluation"]
+#: ``(simple percept values, percepts for the closures, drive levels, the closures of
+#: :func:`closure_signals`) -> Evaluation``
+Unrolled = Callable[[Sequence[Any], Any, Mapping[str, float], Sequence[Any]], "Evaluation"]
 
 _OPS = {"<", "<=", ">", ">=", "==", "!="}
 
@@ -69,6 +70,17 @@ def simple_keys(signals: Sequence[Any]) -> tuple[str, ...]:
     return tuple(keys)
 
 
+def closure_signals(signals: Sequence[Any]) -> list[int]:
+    """The signals the unrolled function runs as closures (``fns``), in order."""
+    return [k for k, e in enumerate(signals) if e.constant is None and _inline(e) is None]
+
+
+def _inline(e: Any) -> tuple[str, str | None, float] | None:
+    """The ``(percept, op, number)`` of a signal written out inline, else None."""
+    simple = e.simple
+    return simple if simple is not None and (simple[1] is None or simple[1] in _OPS) else None
+
+
 def unroll(
     signals: Sequence[Any], sbms: Sequence[CompiledSbm], evaluation: type[Evaluation]
 ) -> Unrolled | None:
@@ -80,8 +92,11 @@ def unroll(
     raw = {key: f"r{k}" for k, key in enumerate(keys)}
     if keys:
         src.add(f"{', '.join(raw.values())}, = raw")
+    closures = closure_signals(signals)
+    if closures:
+        src.add(f"{', '.join(f'f{k}' for k in closures)}, = fns")
     for k, e in enumerate(signals):
-        src.add(f"s{k} = {_signal(src, e, raw)}")
+        src.add(f"s{k} = {_signal(src, k, e, raw)}")
     values, passed, best = [], [], []
     for j, sbm in enumerate(sbms):
         _dbm_passes(src, j, sbm)
@@ -107,23 +122,24 @@ def unroll(
     ev = src.bind("Evaluation", evaluation)
     everything = ", ".join(f"s{k}" for k in range(len(signals)))
     src.add(f"return {ev}([{everything}], b, [{', '.join(values)}], [{', '.join(passed)}], c, d)")
-    code = "def unrolled(raw, p, levels):\n" + "\n".join(src.lines) + "\n"
+    code = "def unrolled(raw, p, levels, fns):\n" + "\n".join(src.lines) + "\n"
     exec(compile(code, "<ethobt.unrolled>", "exec"), src.namespace)  # generated, see module doc
     fn: Unrolled = src.namespace["unrolled"]
     return fn
 
 
-def _signal(src: _Source, e: Any, raw: Mapping[str, str]) -> str:
-    """One signal's value: a constant, ``percept OP number`` inline, else its closure."""
+def _signal(src: _Source, k: int, e: Any, raw: Mapping[str, str]) -> str:
+    """Signal k's value: a constant, ``percept OP number`` inline, else its closure (as
+    ``Expression.__call__`` does it: ``float`` of the closure's value)."""
     if e.constant is not None:
         return src.number(e.constant)
-    if e.simple is not None:
-        key, op, limit = e.simple
-        if op is None:
-            return f"float({raw[key]})"
-        if op in _OPS:
-            return f"1.0 if {raw[key]} {op} {src.number(limit)} else 0.0"
-    return f"{src.bind('e', e)}(p)"
+    inline = _inline(e)
+    if inline is None:
+        return f"float(f{k}(p))"
+    key, op, limit = inline
+    if op is None:
+        return f"float({raw[key]})"
+    return f"1.0 if {raw[key]} {op} {src.number(limit)} else 0.0"
 
 
 def _dbm_passes(src: _Source, j: int, sbm: CompiledSbm) -> None:

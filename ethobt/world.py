@@ -101,7 +101,10 @@ class PerceptVector(Mapping[str, float | bool]):
         return self._array
 
     def __getitem__(self, name: str) -> float | bool:
-        return self.as_list()[self.layout.index[name]]
+        values = self._list
+        if values is None:
+            values = self.as_list()
+        return values[self.layout.index[name]]
 
     def get(self, name: str, default: float | bool | None = None) -> float | bool | None:  # type: ignore[override]
         slot = self.layout.index.get(name)

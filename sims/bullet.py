@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from ethobt.world import TABLE2_PRIMITIVES, Percepts, Primitive
+from ethobt.world import TABLE2_PRIMITIVES, PerceptLayout, Percepts, PerceptVector, Primitive
 from sims import arena, quiet_pybullet
 from sims.perception import (
     OBJECT_RGBA,
@@ -104,6 +104,7 @@ class BulletWorld:
             pb.resetDebugVisualizerCamera(2.6, 0.0, -65.0, (0.0, -0.2, 0.0),
                                           physicsClientId=self.client)  # fmt: skip
         self.odometry: Pose = (0.0, 0.0, 0.0)
+        self._layout: PerceptLayout | None = None  # the slots of the percept vectors
         self._seed, self._start = seed, start
         self.reset(seed, start)
 
@@ -412,7 +413,7 @@ class BulletWorld:
                             self._visible_ranges())  # fmt: skip
         x, y, heading = self.true_pose()
         bx, by = self.box_position()
-        out: dict[str, float | bool] = dict(self.sensors.percepts(self.odometry, detections))
+        out: dict[str, float | bool] = self.sensors.percepts(self.odometry, detections)
         out.update({
             "box_in_goal": math.dist((bx, by), arena.GOAL_CENTRE) <= arena.GOAL_RADIUS,
             "docked": self._docked(),
@@ -427,7 +428,10 @@ class BulletWorld:
             "true.box.x": bx,
             "true.box.y": by,
         })  # fmt: skip
-        return out
+        # The fast path of ethobt: the same names in the same order every tick, as one vector.
+        if self._layout is None or self._layout.names != tuple(out):
+            self._layout = PerceptLayout(out)
+        return PerceptVector(self._layout, list(out.values()))
 
     def _snapshot(self, rgb: npt.NDArray[np.uint8]) -> None:
         from matplotlib.image import imsave

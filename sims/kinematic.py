@@ -16,8 +16,23 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from ethobt.world import TABLE2_PRIMITIVES, UNKNOWN_DISTANCE, Percepts, Primitive, wrap_degrees
+from ethobt.world import (
+    PERCEPT_NAMES,
+    TABLE2_PRIMITIVES,
+    UNKNOWN_DISTANCE,
+    PerceptLayout,
+    Percepts,
+    PerceptVector,
+    Primitive,
+    wrap_degrees,
+)
 from sims import arena
+
+#: The slots of this world's percept vectors: the common names, then the ground truth.
+LAYOUT = PerceptLayout(
+    (*PERCEPT_NAMES, "true.robot.x", "true.robot.y", "true.robot.heading", "true.box.x",
+     "true.box.y")
+)  # fmt: skip
 
 
 def relative(pose: tuple[float, float, float], point: tuple[float, float]) -> tuple[float, float]:
@@ -124,7 +139,8 @@ class KinematicWorld:
         return math.hypot(x - arena.DOCK_CENTRE[0], y - arena.DOCK_CENTRE[1]) <= arena.DOCK_RADIUS
 
     # --- perception -----------------------------------------------------------------------
-    def _observe(self, name: str, where: tuple[float, float], out: dict[str, float | bool]) -> None:
+    def _observe(self, name: str, where: tuple[float, float]) -> tuple[bool, float, float]:
+        """(seen, bearing, dist) of one object: from the camera, else from memory."""
         bearing, dist = relative(self.pose, where)
         seen = abs(bearing) <= self.half_fov and dist <= self.camera_range
         if seen:
@@ -137,22 +153,20 @@ class KinematicWorld:
             bearing, dist = (
                 (0.0, UNKNOWN_DISTANCE) if remembered is None else relative(self.pose, remembered)
             )
-        out[f"{name}.seen"] = seen
-        out[f"{name}.bearing"] = bearing
-        out[f"{name}.dist"] = dist
+        return seen, bearing, dist
 
-    def _percepts(self) -> dict[str, float | bool]:
+    def _percepts(self) -> PerceptVector:
+        """This tick's percepts in the slots of :data:`LAYOUT` (the fast path of ethobt)."""
         x, y, heading = self.pose
-        out: dict[str, float | bool] = {}
-        self._observe("box", self.box, out)
-        self._observe("goal", arena.GOAL_CENTRE, out)
-        self._observe("dock", arena.DOCK_CENTRE, out)
         gx, gy = arena.GOAL_CENTRE
-        out["box_in_goal"] = math.hypot(self.box[0] - gx, self.box[1] - gy) <= arena.GOAL_RADIUS
-        out["docked"] = self._docked()
-        out["battery.level"] = self.battery
-        out["robot.x"], out["robot.y"], out["robot.heading"] = x, y, heading
-        out["out_of_arena"] = max(abs(x), abs(y)) > arena.HALF_SIZE
-        out["true.robot.x"], out["true.robot.y"], out["true.robot.heading"] = x, y, heading
-        out["true.box.x"], out["true.box.y"] = self.box
-        return out
+        in_goal = math.hypot(self.box[0] - gx, self.box[1] - gy) <= arena.GOAL_RADIUS
+        values: list[float | bool] = [
+            *self._observe("box", self.box),
+            *self._observe("goal", arena.GOAL_CENTRE),
+            in_goal,
+            *self._observe("dock", arena.DOCK_CENTRE),
+            self._docked(), self.battery, x, y, heading,
+            max(abs(x), abs(y)) > arena.HALF_SIZE,
+            x, y, heading, *self.box,
+        ]  # fmt: skip
+        return PerceptVector(LAYOUT, values)

@@ -33,7 +33,7 @@ import ast
 import math
 import operator
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -119,6 +119,14 @@ class Expression:
         """The value if the expression reads no percepts, else None."""
         return self._constant
 
+    def bind(self, slots: Mapping[str, int]) -> Fn:
+        """The closure reading each percept by its slot in a list (``slots``: name -> index,
+        a :class:`~ethobt.world.PerceptLayout`'s ``index``), compiled again from the source;
+        ``KeyError`` for a percept that ``slots`` lacks. It returns the raw value, as ``_fn``."""
+        if self._constant is not None or not isinstance(self.source, str):
+            return self._fn
+        return _Compiler(self.source, slots).compile()._fn
+
     @property
     def simple(self) -> Simple | None:
         """``(percept, op, number)`` if the expression is ``percept OP number`` (or a bare
@@ -161,8 +169,9 @@ def _finite(value: object, offset: int) -> float:
 class _Compiler:
     """One compilation: walks the checked AST and builds closures, collecting names."""
 
-    def __init__(self, source: str) -> None:
+    def __init__(self, source: str, slots: Mapping[str, int] | None = None) -> None:
         self.source = source
+        self.slots = slots  # percepts read by slot (Expression.bind), else by name
         self.names: set[str] = set()
         self.lines: list[tuple[int, str]] = []
         pos = 0
@@ -192,8 +201,8 @@ class _Compiler:
             ) from None
         fn, constant = self.node(tree.body, 1)
         simple = None if constant is not None else simple_form(tree.body, self.dotted)
-        if simple is not None and simple[1] is not None:
-            fn = comparison_closure(*simple)  # one closure instead of three: the common PF shape
+        if simple is not None and simple[1] is not None:  # one closure instead of three
+            fn = comparison_closure(self.key(simple[0]), simple[1], simple[2])
         return Expression(self.source, frozenset(self.names), fn, constant, simple)
 
     def absolute(self, lineno: int, col: int, utf8: bool = False) -> int:
@@ -287,7 +296,11 @@ class _Compiler:
                 node,
             )
         self.names.add(name)
-        return operator.itemgetter(name), None
+        return operator.itemgetter(self.key(name)), None
+
+    def key(self, name: str) -> str | int:
+        """What a closure reads a percept by: its name, or its slot."""
+        return name if self.slots is None else self.slots[name]
 
     def boolop(self, node: ast.BoolOp, depth: int) -> tuple[Fn, float | None]:
         parts = [self.node(v, depth + 1) for v in node.values]

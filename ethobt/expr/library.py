@@ -154,19 +154,21 @@ def simple_form(node: ast.expr, dotted: Callable[[ast.expr], str | None]) -> Sim
     return None
 
 
-def comparison_closure(name: str, op: str | None, value: float) -> Fn:
-    """The closure of ``name OP value`` with the percept read and compared inline."""
+def comparison_closure(name: str | int, op: str | None, value: float) -> Fn:
+    """The closure of ``name OP value`` with the percept read and compared inline (``name``
+    is a slot number for closures that read a percept vector, see ``Expression.bind``)."""
+    key: Any = name
     if op == "<":
-        return lambda p: 1.0 if p[name] < value else 0.0
+        return lambda p: 1.0 if p[key] < value else 0.0
     if op == "<=":
-        return lambda p: 1.0 if p[name] <= value else 0.0
+        return lambda p: 1.0 if p[key] <= value else 0.0
     if op == ">":
-        return lambda p: 1.0 if p[name] > value else 0.0
+        return lambda p: 1.0 if p[key] > value else 0.0
     if op == ">=":
-        return lambda p: 1.0 if p[name] >= value else 0.0
+        return lambda p: 1.0 if p[key] >= value else 0.0
     if op == "==":
-        return lambda p: 1.0 if p[name] == value else 0.0
-    return lambda p: 1.0 if p[name] != value else 0.0
+        return lambda p: 1.0 if p[key] == value else 0.0
+    return lambda p: 1.0 if p[key] != value else 0.0
 
 
 def fuzzy_and(a: Fn, b: Fn) -> Fn:
