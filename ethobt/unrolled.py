@@ -124,8 +124,10 @@ def unroll(
     src.add(f"return {ev}([{everything}], b, [{', '.join(values)}], [{', '.join(passed)}], c, d)")
     code = "def unrolled(raw, p, levels, fns):\n" + "\n".join(src.lines) + "\n"
     exec(compile(code, "<ethobt.unrolled>", "exec"), src.namespace)  # generated, see module doc
-    fn: Unrolled = src.namespace["unrolled"]
-    return fn
+    fn = src.namespace["unrolled"]
+    fn.source = code  # for reading and for tests
+    unrolled: Unrolled = fn
+    return unrolled
 
 
 def _signal(src: _Source, k: int, e: Any, raw: Mapping[str, str]) -> str:

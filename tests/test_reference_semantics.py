@@ -23,6 +23,7 @@ import pytest
 from ethobt import Interpreter
 from ethobt.motivation import select_dbm
 from ethobt.spec import Task
+from ethobt.world import PerceptLayout, PerceptVector
 
 OPS = {">": lambda a, b: a > b, "<=": lambda a, b: a <= b}
 
@@ -209,19 +210,25 @@ CASES = [
     (4, [("wide", 120), ("chain", 70), ("chain", 64)], 0.0),
     (5, [("wide", 20), ("tree", 15), ("tree", 15)], 1.0),  # crisp PFs: many ties
     (6, [("wide", 5)] * 40, 0.5),  # many small SBMs: evaluated as one disjoint union
+    (7, [("wide", 200), ("tree", 150), ("chain", 80)], 1.0),  # crisp: the preorder pass
+    (8, [("tree", 90), ("tree", 70)], 1.0),
+    (9, [("chain", 12)] * 30, 1.0),  # a union of small crisp chains
 ]
 
 
+@pytest.mark.parametrize("as_vector", [False, True], ids=["dict", "vector"])
 @pytest.mark.parametrize(("seed", "shapes", "crisp"), CASES)
 def test_interpreter_matches_the_reference_evaluation(
-    seed: int, shapes: list[tuple[str, int]], crisp: float
+    seed: int, shapes: list[tuple[str, int]], crisp: float, as_vector: bool
 ) -> None:
     gen = generate(seed, shapes, crisp)
     interp = Interpreter(gen.task)
     signal = {name: interp.signal_index[name] for name in gen.pfs}
     chosen_dbms = set()
+    layout = PerceptLayout(reversed(gen.keys))  # slots in another order than the names
     for percepts in percept_stream(seed, gen.keys, 40):
-        ev = interp.evaluate(percepts)
+        given = PerceptVector(layout, [percepts[k] for k in layout.names]) if as_vector else None
+        ev = interp.evaluate(percepts if given is None else given)
         ref = reference(gen.pfs, gen.drives, gen.sbms, percepts)
         assert {n: ev.signals[i] for n, i in signal.items()} == {
             n: pf.value(percepts) for n, pf in gen.pfs.items()
