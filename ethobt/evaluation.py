@@ -311,34 +311,27 @@ class Evaluator:
                     return self._unrolled(bound.raw(percepts), values, levels, bound.fns)
                 except _FALL_BACK:
                     pass  # the general path raises the expression's own error
-            return self._evaluate_vector(bound, percepts, levels)
+            return self._general(bound.batch, percepts, levels)
         if self._unrolled is not None:
             try:
                 return self._unrolled(self._raw(percepts), percepts, levels, self._fns)
             except _FALL_BACK:
                 pass
-        array: np.ndarray | None = None
-        sig: list[float] | None = None
-        if self._arrays:
-            array = self._batch.array(percepts)
-            if self._lists_read:
-                sig = array.tolist()
-        else:
-            sig = self._batch.values(percepts)
-        return self._evaluate_signals(sig, array, levels)
+        return self._general(self._batch, percepts, levels)
 
-    def _evaluate_vector(
-        self, bound: _Bound, vector: PerceptVector, levels: Mapping[str, float]
+    def _general(
+        self, batch: ExpressionBatch | BoundBatch, percepts: Any, levels: Mapping[str, float]
     ) -> Evaluation:
-        """:meth:`evaluate` of the general path, reading the percepts by slot."""
+        """:meth:`evaluate` of the general path: the signals (by name from a mapping, or by
+        slot from a vector with a bound batch), then :meth:`_evaluate_signals`."""
         array: np.ndarray | None = None
         sig: list[float] | None = None
         if self._arrays:
-            array = bound.batch.array(vector)
+            array = batch.array(percepts)
             if self._lists_read:
                 sig = array.tolist()
         else:
-            sig = bound.batch.values(vector)
+            sig = batch.values(percepts)
         return self._evaluate_signals(sig, array, levels)
 
     def _evaluate_signals(

@@ -352,9 +352,12 @@ def select_dbm(graph: DbmGraph, value: Sequence[float] | np.ndarray) -> int | No
     if isinstance(value, np.ndarray) and len(value) < VECTOR_MIN:
         value = value.tolist()  # the list path below is faster for a small SBM
     if isinstance(value, np.ndarray):
-        best = float(value.max())
+        first = int(value.argmax())  # the first maximum (the first NaN, if any)
+        best = float(value[first])
         if not best > 0.0:
             return None
+        if len(value) - 1 - int(value[::-1].argmax()) == first:  # also the last: no tie
+            return first
         ties = np.flatnonzero(value == best).tolist()
     else:
         values = value if isinstance(value, list) else list(value)
