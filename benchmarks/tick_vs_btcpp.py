@@ -76,17 +76,17 @@ def build_harness(prefix: Path, build: Path) -> Path:
     if shutil.which("cmake") is None:
         raise Unavailable("cmake is not installed (apt-get install cmake g++)")
     steps = [
-        ["cmake", "-S", str(HARNESS), "-B", str(build), "-DCMAKE_BUILD_TYPE=Release",
-         f"-DCMAKE_PREFIX_PATH={prefix.resolve()}"],
-        ["cmake", "--build", str(build)],
+        ("configuring", ["cmake", "-S", str(HARNESS), "-B", str(build),
+                         "-DCMAKE_BUILD_TYPE=Release", f"-DCMAKE_PREFIX_PATH={prefix.resolve()}"]),
+        ("building", ["cmake", "--build", str(build)]),
     ]  # fmt: skip
-    for step in steps:
+    for what, step in steps:
         done = subprocess.run(step, capture_output=True, text=True)
         if done.returncode != 0:
             tail = "\n".join((done.stdout + done.stderr).strip().splitlines()[-8:])
             raise Unavailable(
-                f"--btcpp-prefix {prefix}: cannot build the harness against it "
-                f"({' '.join(step[:2])} failed):\n{tail}"
+                f"--btcpp-prefix {prefix}: no usable BehaviorTree.CPP 4.x there ({what} "
+                f"benchmarks/btcpp against it failed):\n{tail}"
             )
     return build / "btcpp_tick"
 
