@@ -306,8 +306,8 @@ class Evaluator:
             if bound is None or bound.layout is not percepts.layout:
                 bound = self.bind(percepts.layout)
             if self._unrolled is not None:
-                try:
-                    values = percepts.as_list()
+                try:  # the closures (if any) read the vector's list by slot
+                    values = percepts.as_list() if bound.fns else None
                     return self._unrolled(bound.raw(percepts), values, levels, bound.fns)
                 except _FALL_BACK:
                     pass  # the general path raises the expression's own error
