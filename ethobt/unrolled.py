@@ -7,9 +7,10 @@ dbm_values` over each SBM's graph, eq. (5) and both selections, with the same op
 in the same order, so the values are identical to the general path.
 
 The source is generated from the compiled task, never from user text: it names only
-generated identifiers (``s3``, ``a0_2``), slot numbers and floats written by ``repr``
-(finite numbers only, else they are bound as values). Percept and drive names, gains and
-graphs are values in the function's namespace; the expressions that are not of the
+generated identifiers (``s3``, ``a0_2``), Python keywords, the builtins ``float max sum``
+and numbers (thresholds, effect gains) written by ``repr`` of a float (finite ones only,
+else they are bound as values). Percept and drive names and graphs are values in the
+function's namespace; the expressions that are not of the
 simple ``percept OP number`` shape run their closures, passed in as ``fns`` (read by
 name from a mapping, or by slot from a percept vector's list: :meth:`Expression.bind`).
 """
