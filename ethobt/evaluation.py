@@ -5,7 +5,9 @@ are one :class:`~ethobt.expr.signals.ExpressionBatch` (numpy for many simple
 comparisons); each SBM's PF and releaser values are gathered by index in C; large
 DBM graphs use the vectorised :func:`~ethobt.motivation.dbm_values_array` (many
 small SBMs together, as one disjoint union), small ones the list loop of
-:func:`~ethobt.motivation.dbm_values`.
+:func:`~ethobt.motivation.dbm_values`; a small task is one generated function
+(:mod:`ethobt.unrolled`). Percepts handed over as a :class:`~ethobt.world.PerceptVector`
+are read by slot: the slots are looked up once per layout (:meth:`Evaluator.bind`).
 """
 
 from __future__ import annotations
@@ -17,8 +19,8 @@ from typing import Any, cast
 
 import numpy as np
 
-from ethobt.expr.compiler import compile_expression
-from ethobt.expr.signals import ExpressionBatch
+from ethobt.expr.compiler import Expression, ExpressionRuntimeError, compile_expression
+from ethobt.expr.signals import BoundBatch, ExpressionBatch
 from ethobt.motivation import (
     DbmGraph,
     dbm_values,
@@ -30,7 +32,12 @@ from ethobt.motivation import (
     select_sbm,
 )
 from ethobt.spec import Task, dbm_children
-from ethobt.world import Percepts
+from ethobt.unrolled import Unrolled, closure_signals, simple_keys, unroll
+from ethobt.world import PerceptLayout, Percepts, PerceptVector
+
+#: What a failing unrolled tick may raise; the general path then raises the error that
+#: the expression concerned raises (a missing or non-numeric percept, a closure's error).
+_FALL_BACK = (LookupError, TypeError, ValueError, ArithmeticError, ExpressionRuntimeError)
 
 
 @dataclass(frozen=True)
@@ -52,8 +59,8 @@ class CompiledSbm:
 _Pick = Callable[[Any], tuple[float, ...]]
 #: One SBM's values: a list, or an array where numpy computed them (see :class:`Evaluation`).
 _Values = list[float] | np.ndarray
-#: Per SBM: V (eq. (1)), V̂ (eq. (2)) and max V.
-_PerSbm = tuple[list[_Values], list[_Values], list[float]]
+#: Per SBM: V (eq. (1)), V̂ (eq. (2)) and max V (a list, or an array from numpy).
+_PerSbm = tuple[list[_Values], list[_Values], _Values]
 
 
 def _picker(keys: Sequence[int] | Sequence[str]) -> _Pick:
@@ -66,6 +73,24 @@ def _picker(keys: Sequence[int] | Sequence[str]) -> _Pick:
     return lambda values: ()
 
 
+#: Signal indices to gather into an array, or None where they are all signals in order.
+_Index = np.ndarray | None
+
+
+def _index(indices: Sequence[int], n_signals: int) -> _Index:
+    return None if list(indices) == list(range(n_signals)) else np.array(indices, dtype=np.intp)
+
+
+def _crisp(signals: Sequence[Expression], indices: Sequence[int]) -> bool:
+    """Whether all these signals are comparisons (``percept OP number``: 1.0 or 0.0)."""
+    return all((s := signals[i].simple) is not None and s[1] is not None for i in indices)
+
+
+def _take(array: np.ndarray, index: _Index) -> np.ndarray:
+    """The signals ``index`` names (the array itself for None: eqs. (1)-(2) never write it)."""
+    return array if index is None else array[index]
+
+
 @dataclass(frozen=True)
 class _Gathers:
     """How one SBM reads the tick's signals, prepared once."""
@@ -75,19 +100,21 @@ class _Gathers:
     perception: _Pick
     drives: _Pick
     vector: bool  # a large graph: numpy arrays of its PF and releaser values
-    pf_index: np.ndarray
-    releaser_index: np.ndarray
+    pf_index: _Index
+    releaser_index: _Index
+    crisp: bool  # every PF and releaser is a comparison: 0.0 or 1.0
 
     @classmethod
-    def of(cls, sbm: CompiledSbm) -> _Gathers:
+    def of(cls, sbm: CompiledSbm, signals: Sequence[Expression]) -> _Gathers:
         return cls(
             _picker(sbm.pf),
             None if sbm.releaser == sbm.pf else _picker(sbm.releaser),
             _picker(sbm.perception),
             _picker(sbm.drives),
             pays_to_vectorise(sbm.graph),
-            np.array(sbm.pf, dtype=np.intp),
-            np.array(sbm.releaser, dtype=np.intp),
+            _index(sbm.pf, len(signals)),
+            _index(sbm.releaser, len(signals)),
+            _crisp(signals, (*sbm.pf, *sbm.releaser)),
         )
 
 
@@ -100,13 +127,14 @@ class _Union:
     vector: bool  # numpy; else the list loop over the union
     pf: _Pick
     releaser: _Pick
-    pf_index: np.ndarray
-    releaser_index: np.ndarray
+    pf_index: _Index
+    releaser_index: _Index
     starts: np.ndarray  # where each SBM with DBMs starts, for the max of eq. (5)
     filled: list[int]  # those SBMs
+    crisp: bool  # every PF and releaser is a comparison: 0.0 or 1.0
 
     @classmethod
-    def of(cls, sbms: Sequence[CompiledSbm]) -> _Union | None:
+    def of(cls, sbms: Sequence[CompiledSbm], signals: Sequence[Expression]) -> _Union | None:
         """The union, or None where SBM by SBM is faster (one SBM, or some SBM is large
         enough for numpy on its own while the union is not)."""
         if len(sbms) < 2:
@@ -118,16 +146,18 @@ class _Union:
         pf = [i for s in sbms for i in s.pf]
         releaser = [i for s in sbms for i in s.releaser]
         filled = [j for j, (a, b) in enumerate(bounds) if b > a]
+        pick = _picker(pf)
         return cls(
             graph,
             bounds,
             vector,
-            _picker(pf),
-            _picker(releaser),
-            np.array(pf, dtype=np.intp),
-            np.array(releaser, dtype=np.intp),
+            pick,
+            pick if releaser == pf else _picker(releaser),  # the same: one array per tick
+            _index(pf, len(signals)),
+            _index(releaser, len(signals)),
             np.array([bounds[j][0] for j in filled], dtype=np.intp),
             filled,
+            _crisp(signals, (*pf, *releaser)),
         )
 
     def values(self, sig: list[float] | None, array: np.ndarray | None) -> _PerSbm:
@@ -138,11 +168,12 @@ class _Union:
             per_v: list[_Values] = [v[a:b] for a, b in bounds]
             best = [max(v[a:b], default=0.0) for a, b in bounds]
             return per_v, [vh[a:b] for a, b in bounds], best
-        va, vha = dbm_values_array(self.graph, array[self.pf_index], array[self.releaser_index])
-        best = [0.0] * len(bounds)
-        for j, m in zip(self.filled, np.maximum.reduceat(va, self.starts).tolist(), strict=True):
-            best[j] = m
-        return [va[a:b] for a, b in bounds], [vha[a:b] for a, b in bounds], best
+        pf = _take(array, self.pf_index)
+        releaser = pf if self.releaser is self.pf else _take(array, self.releaser_index)
+        va, vha = dbm_values_array(self.graph, pf, releaser, self.crisp)
+        maxima = np.zeros(len(bounds))
+        maxima[self.filled] = np.maximum.reduceat(va, self.starts)
+        return [va[a:b] for a, b in bounds], [vha[a:b] for a, b in bounds], maxima
 
 
 class Evaluation:
@@ -222,8 +253,8 @@ class Evaluator:
         self.signals = [compile_expression(s) for s in sources]
         self._batch = ExpressionBatch(self.signals)
         self.sbms = [self._compile_sbm(task, name) for name in task.sbms]
-        self._gathers = [_Gathers.of(sbm) for sbm in self.sbms]
-        self._union = _Union.of(self.sbms)
+        self._gathers = [_Gathers.of(sbm, self.signals) for sbm in self.sbms]
+        self._union = _Union.of(self.sbms, self.signals)
         if self._union is not None:
             self._arrays = self._union.vector
             lists = not self._union.vector
@@ -232,6 +263,23 @@ class Evaluator:
             lists = not all(g.vector for g in self._gathers)
         #: whether a tick reads the signals as a list (list-loop SBMs, SBM perception)
         self._lists_read = lists or any(sbm.perception for sbm in self.sbms)
+        self._raw = _picker(simple_keys(self.signals))
+        plain = not any(sbm.drives or sbm.perception for sbm in self.sbms)
+        #: effect gains, where eq. (5) is the effect term alone for every SBM
+        self._gains = np.array([s.effect_gain for s in self.sbms]) if plain else None
+        self._unrolled: Unrolled | None = (
+            None if self._arrays else unroll(self.signals, self.sbms, Evaluation)
+        )
+        self._fns = tuple(self.signals[k]._fn for k in closure_signals(self.signals))
+        self._bound: _Bound | None = None
+
+    def bind(self, layout: PerceptLayout) -> _Bound:
+        """The slots of every percept the signals read, in vectors of ``layout`` (once per
+        layout; :class:`~ethobt.expr.compiler.MissingPerceptError` if one is missing)."""
+        bound = self._bound
+        if bound is None or bound.layout is not layout:
+            bound = self._bound = _Bound(self._batch.bind(layout), layout, self.signals)
+        return bound
 
     def _compile_sbm(self, task: Task, name: str) -> CompiledSbm:
         sbm = task.sbms[name]
@@ -253,22 +301,56 @@ class Evaluator:
 
     def evaluate(self, percepts: Percepts, levels: Mapping[str, float]) -> Evaluation:
         """All values of eqs. (1)-(5) for these percepts and drive levels, and eq. (4)."""
+        if type(percepts) is PerceptVector:
+            bound = self._bound
+            if bound is None or bound.layout is not percepts.layout:
+                bound = self.bind(percepts.layout)
+            if self._unrolled is not None:
+                try:  # the closures (if any) read the vector's list by slot
+                    values = percepts.as_list() if bound.fns else None
+                    return self._unrolled(bound.raw(percepts), values, levels, bound.fns)
+                except _FALL_BACK:
+                    pass  # the general path raises the expression's own error
+            return self._general(bound.batch, percepts, levels)
+        if self._unrolled is not None:
+            try:
+                return self._unrolled(self._raw(percepts), percepts, levels, self._fns)
+            except _FALL_BACK:
+                pass
+        return self._general(self._batch, percepts, levels)
+
+    def _general(
+        self, batch: ExpressionBatch | BoundBatch, percepts: Any, levels: Mapping[str, float]
+    ) -> Evaluation:
+        """:meth:`evaluate` of the general path: the signals (by name from a mapping, or by
+        slot from a vector with a bound batch), then :meth:`_evaluate_signals`."""
         array: np.ndarray | None = None
         sig: list[float] | None = None
         if self._arrays:
-            array = self._batch.array(percepts)
+            array = batch.array(percepts)
             if self._lists_read:
                 sig = array.tolist()
         else:
-            sig = self._batch.values(percepts)
+            sig = batch.values(percepts)
+        return self._evaluate_signals(sig, array, levels)
+
+    def _evaluate_signals(
+        self, sig: list[float] | None, array: np.ndarray | None, levels: Mapping[str, float]
+    ) -> Evaluation:
+        """Eqs. (1)-(5) and eq. (4) from the tick's signals (a list, an array or both)."""
         if self._union is not None:
             all_v, all_vh, best = self._union.values(sig, array)
         else:
             all_v, all_vh, best = self._sbm_by_sbm(sig, array)
-        sbm_vals = [
-            sbm_value(get.drives(levels), get.perception(sig), sbm.effect_gain, (m,))
-            for sbm, get, m in zip(self.sbms, self._gathers, best, strict=True)
-        ]
+        if self._gains is not None and isinstance(best, np.ndarray):
+            # eq. (5) without drives and SBM perception: 0 + 0 + effect, as sbm_value sums it
+            sbm_vals = (self._gains * best + 0.0).tolist()
+        else:
+            best = best.tolist() if isinstance(best, np.ndarray) else best
+            sbm_vals = [
+                sbm_value(get.drives(levels), get.perception(sig), sbm.effect_gain, (m,))
+                for sbm, get, m in zip(self.sbms, self._gathers, best, strict=True)
+            ]
         chosen = select_sbm(sbm_vals)
         dbm = select_dbm(self.sbms[chosen].graph, all_v[chosen])
         signals = sig if sig is not None else cast(np.ndarray, array)
@@ -281,9 +363,9 @@ class Evaluator:
         best: list[float] = []
         for sbm, get in zip(self.sbms, self._gathers, strict=True):
             if get.vector and array is not None:
-                va, vha = dbm_values_array(
-                    sbm.graph, array[get.pf_index], array[get.releaser_index]
-                )
+                pfs = _take(array, get.pf_index)
+                rels = pfs if get.releaser is None else _take(array, get.releaser_index)
+                va, vha = dbm_values_array(sbm.graph, pfs, rels, get.crisp)
                 best.append(float(va.max()))
                 all_v.append(va)
                 all_vh.append(vha)
@@ -295,3 +377,23 @@ class Evaluator:
                 all_v.append(v)
                 all_vh.append(vh)
         return all_v, all_vh, best
+
+
+class _Bound:
+    """An :class:`Evaluator` bound to one percept layout: the signals' slots, and the slots
+    of the simple signals' percepts (the ``raw`` of :mod:`ethobt.unrolled`)."""
+
+    def __init__(self, batch: BoundBatch, layout: PerceptLayout, signals: Sequence[Expression]):
+        self.batch = batch
+        self.layout = layout
+        #: the closures of :mod:`ethobt.unrolled`, reading the vector's list by slot
+        self.fns = tuple(signals[k].bind(layout.index) for k in closure_signals(signals))
+        keys = simple_keys(signals)
+        self._raw = _picker(layout.slots(keys))
+        self._small = len(layout) <= 4 * len(keys)  # read from a list, else from the array
+
+    def raw(self, vector: PerceptVector) -> tuple[Any, ...]:
+        """The values of the simple signals' percepts (``raw`` of :mod:`ethobt.unrolled`)."""
+        if vector._list is not None or self._small:
+            return self._raw(vector.as_list())
+        return self._raw(vector.data)
