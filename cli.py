@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import sys
+from importlib import resources
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -16,12 +17,12 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from cli_imitate import imitate_app
 from ethobt.expr.compiler import ExpressionRuntimeError
 from ethobt.interpreter import Interpreter, RunResult, RunStopped
 from ethobt.loading import LoadedTask, TaskValidationError, load_task
 from ethobt.patterns import PatternNotAvailable
 from ethobt.render import FORMATS, render_dot, render_json, render_mermaid, render_text
+from ethobt.rnnpb.cli import imitate_app
 from ethobt.spec import json_schema
 from ethobt.trace import TraceWriter
 from ethobt.world import World
@@ -33,7 +34,8 @@ app = typer.Typer(
 )
 console = Console()
 errors = Console(stderr=True)
-SCHEMA_PATH = Path(__file__).resolve().parent / "schemas" / "ethobt.schema.json"
+#: The schema ships inside the package (``schemas/ethobt.schema.json`` links to it in a checkout).
+SCHEMA_PATH = Path(str(resources.files("ethobt").joinpath("ethobt.schema.json")))
 
 
 def fail(message: str, code: int = 2) -> NoReturn:

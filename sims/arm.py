@@ -19,7 +19,6 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 from typing import Any
 
 import matplotlib.axes
@@ -28,7 +27,7 @@ import numpy as np
 from ethobt.rnnpb.references import ARM2, ARM3, Robot, forward_kinematics
 from ethobt.world import Percepts, Primitive
 
-URDF = Path(__file__).with_name("assets") / "arm3.urdf"
+URDF = "arm3.urdf"  # a package resource, see :func:`sims.resources.urdf_path`
 GOALS = ("A", "B")
 
 
@@ -171,12 +170,13 @@ class BulletArm3World(_ArmWorld):
     ) -> None:
         from sims import quiet_pybullet
         from sims.quiet_pybullet import pb
+        from sims.resources import urdf_path
 
         super().__init__(primitives, seed, goal_tolerance, sensor_noise)
         self._pb = pb
         self._client = int(quiet_pybullet.quietly(pb.connect, pb.DIRECT))
         pb.setGravity(0, 0, -9.81, physicsClientId=self._client)
-        self._body = pb.loadURDF(str(URDF), useFixedBase=True, physicsClientId=self._client)
+        self._body = pb.loadURDF(urdf_path(URDF), useFixedBase=True, physicsClientId=self._client)
         self._joints = [0, 1, 2]
         info = [pb.getJointInfo(self._body, j, physicsClientId=self._client) for j in self._joints]
         self._lower = np.array([i[8] for i in info])

@@ -34,8 +34,10 @@ from sims.perception import (
     wrap_deg,
 )
 from sims.quiet_pybullet import pb
+from sims.resources import urdf_path
 
-URDF = Path(__file__).with_name("assets") / "robot.urdf"
+#: The robot model, a package resource (see :func:`sims.resources.urdf_path`).
+URDF = "robot.urdf"
 WHEEL_RADIUS = 0.035
 WHEEL_TRACK = 0.2
 BUMPER_FRONT = 0.125  # bumper face, metres ahead of the axle
@@ -144,7 +146,7 @@ class BulletWorld:
             physicsClientId=c,
         )  # fmt: skip
         pb.changeDynamics(self.box, -1, lateralFriction=BOX_FRICTION, physicsClientId=c)
-        self.robot = pb.loadURDF(str(URDF), (0, 0, WHEEL_RADIUS), physicsClientId=c)
+        self.robot = pb.loadURDF(urdf_path(URDF), (0, 0, WHEEL_RADIUS), physicsClientId=c)
         joints = {
             pb.getJointInfo(self.robot, j, physicsClientId=c)[1].decode(): j
             for j in range(pb.getNumJoints(self.robot, physicsClientId=c))

@@ -13,6 +13,7 @@ import json
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +25,8 @@ from sims import arena
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 
+#: Where ``python -m sims.calibration`` writes the calibration in a checkout; reading goes
+#: through :mod:`importlib.resources`, so an installed ``sims`` finds its own copy.
 CALIBRATION_PATH = Path(__file__).with_name("calibration.json")
 
 
@@ -158,9 +161,11 @@ class AreaCalibration:
         return cls(tuple(float(a) for a in ta), tuple(float(d) for d in td))
 
 
-def load_calibration(path: Path = CALIBRATION_PATH) -> dict[str, AreaCalibration]:
-    """The committed per-object area calibration (measured by ``sims.calibration.calibrate``)."""
-    data = json.loads(path.read_text())
+def load_calibration(path: Path | None = None) -> dict[str, AreaCalibration]:
+    """The per-object area calibration (measured by ``sims.calibration.calibrate``): the
+    package's own ``calibration.json`` unless ``path`` is given."""
+    source = resources.files("sims").joinpath("calibration.json") if path is None else path
+    data = json.loads(source.read_text(encoding="utf-8"))
     return {
         name: AreaCalibration(tuple(data[name]["areas"]), tuple(data[name]["dists"]))
         for name in OBJECT_COLOURS

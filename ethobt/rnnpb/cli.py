@@ -1,6 +1,6 @@
 """``ethobt imitate``: train, recognise and generate with an RNNPB, and the paper's experiments.
 
-Thin typer layer over :mod:`ethobt.rnnpb`; ``cli.py`` mounts it with
+Thin typer layer over :mod:`ethobt.rnnpb`; the top-level ``cli.py`` mounts it with
 ``app.add_typer(imitate_app, name="imitate")``. Bad input ends with one line
 ``FILE: message`` on stderr and exit status 2.
 """
