@@ -7,9 +7,9 @@ from __future__ import annotations
 
 import json
 import sys
-from importlib import resources
 from collections.abc import Iterator
 from contextlib import contextmanager
+from importlib import resources
 from pathlib import Path
 from typing import IO, Annotated, NoReturn
 
@@ -17,6 +17,8 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+import sims  # registers the built-in world backends (ethobt never imports a simulator)
+from ethobt import registry
 from ethobt.expr.compiler import ExpressionRuntimeError
 from ethobt.interpreter import Interpreter, RunResult, RunStopped
 from ethobt.loading import LoadedTask, TaskValidationError, load_task
@@ -32,6 +34,8 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
 )
+#: ``--world`` help, from the registry (plug-in backends included).
+WORLD_HELP = "world backend: " + " | ".join(registry.worlds())
 console = Console()
 errors = Console(stderr=True)
 #: The schema ships inside the package (``schemas/ethobt.schema.json`` links to it in a checkout).
@@ -55,16 +59,23 @@ def user_errors(path: Path) -> Iterator[None]:
         fail(f"{path}: {err}")
 
 
-def load(path: Path) -> LoadedTask:
+def load(path: Path, backend: str | None = None) -> LoadedTask:
+    """Load and check a task (against ``backend`` if given, else its own world backend)."""
     with user_errors(path):
-        return load_task(path)
+        return load_task(path, backend)
     raise AssertionError("unreachable")
+
+
+def check_start(loaded: LoadedTask, backend: str | None, start: str | None) -> None:
+    """Refuse a ``--start`` that the world backend does not declare."""
+    kind = registry.world(backend or loaded.task.world.backend)
+    if start is not None and kind.starts and start not in kind.starts:
+        where = f" for world '{kind.name}'"
+        fail(f"--start: {registry.unknown('start', start, kind.starts, where)}")
 
 
 def make_world(loaded: LoadedTask, backend: str | None, seed: int | None, **extra: object) -> World:
     """Build the task's world (ethobt itself never imports a simulator)."""
-    import sims
-
     spec = loaded.task.world
     params = {**spec.params, **{k: v for k, v in extra.items() if v is not None}}
     with user_errors(loaded.path):
@@ -97,21 +108,24 @@ def print_summary(task_name: str, result: RunResult) -> None:
 @app.command()
 def run(
     task: Annotated[Path, typer.Argument(help="task YAML file")],
-    world: Annotated[str | None, typer.Option(help="kinematic | bullet")] = None,
-    seed: Annotated[int | None, typer.Option(help="world seed")] = None,
+    world: Annotated[str | None, typer.Option(help=WORLD_HELP)] = None,
+    seed: Annotated[int | None, typer.Option(min=0, help="world seed")] = None,
     start: Annotated[str | None, typer.Option(help="named start configuration")] = None,
-    max_steps: Annotated[int | None, typer.Option(help="stop after this many primitives")] = None,
+    max_steps: Annotated[
+        int | None, typer.Option(min=1, help="stop after this many primitives")
+    ] = None,
     trace: Annotated[Path | None, typer.Option(help="write a per-tick JSON Lines trace")] = None,
     plot: Annotated[Path | None, typer.Option(help="save a trajectory PNG")] = None,
     gui: Annotated[bool, typer.Option(help="open the pybullet window (bullet world)")] = False,
     snapshots: Annotated[
         Path | None, typer.Option(help="save arena and camera PNGs here (bullet world)")
     ] = None,
-    snapshot_every: Annotated[int, typer.Option(help="ticks between snapshots")] = 10,
+    snapshot_every: Annotated[int, typer.Option(min=1, help="ticks between snapshots")] = 10,
     quiet: Annotated[bool, typer.Option(help="print only the verdict line")] = False,
 ) -> None:
     """Run a task on a simulated world and print what the robot did."""
-    loaded = load(task)
+    loaded = load(task, world)
+    check_start(loaded, world, start)
     bullet_only: dict[str, object] = {}
     if gui or snapshots is not None:
         if (world or loaded.task.world.backend) != "bullet":
@@ -151,7 +165,7 @@ def learn(
     method: Annotated[str | None, typer.Option(help="sprl | q | dyna")] = None,
     episodes: Annotated[int | None, typer.Option(min=1, help="learning episodes")] = None,
     seed: Annotated[int, typer.Option(help="seed of the learner and the world")] = 0,
-    world: Annotated[str | None, typer.Option(help="kinematic | bullet")] = None,
+    world: Annotated[str | None, typer.Option(help=WORLD_HELP)] = None,
     start: Annotated[str | None, typer.Option(help="start (default: alternate)")] = None,
     dry_run: Annotated[bool, typer.Option(help="print the diff; write nothing")] = False,
     resume: Annotated[bool, typer.Option(help="continue from the saved TASK.ltm.json")] = False,
@@ -168,7 +182,7 @@ def learn(
         fail(f"{task}: give exactly one of --ap and --sbm")
     if method is not None and method not in learning.METHODS:
         fail(f"{task}: unknown method '{method}' (known: {', '.join(learning.METHODS)})")
-    loaded = load(task)
+    loaded = load(task, world)
     the_world = make_world(loaded, world, seed)
     total = episodes or loaded.task.learning.episodes
     target = f"ap {ap}" if ap else f"sbm {sbm}"
@@ -252,14 +266,22 @@ def show_tree(
 
 
 @app.command()
-def validate(tasks: Annotated[list[Path], typer.Argument(help="task YAML files")]) -> None:
-    """Check task files; print 'ok' or positioned errors (exit status 2)."""
+def validate(
+    tasks: Annotated[list[Path], typer.Argument(help="task YAML files")],
+    world: Annotated[
+        str | None, typer.Option(help=f"check against this {WORLD_HELP} (default: the file's)")
+    ] = None,
+) -> None:
+    """Check task files, and each against its world; print 'ok' or positioned errors (exit 2)."""
     bad = False
     for path in tasks:
         try:
-            load_task(path)
+            load_task(path, world)
         except TaskValidationError as err:
             errors.print(str(err), markup=False, highlight=False, soft_wrap=True)
+            bad = True
+        except registry.RegistryError as err:
+            errors.print(f"{path}: {err}", markup=False, highlight=False, soft_wrap=True)
             bad = True
         else:
             console.print(f"{path}: ok", highlight=False)

@@ -12,6 +12,8 @@ from typing import Any
 
 from pydantic import ValidationError
 
+from ethobt import registry
+from ethobt.checks import check_world
 from ethobt.spec import Task, check_references
 from ethobt.yamlio.document import TaskFileError, YamlDocument
 from ethobt.yamlio.reader import load_yaml
@@ -37,6 +39,10 @@ class LoadedTask:
         return self.document.path
 
 
+#: Errors whose message already says what is wrong and where (no field name in front).
+_SELF_EXPLAINED = {"unknown_key", "pattern_kind", "world_backend", "dsl_version", "expression"}
+
+
 def _message(err: Any) -> str:
     kind = err["type"]
     if kind == "extra_forbidden":
@@ -44,14 +50,18 @@ def _message(err: Any) -> str:
     if kind == "missing":
         return f"missing required key '{err['loc'][-1]}'"
     msg = str(err["msg"])
-    return msg[len("Value error, ") :] if msg.startswith("Value error, ") else msg
+    msg = msg[len("Value error, ") :] if msg.startswith("Value error, ") else msg
+    field = next((str(k) for k in reversed(err["loc"]) if isinstance(k, str)), None)
+    if kind in _SELF_EXPLAINED or field is None:
+        return msg
+    return f"'{field}': {msg}"
 
 
 def _loc(err: Any) -> tuple[tuple[str | int, ...], bool]:
     """Where to point for a pydantic error: the offending key itself for unknown keys,
     the enclosing mapping for missing ones (yamlio skips union-member labels)."""
     loc = tuple(err["loc"])
-    if err["type"] == "extra_forbidden":
+    if err["type"] in ("extra_forbidden", "unknown_key"):
         return loc, True
     if err["type"] == "missing":
         return loc[:-1], False
@@ -72,8 +82,14 @@ def _pydantic_errors(doc: YamlDocument, error: ValidationError) -> list[TaskFile
     return out
 
 
-def load_task(path: str | Path) -> LoadedTask:
-    """Read and validate a task file; raises :class:`TaskValidationError` on any problem."""
+def load_task(path: str | Path, backend: str | None = None) -> LoadedTask:
+    """Read and validate a task file; raises :class:`TaskValidationError` on any problem.
+
+    Beyond shapes and names, the task is checked against its world backend (``backend``, else
+    the file's ``world.backend``): percepts, joints, parameters and starts
+    (:func:`ethobt.checks.check_world`). An unknown ``backend`` raises
+    :class:`ethobt.registry.RegistryError`.
+    """
     try:
         doc = load_yaml(Path(path))
     except TaskFileError as err:
@@ -85,4 +101,8 @@ def load_task(path: str | Path) -> LoadedTask:
     refs = check_references(task)
     if refs:
         raise TaskValidationError([doc.error(loc, msg) for loc, msg in refs])
+    kind = registry.world(backend or task.world.backend)
+    problems = check_world(task, kind, doc.path.parent)
+    if problems:
+        raise TaskValidationError([doc.error(loc, msg, offset=at) for loc, msg, at in problems])
     return LoadedTask(task, doc)

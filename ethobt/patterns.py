@@ -1,19 +1,20 @@
 """Action patterns (APs): each yields one primitive action per tick.
 
-Kinds (DESIGN.md): ``repeat`` (a cyclic sequence), ``rules`` (first matching
-``if`` wins), ``policy`` (state encoder + table, e.g. learned by SPRL) and
-``rnnpb`` (an imitated movement, RNNPB paper eqs. (1)-(2) and (11)). An AP that
+The built-in kinds, registered in :mod:`ethobt.registry`: ``repeat`` (a cyclic sequence),
+``rules`` (first matching ``if`` wins), ``policy`` (state encoder + table, e.g. learned by
+SPRL) and ``rnnpb`` (an imitated movement, RNNPB paper eqs. (1)-(2) and (11)). An AP that
 ``reduces`` internal states is consummatory (Sec. 2.3 of the ASM paper).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
 from ethobt.expr.compiler import Expression, compile_expression
+from ethobt.registry import BuildContext, Loc, PatternKind, Reference, register_pattern
 from ethobt.spec import (
     PolicyPattern,
     RepeatPattern,
@@ -21,6 +22,7 @@ from ethobt.spec import (
     RulesPattern,
     StateFeature,
     Task,
+    pattern_kind,
 )
 from ethobt.world import Percepts
 
@@ -43,7 +45,6 @@ class StateEncoder:
 
     def __init__(self, name: str, features: Sequence[StateFeature]):
         self.name = name
-        self.feature_names = tuple(f.name for f in features)
         self._features = [(compile_expression(f.value), tuple(f.bins)) for f in features]
 
     @property
@@ -113,7 +114,23 @@ class PatternNotAvailable(RuntimeError):
     """An action-pattern kind whose implementation cannot be loaded here."""
 
 
-def _rnnpb(name: str, ap: RnnpbPattern, base_dir: Path) -> ActionPattern:
+def _repeat(name: str, ap: RepeatPattern, ctx: BuildContext) -> ActionPattern:
+    return RepeatAP(name, tuple(ap.repeat), dict(ap.reduces))
+
+
+def _rules(name: str, ap: RulesPattern, ctx: BuildContext) -> ActionPattern:
+    rules = tuple(
+        (None if r.condition is None else compile_expression(r.condition), r.do) for r in ap.rules
+    )
+    return RulesAP(name, rules, dict(ap.reduces))
+
+
+def _policy(name: str, ap: PolicyPattern, ctx: BuildContext) -> ActionPattern:
+    pol = ap.policy
+    return PolicyAP(name, ctx.encoders[pol.state], dict(pol.table), pol.default, dict(ap.reduces))
+
+
+def _rnnpb(name: str, ap: RnnpbPattern, ctx: BuildContext) -> ActionPattern:
     try:
         from ethobt.rnnpb.pattern import RnnpbActionPattern
     except ImportError as err:
@@ -122,9 +139,9 @@ def _rnnpb(name: str, ap: RnnpbPattern, base_dir: Path) -> ActionPattern:
         ) from None
     spec = ap.rnnpb
     generator: Any = RnnpbActionPattern(
-        model=base_dir / spec.model,
+        model=ctx.base_dir / spec.model,
         pb=spec.pb,
-        demo=None if spec.demo is None else base_dir / spec.demo,
+        demo=None if spec.demo is None else ctx.base_dir / spec.demo,
         blend=spec.blend,
     )
     generator.name = name
@@ -132,24 +149,77 @@ def _rnnpb(name: str, ap: RnnpbPattern, base_dir: Path) -> ActionPattern:
     return generator
 
 
+def _repeat_refs(ap: RepeatPattern) -> Iterator[Reference]:
+    for j, prim in enumerate(ap.repeat):
+        yield Reference(("repeat", j), prim, "primitive")
+
+
+def _rules_refs(ap: RulesPattern) -> Iterator[Reference]:
+    for j, rule in enumerate(ap.rules):
+        yield Reference(("rules", j, "do"), rule.do, "primitive")
+
+
+def _rules_expressions(ap: RulesPattern) -> Iterator[tuple[Loc, str | float | bool]]:
+    for j, rule in enumerate(ap.rules):
+        if rule.condition is not None:
+            yield ("rules", j, "if"), rule.condition
+
+
+def _policy_refs(ap: PolicyPattern) -> Iterator[Reference]:
+    pol = ap.policy
+    yield Reference(("policy", "state"), pol.state, "state encoder")
+    if pol.default is not None:
+        yield Reference(("policy", "default"), pol.default, "primitive")
+    for key, prim in pol.table.items():
+        yield Reference(("policy", "table", key), prim, "primitive")
+
+
+def _rnnpb_joints(ap: RnnpbPattern, base_dir: Path) -> int | None:
+    """The model's joint count (its input/output size), read from the model file."""
+    from ethobt.rnnpb.model_io import ModelFileError, load_model
+
+    try:
+        return load_model(base_dir / ap.rnnpb.model).sizes.n_io
+    except ModelFileError as err:
+        raise ValueError(str(err)) from None
+
+
+#: The four built-in kinds (DSL reference: docs/dsl-reference.md).
+BUILTIN_KINDS = (
+    PatternKind(
+        "repeat", "a cyclic sequence of primitives", RepeatPattern, _repeat, _repeat_refs
+    ),
+    PatternKind(
+        "rules",
+        "the first rule whose `if` holds gives the primitive (no `if`: always)",
+        RulesPattern,
+        _rules,
+        _rules_refs,
+        _rules_expressions,
+    ),
+    PatternKind(
+        "policy",
+        "a table from a state encoder's state to a primitive (e.g. learned by SPRL)",
+        PolicyPattern,
+        _policy,
+        _policy_refs,
+    ),
+    PatternKind(
+        "rnnpb",
+        "an imitated movement of an RNNPB network on a joint world (RNNPB paper eq. (11))",
+        RnnpbPattern,
+        _rnnpb,
+        joints=_rnnpb_joints,
+    ),
+)
+for _kind in BUILTIN_KINDS:
+    register_pattern(_kind)
+
+
 def build_patterns(
     task: Task, encoders: Mapping[str, StateEncoder], base_dir: Path
 ) -> dict[str, ActionPattern]:
     """Compile every AP of a validated task (names already checked by spec.check_references)."""
-    out: dict[str, ActionPattern] = {}
-    for name, ap in task.action_patterns.items():
-        reduces = dict(ap.reduces)
-        if isinstance(ap, RepeatPattern):
-            out[name] = RepeatAP(name, tuple(ap.repeat), reduces)
-        elif isinstance(ap, RulesPattern):
-            rules = tuple(
-                (None if r.condition is None else compile_expression(r.condition), r.do)
-                for r in ap.rules
-            )
-            out[name] = RulesAP(name, rules, reduces)
-        elif isinstance(ap, PolicyPattern):
-            pol = ap.policy
-            out[name] = PolicyAP(name, encoders[pol.state], dict(pol.table), pol.default, reduces)
-        else:
-            out[name] = _rnnpb(name, ap, base_dir)
-    return out
+    ctx = BuildContext(task.primitive_table(), encoders, base_dir)
+    aps = task.action_patterns
+    return {name: pattern_kind(ap).build(name, ap, ctx) for name, ap in aps.items()}

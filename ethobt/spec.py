@@ -8,7 +8,7 @@ action pattern uses and the shape of each SBM's DBM in-tree.
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, Union, cast, get_args
 
 from pydantic import (
     AfterValidator,
@@ -16,17 +16,22 @@ from pydantic import (
     ConfigDict,
     Discriminator,
     Field,
+    PlainValidator,
+    SerializeAsAny,
     Tag,
+    ValidationError,
+    ValidatorFunctionWrapHandler,
+    create_model,
     field_validator,
     model_validator,
 )
-from pydantic_core import PydanticCustomError
+from pydantic_core import ErrorDetails, InitErrorDetails, PydanticCustomError
+from pydantic_core.core_schema import ErrorType
 
+from ethobt import registry
 from ethobt.expr.compiler import ExpressionError, compile_expression
+from ethobt.registry import Loc
 from ethobt.world import TABLE2_PRIMITIVES, Primitive
-
-DSL_VERSION = 1
-Loc = tuple[str | int, ...]
 
 
 def _check_expression(value: str | float | bool) -> str | float | bool:
@@ -45,18 +50,64 @@ Expr = Annotated[
     AfterValidator(_check_expression),
     Field(json_schema_extra={"description": "safe expression over percept names"}),
 ]
+#: The task-file versions this ethobt reads (the ``ethobt:`` key).
+DSL_VERSIONS = (1,)
 Name = Annotated[str, Field(pattern=r"^[A-Za-z_][A-Za-z0-9_]*$", max_length=100)]
 
 
+_BUILTIN_ERRORS = frozenset(get_args(ErrorType))
+
+
+def _detail(err: ErrorDetails) -> InitErrorDetails:
+    """An error of a failed validation, ready to be raised again."""
+    ctx = err.get("ctx") or {}
+    if err["type"] in _BUILTIN_ERRORS:
+        return InitErrorDetails(type=err["type"], loc=err["loc"], input=err["input"], ctx=ctx)
+    kind = PydanticCustomError(err["type"], "{message}", {**ctx, "message": err["msg"]})
+    return InitErrorDetails(type=kind, loc=err["loc"], input=err["input"])
+
+
 class Strict(BaseModel):
+    """A mapping of the DSL: unknown keys are errors that list the allowed keys."""
+
     model_config = ConfigDict(extra="forbid", populate_by_name=True)
+
+    @model_validator(mode="wrap")
+    @classmethod
+    def _known_keys(cls, data: Any, handler: ValidatorFunctionWrapHandler) -> Any:
+        try:
+            return handler(data)
+        except ValidationError as error:
+            errors = error.errors()
+            if not any(e["type"] == "extra_forbidden" and len(e["loc"]) == 1 for e in errors):
+                raise
+            allowed = [f.alias or n for n, f in cls.model_fields.items()]
+            details = []
+            for err in errors:
+                if err["type"] == "extra_forbidden" and len(err["loc"]) == 1:
+                    message = registry.unknown("key", str(err["loc"][0]), allowed)
+                    message = message.replace("(known:", "(allowed:", 1)
+                    kind = PydanticCustomError("unknown_key", "{message}", {"message": message})
+                    details.append(InitErrorDetails(type=kind, loc=err["loc"], input=err["input"]))
+                else:
+                    details.append(_detail(err))
+            raise ValidationError.from_exception_data(error.title, details) from None
+
+
+def _known_backend(name: str) -> str:
+    if name not in registry.worlds():
+        message = registry.unknown("world backend", name, registry.worlds())
+        raise PydanticCustomError("world_backend", "{message}", {"message": message})
+    return name
 
 
 class WorldSpec(Strict):
     """Which simulated (or real) world runs the task, and its defaults."""
 
     name: Name = "pbig"
-    backend: Literal["kinematic", "bullet", "arm", "arm3"] = "kinematic"
+    backend: Annotated[str, AfterValidator(_known_backend)] = Field(
+        "kinematic", description="a registered world backend (ethobt.registry)"
+    )
     seed: int = 0
     start: Name | None = None
     max_steps: int = Field(500, ge=1, le=1_000_000)
@@ -139,51 +190,53 @@ class RnnpbSpec(Strict):
         return self
 
 
-class _PatternBase(Strict):
+class PatternSpec(Strict):
+    """What every action-pattern kind accepts besides its own key (the base of kind models)."""
+
     reduces: dict[Name, float] = Field(
         default_factory=dict, description="internal states this consummatory AP reduces per step"
     )
 
 
-class RepeatPattern(_PatternBase):
+class RepeatPattern(PatternSpec):
     repeat: list[Name] = Field(min_length=1, description="cyclic sequence of primitives")
 
 
-class RulesPattern(_PatternBase):
+class RulesPattern(PatternSpec):
     rules: list[RuleSpec] = Field(min_length=1)
 
 
-class PolicyPattern(_PatternBase):
+class PolicyPattern(PatternSpec):
     policy: PolicySpec
 
 
-class RnnpbPattern(_PatternBase):
+class RnnpbPattern(PatternSpec):
     rnnpb: RnnpbSpec
 
 
-PATTERN_KINDS = ("repeat", "rules", "policy", "rnnpb")
+def _pattern(value: Any) -> PatternSpec:
+    """Validate an action pattern with the model of its kind, looked up in the registry."""
+    if isinstance(value, PatternSpec):
+        return value
+    kinds = registry.patterns()
+    if not isinstance(value, dict):
+        message = f"an action pattern is a mapping with one of: {', '.join(kinds)}"
+        raise PydanticCustomError("pattern_kind", "{message}", {"message": message})
+    keys = [k for k in value if k != "reduces"]
+    found = [k for k in keys if k in kinds]
+    if len(found) == 1:
+        return cast(PatternSpec, kinds[found[0]].model.model_validate(value))
+    if found:
+        message = f"an action pattern has exactly one kind, not {' and '.join(found)}"
+    elif keys:
+        message = registry.unknown("action-pattern kind", str(keys[0]), kinds)
+    else:
+        message = f"an action pattern needs one of: {', '.join(kinds)}"
+    raise PydanticCustomError("pattern_kind", "{message}", {"message": message})
 
 
-def _pattern_kind(value: Any) -> str | None:
-    if isinstance(value, BaseModel):
-        return next(k for k in PATTERN_KINDS if hasattr(value, k))
-    if isinstance(value, dict):
-        found = [k for k in PATTERN_KINDS if k in value]
-        return found[0] if len(found) == 1 else None
-    return None
-
-
-ActionPatternSpec = Annotated[
-    Annotated[RepeatPattern, Tag("repeat")]
-    | Annotated[RulesPattern, Tag("rules")]
-    | Annotated[PolicyPattern, Tag("policy")]
-    | Annotated[RnnpbPattern, Tag("rnnpb")],
-    Discriminator(
-        _pattern_kind,
-        custom_error_type="pattern_kind",
-        custom_error_message="an action pattern needs exactly one of: repeat, rules, policy, rnnpb",
-    ),
-]
+#: An action pattern of any registered kind (:mod:`ethobt.registry`).
+ActionPatternSpec = Annotated[PatternSpec, PlainValidator(_pattern), SerializeAsAny()]
 
 
 class LearnedProvenance(Strict):
@@ -283,6 +336,18 @@ class Task(Strict):
 
     schema_: str | None = Field(None, alias="$schema")
     ethobt: Literal[1] = Field(description="DSL version")
+
+    @field_validator("ethobt", mode="before")
+    @classmethod
+    def _supported(cls, version: Any) -> Any:
+        if version not in DSL_VERSIONS or isinstance(version, bool):
+            supported = ", ".join(map(str, DSL_VERSIONS))
+            raise PydanticCustomError(
+                "dsl_version",
+                "unsupported DSL version {version} (this ethobt reads version {supported})",
+                {"version": repr(version), "supported": supported},
+            )
+        return version
     name: Name
     description: str | None = None
     world: WorldSpec = WorldSpec()
@@ -298,6 +363,11 @@ class Task(Strict):
     def primitive_table(self) -> dict[str, Primitive]:
         """The primitives a world must accept for this task."""
         return {n: Primitive(p.forward, p.turn) for n, p in self.primitives.items()}
+
+
+def pattern_kind(ap: PatternSpec) -> registry.PatternKind:
+    """The registered kind of a validated action pattern."""
+    return next(k for k in registry.patterns().values() if type(ap) is k.model)
 
 
 def dbm_children(sbm: SbmSpec) -> list[int | None]:
@@ -323,22 +393,19 @@ def check_references(task: Task) -> list[tuple[Loc, str]]:
 
     for name in set(task.perception) & set(task.releasers):
         errors.append((("releasers", name), f"'{name}' is both a perception filter and a releaser"))
+    tables: dict[str, dict[str, Any]] = {
+        "primitive": task.primitives,
+        "state encoder": task.state_encoders,
+        "internal state": task.internal_states,
+        "action pattern": task.action_patterns,
+        "perception filter": task.perception,
+    }
     for ap_name, ap in task.action_patterns.items():
         base: Loc = ("action_patterns", ap_name)
         for drive in ap.reduces:
             need(drive, task.internal_states, "internal state", (*base, "reduces", drive))
-        if isinstance(ap, RepeatPattern):
-            for j, prim in enumerate(ap.repeat):
-                need(prim, task.primitives, "primitive", (*base, "repeat", j))
-        elif isinstance(ap, RulesPattern):
-            for j, rule in enumerate(ap.rules):
-                need(rule.do, task.primitives, "primitive", (*base, "rules", j, "do"))
-        elif isinstance(ap, PolicyPattern):
-            pol = ap.policy
-            need(pol.state, task.state_encoders, "state encoder", (*base, "policy", "state"))
-            need(pol.default, task.primitives, "primitive", (*base, "policy", "default"))
-            for key, prim in pol.table.items():
-                need(prim, task.primitives, "primitive", (*base, "policy", "table", key))
+        for ref in pattern_kind(ap).references(ap):
+            need(ref.name, tables[ref.what], ref.what, (*base, *ref.loc))
     signals = {**task.perception, **task.releasers}
     for sbm_name, sbm in task.sbms.items():
         base = ("sbms", sbm_name)
@@ -401,8 +468,24 @@ def find_cycle(children: list[int | None]) -> list[int] | None:
 
 
 def json_schema() -> dict[str, Any]:
-    """The JSON Schema of a task file (``schemas/ethobt.schema.json``), from :class:`Task`."""
-    schema = Task.model_json_schema(by_alias=True)
+    """The JSON Schema of a task file (``ethobt/ethobt.schema.json``), from :class:`Task` and
+    the registry: the world backends and action-pattern kinds registered here."""
+    backends = tuple(registry.worlds())
+    kinds = tuple(k.model for k in registry.patterns().values())
+    world = create_model(
+        "WorldSpec",
+        __base__=WorldSpec,
+        __doc__=WorldSpec.__doc__,
+        backend=(Literal.__getitem__(backends), WorldSpec.model_fields["backend"]),
+    )
+    task = create_model(
+        "Task",
+        __base__=Task,
+        __doc__=Task.__doc__,
+        world=(world, Field(default_factory=world)),
+        action_patterns=(dict[Name, Union.__getitem__(kinds)], Field(default_factory=dict)),
+    )
+    schema = task.model_json_schema(by_alias=True)
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
     schema["$id"] = "https://ethobt.dev/schemas/ethobt.schema.json"
     schema["title"] = "ethobt task file"

@@ -20,7 +20,8 @@ TRACE_VERSION = 1
 def tick_record_json(task: Task, record: TickRecord) -> dict[str, Any]:
     """One tick as plain JSON data: percepts, V_SBM, V and V̂ of every DBM, the selection."""
     ev = record.evaluation
-    action = record.action
+    action = record.action  # a primitive's name, joint targets (an array: no truth value) or None
+    joints = [] if action is None or isinstance(action, str) else list(map(float, action))
     return {
         "tick": record.tick,
         "percepts": dict(record.percepts),
@@ -34,7 +35,7 @@ def tick_record_json(task: Task, record: TickRecord) -> dict[str, Any]:
             for i, (name, sbm) in enumerate(task.sbms.items())
         },
         "selected": {"sbm": record.sbm, "dbm": record.dbm, "ap": record.ap, "mode": record.mode},
-        "action": action if isinstance(action, str) else list(map(float, action or [])),
+        "action": action if isinstance(action, str) else joints,
     }
 
 

@@ -1,13 +1,22 @@
-"""Simulated worlds; each implements :class:`ethobt.world.World`."""
+"""Simulated worlds; each implements :class:`ethobt.world.World`.
+
+Importing ``sims`` registers its four backends (:mod:`sims.backends`) in
+:mod:`ethobt.registry`; an installed copy also declares them as ``ethobt.worlds`` entry points.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from typing import Any
 
+from ethobt import registry
 from ethobt.world import Primitive, World
+from sims.backends import BUILTIN_WORLDS
 
-BACKENDS = ("kinematic", "bullet", "arm", "arm3")
+for _kind in BUILTIN_WORLDS:
+    registry.register_world(_kind)
+
+BACKENDS = tuple(kind.name for kind in BUILTIN_WORLDS)
 
 
 def make_world(
@@ -18,17 +27,5 @@ def make_world(
     start: str | None = None,
     **params: Any,
 ) -> World:
-    """Build a world by backend name; heavy simulators are imported only when asked for."""
-    if backend == "kinematic":
-        from sims.kinematic import KinematicWorld
-
-        return KinematicWorld(primitives, seed=seed, start=start, **params)
-    if backend == "bullet":
-        from sims.bullet import BulletWorld
-
-        return BulletWorld(primitives, seed=seed, start=start, **params)
-    if backend in ("arm", "arm3"):
-        from sims.arm import make_arm_world
-
-        return make_arm_world(backend, primitives=primitives, seed=seed, start=start, **params)
-    raise ValueError(f"unknown world backend '{backend}' (known: {', '.join(BACKENDS)})")
+    """Build a registered world by backend name (a plug-in's too)."""
+    return registry.world(backend).build(primitives, seed=seed, start=start, **params)

@@ -7,6 +7,7 @@ from typing import Any
 
 import pytest
 
+import sims  # noqa: F401  (registers the built-in world backends)
 from ethobt.spec import Task, check_references
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -1,0 +1,155 @@
+"""What can be known about a task and its world before a run (the second half of ``validate``).
+
+:func:`ethobt.spec.check_references` checks the names a task uses against the task itself;
+:func:`check_world` checks the task against its world backend's declaration in
+:mod:`ethobt.registry`:
+
+- every percept an expression reads is one the world reports (a near match is suggested);
+- no expression reads a perception filter, releaser or internal state: expressions read
+  percepts only, so a filter that names another is refused with its expression to paste;
+- an ``rnnpb`` model moves as many joints as the world has;
+- ``world.params`` are the backend's keyword arguments, of the right types and ranges;
+- ``world.start`` and every learning start are the backend's named starts.
+
+So ``run`` on a file that passed ``validate`` fails only on what the world does at run time.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterator
+from pathlib import Path
+
+from pydantic import ValidationError
+
+from ethobt import registry
+from ethobt.expr.compiler import compile_expression
+from ethobt.registry import Loc, WorldKind
+from ethobt.spec import Task, pattern_kind
+
+#: One problem: where, what, and the character offset inside the scalar at ``loc``.
+Problem = tuple[Loc, str, int]
+
+
+def expressions(task: Task) -> Iterator[tuple[Loc, str | float | bool]]:
+    """``(loc, source)`` of every expression in a task."""
+    for table in ("perception", "releasers"):
+        for name, source in getattr(task, table).items():
+            yield (table, name), source
+    for name, drive in task.internal_states.items():
+        value = getattr(drive, "value", None)
+        if value is not None:
+            yield ("internal_states", name, "value"), value
+    for name, features in task.state_encoders.items():
+        for j, feature in enumerate(features):
+            yield ("state_encoders", name, j, "value"), feature.value
+    for name, ap in task.action_patterns.items():
+        for loc, source in pattern_kind(ap).expressions(ap):
+            yield ("action_patterns", name, *loc), source
+
+
+def _offset(source: str, name: str) -> int:
+    found = re.search(rf"(?<![\w.]){re.escape(name)}(?![\w])", source)
+    return found.start() if found else 0
+
+
+def check_percepts(task: Task, world: WorldKind) -> list[Problem]:
+    """Every name an expression reads must be a percept of ``world``, not a task signal."""
+    percepts = world.percept_names()
+    signals = {**task.perception, **task.releasers}
+    drives = set(task.internal_states)
+    problems: list[Problem] = []
+    for loc, source in expressions(task):
+        if not isinstance(source, str):
+            continue
+        for name in sorted(compile_expression(source).names):
+            at = _offset(source, name)
+            if name in percepts:
+                continue
+            if name in signals:
+                what = "perception filter" if name in task.perception else "releaser"
+                problems.append((loc, (
+                    f"'{name}' is a {what}; expressions read percepts, not other filters: "
+                    f"write out its expression ({signals[name]})"
+                ), at))  # fmt: skip
+            elif name in drives:
+                problems.append((loc, (
+                    f"'{name}' is an internal state; expressions read percepts only "
+                    "(list it under an SBM's 'drives')"
+                ), at))  # fmt: skip
+            else:
+                message = registry.unknown("percept", name, percepts, f" for world '{world.name}'")
+                problems.append((loc, message, at))
+    return problems
+
+
+def check_joints(task: Task, world: WorldKind, base_dir: Path) -> list[Problem]:
+    """Each joint-moving action pattern must move as many joints as the world has."""
+    problems: list[Problem] = []
+    for name, ap in task.action_patterns.items():
+        kind = pattern_kind(ap)
+        loc: Loc = ("action_patterns", name, kind.name)
+        try:
+            joints = kind.joints(ap, base_dir)
+        except ValueError as err:
+            problems.append((loc, str(err), 0))
+            continue
+        if joints is None:
+            continue
+        if world.joints == 0:
+            armed = [k.name for k in registry.worlds().values() if k.joints == joints]
+            hint = f" (worlds with {joints} joints: {', '.join(armed)})" if armed else ""
+            message = f"'{name}' moves {joints} joints; world '{world.name}' has none{hint}"
+            problems.append((loc, message, 0))
+        elif joints != world.joints:
+            armed = [k.name for k in registry.worlds().values() if k.joints == joints]
+            hint = f"; use world {' or '.join(armed)}" if armed else ""
+            problems.append((loc, (
+                f"'{name}' moves {joints} joints (its model's size); world "
+                f"'{world.name}' has {world.joints}{hint}"
+            ), 0))  # fmt: skip
+    return problems
+
+
+def check_params(task: Task, world: WorldKind) -> list[Problem]:
+    """``world.params`` against the backend's declared keyword arguments."""
+    try:
+        world.params.model_validate(task.world.params)
+    except ValidationError as error:
+        problems: list[Problem] = []
+        allowed = world.params.model_fields
+        for err in error.errors():
+            key = str(err["loc"][0]) if err["loc"] else ""
+            loc: Loc = ("world", "params", key) if key else ("world", "params")
+            if err["type"] == "extra_forbidden":
+                where = f" for world '{world.name}'"
+                problems.append((loc, registry.unknown("world parameter", key, allowed, where), 0))
+            else:
+                problems.append((loc, f"world parameter '{key}': {err['msg']}", 0))
+        return problems
+    return []
+
+
+def check_starts(task: Task, world: WorldKind) -> list[Problem]:
+    """Named starts (``world.start``, each SBM's learning ``starts``) the backend knows."""
+    if not world.starts:
+        return []
+    used: list[tuple[Loc, str]] = []
+    if task.world.start is not None:
+        used.append((("world", "start"), task.world.start))
+    for sbm_name, sbm in task.sbms.items():
+        for j, start in enumerate(sbm.learn.starts if sbm.learn else []):
+            used.append((("sbms", sbm_name, "learn", "starts", j), start))
+    where = f" for world '{world.name}'"
+    unknown = [(loc, start) for loc, start in used if start not in world.starts]
+    return [(loc, registry.unknown("start", s, world.starts, where), 0) for loc, s in unknown]
+
+
+def check_world(task: Task, world: WorldKind, base_dir: Path) -> list[Problem]:
+    """Everything :mod:`ethobt.checks` knows about ``task`` on ``world``."""
+    return [
+        *check_params(task, world),
+        *check_starts(task, world),
+        *check_percepts(task, world),
+        *check_joints(task, world, base_dir),
+    ]

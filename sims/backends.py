@@ -1,0 +1,176 @@
+"""The four built-in world backends, declared for :mod:`ethobt.registry`.
+
+``pyproject.toml`` names these objects under the ``ethobt.worlds`` entry point group, and
+``import sims`` registers them too (a checkout run without reinstalling). The heavy
+simulators are imported only when a world is built.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from ethobt.registry import Percept, WorldKind
+from ethobt.world import Primitive, World
+from sims import arena
+
+#: What the arena worlds report (the same names and units in both, docs/dsl.md).
+ARENA_PERCEPTS = (
+    Percept("box.seen", "flag", "the box is in the camera's view"),
+    Percept("box.bearing", "deg", "direction of the box, positive to the left"),
+    Percept("box.dist", "m", "distance to the box (from memory when out of view)"),
+    Percept("goal.seen", "flag", "the goal zone is in view"),
+    Percept("goal.bearing", "deg", "direction of the goal zone, positive to the left"),
+    Percept("goal.dist", "m", "distance to the goal zone"),
+    Percept("box_in_goal", "flag", "the box's centre is inside the goal zone"),
+    Percept("dock.seen", "flag", "the charging dock is in view"),
+    Percept("dock.bearing", "deg", "direction of the dock, positive to the left"),
+    Percept("dock.dist", "m", "distance to the dock"),
+    Percept("docked", "flag", "the robot stands on the dock (and charges)"),
+    Percept("battery.level", "0-1", "battery charge, 1 = full"),
+    Percept("robot.x", "m", "the robot's position (odometry), x right"),
+    Percept("robot.y", "m", "the robot's position (odometry), y up"),
+    Percept("robot.heading", "deg", "the robot's heading, counter-clockwise from +x"),
+    Percept("out_of_arena", "flag", "the robot left the arena (the run ends)"),
+)
+
+ARENA_STARTS = {
+    "left": "Fig. 12 (a): the box ahead-left of the robot, the goal beyond (the default)",
+    "right": "Fig. 12 (b): the box ahead-right of the robot",
+    "low_battery": "as 'left', battery at 0.3",
+    "docked": "on the charging dock facing +x, neither box nor goal in view",
+}
+
+ARENA_GEOMETRY = {
+    "arena": f"{2 * arena.HALF_SIZE:g} m x {2 * arena.HALF_SIZE:g} m, centred on the origin",
+    "robot radius": f"{arena.ROBOT_RADIUS:g} m",
+    "box": f"{2 * arena.BOX_HALF:g} m square",
+    "goal zone": f"centre {arena.GOAL_CENTRE} m, radius {arena.GOAL_RADIUS:g} m",
+    "dock": f"centre {arena.DOCK_CENTRE} m, radius {arena.DOCK_RADIUS:g} m",
+    "camera": f"±{arena.CAMERA_HALF_FOV:g} deg field of view, {arena.CAMERA_RANGE:g} m range",
+}
+
+
+class _Params(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class ArenaParams(_Params):
+    """Keyword arguments of both arena worlds."""
+
+    motion_noise: float = Field(0.0, ge=0.0, description="std of motion noise, fraction of a step")
+    sensor_noise: float = Field(0.0, ge=0.0, description="sensor noise (bullet: pixel noise / 255)")
+    battery_drain: float = Field(0.004, ge=0.0, description="battery used by a half-step at rest")
+    charge_rate: float = Field(0.05, ge=0.0, description="charge gained per step on the dock")
+    half_fov: float = Field(arena.CAMERA_HALF_FOV, gt=0.0, le=180.0, description="deg")
+    camera_range: float = Field(arena.CAMERA_RANGE, gt=0.0, description="m")
+
+
+class BulletParams(ArenaParams):
+    """The physics arena's extra keyword arguments."""
+
+    camera: bool = Field(True, description="segment rendered frames (false: geometric sensing)")
+    pan: float = Field(0.0, description="camera pan, deg")
+    pan_scan: float = Field(0.0, ge=0.0, description="amplitude of a triangle-wave pan scan, deg")
+
+
+class ArmParams(_Params):
+    """The two-joint arm's keyword arguments."""
+
+    gain: float = Field(1.0, gt=0.0, le=1.0, description="fraction of the way to a target")
+    sensor_noise: float = Field(0.0, ge=0.0, description="std of sensed joints (normalised)")
+    goal_tolerance: float = Field(0.05, gt=0.0, description="posture distance of at_goal_*")
+
+
+class Arm3Params(_Params):
+    """The pybullet three-joint arm's keyword arguments."""
+
+    lag: int = Field(1, ge=0, description="control steps before a target reaches the motors")
+    sensor_noise: float = Field(0.005, ge=0.0, description="std of sensed joints (normalised)")
+    max_velocity: float = Field(3.0, gt=0.0, description="motor speed limit, rad/s")
+    goal_tolerance: float = Field(0.05, gt=0.0, description="posture distance of at_goal_*")
+
+
+def _arm_percepts(joints: int, hand: bool) -> tuple[Percept, ...]:
+    out = [Percept(f"arm.q{i}", "0-1", f"sensed joint {i}, normalised to its range")
+           for i in range(joints)]  # fmt: skip
+    out.append(Percept("arm.t", "steps", "control steps since reset"))
+    for g in ("A", "B"):
+        out.append(Percept(f"at_goal_{g}", "flag", f"the posture is within tolerance of goal {g}"))
+        out.append(Percept(f"goal_{g}.visible", "flag", f"goal {g} is the one shown"))
+    if hand:
+        out.append(Percept("arm.hand.x", "m", "hand position in the arm's plane, x"))
+        out.append(Percept("arm.hand.y", "m", "hand position in the arm's plane, y"))
+    return tuple(out)
+
+
+ARM_STARTS = {"A": "goal A is shown", "B": "goal B is shown (no start: drawn from the seed)"}
+
+
+def _kinematic(primitives: Mapping[str, Primitive], **kw: Any) -> World:
+    from sims.kinematic import KinematicWorld
+
+    return KinematicWorld(primitives, **kw)
+
+
+def _bullet(primitives: Mapping[str, Primitive], **kw: Any) -> World:
+    from sims.bullet import BulletWorld
+
+    return BulletWorld(primitives, **kw)
+
+
+def _arm(primitives: Mapping[str, Primitive], **kw: Any) -> World:
+    from sims.arm import VirtualArmWorld
+
+    return VirtualArmWorld(primitives, **kw)
+
+
+def _arm3(primitives: Mapping[str, Primitive], **kw: Any) -> World:
+    from sims.arm import BulletArm3World
+
+    return BulletArm3World(primitives, **kw)
+
+
+KINEMATIC = WorldKind(
+    "kinematic",
+    "fast 2-D arena (numpy): PBIG and battery charging, camera with memory",
+    _kinematic,
+    ARENA_PERCEPTS,
+    ARENA_STARTS,
+    arena.DEFAULT_START,
+    ArenaParams,
+    geometry=ARENA_GEOMETRY,
+)
+BULLET = WorldKind(
+    "bullet",
+    "the same arena in pybullet: differential drive, rendered camera, Bayes filter",
+    _bullet,
+    ARENA_PERCEPTS,
+    ARENA_STARTS,
+    arena.DEFAULT_START,
+    BulletParams,
+    geometry=ARENA_GEOMETRY,
+)
+ARM = WorldKind(
+    "arm",
+    "the RNNPB paper's two-joint virtual arm (kinematic), for rnnpb action patterns",
+    _arm,
+    _arm_percepts(2, hand=True),
+    ARM_STARTS,
+    None,
+    ArmParams,
+    joints=2,
+)
+ARM3 = WorldKind(
+    "arm3",
+    "a NAO-like three-joint arm in pybullet (lag, sensor noise), for rnnpb action patterns",
+    _arm3,
+    _arm_percepts(3, hand=False),
+    ARM_STARTS,
+    None,
+    Arm3Params,
+    joints=3,
+)
+BUILTIN_WORLDS = (KINEMATIC, BULLET, ARM, ARM3)
