@@ -196,8 +196,8 @@ def test_division_by_zero() -> None:
 @pytest.mark.parametrize(
     ("source", "fragment", "offset"),
     [
-        ("__import__('os')", "function '__import__' is not allowed (allowed: abs, bell, clip", 0),
-        ("x + eval('1')", "function 'eval' is not allowed (allowed: abs, bell, clip, max", 4),
+        ("__import__('os')", "function '__import__' is not allowed (allowed: abs, atan2, bell", 0),
+        ("x + eval('1')", "function 'eval' is not allowed (allowed: abs, atan2, bell, clip", 4),
         ("os.system('ls')", "function 'os.system' is not allowed", 0),
         ("x + box[0]", "subscript is not allowed", 4),
         ("(lambda: 1)", "lambda is not allowed", 1),
@@ -279,3 +279,23 @@ def test_wrap_brings_bearing_differences_into_half_open_range() -> None:
     assert expr({"box.bearing": -170.0, "goal.bearing": 170.0}) == pytest.approx(20.0)
     assert expr({"box.bearing": 90.0, "goal.bearing": -90.0}) == pytest.approx(180.0)
     assert expr({"box.bearing": 5.0, "goal.bearing": 1.0}) == pytest.approx(4.0)
+
+
+def test_geometry_functions_take_and_give_degrees() -> None:
+    # bearing to the arena centre from (1, 1) facing +x: -135 degrees
+    bearing = compile_expression("wrap(atan2(0 - robot.y, 0 - robot.x) - robot.heading)")
+    assert bearing({"robot.x": 1.0, "robot.y": 1.0, "robot.heading": 0.0}) == -135.0
+    assert compile_expression("hypot(3, 4)").constant == 5.0
+    assert compile_expression("sqrt(x)")({"x": 9.0}) == 3.0
+    assert abs(compile_expression("sin(30) + cos(60)").constant - 1.0) < 1e-12
+    assert compile_expression("sign(x)")({"x": -2.0}) == -1.0
+
+
+def test_square_root_of_a_negative_percept_is_a_runtime_error() -> None:
+    with pytest.raises(ExpressionRuntimeError, match="square root"):
+        compile_expression("sqrt(x)")({"x": -1.0})
+
+
+def test_dunder_attribute_chains_are_not_percept_names() -> None:
+    with pytest.raises(ExpressionError, match="not a percept name"):
+        compile_expression("robot.__class__.__bases__")

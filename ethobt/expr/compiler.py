@@ -7,7 +7,8 @@ into nested closures; user text is never passed to ``eval``/``exec``/``compile``
 Allowed: numeric and boolean literals (``true``/``false`` as well as ``True``/``False``),
 dotted percept names (``box.dist``: the whole dotted string is the percept key),
 ``and or not``, comparisons (chains too), ``+ - * /``, unary ``+ -``, ``x if c else y`` and
-the functions ``abs min max clip ramp bell step wrap``.
+the functions of :data:`ethobt.expr.library.FUNCTION_TABLE` (``abs min max clip ramp bell step
+wrap sqrt hypot atan2 sin cos sign``; angles in degrees).
 
 Semantics. Every value is a float; booleans count as 1.0/0.0. A perception filter's value is
 a degree of match, active when positive (the STEP of eq. (3) of the ASM paper), so:
@@ -21,6 +22,8 @@ a degree of match, active when positive (the STEP of eq. (3) of the ASM paper), 
   ramps down (1 at or below hi, 0 at or above lo); with lo == hi it is 1.0 if x >= lo.
 - ``bell(x, centre, width)`` = exp(-((x - centre) / width)^2).
 - ``wrap(a)``: an angle in degrees wrapped into (-180, 180], for differences of bearings.
+- ``atan2(y, x)``: the direction of (x, y) in degrees; ``sin``/``cos`` take degrees;
+  ``sqrt`` of a negative number is a run-time error.
 
 Subtrees of literals are folded at compile time (:attr:`Expression.constant`). Errors:
 :class:`ExpressionError` at compile time with the 0-based character offset of the offending
@@ -286,6 +289,8 @@ class _Compiler:
                 "dotted names like box.dist)",
                 node,
             )
+        if any(part.startswith("__") for part in name.split(".")):
+            raise self.fail(f"'{name}' is not a percept name (no part may start with '__')", node)
         self.names.add(name)
         return operator.itemgetter(name), None
 
@@ -390,6 +395,9 @@ class _Compiler:
         if n == 1:
             (a,) = fns
             fn = lambda p: impl(a(p))  # noqa: E731
+        elif n == 2 and hi == 2:
+            a, b = fns
+            fn = lambda p: impl(a(p), b(p))  # noqa: E731
         elif hi is None:  # min/max of any arity: a chain of binary calls
             fn = fns[0]
             for other in fns[1:]:

@@ -43,16 +43,49 @@ def _step(x: float) -> float:
     return 1.0 if x > 0 else 0.0
 
 
-#: name -> (implementation, minimum arity, maximum arity or None for "any").
+def _sqrt(x: float) -> float:
+    if x < 0:
+        raise ArithmeticError(f"square root of the negative number {x}")
+    return math.sqrt(x)
+
+
+def _atan2(y: float, x: float) -> float:
+    """Direction of (x, y) in degrees, counter-clockwise from +x, in (-180, 180]."""
+    return wrap_degrees(math.degrees(math.atan2(y, x)))
+
+
+def _sin(deg: float) -> float:
+    return math.sin(math.radians(deg))
+
+
+def _cos(deg: float) -> float:
+    return math.cos(math.radians(deg))
+
+
+def _sign(x: float) -> float:
+    return 1.0 if x > 0 else -1.0 if x < 0 else 0.0
+
+
+#: name -> (implementation, minimum arity, maximum arity or None for "any", what it gives).
+#: Angles are degrees, as bearings and headings are.
+FUNCTION_TABLE: dict[str, tuple[Callable[..., Any], int, int | None, str]] = {
+    "abs": (abs, 1, 1, "abs(x): |x|"),
+    "atan2": (_atan2, 2, 2, "atan2(y, x): direction of (x, y) in degrees, in (-180, 180]"),
+    "bell": (_bell, 3, 3, "bell(x, centre, width): exp(-((x - centre) / width)^2)"),
+    "clip": (_clip, 3, 3, "clip(x, lo, hi): max(lo, min(x, hi))"),
+    "cos": (_cos, 1, 1, "cos(a): cosine of an angle in degrees"),
+    "hypot": (math.hypot, 2, 2, "hypot(x, y): sqrt(x^2 + y^2)"),
+    "max": (max, 2, None, "max(a, b, ...): the largest"),
+    "min": (min, 2, None, "min(a, b, ...): the smallest"),
+    "ramp": (_ramp, 3, 3, "ramp(x, lo, hi): 0 at or below lo, 1 at or above hi, linear between"),
+    "sign": (_sign, 1, 1, "sign(x): 1, 0 or -1"),
+    "sin": (_sin, 1, 1, "sin(a): sine of an angle in degrees"),
+    "sqrt": (_sqrt, 1, 1, "sqrt(x): square root (x >= 0)"),
+    "step": (_step, 1, 1, "step(x): 1 if x > 0 else 0 (eq. (3) of the ASM paper)"),
+    "wrap": (wrap_degrees, 1, 1, "wrap(a): an angle in degrees wrapped into (-180, 180]"),
+}
 FUNCTIONS: dict[str, tuple[Callable[..., Any], int, int | None]] = {
-    "abs": (abs, 1, 1),
-    "bell": (_bell, 3, 3),
-    "clip": (_clip, 3, 3),
-    "max": (max, 2, None),
-    "min": (min, 2, None),
-    "ramp": (_ramp, 3, 3),
-    "step": (_step, 1, 1),
-    "wrap": (wrap_degrees, 1, 1),
+    name: (impl, lo, hi) for name, (impl, lo, hi, _) in FUNCTION_TABLE.items()
 }
 ALLOWED_FUNCTIONS = ", ".join(sorted(FUNCTIONS))
 

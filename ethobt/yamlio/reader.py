@@ -131,6 +131,20 @@ def _decode(path: Path, raw: bytes) -> str:
         ) from None
 
 
+#: How to fix the parser's commonest complaints, which it reports where it noticed them.
+_HINTS = {
+    "mapping values are not allowed": "check the indentation of this line and the one above "
+    "(a key must line up with its siblings), and quote a value that contains ': '",
+    "could not find expected ':'": "a key needs ': ' after it; check the indentation",
+    "found character '\\t'": "indent with spaces, not tabs",
+}
+
+
+def _hint(problem: str) -> str:
+    found = next((hint for key, hint in _HINTS.items() if key in problem), None)
+    return f"; hint: {found}" if found else ""
+
+
 def _ruamel_parse(path: Path, text: str) -> Any:
     """The ruamel round-trip tree of ``text``; every YAML problem becomes a TaskFileError."""
     yaml_rt = YAML(typ="rt", pure=True)
@@ -149,6 +163,7 @@ def _ruamel_parse(path: Path, text: str) -> Any:
         if exc.context and exc.problem and exc.context_mark is not None:
             cm = exc.context_mark
             message += f" ({_one_line(exc.context)} at line {cm.line + 1}, column {cm.column + 1})"
+        message += _hint(exc.problem or "")
         line, col = (mark.line + 1, mark.column + 1) if mark is not None else (1, 1)
         raise TaskFileError(path, line, col, message) from None
     except ReaderError as exc:
