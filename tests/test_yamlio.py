@@ -116,7 +116,7 @@ def test_error_string_format(doc: YamlDocument, tmp_path: Path) -> None:
 def test_syntax_error_is_one_positioned_line(tmp_path: Path) -> None:
     err = load_error(tmp_path, "name: x\na: b: c\n")
     assert (err.line, err.col) == (2, 5)
-    assert err.message == "mapping values are not allowed here"
+    assert err.message.startswith("mapping values are not allowed here; hint: check the indent")
     err = load_error(tmp_path, "a: [1, 2\nb: 3\n")
     assert (err.line, err.col) == (2, 2)
     assert err.message.startswith("expected ',' or ']', but got ':'")
