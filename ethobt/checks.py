@@ -68,15 +68,27 @@ def check_percepts(task: Task, world: WorldKind) -> list[Problem]:
                 continue
             if name in signals:
                 what = "perception filter" if name in task.perception else "releaser"
-                problems.append((loc, (
-                    f"'{name}' is a {what}; expressions read percepts, not other filters: "
-                    f"write out its expression ({signals[name]})"
-                ), at))  # fmt: skip
+                problems.append(
+                    (
+                        loc,
+                        (
+                            f"'{name}' is a {what}; expressions read percepts, not other filters: "
+                            f"write out its expression ({signals[name]})"
+                        ),
+                        at,
+                    )
+                )
             elif name in drives:
-                problems.append((loc, (
-                    f"'{name}' is an internal state; expressions read percepts only "
-                    "(list it under an SBM's 'drives')"
-                ), at))  # fmt: skip
+                problems.append(
+                    (
+                        loc,
+                        (
+                            f"'{name}' is an internal state; expressions read percepts only "
+                            "(list it under an SBM's 'drives')"
+                        ),
+                        at,
+                    )
+                )
             else:
                 message = registry.unknown("percept", name, percepts, f" for world '{world.name}'")
                 problems.append((loc, message, at))
@@ -104,10 +116,16 @@ def check_joints(task: Task, world: WorldKind, base_dir: Path) -> list[Problem]:
         elif joints != world.joints:
             armed = [k.name for k in registry.worlds().values() if k.joints == joints]
             hint = f"; use world {' or '.join(armed)}" if armed else ""
-            problems.append((loc, (
-                f"'{name}' moves {joints} joints (its model's size); world "
-                f"'{world.name}' has {world.joints}{hint}"
-            ), 0))  # fmt: skip
+            problems.append(
+                (
+                    loc,
+                    (
+                        f"'{name}' moves {joints} joints (its model's size); world "
+                        f"'{world.name}' has {world.joints}{hint}"
+                    ),
+                    0,
+                )
+            )
     return problems
 
 

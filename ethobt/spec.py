@@ -388,8 +388,7 @@ def check_references(task: Task) -> list[tuple[Loc, str]]:
 
     def need(name: str | None, table: dict[str, Any], what: str, loc: Loc) -> None:
         if name is not None and name not in table:
-            known = ", ".join(sorted(table)) or "none defined"
-            errors.append((loc, f"unknown {what} '{name}' (known: {known})"))
+            errors.append((loc, registry.unknown(what, name, table)))
 
     for name in set(task.perception) & set(task.releasers):
         errors.append((("releasers", name), f"'{name}' is both a perception filter and a releaser"))

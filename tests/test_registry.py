@@ -1,0 +1,113 @@
+"""The registry of world backends and action-pattern kinds, and a user's plug-in package."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from ethobt import registry
+from sims import arena
+from sims.backends import ARENA_STARTS, KINEMATIC
+
+PLUGIN = Path(__file__).resolve().parent / "plugin"
+ROOT = PLUGIN.parent.parent
+
+
+def test_the_built_in_kinds_are_registered() -> None:
+    assert set(registry.worlds()) >= {"kinematic", "bullet", "arm", "arm3"}
+    assert list(registry.patterns())[:4] == ["repeat", "rules", "policy", "rnnpb"]
+
+
+def test_arena_worlds_declare_every_start_of_the_arena() -> None:
+    assert set(ARENA_STARTS) == set(arena.STARTS)
+    assert KINEMATIC.default_start == arena.DEFAULT_START
+
+
+def test_arena_worlds_declare_what_the_kinematic_world_reports() -> None:
+    from sims.kinematic import KinematicWorld
+
+    reported = {k for k in KinematicWorld().reset() if not k.startswith("true.")}
+    assert reported == KINEMATIC.percept_names()
+
+
+def test_a_second_kind_of_the_same_name_is_refused() -> None:
+    clash = registry.WorldKind("kinematic", "", KINEMATIC.build, ())
+    with pytest.raises(registry.RegistryError, match="registered twice"):
+        registry.register_world(clash)
+    registry.register_world(KINEMATIC)  # the same object again is harmless
+
+
+@pytest.fixture(scope="module")
+def plugin_path(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The plug-in package installed with pip into a folder of its own (no venv needed)."""
+    target = tmp_path_factory.mktemp("plugin")
+    build = tmp_path_factory.mktemp("plugin_src")
+    for name in ("pyproject.toml", "ethobt_corridor.py"):
+        (build / name).write_text((PLUGIN / name).read_text())
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--no-deps",
+            "--no-build-isolation",
+            "--no-index",
+            "--target",
+            str(target),
+            str(build),
+        ],
+        check=True,
+        capture_output=True,
+    )
+    return target
+
+
+def _ethobt(plugin: Path, *args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
+    env = {**os.environ, "PYTHONPATH": f"{plugin}{os.pathsep}{ROOT}"}
+    return subprocess.run(
+        [sys.executable, "-c", "from cli import app; app()", *args],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=cwd,
+    )
+
+
+def test_a_plugin_world_and_pattern_kind_run_from_yaml(plugin_path: Path, tmp_path: Path) -> None:
+    task = PLUGIN / "corridor.yaml"
+    done = _ethobt(plugin_path, "run", str(task), "--quiet", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    # from 1 m (start 'middle') to the end of a 1.5 m corridor, 40 mm a step
+    assert "success: goal of 'walk' reached after 13 primitives" in done.stdout
+
+
+def test_a_plugin_appears_in_world_help_and_schema(plugin_path: Path, tmp_path: Path) -> None:
+    helped = _ethobt(plugin_path, "run", "--help", cwd=tmp_path)
+    assert "corridor" in helped.stdout
+    out = tmp_path / "schema.json"
+    assert _ethobt(plugin_path, "schema", "--out", str(out), cwd=tmp_path).returncode == 0
+    schema = json.loads(out.read_text())
+    assert "corridor" in schema["$defs"]["WorldSpec"]["properties"]["backend"]["enum"]
+    assert "TowardPattern" in schema["$defs"]
+
+
+def test_a_plugin_task_is_validated_against_the_plugin(plugin_path: Path, tmp_path: Path) -> None:
+    text = (PLUGIN / "corridor.yaml").read_text()
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text.replace("ahead: MOVE_F", "ahead: MOVE_FX"))
+    done = _ethobt(plugin_path, "validate", str(bad), cwd=tmp_path)
+    assert done.returncode == 2
+    assert f"{bad}:8:" in done.stderr and "did you mean 'MOVE_F'" in done.stderr
+    bad.write_text(text.replace("length", "lenght"))
+    done = _ethobt(plugin_path, "validate", str(bad), cwd=tmp_path)
+    assert f"{bad}:3:" in done.stderr and "did you mean 'length'" in done.stderr
+    bad.write_text(text.replace("corridor.x, target", "corridor.y, target"))
+    done = _ethobt(plugin_path, "validate", str(bad), cwd=tmp_path)
+    assert f"{bad}:8:28: " in done.stderr and "did you mean 'corridor.x'" in done.stderr
