@@ -1,0 +1,103 @@
+"""The built wheel, installed into a fresh virtual environment, works from any directory.
+
+The venv has no system site packages; its dependencies come from whatever pip is configured
+with here (on the CI machine: the local wheel cache and index, no network needed). About 40 s:
+marked ``install``, run by ``.ci/run``, left out locally with ``pytest -m "not install"``.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import venv
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+pytestmark = pytest.mark.install
+
+
+def _clean_env() -> dict[str, str]:
+    """The environment without PYTHONPATH: nothing of the checkout is importable."""
+    return {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The ``bin`` folder of a fresh venv with the wheel of this checkout installed."""
+    wheels = tmp_path_factory.mktemp("wheel")
+    build = tmp_path_factory.mktemp("build")
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--quiet",
+            "--no-deps",
+            "--no-build-isolation",
+            "--wheel-dir",
+            str(wheels),
+            str(ROOT),
+        ],
+        check=True,
+        capture_output=True,
+        cwd=build,
+    )
+    (wheel,) = wheels.glob("ethobt-*.whl")
+    env_dir = tmp_path_factory.mktemp("venv")
+    venv.create(env_dir, with_pip=True, system_site_packages=False)
+    bin_dir = env_dir / "bin"
+    done = subprocess.run(
+        [str(bin_dir / "python"), "-m", "pip", "install", "--quiet", str(wheel)],
+        capture_output=True,
+        text=True,
+        cwd=build,
+        env=_clean_env(),
+    )
+    assert done.returncode == 0, done.stderr
+    return bin_dir
+
+
+def _run(bin_dir: Path, *args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [str(bin_dir / "ethobt"), *args], capture_output=True, text=True, cwd=cwd, env=_clean_env()
+    )
+
+
+def test_the_wheel_adds_no_bare_top_level_modules(installed: Path) -> None:
+    (site,) = (installed.parent / "lib").glob("python3*/site-packages")
+    (record,) = site.glob("ethobt-*.dist-info")
+    top = {line.split("/")[0].split(",")[0] for line in (record / "RECORD").read_text().split()}
+    shipped = {t for t in top if not t.endswith(".dist-info") and t not in ("..", "__pycache__")}
+    assert shipped == {"cli.py", "ethobt", "sims"}  # ".." is bin/ethobt, __pycache__ cli.py's
+
+
+def test_the_schema_is_installed_and_current(installed: Path, tmp_path: Path) -> None:
+    done = _run(installed, "schema", "--check", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "up to date" in done.stdout
+
+
+@pytest.mark.parametrize("world", ["kinematic", "bullet"])
+def test_a_task_runs_in_each_world_outside_the_checkout(
+    installed: Path, tmp_path: Path, world: str
+) -> None:
+    task = tmp_path / "pbig.yaml"
+    task.write_text((ROOT / "tasks" / "pbig.yaml").read_text())
+    done = _run(
+        installed, "run", "pbig.yaml", "--world", world, "--start", "right", "--quiet", cwd=tmp_path
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.startswith("success: goal of 'pbig' reached")
+
+
+def test_validate_and_imitate_work_outside_the_checkout(installed: Path, tmp_path: Path) -> None:
+    for task in ("arm_reach.yaml", "pbig_charging.yaml"):
+        done = _run(installed, "validate", str(ROOT / "tasks" / task), cwd=tmp_path)
+        assert done.returncode == 0 and done.stdout.endswith(": ok\n"), done.stderr
+    done = _run(installed, "imitate", "--help", cwd=tmp_path)
+    assert done.returncode == 0 and "train" in done.stdout
