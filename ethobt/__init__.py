@@ -2,20 +2,30 @@
 
 The Python API mirrors the CLI::
 
+    ethobt.validate("tasks/pbig.yaml")            # [] or the positioned errors of `validate`
     loaded = ethobt.load_task("tasks/pbig.yaml")
-    ethobt.evaluate(loaded.task, percepts)        # eqs. (1)-(5) and the selection
+    ev = ethobt.evaluate(loaded.task, percepts)   # eqs. (1)-(5) and the selection
+    ev.sbms["pbig"].dbms["push"].value, ev.selected.dbm
     ethobt.run(loaded.task, world)                # one episode on a World
+    print(ethobt.render(loaded, "mermaid"))       # show-tree
+    ethobt.learn("tasks/pbig_learn.yaml", world, ap="move_to_box")   # and write it back
 """
 
 from __future__ import annotations
 
+import io
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from ethobt.interpreter import Evaluation, Interpreter, RunResult
 from ethobt.loading import LoadedTask, TaskValidationError, load_task
+
+# The submodule first: importing it later would rebind ``ethobt.render`` to the module.
+from ethobt.render import FORMATS, render_dot, render_json, render_mermaid, render_text
 from ethobt.spec import Task
 from ethobt.world import Percepts, World
+from ethobt.yamlio.document import TaskFileError
 
 __all__ = [
     "Evaluation",
@@ -23,12 +33,28 @@ __all__ = [
     "LoadedTask",
     "RunResult",
     "Task",
+    "TaskFileError",
     "TaskValidationError",
     "evaluate",
+    "learn",
     "load_task",
+    "render",
     "run",
+    "validate",
 ]
 __version__ = "0.1.0"
+
+
+def validate(path: str | Path, backend: str | None = None) -> list[TaskFileError]:
+    """What ``ethobt validate`` reports for one file: no errors (ok) or the positioned ones.
+
+    ``backend`` checks the task against another world backend than its own.
+    """
+    try:
+        load_task(path, backend)
+    except TaskValidationError as err:
+        return list(err.errors)
+    return []
 
 
 def evaluate(task: Task, percepts: Percepts, drives: dict[str, float] | None = None) -> Evaluation:
@@ -39,3 +65,54 @@ def evaluate(task: Task, percepts: Percepts, drives: dict[str, float] | None = N
 def run(task: Task, world: World, base_dir: Path | None = None, **options: Any) -> RunResult:
     """Run one episode of ``task`` on ``world`` (see :meth:`Interpreter.run` for options)."""
     return Interpreter(task, base_dir).run(world, **options)
+
+
+def render(
+    task: Task | LoadedTask, format: str = "text", percepts: Mapping[str, float] | None = None
+) -> str:
+    """What ``ethobt show-tree`` prints: ``text``, ``json``, ``dot`` or ``mermaid``, with the
+    values of eqs. (1)-(5) and the selection when ``percepts`` are given."""
+    from rich.console import Console
+
+    if format not in FORMATS:
+        raise ValueError(f"unknown format '{format}' (known: {', '.join(FORMATS)})")
+    if isinstance(task, LoadedTask):
+        interp = Interpreter(task.task, task.path.parent)
+    else:
+        interp = Interpreter(task)
+    ev = None if percepts is None else interp.evaluate(percepts)
+    if format != "text":
+        draw = {"json": render_json, "dot": render_dot, "mermaid": render_mermaid}
+        return draw[format](interp, ev)
+    out = io.StringIO()
+    Console(file=out, width=100, color_system=None).print(render_text(interp, ev))
+    return out.getvalue()
+
+
+def learn(
+    path: str | Path,
+    world: World,
+    *,
+    ap: str | None = None,
+    sbm: str | None = None,
+    write: bool = True,
+    **options: Any,
+) -> Any:
+    """What ``ethobt learn`` does: learn action pattern ``ap`` (Sec. 5.4) or the DBMs of
+    ``sbm`` (Sec. 5.5) on ``world`` and, with ``write``, write them into the task file.
+
+    ``options`` are those of :func:`ethobt.learning.learn_ap` / ``learn_sbm`` (method,
+    episodes, seed, start, resume). Returns the learning run (episodes, curve, learner).
+    """
+    from ethobt import learning
+
+    if (ap is None) == (sbm is None):
+        raise ValueError("give exactly one of ap and sbm")
+    loaded = load_task(path)
+    if ap is not None:
+        result = learning.learn_ap(loaded, world, ap, **options)
+    else:
+        result = learning.learn_sbm(loaded, world, sbm or "", **options)
+    if write:
+        learning.save(loaded, result)
+    return result

@@ -29,6 +29,7 @@ from ethobt.motivation import (
     select_dbm,
     select_sbm,
 )
+from ethobt.named import Names, SbmView, Selection, sbm_views, selection
 from ethobt.spec import Task, dbm_children
 from ethobt.world import Percepts
 
@@ -151,10 +152,11 @@ class Evaluation:
     ``signals`` (every PF and releaser, by signal index), ``dbm_values`` (V of eq. (1),
     per SBM) and ``dbm_passed`` (V̂ of eq. (2), per SBM) are lists of floats. Where
     numpy computed them they are kept as arrays and converted on first access, so a
-    tick that only acts on the selection builds no per-DBM lists.
+    tick that only acts on the selection builds no per-DBM lists. The same values by name
+    (``sbms``, ``selected``, ``pfs``; :mod:`ethobt.named`) are built on first access too.
     """
 
-    __slots__ = ("_signals", "sbm_values", "_v", "_vh", "_lists", "sbm", "dbm")
+    __slots__ = ("_signals", "sbm_values", "_v", "_vh", "_lists", "sbm", "dbm", "_names")
 
     def __init__(
         self,
@@ -164,7 +166,9 @@ class Evaluation:
         dbm_passed: list[_Values],
         sbm: int,
         dbm: int | None,
+        names: Names | None = None,
     ):
+        self._names = names
         self._signals = signals
         self.sbm_values = sbm_values
         self._v, self._vh = dbm_values, dbm_passed
@@ -198,6 +202,29 @@ class Evaluation:
             self._lists = True
         return self._v, self._vh  # type: ignore[return-value]
 
+    def _named(self) -> Names:
+        if self._names is None:
+            raise ValueError("this Evaluation was made without names (use Evaluator.evaluate)")
+        return self._names
+
+    @property
+    def sbms(self) -> dict[str, SbmView]:
+        """Every SBM's value (eq. (5)) and its DBMs' V and V̂ (eqs. (1)-(2)), by name."""
+        names = self._named()
+        return sbm_views(
+            names, self.sbm_values, self.dbm_values, self.dbm_passed, self.sbm, self.dbm
+        )
+
+    @property
+    def selected(self) -> Selection:
+        """The selected SBM's and DBM's names (eq. (4))."""
+        return selection(self._named(), self.sbm, self.dbm)
+
+    @property
+    def pfs(self) -> dict[str, float]:
+        """Every perception filter's and releaser's value, by name."""
+        return dict(zip(self._named().signals, self.signals, strict=True))
+
     def _fields(self) -> tuple[object, ...]:
         return (self.signals, self.sbm_values, self.dbm_values, self.dbm_passed, self.sbm, self.dbm)
 
@@ -223,6 +250,11 @@ class Evaluator:
         self._batch = ExpressionBatch(self.signals)
         self.sbms = [self._compile_sbm(task, name) for name in task.sbms]
         self._gathers = [_Gathers.of(sbm) for sbm in self.sbms]
+        self.names = Names(
+            tuple(signal_names),
+            tuple(s.name for s in self.sbms),
+            tuple(s.dbm_names for s in self.sbms),
+        )
         self._union = _Union.of(self.sbms)
         if self._union is not None:
             self._arrays = self._union.vector
@@ -272,7 +304,7 @@ class Evaluator:
         chosen = select_sbm(sbm_vals)
         dbm = select_dbm(self.sbms[chosen].graph, all_v[chosen])
         signals = sig if sig is not None else cast(np.ndarray, array)
-        return Evaluation(signals, sbm_vals, all_v, all_vh, chosen, dbm)
+        return Evaluation(signals, sbm_vals, all_v, all_vh, chosen, dbm, self.names)
 
     def _sbm_by_sbm(self, sig: list[float] | None, array: np.ndarray | None) -> _PerSbm:
         """Eqs. (1)-(2) per SBM: numpy for a large graph, the list loop for a small one."""

@@ -8,6 +8,7 @@ marked ``install``, run by ``.ci/run``, left out locally with ``pytest -m "not i
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import venv
@@ -18,6 +19,8 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 
 pytestmark = pytest.mark.install
+#: What the wheel is built from.
+SOURCES = ("pyproject.toml", "README.md", "LICENSE", "cli.py", "ethobt", "sims")
 
 
 def _clean_env() -> dict[str, str]:
@@ -30,6 +33,15 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The ``bin`` folder of a fresh venv with the wheel of this checkout installed."""
     wheels = tmp_path_factory.mktemp("wheel")
     build = tmp_path_factory.mktemp("build")
+    source = build / "src"  # a copy: building in the checkout would leave build/ there
+    source.mkdir()
+    for name in SOURCES:
+        if (ROOT / name).is_dir():
+            shutil.copytree(
+                ROOT / name, source / name, ignore=shutil.ignore_patterns("__pycache__")
+            )
+        else:
+            shutil.copy(ROOT / name, source / name)
     subprocess.run(
         [
             sys.executable,
@@ -41,7 +53,7 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> Path:
             "--no-build-isolation",
             "--wheel-dir",
             str(wheels),
-            str(ROOT),
+            str(source),
         ],
         check=True,
         capture_output=True,
