@@ -18,7 +18,8 @@ def test_validate_returns_the_positioned_errors_of_the_cli(tmp_path: Path) -> No
     bad = tmp_path / "bad.yaml"
     bad.write_text((TASKS / "pbig.yaml").read_text().replace("box.dist > 0.3", "box.far", 1))
     (err,) = ethobt.validate(bad)
-    assert (err.path, err.line, err.col) == (bad, 29, 30) and "unknown percept 'box.far'" in err.message
+    assert (err.path, err.line, err.col) == (bad, 29, 30)
+    assert "unknown percept 'box.far'" in err.message
 
 
 def test_render_gives_what_show_tree_prints() -> None:

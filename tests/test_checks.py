@@ -1,4 +1,4 @@
-"""validate checks a task against its world before a run: joints, arms, traces (ethobt/checks.py)."""
+"""validate checks a task against its world before a run (ethobt/checks.py); arm worlds."""
 
 from __future__ import annotations
 
