@@ -18,7 +18,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from ethobt.interpreter import Evaluation, Interpreter, RunResult
+from ethobt.evaluation import Evaluation
+from ethobt.interpreter import Interpreter, RunResult
 from ethobt.loading import LoadedTask, TaskValidationError, load_task
 
 # The submodule first: importing it later would rebind ``ethobt.render`` to the module.

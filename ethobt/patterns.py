@@ -146,7 +146,8 @@ def _rnnpb(name: str, ap: RnnpbPattern, ctx: BuildContext) -> ActionPattern:
     )
     generator.name = name
     generator.reduces = dict(ap.reduces)
-    return generator
+    pattern: ActionPattern = generator
+    return pattern
 
 
 def _repeat_refs(ap: RepeatPattern) -> Iterator[Reference]:

@@ -9,6 +9,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
 
 from ethobt.interpreter import RunResult  # noqa: E402
 
@@ -66,7 +67,7 @@ def plot_curves(
     _save(fig, out)
 
 
-def _save(fig: plt.Figure, out: Path) -> None:
+def _save(fig: Figure, out: Path) -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
     fig.savefig(out, dpi=120)

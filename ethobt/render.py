@@ -12,7 +12,8 @@ from typing import Any
 
 from rich.tree import Tree
 
-from ethobt.interpreter import Evaluation, Interpreter
+from ethobt.evaluation import Evaluation
+from ethobt.interpreter import Interpreter
 from ethobt.spec import dbm_children
 
 FORMATS = ("text", "json", "dot", "mermaid")

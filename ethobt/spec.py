@@ -423,7 +423,9 @@ def check_references(task: Task) -> list[tuple[Loc, str]]:
     return errors
 
 
-def _check_dbms(task: Task, sbm: SbmSpec, base: Loc, need: Any, signals: dict[str, Any]) -> list:
+def _check_dbms(
+    task: Task, sbm: SbmSpec, base: Loc, need: Any, signals: dict[str, Any]
+) -> list[tuple[Loc, str]]:
     errors: list[tuple[Loc, str]] = []
     names: dict[str, int] = {}
     for j, dbm in enumerate(sbm.dbms):
@@ -475,14 +477,15 @@ def json_schema() -> dict[str, Any]:
         "WorldSpec",
         __base__=WorldSpec,
         __doc__=WorldSpec.__doc__,
-        backend=(Literal.__getitem__(backends), WorldSpec.model_fields["backend"]),
+        backend=(cast(Any, Literal)[backends], WorldSpec.model_fields["backend"]),
     )
+    any_kind: Any = cast(Any, Union)[kinds]  # types made at run time, from the registry
     task = create_model(
         "Task",
         __base__=Task,
         __doc__=Task.__doc__,
         world=(world, Field(default_factory=world)),
-        action_patterns=(dict[Name, Union.__getitem__(kinds)], Field(default_factory=dict)),
+        action_patterns=(cast(Any, dict)[Name, any_kind], Field(default_factory=dict)),
     )
     schema = task.model_json_schema(by_alias=True)
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"

@@ -88,7 +88,8 @@ class _ArmWorld(ABC):
         arr = np.asarray(targets, dtype=float)
         if arr.shape != (self.n_joints,) or not np.all(np.isfinite(arr)):
             raise ValueError(f"expected {self.n_joints} finite joint targets, got {list(targets)}")
-        return np.clip(arr, 0.0, 1.0)
+        clipped: np.ndarray = np.clip(arr, 0.0, 1.0)
+        return clipped
 
     def act(self, primitive: str) -> Percepts:
         """A primitive holds the current posture for one control step (an arm has no base);
@@ -187,12 +188,14 @@ class BulletArm3World(_ArmWorld):
         self.reset(seed, start)
 
     def _to_rad(self, q: np.ndarray) -> np.ndarray:
-        return self._lower + q * (self._upper - self._lower)
+        rad: np.ndarray = self._lower + q * (self._upper - self._lower)
+        return rad
 
     def _true_q(self) -> np.ndarray:
         states = self._pb.getJointStates(self._body, self._joints, physicsClientId=self._client)
         rad = np.array([s[0] for s in states])
-        return np.clip((rad - self._lower) / (self._upper - self._lower), 0.0, 1.0)
+        q: np.ndarray = np.clip((rad - self._lower) / (self._upper - self._lower), 0.0, 1.0)
+        return q
 
     def _command(self, q: np.ndarray) -> None:
         for j, target in zip(self._joints, self._to_rad(q), strict=True):

@@ -85,7 +85,8 @@ class ExpressionBatch:
     def values(self, percepts: Percepts) -> list[float]:
         """Every expression's value, as a list in the given order."""
         if self._gather is not None:
-            return self.array(percepts).tolist()
+            values: list[float] = self.array(percepts).tolist()
+            return values
         try:  # the closures directly; on any error the Expression raises its own message
             return [float(fn(percepts)) for fn in self._fns]
         except Exception:

@@ -68,10 +68,10 @@ class LongTermMemory:
             total = sum(
                 d["count"] for _, _, k, d in self.graph.out_edges(s, keys=True, data=True) if k == a
             )
-            return self.graph.edges[s, s_next, a]["count"] / total
+            return float(self.graph.edges[s, s_next, a]["count"]) / float(total)
 
         actions = list(self.graph[s][s_next])
-        return max(actions, key=lambda a: (ratio(a), -actions.index(a)))
+        return str(max(actions, key=lambda a: (ratio(a), -actions.index(a))))
 
     def reinforce(self, tuples: list[Tuple], eta: float) -> None:
         """Fig. 6: ``v = η(1 − v) + v`` for every tuple on a shortest path."""

@@ -62,12 +62,14 @@ def successful(e_goal: Array, threshold: float = GOAL_THRESHOLD) -> NDArray[np.b
     The paper's failed networks "generated desired motor behaviors well except for one or two
     actions", so its counts (36/100, 31/100) are compared with this per-action criterion.
     """
-    return np.all(np.asarray(e_goal) < threshold, axis=-1)
+    reached: NDArray[np.bool_] = np.all(np.asarray(e_goal) < threshold, axis=-1)
+    return reached
 
 
 def successful_mean(e_goal: Array, threshold: float = GOAL_THRESHOLD) -> NDArray[np.bool_]:
     """The looser reading: the mean E_goal over a network's actions is below threshold."""
-    return np.asarray(e_goal).mean(axis=-1) < threshold
+    reached: NDArray[np.bool_] = np.asarray(e_goal).mean(axis=-1) < threshold
+    return reached
 
 
 def first_below(curve: Array, iterations: Array, threshold: float) -> Array:

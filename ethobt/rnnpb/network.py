@@ -38,7 +38,8 @@ CONTEXT_INIT = 0.5
 
 def sigmoid(a: Array) -> Array:
     """Logistic function of eqs. (1)-(2), overflow-safe."""
-    return 0.5 * (np.tanh(0.5 * a) + 1.0)
+    out: Array = 0.5 * (np.tanh(0.5 * a) + 1.0)
+    return out
 
 
 def logit(x: Array) -> Array:

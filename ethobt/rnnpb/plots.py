@@ -9,6 +9,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
 
 from ethobt.rnnpb.network import Array  # noqa: E402
 from ethobt.rnnpb.pbmap import PbMap  # noqa: E402
@@ -19,7 +20,7 @@ _MARKERS = {"A": "^", "B": "v"}
 _COLOURS = {"1": "tab:red", "2": "tab:green", "3": "tab:blue"}
 
 
-def _save(fig: plt.Figure, path: Path) -> None:
+def _save(fig: Figure, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

@@ -74,7 +74,9 @@ class YamlDocument:
         on_path: set[int] = set()
         expanded = 0
 
-        def convert(node: Node, loc: tuple[str | int, ...], alias: tuple[str | int, ...] | None):
+        def convert(
+            node: Node, loc: tuple[str | int, ...], alias: tuple[str | int, ...] | None
+        ) -> Any:
             nonlocal expanded
             if len(loc) > MAX_DEPTH:
                 if alias is None and id(node) not in seen:
