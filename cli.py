@@ -306,6 +306,25 @@ def schema(
     console.print(f"wrote {out}", highlight=False)
 
 
+@app.command()
+def reference(
+    check: Annotated[bool, typer.Option(help="exit 1 if the committed reference is stale")] = False,
+    out: Annotated[Path, typer.Option(help="where to write it")] = Path("docs/dsl-reference.md"),
+) -> None:
+    """Write the DSL reference (fields, percepts, starts, functions) from the code."""
+    from ethobt.docgen import reference as generate
+
+    text = generate()
+    if check:
+        current = out.read_text(encoding="utf-8") if out.exists() else ""
+        if current != text:
+            fail(f"{out} is stale: run 'ethobt reference' to regenerate it", code=1)
+        console.print(f"{out}: up to date", highlight=False)
+        return
+    out.write_text(text, encoding="utf-8")
+    console.print(f"wrote {out}", highlight=False)
+
+
 app.add_typer(imitate_app, name="imitate", help="RNNPB imitation learning of arm movements.")
 
 if __name__ == "__main__":

@@ -199,18 +199,26 @@ class PatternSpec(Strict):
 
 
 class RepeatPattern(PatternSpec):
+    """``repeat``: the primitives in turn, from the first again when the pattern restarts."""
+
     repeat: list[Name] = Field(min_length=1, description="cyclic sequence of primitives")
 
 
 class RulesPattern(PatternSpec):
+    """``rules``: the first rule whose ``if`` holds (or that has none) gives the primitive."""
+
     rules: list[RuleSpec] = Field(min_length=1)
 
 
 class PolicyPattern(PatternSpec):
+    """``policy``: the table's primitive for the encoded state (e.g. learned by SPRL)."""
+
     policy: PolicySpec
 
 
 class RnnpbPattern(PatternSpec):
+    """``rnnpb``: joint targets of an imitated movement (needs a world with joints)."""
+
     rnnpb: RnnpbSpec
 
 
@@ -303,6 +311,8 @@ class StateFeature(Strict):
 
 
 class ExplorationSpec(Strict):
+    """How a learner explores: softmax over its values, or epsilon-greedy."""
+
     kind: Literal["softmax", "epsilon"] = "softmax"
     temperature: float = Field(0.1, gt=0.0)
     epsilon: float = Field(0.1, ge=0.0, le=1.0)

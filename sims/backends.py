@@ -37,7 +37,7 @@ ARENA_PERCEPTS = (
 )
 
 ARENA_STARTS = {
-    "left": "Fig. 12 (a): the box ahead-left of the robot, the goal beyond (the default)",
+    "left": "Fig. 12 (a): the box ahead-left of the robot, the goal beyond",
     "right": "Fig. 12 (b): the box ahead-right of the robot",
     "low_battery": "as 'left', battery at 0.3",
     "docked": "on the charging dock facing +x, neither box nor goal in view",
