@@ -1,6 +1,6 @@
 """Eqs. (1)-(5) of the ASM paper: DBM and SBM values and selection, as pure functions.
 
-The DBMs of one SBM form an in-tree rooted at the goal (DESIGN.md "DBM order"):
+The DBMs of one SBM form an in-tree rooted at the goal (docs/dsl.md "DBM order"):
 each node has at most one child, the next node towards the goal. A
 :class:`DbmGraph` stores that tree as flat arrays in topological order, so one
 tick is two linear passes over the nodes (:func:`dbm_values`), or a few numpy

@@ -44,7 +44,7 @@ def _check_expression(value: str | float | bool) -> str | float | bool:
     return value
 
 
-#: An expression over percepts (DESIGN.md "Expressions"), or a constant.
+#: An expression over percepts (docs/dsl.md "Expressions"), or a constant.
 Expr = Annotated[
     bool | float | str,
     AfterValidator(_check_expression),
@@ -381,7 +381,7 @@ def pattern_kind(ap: PatternSpec) -> registry.PatternKind:
 
 
 def dbm_children(sbm: SbmSpec) -> list[int | None]:
-    """Index of each DBM's child (DESIGN.md "DBM order"); ``None`` for a goal leaf."""
+    """Index of each DBM's child (docs/dsl.md "DBM order"); ``None`` for a goal leaf."""
     index = {d.name: i for i, d in enumerate(sbm.dbms)}
     children: list[int | None] = []
     for i, dbm in enumerate(sbm.dbms):

@@ -14,7 +14,7 @@ from typing import Protocol, runtime_checkable
 #: A flat mapping of dotted percept names to numbers or flags.
 Percepts = Mapping[str, float | bool]
 
-#: Percept names that every backend reports (DESIGN.md). Bearings are degrees,
+#: Percept names that every arena backend reports (docs/dsl-reference.md). Bearings are degrees,
 #: positive to the left; distances are metres. ``true.*`` ground truth may be
 #: added for tests and plots but is never read by perception filters.
 PERCEPT_NAMES: tuple[str, ...] = (

@@ -350,7 +350,7 @@ class GridFilter:
 
 
 class LogicalSensors:
-    """One grid filter per object; turns camera detections into the percepts of DESIGN.md.
+    """One grid filter per object: camera detections become percepts (docs/dsl-reference.md).
 
     Percepts per object: ``seen`` (detected in this frame), ``bearing``/``dist`` of the
     belief's estimate from the robot centre (``0``/``UNKNOWN_DISTANCE`` until first seen),

@@ -1,4 +1,4 @@
-"""The safe expression compiler of DESIGN.md ("Expressions"): semantics, folding, rejection."""
+"""The safe expression compiler of docs/dsl.md ("Expressions"): semantics, folding, rejection."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Eqs. (1)-(5) of the ASM paper, pinned on the worked example of Sec. 2.3 and DESIGN.md."""
+"""Eqs. (1)-(5) of the ASM paper, pinned on the worked example of Sec. 2.3 (docs/dsl.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The optimised interpreter against a direct evaluation of eqs. (1)-(5) (DESIGN.md "Values").
+"""The optimised interpreter against a direct evaluation of eqs. (1)-(5) (docs/dsl.md "Values").
 
 The reference below is written from the definitions only (it does not use
 ethobt.motivation): for DBM i with parents P(i) and path to the goal D(i),
@@ -9,7 +9,7 @@ with ties nearer the goal then declaration order, eq. (5)
 ``V_SBM = sum V_IS + sum V_PF + effect_gain * max V_DBM``. The generated trees
 include long chains and wide in-trees, so the numpy paths of the interpreter
 are compared as well as the list loop. PF values are non-negative degrees of
-match, as DESIGN.md requires.
+match, as docs/dsl.md requires.
 """
 
 from __future__ import annotations

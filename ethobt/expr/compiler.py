@@ -1,4 +1,4 @@
-"""Safe compiler for perception-filter and drive expressions (DESIGN.md, "Expressions").
+"""Safe compiler for perception-filter and drive expressions (docs/dsl.md, "Expressions").
 
 An expression is a small subset of Python expression syntax. The source is parsed once
 with :func:`ast.parse`, every node is checked against a whitelist, and the tree is compiled

@@ -2,7 +2,7 @@
 
 The compiler in :mod:`ethobt.expr.compiler` checks a parsed expression against these tables and
 builds its value out of these closures; nothing here sees user text. ``step`` is the STEP
-function of eq. (3) of the ASM paper; ``and``/``or`` are the fuzzy min/max of DESIGN.md.
+function of eq. (3) of the ASM paper; ``and``/``or`` are the fuzzy min/max of docs/dsl.md.
 """
 
 from __future__ import annotations

@@ -62,10 +62,6 @@ class ExpressionBatch:
             limits = np.array([simple[k][1][2] for k in members])
             self._groups.append((rows, cols, None if op is None else _UFUNCS[op], limits))
 
-    @property
-    def vectorised(self) -> bool:
-        return self._gather is not None
-
     def array(self, percepts: Percepts) -> np.ndarray:
         """Every expression's value, as a float array in the given order."""
         if self._gather is None:

@@ -2,7 +2,7 @@
 
 A tuple (s, a, s') whose v_LTM exceeds the threshold is inserted as the parent of the DBM whose
 PF state is s' -- the goal leaf first, so the learned nodes form an in-tree rooted at the goal
-(DESIGN.md "DBM order"). A state gets at most one node: among its qualifying tuples the most
+(docs/dsl.md "DBM order"). A state gets at most one node: among its qualifying tuples the most
 reliable wins (ties: the first seen). For action-pattern learning the result is a policy table.
 """
 
