@@ -53,46 +53,50 @@ def _offset(source: str, name: str) -> int:
     return found.start() if found else 0
 
 
+def _misread(task: Task, world: WorldKind, name: str) -> str | None:
+    """Why an expression may not read ``name`` on ``world``, or None if it may."""
+    if name in world.percept_names():
+        return None
+    signals = {**task.perception, **task.releasers}
+    if name in signals:
+        what = "perception filter" if name in task.perception else "releaser"
+        return (
+            f"'{name}' is a {what}; expressions read percepts, not other filters: "
+            f"write out its expression ({signals[name]})"
+        )
+    if name in task.internal_states:
+        return (
+            f"'{name}' is an internal state; expressions read percepts only "
+            "(list it under an SBM's 'drives')"
+        )
+    return registry.unknown("percept", name, world.percept_names(), f" for world '{world.name}'")
+
+
 def check_percepts(task: Task, world: WorldKind) -> list[Problem]:
     """Every name an expression reads must be a percept of ``world``, not a task signal."""
-    percepts = world.percept_names()
-    signals = {**task.perception, **task.releasers}
-    drives = set(task.internal_states)
     problems: list[Problem] = []
     for loc, source in expressions(task):
-        if not isinstance(source, str):
-            continue
-        for name in sorted(compile_expression(source).names):
-            at = _offset(source, name)
-            if name in percepts:
-                continue
-            if name in signals:
-                what = "perception filter" if name in task.perception else "releaser"
-                problems.append(
-                    (
-                        loc,
-                        (
-                            f"'{name}' is a {what}; expressions read percepts, not other filters: "
-                            f"write out its expression ({signals[name]})"
-                        ),
-                        at,
-                    )
-                )
-            elif name in drives:
-                problems.append(
-                    (
-                        loc,
-                        (
-                            f"'{name}' is an internal state; expressions read percepts only "
-                            "(list it under an SBM's 'drives')"
-                        ),
-                        at,
-                    )
-                )
-            else:
-                message = registry.unknown("percept", name, percepts, f" for world '{world.name}'")
-                problems.append((loc, message, at))
+        if isinstance(source, str):
+            for name in sorted(compile_expression(source).names):
+                message = _misread(task, world, name)
+                if message is not None:
+                    problems.append((loc, message, _offset(source, name)))
     return problems
+
+
+def _joint_mismatch(name: str, joints: int, world: WorldKind) -> str | None:
+    """Why pattern ``name``, moving ``joints`` joints, cannot run on ``world`` (None: it can)."""
+    if joints == world.joints:
+        return None
+    armed = [k.name for k in registry.worlds().values() if k.joints == joints]
+    if world.joints == 0:
+        hint = f" (worlds with {joints} joints: {', '.join(armed)})" if armed else ""
+        return f"'{name}' moves {joints} joints; world '{world.name}' has none{hint}"
+    hint = f"; use world {' or '.join(armed)}" if armed else ""
+    return (
+        f"'{name}' moves {joints} joints (its model's size); world '{world.name}' "
+        f"has {world.joints}{hint}"
+    )
 
 
 def check_joints(task: Task, world: WorldKind, base_dir: Path) -> list[Problem]:
@@ -103,29 +107,12 @@ def check_joints(task: Task, world: WorldKind, base_dir: Path) -> list[Problem]:
         loc: Loc = ("action_patterns", name, kind.name)
         try:
             joints = kind.joints(ap, base_dir)
-        except ValueError as err:
+        except (ValueError, RuntimeError) as err:  # a bad model file, or a kind not available
             problems.append((loc, str(err), 0))
             continue
-        if joints is None:
-            continue
-        if world.joints == 0:
-            armed = [k.name for k in registry.worlds().values() if k.joints == joints]
-            hint = f" (worlds with {joints} joints: {', '.join(armed)})" if armed else ""
-            message = f"'{name}' moves {joints} joints; world '{world.name}' has none{hint}"
+        message = None if joints is None else _joint_mismatch(name, joints, world)
+        if message is not None:
             problems.append((loc, message, 0))
-        elif joints != world.joints:
-            armed = [k.name for k in registry.worlds().values() if k.joints == joints]
-            hint = f"; use world {' or '.join(armed)}" if armed else ""
-            problems.append(
-                (
-                    loc,
-                    (
-                        f"'{name}' moves {joints} joints (its model's size); world "
-                        f"'{world.name}' has {world.joints}{hint}"
-                    ),
-                    0,
-                )
-            )
     return problems
 
 

@@ -176,13 +176,10 @@ def _policy_refs(ap: PolicyPattern) -> Iterator[Reference]:
 
 
 def _rnnpb_joints(ap: RnnpbPattern, base_dir: Path) -> int | None:
-    """The model's joint count (its input/output size), read from the model file."""
-    from ethobt.rnnpb.model_io import ModelFileError, load_model
-
-    try:
-        return load_model(base_dir / ap.rnnpb.model).sizes.n_io
-    except ModelFileError as err:
-        raise ValueError(str(err)) from None
+    """The model's joint count (its input/output size). The pattern is built, so that a bad
+    model, demonstration or PB is an error of ``validate``, not of the run."""
+    built: Any = _rnnpb("", ap, BuildContext({}, {}, base_dir))
+    return int(built.model.sizes.n_io)
 
 
 #: The four built-in kinds (DSL reference: docs/dsl-reference.md).

@@ -34,6 +34,14 @@ def test_an_rnnpb_pattern_on_a_world_without_joints_is_caught() -> None:
     assert any("unknown percept 'goal_A.visible' for world 'kinematic'" in m for m in messages)
 
 
+def test_a_bad_pb_is_an_error_of_validate_not_of_the_run(tmp_path: Path) -> None:
+    text = (TASKS / "arm_reach.yaml").read_text().replace("pb: [0.838, 0.894]", "pb: [0.838]")
+    path = tmp_path / "arm_reach.yaml"
+    path.write_text(text.replace("../demos/", str(TASKS.parent / "demos") + "/"))
+    (err,) = ethobt.validate(path)
+    assert (err.line, err.col) == (31, 20) and "pb must be 2 values" in err.message
+
+
 def test_the_three_joint_arm_reaches_with_its_own_task() -> None:
     result = CliRunner().invoke(
         app, ["run", str(TASKS / "arm3_reach.yaml"), "--start", "B", "--quiet"]
