@@ -1,7 +1,8 @@
-"""The World protocol the interpreter drives, and the percept names every backend reports.
+"""The World protocol the interpreter drives.
 
 ethobt never imports a simulator: a user drives a real robot by writing one class
-that satisfies :class:`World`.
+that satisfies :class:`World`. Which percepts a world reports (names, units) its backend
+declares in :mod:`ethobt.registry` (the built-in ones: ``sims/backends.py``).
 """
 
 from __future__ import annotations
@@ -13,28 +14,6 @@ from typing import Protocol, runtime_checkable
 
 #: A flat mapping of dotted percept names to numbers or flags.
 Percepts = Mapping[str, float | bool]
-
-#: Percept names that every arena backend reports (docs/dsl-reference.md). Bearings are degrees,
-#: positive to the left; distances are metres. ``true.*`` ground truth may be
-#: added for tests and plots but is never read by perception filters.
-PERCEPT_NAMES: tuple[str, ...] = (
-    "box.seen",
-    "box.bearing",
-    "box.dist",
-    "goal.seen",
-    "goal.bearing",
-    "goal.dist",
-    "box_in_goal",
-    "dock.seen",
-    "dock.bearing",
-    "dock.dist",
-    "docked",
-    "battery.level",
-    "robot.x",
-    "robot.y",
-    "robot.heading",
-    "out_of_arena",
-)
 
 #: Distance reported for an object that has never been seen (metres): "far away".
 UNKNOWN_DISTANCE = 10.0

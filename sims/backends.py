@@ -143,11 +143,17 @@ KINEMATIC = WorldKind(
     ArenaParams,
     geometry=ARENA_GEOMETRY,
 )
+#: The physics arena's Bayes filter also says how sure it is of each estimate.
+BULLET_PERCEPTS = ARENA_PERCEPTS + tuple(
+    Percept(f"{thing}.confidence", "0-1", f"belief mass of the {thing} filter near its estimate")
+    for thing in ("box", "goal", "dock")
+)
+
 BULLET = WorldKind(
     "bullet",
     "the same arena in pybullet: differential drive, rendered camera, Bayes filter",
     _bullet,
-    ARENA_PERCEPTS,
+    BULLET_PERCEPTS,
     ARENA_STARTS,
     arena.DEFAULT_START,
     BulletParams,

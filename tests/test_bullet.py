@@ -27,11 +27,11 @@ def world() -> Iterator[BulletWorld]:
 
 
 def test_bullet_world_satisfies_the_protocol_and_reports_every_percept(world: BulletWorld) -> None:
-    from ethobt.world import PERCEPT_NAMES
+    from sims.backends import BULLET
 
     assert isinstance(world, World)
     p = world.reset(start="left")
-    assert set(PERCEPT_NAMES) <= set(p)
+    assert {k for k in p if not k.startswith("true.")} == BULLET.percept_names()
     assert {"box.confidence", "true.robot.x", "true.box.x"} <= set(p)
     assert (p["true.robot.x"], p["true.robot.y"]) == pytest.approx((0.1, -0.75), abs=2e-3)
     assert (p["true.box.x"], p["true.box.y"]) == pytest.approx((-0.2, -0.05), abs=1e-3)

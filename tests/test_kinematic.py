@@ -6,15 +6,16 @@ import math
 
 import pytest
 
-from ethobt.world import PERCEPT_NAMES, UNKNOWN_DISTANCE, World, wrap_degrees
+from ethobt.world import UNKNOWN_DISTANCE, World, wrap_degrees
 from sims import arena
+from sims.backends import KINEMATIC
 from sims.kinematic import KinematicWorld, relative
 
 
 def test_it_is_a_world_reporting_every_percept_name() -> None:
     world = KinematicWorld()
     assert isinstance(world, World)
-    assert set(PERCEPT_NAMES) <= set(world.reset())
+    assert {k for k in world.reset() if not k.startswith("true.")} == KINEMATIC.percept_names()
 
 
 def test_wrap_and_relative_bearing() -> None:

@@ -28,11 +28,16 @@ def test_arena_worlds_declare_every_start_of_the_arena() -> None:
     assert KINEMATIC.default_start == arena.DEFAULT_START
 
 
-def test_arena_worlds_declare_what_the_kinematic_world_reports() -> None:
-    from sims.kinematic import KinematicWorld
+@pytest.mark.parametrize("backend", ["arm", "arm3"])
+def test_arm_worlds_report_what_they_declare(backend: str) -> None:
+    from sims import make_world
 
-    reported = {k for k in KinematicWorld().reset() if not k.startswith("true.")}
-    assert reported == KINEMATIC.percept_names()
+    world = make_world(backend, primitives={}, start="A")
+    try:
+        reported = {k for k in world.reset() if not k.startswith("true.")}
+    finally:
+        world.close()
+    assert reported == registry.world(backend).percept_names()
 
 
 def test_a_second_kind_of_the_same_name_is_refused() -> None:
