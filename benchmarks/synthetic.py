@@ -23,12 +23,30 @@ from typing import Any, Literal
 
 import yaml
 
+from ethobt.registry import Percept, WorldKind, register_world
+from ethobt.world import World
+
 Kind = Literal["chain", "tree"]
 #: The benchmark's sizes: (SBMs, DBMs in total); an SBM has at least 4 DBMs.
 SIZES: tuple[tuple[int, int], ...] = tuple(
     (s, d) for s in (1, 10, 100) for d in (4, 40, 400, 4000) if d >= 4 * s
 )
 THRESHOLD = 0.5
+
+
+def _no_world(primitives: Any, **kw: Any) -> World:
+    raise ValueError("the synthetic world only names percepts; the benchmark feeds them")
+
+
+#: The world the synthetic tasks declare, so that validation knows their percepts x0, x1, ...
+SYNTHETIC_WORLD = register_world(
+    WorldKind(
+        "synthetic",
+        "percept streams of benchmarks/synthetic.py (never built)",
+        _no_world,
+        tuple(Percept(f"x{k}", "0-1", "a synthetic percept") for k in range(max(SIZES)[1])),
+    )
+)
 
 
 @dataclass(frozen=True)
@@ -87,7 +105,7 @@ class SyntheticTask:
             "ethobt": 1,
             "name": self.name,
             "description": f"synthetic {self.kind}s: {self.n_sbms} SBMs, {n} DBMs",
-            "world": {"name": "synthetic", "backend": "kinematic", "seed": 0},
+            "world": {"name": "synthetic", "backend": SYNTHETIC_WORLD.name, "seed": 0},
             "perception": {f"pf{k}": f"x{k} > {THRESHOLD}" for k in range(n)},
             "action_patterns": {f"ap{k}": {"repeat": ["TURN_L"]} for k in range(n)},
             "sbms": sbms,

@@ -23,9 +23,8 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from ethobt import registry
-from ethobt.expr.compiler import compile_expression
 from ethobt.registry import Loc, WorldKind
-from ethobt.spec import Task, pattern_kind
+from ethobt.spec import Task, expression_names, pattern_kind
 
 #: One problem: where, what, and the character offset inside the scalar at ``loc``.
 Problem = tuple[Loc, str, int]
@@ -53,10 +52,8 @@ def _offset(source: str, name: str) -> int:
     return found.start() if found else 0
 
 
-def _misread(task: Task, world: WorldKind, name: str) -> str | None:
-    """Why an expression may not read ``name`` on ``world``, or None if it may."""
-    if name in world.percept_names():
-        return None
+def _misread(task: Task, world: WorldKind, name: str) -> str:
+    """Why an expression may not read ``name``, which ``world`` does not report."""
     signals = {**task.perception, **task.releasers}
     if name in signals:
         what = "perception filter" if name in task.perception else "releaser"
@@ -74,13 +71,12 @@ def _misread(task: Task, world: WorldKind, name: str) -> str | None:
 
 def check_percepts(task: Task, world: WorldKind) -> list[Problem]:
     """Every name an expression reads must be a percept of ``world``, not a task signal."""
+    percepts = world.percept_names()
     problems: list[Problem] = []
     for loc, source in expressions(task):
         if isinstance(source, str):
-            for name in sorted(compile_expression(source).names):
-                message = _misread(task, world, name)
-                if message is not None:
-                    problems.append((loc, message, _offset(source, name)))
+            for name in sorted(expression_names(source) - percepts):
+                problems.append((loc, _misread(task, world, name), _offset(source, name)))
     return problems
 
 

@@ -21,6 +21,7 @@ a simulator: the ``sims`` package registers its worlds, one way.
 from __future__ import annotations
 
 import difflib
+import functools
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from importlib import metadata
@@ -79,7 +80,12 @@ class WorldKind:
     geometry: Mapping[str, str] = field(default_factory=dict)
 
     def percept_names(self) -> frozenset[str]:
-        return frozenset(p.name for p in self.percepts)
+        return _names(self.percepts)
+
+
+@functools.lru_cache(maxsize=64)
+def _names(percepts: tuple[Percept, ...]) -> frozenset[str]:
+    return frozenset(p.name for p in percepts)
 
 
 @dataclass(frozen=True)

@@ -8,6 +8,7 @@ action pattern uses and the shape of each SBM's DBM in-tree.
 
 from __future__ import annotations
 
+import functools
 from typing import Annotated, Any, Literal, Union, cast, get_args
 
 from pydantic import (
@@ -34,9 +35,17 @@ from ethobt.registry import Loc
 from ethobt.world import TABLE2_PRIMITIVES, Primitive
 
 
+@functools.lru_cache(maxsize=16384)
+def expression_names(source: str | float | bool) -> frozenset[str]:
+    """The percept names an expression reads; raises :class:`ExpressionError` if it is not
+    one. Cached: validation compiles each expression, and :mod:`ethobt.checks` needs its
+    names again."""
+    return compile_expression(source).names
+
+
 def _check_expression(value: str | float | bool) -> str | float | bool:
     try:
-        compile_expression(value)
+        expression_names(value)
     except ExpressionError as err:
         raise PydanticCustomError(
             "expression", "{message}", {"message": err.message, "offset": err.offset}
