@@ -75,10 +75,13 @@ def check_start(loaded: LoadedTask, backend: str | None, start: str | None) -> N
 
 
 def make_world(loaded: LoadedTask, backend: str | None, seed: int | None, **extra: object) -> World:
-    """Build the task's world (ethobt itself never imports a simulator)."""
+    """Build the task's world (ethobt itself never imports a simulator). ``world.params`` go
+    through the backend's declared model (checked by load), so ``lag: 2`` arrives as an int."""
     spec = loaded.task.world
-    params = {**spec.params, **{k: v for k, v in extra.items() if v is not None}}
     with user_errors(loaded.path):
+        declared = registry.world(backend or spec.backend).params.model_validate(spec.params)
+        given = declared.model_dump(exclude_unset=True)
+        params = {**given, **{k: v for k, v in extra.items() if v is not None}}
         return sims.make_world(
             backend or spec.backend,
             primitives=loaded.task.primitive_table(),

@@ -50,6 +50,15 @@ def test_the_three_joint_arm_reaches_with_its_own_task() -> None:
     assert result.output.startswith("success: goal of 'reach' reached")
 
 
+def test_world_params_reach_the_world_with_their_declared_types(tmp_path: Path) -> None:
+    text = (TASKS / "arm3_reach.yaml").read_text()
+    text = text.replace("max_steps: 80}", "max_steps: 80, params: {lag: 2}}")
+    path = tmp_path / "lagged.yaml"
+    path.write_text(text.replace("../demos/", str(TASKS.parent / "demos") + "/"))
+    result = CliRunner().invoke(app, ["run", str(path), "--quiet"])  # lag 2.0 would break
+    assert result.exit_code == 0 and result.output.startswith("success"), result.output
+
+
 def test_a_trace_of_an_arm_run_records_joint_targets(tmp_path: Path) -> None:
     trace = tmp_path / "t.jsonl"
     args = ["run", str(TASKS / "arm_reach.yaml"), "--quiet", "--trace", str(trace)]
