@@ -355,6 +355,17 @@ class Task(Strict):
 
     schema_: str | None = Field(None, alias="$schema")
     ethobt: Literal[1] = Field(description="DSL version")
+    name: Name
+    description: str | None = None
+    world: WorldSpec = WorldSpec()
+    primitives: dict[Name, PrimitiveSpec] = Field(default_factory=_table2)
+    perception: dict[Name, Expr] = Field(default_factory=dict, description="perception filters")
+    releasers: dict[Name, Expr] = Field(default_factory=dict)
+    internal_states: dict[Name, InternalStateSpec] = Field(default_factory=dict)
+    state_encoders: dict[Name, list[StateFeature]] = Field(default_factory=dict)
+    action_patterns: dict[Name, ActionPatternSpec] = Field(default_factory=dict)
+    sbms: dict[Name, SbmSpec] = Field(min_length=1)
+    learning: LearningSpec = LearningSpec()
 
     @field_validator("ethobt", mode="before")
     @classmethod
@@ -367,17 +378,6 @@ class Task(Strict):
                 {"version": repr(version), "supported": supported},
             )
         return version
-    name: Name
-    description: str | None = None
-    world: WorldSpec = WorldSpec()
-    primitives: dict[Name, PrimitiveSpec] = Field(default_factory=_table2)
-    perception: dict[Name, Expr] = Field(default_factory=dict, description="perception filters")
-    releasers: dict[Name, Expr] = Field(default_factory=dict)
-    internal_states: dict[Name, InternalStateSpec] = Field(default_factory=dict)
-    state_encoders: dict[Name, list[StateFeature]] = Field(default_factory=dict)
-    action_patterns: dict[Name, ActionPatternSpec] = Field(default_factory=dict)
-    sbms: dict[Name, SbmSpec] = Field(min_length=1)
-    learning: LearningSpec = LearningSpec()
 
     def primitive_table(self) -> dict[str, Primitive]:
         """The primitives a world must accept for this task."""
