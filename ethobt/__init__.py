@@ -49,7 +49,8 @@ __version__ = "0.1.0"
 def validate(path: str | Path, backend: str | None = None) -> list[TaskFileError]:
     """What ``ethobt validate`` reports for one file: no errors (ok) or the positioned ones.
 
-    ``backend`` checks the task against another world backend than its own.
+    ``backend`` checks the task against another world backend than its own; a backend that
+    is not registered raises :class:`ethobt.registry.RegistryError`.
     """
     try:
         load_task(path, backend)

@@ -16,8 +16,6 @@ from sims.backends import BUILTIN_WORLDS
 for _kind in BUILTIN_WORLDS:
     registry.register_world(_kind)
 
-BACKENDS = tuple(kind.name for kind in BUILTIN_WORLDS)
-
 
 def make_world(
     backend: str,

@@ -235,26 +235,6 @@ class BulletArm3World(_ArmWorld):
             self._client = -1
 
 
-#: Backend names for ``sims.make_world``: the two-joint kinematic arm and the pybullet arm.
-ARM_BACKENDS = ("arm", "arm3")
-
-
-def make_arm_world(
-    backend: str = "arm",
-    *,
-    primitives: Mapping[str, Primitive] | None = None,
-    seed: int = 0,
-    start: str | None = None,
-    **params: Any,
-) -> VirtualArmWorld | BulletArm3World:
-    """Build ``VirtualArmWorld`` (``arm``) or ``BulletArm3World`` (``arm3``) by backend name."""
-    if backend == "arm":
-        return VirtualArmWorld(primitives, seed=seed, start=start, **params)
-    if backend == "arm3":
-        return BulletArm3World(primitives, seed=seed, start=start, **params)
-    raise ValueError(f"unknown arm backend {backend!r} (known: {', '.join(ARM_BACKENDS)})")
-
-
 def run_movement(
     world: VirtualArmWorld | BulletArm3World, pattern: Any, start: str | None = None
 ) -> np.ndarray:

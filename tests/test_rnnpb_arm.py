@@ -7,7 +7,8 @@ import pytest
 
 from ethobt.rnnpb.references import ARM2
 from ethobt.world import TABLE2_PRIMITIVES, JointWorld, Primitive
-from sims.arm import VirtualArmWorld, draw_arm, make_arm_world
+from sims import make_world
+from sims.arm import VirtualArmWorld, draw_arm
 
 
 def test_virtual_arm_moves_by_gain_and_flags_goals() -> None:
@@ -43,16 +44,17 @@ def test_shown_goal_is_drawn_from_the_seed() -> None:
 
 
 def test_primitives_hold_the_posture_and_factory() -> None:
-    world = make_arm_world("arm", primitives={"HOLD": Primitive(0, 0)}, start="B")
+    world = make_world("arm", primitives={"HOLD": Primitive(0, 0)}, start="B")
+    assert isinstance(world, VirtualArmWorld)
     world.act_joints([0.5, 0.5])
     before = world.percepts()
     after = world.act("HOLD")
     assert after["arm.q0"] == before["arm.q0"] and after["arm.t"] == 2
     with pytest.raises(ValueError, match="unknown primitive"):
         world.act("MOVE_F")
-    with pytest.raises(ValueError, match="arm backend"):
-        make_arm_world("arm9")
-    table2 = make_arm_world("arm", primitives=TABLE2_PRIMITIVES)
+    with pytest.raises(ValueError, match="unknown world backend 'arm9'"):
+        make_world("arm9", primitives={})
+    table2 = make_world("arm", primitives=TABLE2_PRIMITIVES)
     assert set(table2.primitives) == set(TABLE2_PRIMITIVES)
 
 
