@@ -1,7 +1,7 @@
 """The built wheel, installed into a fresh virtual environment, works from any directory.
 
-The venv has no system site packages; its dependencies come from whatever pip is configured
-with here (on the CI machine: the local wheel cache and index, no network needed). About 34 s
+The wheel is built by pip in an isolated build environment, and the venv has no system site
+packages; setuptools and the dependencies come from whatever pip is configured with here (on the CI machine: the local wheel cache and index, no network needed). About 34 s
 of CPU: marked ``install``, run by ``.ci/run``, left out locally with
 ``pytest -m "not install"``.
 """
@@ -51,7 +51,6 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> Path:
             "wheel",
             "--quiet",
             "--no-deps",
-            "--no-build-isolation",
             "--wheel-dir",
             str(wheels),
             str(source),
@@ -59,6 +58,7 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> Path:
         check=True,
         capture_output=True,
         cwd=build,
+        env=_clean_env(),
     )
     (wheel,) = wheels.glob("ethobt-*.whl")
     env_dir = tmp_path_factory.mktemp("venv")

@@ -62,8 +62,6 @@ def plugin_path(tmp_path_factory: pytest.TempPathFactory) -> Path:
             "install",
             "--quiet",
             "--no-deps",
-            "--no-build-isolation",
-            "--no-index",
             "--target",
             str(target),
             str(build),
