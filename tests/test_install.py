@@ -1,9 +1,9 @@
 """The built wheel, installed into a fresh virtual environment, works from any directory.
 
 The wheel is built by pip in an isolated build environment, and the venv has no system site
-packages; setuptools and the dependencies come from whatever pip is configured with here (on the CI machine: the local wheel cache and index, no network needed). About 34 s
-of CPU: marked ``install``, run by ``.ci/run``, left out locally with
-``pytest -m "not install"``.
+packages; setuptools and the dependencies come from whatever pip is configured with here (on
+the CI machine: the local wheel cache and index, no network needed). About 34 s of CPU:
+marked ``install``, run by ``.ci/run``, left out locally with ``pytest -m "not install"``.
 """
 
 from __future__ import annotations
