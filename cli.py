@@ -24,6 +24,7 @@ import json
 from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager
 from functools import partial
+from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, NoReturn
 
@@ -32,8 +33,9 @@ from rich.console import Console
 from rich.table import Table
 from typer.core import TyperGroup
 
-from cli_imitate import imitate_app
+import sims  # registers the built-in world backends (ethobt never imports a simulator)
 from ethobt import errors as codes
+from ethobt import registry
 from ethobt.bounded import load_json
 from ethobt.errors import EthobtError
 from ethobt.expr.compiler import ExpressionRuntimeError
@@ -43,6 +45,7 @@ from ethobt.loading import LoadedTask, TaskValidationError, load_task
 from ethobt.observers import Observer
 from ethobt.patterns import PatternNotAvailable
 from ethobt.render import FORMATS, render_dot, render_json, render_mermaid, render_text
+from ethobt.rnnpb.cli import imitate_app
 from ethobt.spec import json_schema
 from ethobt.trace import TraceWriter, open_trace
 from ethobt.world import World
@@ -90,9 +93,12 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
 )
+#: ``--world`` help, from the registry (plug-in backends included).
+WORLD_HELP = "world backend: " + " | ".join(registry.worlds())
 console = Console()
 errors = Console(stderr=True)
-SCHEMA_PATH = Path(__file__).resolve().parent / "schemas" / "ethobt.schema.json"
+#: The schema ships inside the package (``schemas/ethobt.schema.json`` links to it in a checkout).
+SCHEMA_PATH = Path(str(resources.files("ethobt").joinpath("ethobt.schema.json")))
 
 
 def fail(message: str, code: int = 2) -> NoReturn:
@@ -112,19 +118,29 @@ def user_errors(path: Path) -> Iterator[None]:
         fail(f"{path}: {err}")
 
 
-def load(path: Path) -> LoadedTask:
+def load(path: Path, backend: str | None = None) -> LoadedTask:
+    """Load and check a task (against ``backend`` if given, else its own world backend)."""
     with user_errors(path):
-        return load_task(path)
+        return load_task(path, backend)
     raise AssertionError("unreachable")
 
 
-def make_world(loaded: LoadedTask, backend: str | None, seed: int | None, **extra: object) -> World:
-    """Build the task's world (ethobt itself never imports a simulator)."""
-    import sims
+def check_start(loaded: LoadedTask, backend: str | None, start: str | None) -> None:
+    """Refuse a ``--start`` that the world backend does not declare."""
+    kind = registry.world(backend or loaded.task.world.backend)
+    if start is not None and kind.starts and start not in kind.starts:
+        where = f" for world '{kind.name}'"
+        fail(f"--start: {registry.unknown('start', start, kind.starts, where)}")
 
+
+def make_world(loaded: LoadedTask, backend: str | None, seed: int | None, **extra: object) -> World:
+    """Build the task's world (ethobt itself never imports a simulator). ``world.params`` go
+    through the backend's declared model (checked by load), so ``lag: 2`` arrives as an int."""
     spec = loaded.task.world
-    params = {**spec.params, **{k: v for k, v in extra.items() if v is not None}}
     with user_errors(loaded.path):
+        declared = registry.world(backend or spec.backend).params.model_validate(spec.params)
+        given = declared.model_dump(exclude_unset=True)
+        params = {**given, **{k: v for k, v in extra.items() if v is not None}}
         return sims.make_world(
             backend or spec.backend,
             primitives=loaded.task.primitive_table(),
@@ -156,10 +172,12 @@ def print_summary(task_name: str, result: RunResult) -> None:
 @app.command()
 def run(
     task: Annotated[Path, typer.Argument(help="task YAML file")],
-    world: Annotated[str | None, typer.Option(help="kinematic | bullet")] = None,
-    seed: Annotated[int | None, typer.Option(help="world seed")] = None,
+    world: Annotated[str | None, typer.Option(help=WORLD_HELP)] = None,
+    seed: Annotated[int | None, typer.Option(min=0, help="world seed")] = None,
     start: Annotated[str | None, typer.Option(help="named start configuration")] = None,
-    max_steps: Annotated[int | None, typer.Option(help="stop after this many primitives")] = None,
+    max_steps: Annotated[
+        int | None, typer.Option(min=1, help="stop after this many primitives")
+    ] = None,
     trace: Annotated[
         Path | None, typer.Option(help="write a per-tick JSON Lines trace (*.gz: compressed)")
     ] = None,
@@ -178,7 +196,8 @@ def run(
     quiet: Annotated[bool, typer.Option(help="print only the verdict line")] = False,
 ) -> None:
     """Run a task on a simulated world and print what the robot did."""
-    loaded = load(task)
+    loaded = load(task, world)
+    check_start(loaded, world, start)
     bullet_only: dict[str, object] = {}
     if gui or snapshots is not None:
         if (world or loaded.task.world.backend) != "bullet":
@@ -233,7 +252,7 @@ def learn(
         typer.Option(min=1, help="budget of episodes (default: the task's learning.episodes)"),
     ] = None,
     seed: Annotated[int, typer.Option(help="seed of the learner and the world")] = 0,
-    world: Annotated[str | None, typer.Option(help="kinematic | bullet")] = None,
+    world: Annotated[str | None, typer.Option(help=WORLD_HELP)] = None,
     start: Annotated[
         str | None, typer.Option(help="learn and check from this start only (default: all)")
     ] = None,
@@ -257,8 +276,8 @@ def learn(
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
     from ethobt import learning
+    from ethobt.errors import TaskFileError
     from ethobt.plots import figure_format, plot_curves
-    from ethobt.yamlio.document import TaskFileError
 
     if (ap is None) == (sbm is None):
         fail(f"{task}: give exactly one of --ap and --sbm")
@@ -270,7 +289,7 @@ def learn(
         ctx.with_resource(locked(task))
     if plot is not None:
         figure_format(plot)  # a bad extension is refused before learning
-    loaded = load(task)
+    loaded = load(task, world)
     the_world = make_world(loaded, world, seed)
     budget = episodes or loaded.task.learning.episodes
     target = f"ap {ap}" if ap else f"sbm {sbm}"
@@ -395,14 +414,22 @@ def show_tree(
 
 
 @app.command()
-def validate(tasks: Annotated[list[Path], typer.Argument(help="task YAML files")]) -> None:
-    """Check task files; print 'ok' or positioned errors (exit status 2)."""
+def validate(
+    tasks: Annotated[list[Path], typer.Argument(help="task YAML files")],
+    world: Annotated[
+        str | None, typer.Option(help=f"check against this {WORLD_HELP} (default: the file's)")
+    ] = None,
+) -> None:
+    """Check task files, and each against its world; print 'ok' or positioned errors (exit 2)."""
     bad = False
     for path in tasks:
         try:
-            load_task(path)
+            load_task(path, world)
         except TaskValidationError as err:
             errors.print(str(err), markup=False, highlight=False, soft_wrap=True)
+            bad = True
+        except registry.RegistryError as err:
+            errors.print(f"{path}: {err}", markup=False, highlight=False, soft_wrap=True)
             bad = True
         else:
             console.print(f"{path}: ok", highlight=False)
@@ -420,6 +447,25 @@ def schema(
         current = out.read_text(encoding="utf-8") if out.exists() else ""
         if current != text:
             fail(f"{out} is stale: run 'ethobt schema' to regenerate it", code=1)
+        console.print(f"{out}: up to date", highlight=False)
+        return
+    write_atomic(out, text)
+    console.print(f"wrote {out}", highlight=False)
+
+
+@app.command()
+def reference(
+    check: Annotated[bool, typer.Option(help="exit 1 if the committed reference is stale")] = False,
+    out: Annotated[Path, typer.Option(help="where to write it")] = Path("docs/dsl-reference.md"),
+) -> None:
+    """Write the DSL reference (fields, percepts, starts, functions) from the code."""
+    from ethobt.docgen import reference as generate
+
+    text = generate()
+    if check:
+        current = out.read_text(encoding="utf-8") if out.exists() else ""
+        if current != text:
+            fail(f"{out} is stale: run 'ethobt reference' to regenerate it", code=1)
         console.print(f"{out}: up to date", highlight=False)
         return
     write_atomic(out, text)

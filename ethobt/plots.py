@@ -11,6 +11,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.backend_bases import FigureCanvasBase  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
 
 from ethobt.errors import PathError  # noqa: E402
 from ethobt.fileio import open_atomic  # noqa: E402
@@ -118,7 +119,7 @@ def figure_format(out: Path) -> str:
     return kind
 
 
-def save_figure(fig: plt.Figure, out: Path, dpi: int = 120) -> None:
+def save_figure(fig: Figure, out: Path, dpi: int = 120) -> None:
     """Save and close ``fig``, atomically (:mod:`ethobt.fileio`)."""
     kind = figure_format(out)
     fig.tight_layout()

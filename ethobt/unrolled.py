@@ -83,9 +83,13 @@ def _inline(e: Any) -> tuple[str, str | None, float] | None:
 
 
 def unroll(
-    signals: Sequence[Any], sbms: Sequence[CompiledSbm], evaluation: type[Evaluation]
+    signals: Sequence[Any],
+    sbms: Sequence[CompiledSbm],
+    evaluation: type[Evaluation],
+    names: object = None,
 ) -> Unrolled | None:
-    """The generated evaluation of this task, or None if it is too large to pay."""
+    """The generated evaluation of this task, or None if it is too large to pay; ``names``
+    goes into every Evaluation it makes (read by name, :mod:`ethobt.evaluation`)."""
     if len(signals) + sum(len(s.graph) for s in sbms) > UNROLL_MAX:
         return None
     src = _Source()
@@ -122,7 +126,10 @@ def unroll(
     src.add(f"d = vc.index(mc) if mc > 0.0 and vc.count(mc) == 1 else {sel}(gc, vc)")
     ev = src.bind("Evaluation", evaluation)
     everything = ", ".join(f"s{k}" for k in range(len(signals)))
-    src.add(f"return {ev}([{everything}], b, [{', '.join(values)}], [{', '.join(passed)}], c, d)")
+    nm = src.bind("names", names)
+    src.add(
+        f"return {ev}([{everything}], b, [{', '.join(values)}], [{', '.join(passed)}], c, d, {nm})"
+    )
     code = "def unrolled(raw, p, levels, fns):\n" + "\n".join(src.lines) + "\n"
     exec(compile(code, "<ethobt.unrolled>", "exec"), src.namespace)  # generated, see module doc
     fn = src.namespace["unrolled"]

@@ -1,9 +1,11 @@
-"""The World protocol the interpreter drives, and the percept names every backend reports.
+"""The World protocol the interpreter drives.
 
 ethobt never imports a simulator: a user drives a real robot by writing one class
-that satisfies :class:`World`. A world hands over its percepts as a plain mapping, or,
-on the fast path, as a :class:`PerceptVector`: numbers in the fixed slots of a
-:class:`PerceptLayout`, which the compiled task binds to once (docs/performance.md).
+that satisfies :class:`World`. Which percepts a world reports (names, units) its backend
+declares in :mod:`ethobt.registry` (the built-in ones: ``sims/backends.py``). A world hands
+over its percepts as a plain mapping, or, on the fast path, as a :class:`PerceptVector`:
+numbers in the fixed slots of a :class:`PerceptLayout`, which the compiled task binds to once
+(docs/performance.md).
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import numpy as np
 #: A flat mapping of dotted percept names to numbers or flags.
 Percepts = Mapping[str, float | bool]
 
-#: Percept names that every backend reports (DESIGN.md). Bearings are degrees,
+#: Percept names that every backend reports (docs/dsl.md). Bearings are degrees,
 #: positive to the left; distances are metres. ``true.*`` ground truth may be
 #: added for tests and plots but is never read by perception filters.
 PERCEPT_NAMES: tuple[str, ...] = (

@@ -19,7 +19,6 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 from typing import Any
 
 import matplotlib.axes
@@ -28,7 +27,7 @@ import numpy as np
 from ethobt.rnnpb.references import ARM2, ARM3, Robot, forward_kinematics
 from ethobt.world import Percepts, Primitive
 
-URDF = Path(__file__).with_name("assets") / "arm3.urdf"
+URDF = "arm3.urdf"  # a package resource, see :func:`sims.resources.urdf_path`
 GOALS = ("A", "B")
 
 
@@ -90,7 +89,8 @@ class _ArmWorld(ABC):
         arr = np.asarray(targets, dtype=float)
         if arr.shape != (self.n_joints,) or not np.all(np.isfinite(arr)):
             raise ValueError(f"expected {self.n_joints} finite joint targets, got {list(targets)}")
-        return np.clip(arr, 0.0, 1.0)
+        clipped: np.ndarray = np.clip(arr, 0.0, 1.0)
+        return clipped
 
     def act(self, primitive: str) -> Percepts:
         """A primitive holds the current posture for one control step (an arm has no base);
@@ -172,12 +172,13 @@ class BulletArm3World(_ArmWorld):
     ) -> None:
         from sims import quiet_pybullet
         from sims.quiet_pybullet import pb
+        from sims.resources import urdf_path
 
         super().__init__(primitives, seed, goal_tolerance, sensor_noise)
         self._pb = pb
         self._client = int(quiet_pybullet.quietly(pb.connect, pb.DIRECT))
         pb.setGravity(0, 0, -9.81, physicsClientId=self._client)
-        self._body = pb.loadURDF(str(URDF), useFixedBase=True, physicsClientId=self._client)
+        self._body = pb.loadURDF(urdf_path(URDF), useFixedBase=True, physicsClientId=self._client)
         self._joints = [0, 1, 2]
         info = [pb.getJointInfo(self._body, j, physicsClientId=self._client) for j in self._joints]
         self._lower = np.array([i[8] for i in info])
@@ -188,12 +189,14 @@ class BulletArm3World(_ArmWorld):
         self.reset(seed, start)
 
     def _to_rad(self, q: np.ndarray) -> np.ndarray:
-        return self._lower + q * (self._upper - self._lower)
+        rad: np.ndarray = self._lower + q * (self._upper - self._lower)
+        return rad
 
     def _true_q(self) -> np.ndarray:
         states = self._pb.getJointStates(self._body, self._joints, physicsClientId=self._client)
         rad = np.array([s[0] for s in states])
-        return np.clip((rad - self._lower) / (self._upper - self._lower), 0.0, 1.0)
+        q: np.ndarray = np.clip((rad - self._lower) / (self._upper - self._lower), 0.0, 1.0)
+        return q
 
     def _command(self, q: np.ndarray) -> None:
         for j, target in zip(self._joints, self._to_rad(q), strict=True):
@@ -231,26 +234,6 @@ class BulletArm3World(_ArmWorld):
         if self._client >= 0:
             self._pb.disconnect(physicsClientId=self._client)
             self._client = -1
-
-
-#: Backend names for ``sims.make_world``: the two-joint kinematic arm and the pybullet arm.
-ARM_BACKENDS = ("arm", "arm3")
-
-
-def make_arm_world(
-    backend: str = "arm",
-    *,
-    primitives: Mapping[str, Primitive] | None = None,
-    seed: int = 0,
-    start: str | None = None,
-    **params: Any,
-) -> VirtualArmWorld | BulletArm3World:
-    """Build ``VirtualArmWorld`` (``arm``) or ``BulletArm3World`` (``arm3``) by backend name."""
-    if backend == "arm":
-        return VirtualArmWorld(primitives, seed=seed, start=start, **params)
-    if backend == "arm3":
-        return BulletArm3World(primitives, seed=seed, start=start, **params)
-    raise ValueError(f"unknown arm backend {backend!r} (known: {', '.join(ARM_BACKENDS)})")
 
 
 def run_movement(

@@ -12,7 +12,6 @@ SOURCES = [
     *ROOT.glob("sims/**/*.py"),
     *ROOT.glob("benchmarks/*.py"),
     ROOT / "cli.py",
-    ROOT / "cli_imitate.py",
 ]
 WRITER = ROOT / "ethobt" / "fileio.py"
 WRITE_METHODS = {"write_text", "write_bytes", "mkstemp", "NamedTemporaryFile", "to_csv"}

@@ -8,12 +8,11 @@ from pathlib import Path
 
 import pytest
 
-from ethobt.errors import PathError
+from ethobt.errors import PathError, TaskFileError
 from ethobt.learning.insert import LearnedNode
 from ethobt.learning.ltm import GOAL
 from ethobt.learning.writeback import dbm_edits, policy_edit
 from ethobt.loading import LoadedTask, load_task
-from ethobt.yamlio.document import TaskFileError
 from ethobt.yamlio.edit import apply_edits, write_back
 
 TASK = """\

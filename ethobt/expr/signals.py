@@ -65,10 +65,6 @@ class ExpressionBatch:
             limits = np.array([simple[k][1][2] for k in members])
             self._groups.append((rows, cols, None if op is None else _UFUNCS[op], limits))
 
-    @property
-    def vectorised(self) -> bool:
-        return self._gather is not None
-
     def array(self, percepts: Percepts) -> np.ndarray:
         """Every expression's value, as a float array in the given order."""
         if self._gather is None:
@@ -92,7 +88,8 @@ class ExpressionBatch:
     def values(self, percepts: Percepts) -> list[float]:
         """Every expression's value, as a list in the given order."""
         if self._gather is not None:
-            return self.array(percepts).tolist()
+            values: list[float] = self.array(percepts).tolist()
+            return values
         try:  # the closures directly; on any error the Expression raises its own message
             return [float(fn(percepts)) for fn in self._fns]
         except Exception:
@@ -136,7 +133,8 @@ class BoundBatch:
     def values(self, vector: PerceptVector) -> list[float]:
         """Every expression's value, as :meth:`ExpressionBatch.values` gives it."""
         if self.batch._gather is not None:
-            return self.array(vector).tolist()
+            values: list[float] = self.array(vector).tolist()
+            return values
         return self.batch.values(self.mapping(vector))
 
 

@@ -77,6 +77,7 @@ class LearnRun:
     check: Verification | None = None  # the stopping rule's check of what is written
     verified: bool = False  # the stopping rule was met
     why_not: list[str] = field(default_factory=list)  # what is still missing, in words
+    written: bool = False  # set by whoever saved it
 
     @property
     def curve(self) -> list[int]:

@@ -20,8 +20,9 @@ from typing import Any
 import yaml
 from ruamel.yaml import YAML
 
+from ethobt.errors import TaskFileError
 from ethobt.fileio import Transaction, keep_backup, writable_target
-from ethobt.yamlio.document import Node, TaskFileError, YamlDocument, is_container, is_sequence
+from ethobt.yamlio.document import Node, YamlDocument, is_container, is_sequence
 
 
 @dataclass(frozen=True)
