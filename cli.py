@@ -20,10 +20,11 @@ from cli_imitate import imitate_app
 from ethobt.expr.compiler import ExpressionRuntimeError
 from ethobt.interpreter import Interpreter, RunResult, RunStopped
 from ethobt.loading import LoadedTask, TaskValidationError, load_task
+from ethobt.observers import Observer
 from ethobt.patterns import PatternNotAvailable
 from ethobt.render import FORMATS, render_dot, render_json, render_mermaid, render_text
 from ethobt.spec import json_schema
-from ethobt.trace import TraceWriter
+from ethobt.trace import TraceSource, TraceWriter
 from ethobt.world import World
 
 app = typer.Typer(
@@ -64,16 +65,35 @@ def make_world(loaded: LoadedTask, backend: str | None, seed: int | None, **extr
     import sims
 
     spec = loaded.task.world
-    params = {**spec.params, **{k: v for k, v in extra.items() if v is not None}}
     with user_errors(loaded.path):
         return sims.make_world(
             backend or spec.backend,
             primitives=loaded.task.primitive_table(),
             seed=spec.seed if seed is None else seed,
             start=spec.start,
-            **params,
+            **_world_params(loaded, extra),
         )
     raise AssertionError("unreachable")
+
+
+def _world_params(loaded: LoadedTask, extra: dict[str, object]) -> dict[str, object]:
+    return {**loaded.task.world.params, **{k: v for k, v in extra.items() if v is not None}}
+
+
+def trace_source(
+    loaded: LoadedTask, the_world: World, backend: str | None, seed: int | None, extra: dict
+) -> TraceSource:
+    """What the trace header records beyond the run itself (task file, world, its scene)."""
+    from sims.scene import describe
+
+    spec = loaded.task.world
+    return TraceSource(
+        loaded.path,
+        backend or spec.backend,
+        _world_params(loaded, extra),
+        spec.seed if seed is None else seed,
+        describe(the_world),
+    )
 
 
 def print_summary(task_name: str, result: RunResult) -> None:
@@ -107,6 +127,10 @@ def run(
     ] = None,
     snapshot_every: Annotated[int, typer.Option(help="ticks between snapshots")] = 10,
     quiet: Annotated[bool, typer.Option(help="print only the verdict line")] = False,
+    serve: Annotated[bool, typer.Option(help="watch the run in a browser (live monitor)")] = False,
+    port: Annotated[int, typer.Option(help="monitor port on 127.0.0.1 (0: any free)")] = 8765,
+    speed: Annotated[float, typer.Option(help="monitor: ticks per second (0: no limit)")] = 20.0,
+    paused: Annotated[bool, typer.Option(help="monitor: start paused")] = False,
 ) -> None:
     """Run a task on a simulated world and print what the robot did."""
     loaded = load(task)
@@ -118,12 +142,27 @@ def run(
     the_world = make_world(loaded, world, seed, **bullet_only)
     interp = _interpreter(loaded)
     out: IO[str] | None = trace.open("w", encoding="utf-8") if trace else None
+    source = trace_source(loaded, the_world, world, seed, bullet_only)
     try:
         with user_errors(task):
-            observers = [TraceWriter(out)] if out is not None else []
-            result = interp.run(
-                the_world, seed=seed, start=start, max_steps=max_steps, observers=observers
-            )
+            observers: list[Observer] = [TraceWriter(out, source)] if out is not None else []
+            if serve:
+                from ethobt.monitor.live import serve_run
+
+                result = serve_run(
+                    interp,
+                    the_world,
+                    source,
+                    port=port,
+                    speed=speed,
+                    paused=paused,
+                    run=dict(seed=seed, start=start, max_steps=max_steps),
+                    observers=observers,
+                )
+            else:
+                result = interp.run(
+                    the_world, seed=seed, start=start, max_steps=max_steps, observers=observers
+                )
     finally:
         if out is not None:
             out.close()
@@ -222,27 +261,43 @@ def _interpreter(loaded: LoadedTask) -> Interpreter:
 @app.command("show-tree")
 def show_tree(
     task: Annotated[Path, typer.Argument(help="task YAML file")],
-    format: Annotated[str, typer.Option("--format", help="text | json | dot | mermaid")] = "text",
+    format: Annotated[
+        str, typer.Option("--format", help="text | json | dot | mermaid | svg | png")
+    ] = "text",
     at: Annotated[
-        Path | None, typer.Option(help="JSON file of percepts: show eqs. (1)-(5) values")
+        str | None,
+        typer.Option(help="percepts (JSON file or inline), a trace line, or a trace file"),
     ] = None,
+    tick: Annotated[int | None, typer.Option(help="with a trace file: this tick")] = None,
+    out: Annotated[Path | None, typer.Option(help="write here (svg/png) instead of stdout")] = None,
 ) -> None:
     """Show the SBM/DBM structure, and with --at the values and the selection."""
-    if format not in FORMATS:
-        fail(f"unknown format '{format}' (known: {', '.join(FORMATS)})")
+    from ethobt.trace import TraceFormatError, state_at
+
+    if format not in (*FORMATS, "svg", "png"):
+        fail(f"unknown format '{format}' (known: {', '.join(FORMATS)}, svg, png)")
+    if format == "png" and out is None:
+        fail("--format png needs --out FILE")
     loaded = load(task)
     interp = _interpreter(loaded)
     ev = None
     if at is not None:
         try:
-            percepts = json.loads(at.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as err:
-            fail(f"{at}: cannot read percepts: {err}")
-        if not isinstance(percepts, dict):
-            fail(f"{at}: percepts must be a JSON object of name -> number or boolean")
-        with user_errors(at):
-            ev = interp.evaluate(percepts)
-    if format == "text":
+            percepts, drives = state_at(at, tick)
+        except TraceFormatError as err:
+            fail(str(err))
+        with user_errors(Path(at) if not at.lstrip().startswith("{") else task):
+            ev = interp.evaluate(percepts, drives)
+    if format in ("svg", "png"):
+        from ethobt.fileio import write_atomic
+        from ethobt.treeview import render_figure
+
+        picture = render_figure(interp, ev, format)
+        if out is None:
+            sys.stdout.write(picture.decode("utf-8"))
+        else:
+            write_atomic(out, picture)
+    elif format == "text":
         console.print(render_text(interp, ev))
     else:
         render = {"json": render_json, "dot": render_dot, "mermaid": render_mermaid}[format]

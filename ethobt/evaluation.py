@@ -212,13 +212,17 @@ class Evaluation:
         return f"Evaluation({shown})"
 
 
+def signal_names(task: Task) -> list[str]:
+    """The task's signals (every PF, then every releaser) in signal-index order."""
+    return [*task.perception, *task.releasers]
+
+
 class Evaluator:
     """Eqs. (1)-(5) of a task compiled for speed: signals, SBMs and their DBM graphs."""
 
     def __init__(self, task: Task):
-        signal_names = [*task.perception, *task.releasers]
         sources = [*task.perception.values(), *task.releasers.values()]
-        self.signal_index = {name: i for i, name in enumerate(signal_names)}
+        self.signal_index = {name: i for i, name in enumerate(signal_names(task))}
         self.signals = [compile_expression(s) for s in sources]
         self._batch = ExpressionBatch(self.signals)
         self.sbms = [self._compile_sbm(task, name) for name in task.sbms]

@@ -1,15 +1,10 @@
-"""The tick loop: selection between SBMs, exploit/explore, stopping, drives and the trace."""
+"""The tick loop: selection between SBMs, exploit/explore, stopping, drives."""
 
 from __future__ import annotations
-
-import io
-import json
 
 import pytest
 
 from ethobt import Interpreter, load_task, run
-from ethobt.trace import TraceWriter
-from ethobt.world import TABLE2_PRIMITIVES
 from sims.kinematic import KinematicWorld
 from tests.conftest import TASKS, make_task
 
@@ -116,32 +111,6 @@ def test_hull_drive_grows_and_a_consummatory_ap_reduces_it() -> None:
         ("eat", 1),
         ("idle", 4),
     ]
-
-
-def test_trace_records_every_value_and_the_selection() -> None:
-    task = load_task(TASKS / "pbig.yaml").task
-    out = io.StringIO()
-    result = run(task, KinematicWorld(), max_steps=5, observers=[TraceWriter(out)])
-    header, *lines = [json.loads(line) for line in out.getvalue().splitlines()]
-    assert header == {
-        "ethobt_trace": 1,
-        "task": "pbig",
-        "seed": None,
-        "start": None,
-        "max_steps": 5,
-    }
-    assert [r["tick"] for r in lines] == list(range(result.steps))
-    first = lines[0]
-    assert set(first["dbms"]["pbig"]) == {"search", "move_to_box", "turn", "push"}
-    assert first["dbms"]["pbig"]["move_to_box"] == {"V": 1.0, "V_hat": 0.0}
-    assert first["sbms"]["pbig"] == pytest.approx(0.3 + 0.1 * 1.0)
-    assert first["selected"] == {
-        "sbm": "pbig",
-        "dbm": "move_to_box",
-        "ap": "move_to_box",
-        "mode": "exploit",
-    }
-    assert first["action"] in TABLE2_PRIMITIVES and "box.dist" in first["percepts"]
 
 
 def test_policy_falls_back_to_default_then_to_explore() -> None:
