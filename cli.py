@@ -305,6 +305,43 @@ def show_tree(
 
 
 @app.command()
+def plot(
+    trace: Annotated[Path, typer.Argument(help="a trace written by 'ethobt run --trace'")],
+    out: Annotated[Path, typer.Option(help="directory for the PNGs")] = Path("plots"),
+) -> None:
+    """PNGs of a trace: V_SBM and V / V̂ over time with the switches, and the arena and path."""
+    from ethobt.trace import TraceFormatError, read_trace
+    from ethobt.trace_plots import plot_trace
+
+    try:
+        written = plot_trace(read_trace(trace), out)
+    except TraceFormatError as err:
+        fail(str(err))
+    console.print("wrote " + ", ".join(map(str, written)), highlight=False, soft_wrap=True)
+
+
+@app.command()
+def replay(
+    trace: Annotated[Path, typer.Argument(help="a trace written by 'ethobt run --trace'")],
+    serve: Annotated[bool, typer.Option(help="serve the monitor page over the trace")] = True,
+    port: Annotated[int, typer.Option(help="monitor port on 127.0.0.1 (0: any free)")] = 8765,
+) -> None:
+    """Step through a recorded trace in the browser monitor (scrubber, jump to switches)."""
+    from ethobt.trace import TraceFormatError, read_trace
+
+    try:
+        recorded = read_trace(trace)
+    except TraceFormatError as err:
+        fail(str(err))
+    if not serve:
+        console.print(f"{trace}: {len(recorded.ticks)} ticks, {len(recorded.switches())} switches")
+        return
+    from ethobt.monitor.server import serve_replay
+
+    serve_replay(recorded, port=port)
+
+
+@app.command()
 def validate(tasks: Annotated[list[Path], typer.Argument(help="task YAML files")]) -> None:
     """Check task files; print 'ok' or positioned errors (exit status 2)."""
     bad = False

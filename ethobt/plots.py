@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import io
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from ethobt.fileio import write_atomic  # noqa: E402
 from ethobt.interpreter import RunResult  # noqa: E402
 
 
@@ -36,7 +39,7 @@ def plot_trajectory(result: RunResult, out: Path, title: str = "", half_size: fl
     ax.set_title(f"{title}: {verdict} in {result.steps} primitives".strip(": "))
     ax.legend(loc="lower right", fontsize=8)
     ax.grid(True, alpha=0.3)
-    _save(fig, out)
+    save_figure(fig, out)
 
 
 def plot_curves(
@@ -63,11 +66,19 @@ def plot_curves(
         ax.set_title(title)
     ax.grid(True, alpha=0.3)
     ax.legend()
-    _save(fig, out)
+    save_figure(fig, out)
 
 
-def _save(fig: plt.Figure, out: Path) -> None:
+def figure_bytes(fig: plt.Figure, fmt: str = "png", dpi: int = 120, **options: Any) -> bytes:
+    """The figure rendered in memory (then closed), ready for :func:`ethobt.fileio.write_atomic`."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format=fmt, dpi=dpi, **options)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def save_figure(fig: plt.Figure, out: Path, dpi: int = 120) -> None:
+    """Lay out and write the figure as a PNG, atomically."""
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
+    write_atomic(out, figure_bytes(fig, "png", dpi))

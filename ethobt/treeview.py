@@ -7,7 +7,6 @@ are drawn thick in orange.
 
 from __future__ import annotations
 
-import io
 from typing import Any
 
 import matplotlib
@@ -18,6 +17,7 @@ from matplotlib.patches import FancyBboxPatch  # noqa: E402
 
 from ethobt.interpreter import Interpreter  # noqa: E402
 from ethobt.layout import selected_path, task_layout  # noqa: E402
+from ethobt.plots import figure_bytes  # noqa: E402
 from ethobt.render import tree_data  # noqa: E402
 
 SELECTED = "#e8590c"
@@ -95,7 +95,4 @@ def render_figure(interp: Interpreter, ev: Any = None, fmt: str = "svg") -> byte
         + (f": selected {selected['sbm']} / {selected['dbm']}" if selected else ""),
         fontsize=11,
     )
-    buf = io.BytesIO()
-    fig.savefig(buf, format=fmt, dpi=100, bbox_inches="tight")
-    plt.close(fig)
-    return buf.getvalue()
+    return figure_bytes(fig, fmt, 100, bbox_inches="tight")

@@ -75,7 +75,7 @@ def test_show_tree_text_dot_and_mermaid() -> None:
 
 
 def test_show_tree_bad_format_and_bad_percepts(tmp_path: Path) -> None:
-    code, _ = invoke("show-tree", PBIG, "--format", "svg")
+    code, _ = invoke("show-tree", PBIG, "--format", "pdf")
     assert code == 2
     bad = tmp_path / "bad.json"
     bad.write_text("[1, 2")
