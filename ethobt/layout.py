@@ -10,12 +10,12 @@ goal, and every other node centred on its parents. O(nodes), iterative (a 4,000-
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 from ethobt.motivation import DbmGraph
-from ethobt.spec import Task, dbm_children
+from ethobt.spec import Task
 
 
 @dataclass(frozen=True)
@@ -59,16 +59,18 @@ def tree_positions(children: Sequence[int | None]) -> tuple[list[float], list[fl
     return x, y
 
 
-def task_layout(task: Task) -> list[SbmLayout]:
-    """Every SBM's layout, in declaration order (each SBM's rows start at 0)."""
+def structure_layout(structure: Mapping[str, Mapping[str, Any]]) -> list[SbmLayout]:
+    """Every SBM's layout from a trace header's ``sbms`` (DBM names and ``next`` names)."""
     out = []
-    for name, sbm in task.sbms.items():
-        children = dbm_children(sbm)
+    for name, sbm in structure.items():
+        names = list(sbm["dbms"])
+        where = {n: i for i, n in enumerate(names)}
+        children = [None if nxt is None else where[nxt] for nxt in sbm["next"]]
         x, y = tree_positions(children)
         out.append(
             SbmLayout(
                 name,
-                tuple(d.name for d in sbm.dbms),
+                tuple(names),
                 tuple(-1 if c is None else c for c in children),
                 tuple(x),
                 tuple(y),
@@ -77,6 +79,13 @@ def task_layout(task: Task) -> list[SbmLayout]:
             )
         )
     return out
+
+
+def task_layout(task: Task) -> list[SbmLayout]:
+    """Every SBM's layout, in declaration order (each SBM's rows start at 0)."""
+    from ethobt.trace import structure
+
+    return structure_layout(structure(task))
 
 
 def selected_path(child: Sequence[int], start: int | None) -> list[int]:

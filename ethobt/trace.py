@@ -74,6 +74,27 @@ def _finite(value: Any) -> Any:
     return value
 
 
+def structure(task: Task) -> dict[str, Any]:
+    """The task's SBMs and DBMs as the header records them (the order of the tick arrays)."""
+    out: dict[str, Any] = {}
+    for name, sbm in task.sbms.items():
+        children = dbm_children(sbm)
+        out[name] = {
+            "dbms": [d.name for d in sbm.dbms],
+            "next": [None if c is None else sbm.dbms[c].name for c in children],
+            "pf": [d.pf for d in sbm.dbms],
+            "releaser": [d.releaser_name for d in sbm.dbms],
+            "ap": [d.ap for d in sbm.dbms],
+            "drives": list(sbm.drives),
+            "perception": list(sbm.perception),
+            "effect_gain": sbm.effect_gain,
+            "goal": sbm.goal,
+            "terminal": sbm.terminal,
+            "explore": sbm.explore,
+        }
+    return out
+
+
 @dataclass(frozen=True)
 class _Sbm:
     name: str
@@ -105,26 +126,6 @@ class TraceEncoder:
             for name, sbm in task.sbms.items()
         ]
 
-    def structure(self) -> dict[str, Any]:
-        """The task's SBMs and DBMs as the header records them (the order of the tick arrays)."""
-        out: dict[str, Any] = {}
-        for name, sbm in self.task.sbms.items():
-            children = dbm_children(sbm)
-            out[name] = {
-                "dbms": [d.name for d in sbm.dbms],
-                "next": [None if c is None else sbm.dbms[c].name for c in children],
-                "pf": [d.pf for d in sbm.dbms],
-                "releaser": [d.releaser_name for d in sbm.dbms],
-                "ap": [d.ap for d in sbm.dbms],
-                "drives": list(sbm.drives),
-                "perception": list(sbm.perception),
-                "effect_gain": sbm.effect_gain,
-                "goal": sbm.goal,
-                "terminal": sbm.terminal,
-                "explore": sbm.explore,
-            }
-        return out
-
     def header(self, info: RunInfo, source: TraceSource) -> dict[str, Any]:
         spec = info.task.world
         path = source.task_file
@@ -147,7 +148,7 @@ class TraceEncoder:
             "max_steps": info.max_steps,
             "scene": None if source.scene is None else dict(source.scene),
             "signals": self.signals,
-            "sbms": self.structure(),
+            "sbms": structure(self.task),
         }
 
     def tick(self, record: TickRecord) -> dict[str, Any]:

@@ -112,7 +112,8 @@ def _plot_arena(trace: Trace, scene: Mapping[str, Any], out: Path) -> None:
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     result = trace.result or {}
-    verdict = {True: "success", False: "failure"}.get(result.get("success"), "unfinished")
+    ok = result.get("success")
+    verdict = "unfinished" if ok is None else "success" if ok else "failure"
     ax.set_title(f"{trace.header['task']}: {verdict} after {len(ticks)} ticks", fontsize=10)
     ax.legend(fontsize=7, loc="lower right")
     save_figure(fig, out)

@@ -1,0 +1,179 @@
+"""The live side of the monitor: an observer of the tick loop, and its run control.
+
+The observer's ``tick`` only stores the record and appends to the switch list and the path
+(O(1)), so an unwatched run is barely slowed; the server turns the latest record into a trace
+line when a page asks for it (:class:`Snapshotter`). Pause, step and speed block or pace the
+loop inside ``tick``, before the action reaches the world; the loop runs in a worker thread
+beside uvicorn (:func:`serve_run`).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from ethobt.interpreter import Interpreter, RunResult
+from ethobt.observers import Observer, RunInfo, TickRecord
+from ethobt.trace import SELECTION_KEYS, TraceEncoder, TraceSource
+from ethobt.world import World
+
+
+class RunControl:
+    """Pause, single steps and a speed limit (ticks per second, 0: none) for the tick loop."""
+
+    def __init__(self, speed: float = 0.0, paused: bool = False) -> None:
+        self.speed = max(0.0, speed)
+        self.paused = paused
+        self.closing = False
+        self._steps = 0
+        self._next = 0.0
+        self._cond = threading.Condition()
+
+    def command(self, action: str, speed: float | None = None) -> None:
+        """From the page: ``pause``, ``resume``, ``step`` (one tick, then paused), ``speed``."""
+        with self._cond:
+            if action == "pause":
+                self.paused = True
+            elif action == "resume":
+                self.paused = False
+            elif action == "step":
+                self.paused = True
+                self._steps += 1
+            elif action != "speed":
+                raise ValueError(f"unknown control '{action}' (pause, resume, step, speed)")
+            if speed is not None:
+                self.speed = max(0.0, float(speed))
+            self._cond.notify_all()
+
+    def close(self) -> None:
+        """The server is going away: let the loop run to its end unhindered."""
+        with self._cond:
+            self.closing, self.paused, self.speed = True, False, 0.0
+            self._cond.notify_all()
+
+    def wait_turn(self) -> None:
+        """Called by the loop once per tick: blocks while paused, paces to the speed."""
+        if not self.paused and self.speed == 0.0:
+            return
+        with self._cond:
+            while self.paused and self._steps == 0 and not self.closing:
+                self._cond.wait()
+            if self._steps:
+                self._steps -= 1
+                return
+            while self.speed > 0.0 and not self.closing:
+                delay = self._next - time.perf_counter()
+                if delay <= 0.0 or self.paused:
+                    break
+                self._cond.wait(delay)
+            self._next = time.perf_counter() + (1.0 / self.speed if self.speed else 0.0)
+
+
+class LiveMonitor:
+    """An observer that keeps what the page needs: the latest record, switches and path."""
+
+    def __init__(self, source: TraceSource, control: RunControl) -> None:
+        self.source = source
+        self.control = control
+        self.encoder: TraceEncoder | None = None
+        self.header: dict[str, Any] | None = None
+        self.record: TickRecord | None = None
+        self.switches: list[dict[str, Any]] = []
+        self.path: list[tuple[float, float]] = []
+        self.result: dict[str, Any] | None = None
+        self._last: tuple[Any, ...] | None = None
+
+    def start(self, info: RunInfo) -> None:
+        self.encoder = TraceEncoder(info.task)
+        self.header = self.encoder.header(info, self.source)
+
+    def tick(self, record: TickRecord) -> None:
+        key = (record.sbm, record.dbm, record.ap, record.mode)
+        if key != self._last:
+            self._last = key
+            self.switches.append(
+                {"tick": record.tick, **dict(zip(SELECTION_KEYS, key, strict=True))}
+            )
+        p = record.percepts
+        self.path.append(
+            (float(p.get("true.robot.x", p.get("robot.x", 0.0))),
+             float(p.get("true.robot.y", p.get("robot.y", 0.0))))
+        )  # fmt: skip
+        self.record = record
+        self.control.wait_turn()
+
+    def end(self, result: RunResult) -> None:
+        self.result = TraceEncoder.result(result)["result"]
+
+    def fail(self, message: str) -> None:
+        self.result = {"success": False, "reason": "error", "steps": len(self.path),
+                       "message": message}  # fmt: skip
+
+
+class Snapshotter:
+    """Turns the monitor's latest record into a trace line, at most a few times a second and
+    spending at most ``budget`` of the wall time on it (the encoding competes for the GIL)."""
+
+    def __init__(self, monitor: LiveMonitor, rate: float = 20.0, budget: float = 0.05) -> None:
+        self.monitor = monitor
+        self.period = 1.0 / rate
+        self.budget = budget
+        self._sent: TickRecord | None = None
+        self._due = 0.0
+        self.line: dict[str, Any] | None = None
+
+    def poll(self, force: bool = False) -> dict[str, Any] | None:
+        """A new trace line if the run moved on and one is due (or ``force``), else None."""
+        record, now = self.monitor.record, time.perf_counter()
+        encoder = self.monitor.encoder
+        if record is None or encoder is None or record is self._sent:
+            return None
+        if now < self._due and not force:
+            return None
+        self._sent = record
+        self.line = encoder.tick(record)
+        spent = time.perf_counter() - now
+        self._due = now + max(self.period, spent / self.budget)
+        return self.line
+
+
+def serve_run(
+    interp: Interpreter,
+    world: World,
+    source: TraceSource,
+    *,
+    port: int,
+    speed: float,
+    paused: bool,
+    run: dict[str, Any],
+    observers: Sequence[Observer] = (),
+) -> RunResult:
+    """Run the task in a worker thread while the monitor page is served; return its result
+    once the run has ended and the server was stopped (Ctrl-C)."""
+    from ethobt.interpreter import RunStopped
+    from ethobt.monitor.server import live_app, serve
+
+    control = RunControl(speed, paused)
+    monitor = LiveMonitor(source, control)
+    outcome: dict[str, Any] = {}
+
+    def work() -> None:
+        try:
+            outcome["result"] = interp.run(world, observers=[*observers, monitor], **run)
+        except Exception as err:  # shown on the page, raised again below
+            outcome["error"] = err
+            monitor.fail(str(err))
+
+    worker = threading.Thread(target=work, name="ethobt-run", daemon=True)
+    serve(live_app(monitor, control), port, on_ready=worker.start)
+    control.close()
+    if worker.is_alive():
+        worker.join()
+    if "error" in outcome:
+        raise outcome["error"]
+    if "result" not in outcome:
+        raise RunStopped("the monitor was stopped before the run began")
+    result: RunResult = outcome["result"]
+    return result
