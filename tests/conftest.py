@@ -2,6 +2,13 @@
 
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -36,3 +43,38 @@ def chain_task() -> Task:
         {"pbig": {"dbms": [{"name": n, "pf": f"pf_{n}", "ap": "noop"} for n in names]}},
         {f"pf_{n}": f"p.{n}" for n in names},
     )
+
+
+@contextmanager
+def served(*args: str, timeout: float = 20.0) -> Iterator[str]:
+    """Run ``ethobt ARGS`` (a ``--serve`` or ``replay`` command on port 0) and yield the
+    monitor's address once it listens; stop it with Ctrl-C (SIGINT) afterwards."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "cli", *args, "--port", "0"],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
+    try:
+        assert proc.stderr is not None
+        deadline = time.monotonic() + timeout
+        address = None
+        while address is None and time.monotonic() < deadline:
+            line = proc.stderr.readline()
+            if not line and proc.poll() is not None:
+                break
+            if line.startswith("monitor: "):
+                address = line.split()[1]
+        assert address, (
+            f"the monitor did not start: {proc.stderr.read() if proc.poll() is not None else ''}"
+        )
+        yield address
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()

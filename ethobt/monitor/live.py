@@ -84,10 +84,12 @@ class LiveMonitor:
         self.path: list[tuple[float, float]] = []
         self.result: dict[str, Any] | None = None
         self._last: tuple[Any, ...] | None = None
+        self.started = threading.Event()
 
     def start(self, info: RunInfo) -> None:
         self.encoder = TraceEncoder(info.task)
         self.header = self.encoder.header(info, self.source)
+        self.started.set()
 
     def tick(self, record: TickRecord) -> None:
         key = (record.sbm, record.dbm, record.ap, record.mode)
@@ -165,9 +167,15 @@ def serve_run(
         except Exception as err:  # shown on the page, raised again below
             outcome["error"] = err
             monitor.fail(str(err))
+            monitor.started.set()
 
     worker = threading.Thread(target=work, name="ethobt-run", daemon=True)
-    serve(live_app(monitor, control), port, on_ready=worker.start)
+
+    def begin() -> None:  # once listening: start the run, announce the page with its header
+        worker.start()
+        monitor.started.wait(timeout=30)
+
+    serve(live_app(monitor, control), port, on_ready=begin)
     control.close()
     if worker.is_alive():
         worker.join()

@@ -174,9 +174,9 @@ def serve(app: Starlette, port: int, on_ready: Callable[[], None] | None = None)
         while not server.started and not task.done():
             await asyncio.sleep(0.01)
         if server.started:
-            print(f"monitor: {address}  (Ctrl-C to stop)", file=sys.stderr, flush=True)
             if on_ready is not None:
                 on_ready()
+            print(f"monitor: {address}  (Ctrl-C to stop)", file=sys.stderr, flush=True)
         await task
 
     asyncio.run(main())
