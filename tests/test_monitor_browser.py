@@ -65,7 +65,8 @@ def _selected_node_border(page: Any) -> tuple[int, int, int]:
               const c = document.getElementById('tree'), dpr = window.devicePixelRatio || 1;
               const x = (20 + s.x[i] * 170) * S.view.s + S.view.ox;
               const y = ((s.y0 + 1 + s.y[i]) * 44 + 16) * S.view.s + S.view.oy;
-              const px = c.getContext('2d').getImageData(Math.round(x * dpr), Math.round(y * dpr), 1, 1).data;
+              const g = c.getContext('2d');
+              const px = g.getImageData(Math.round(x * dpr), Math.round(y * dpr), 1, 1).data;
               return [px[0], px[1], px[2]];
             }"""
         )
