@@ -22,7 +22,7 @@ from typing import IO, Any
 from ethobt import __version__
 from ethobt.evaluation import signal_names
 from ethobt.interpreter import RunResult
-from ethobt.motivation import DbmGraph, step
+from ethobt.motivation import DbmGraph
 from ethobt.observers import RunInfo, TickRecord
 from ethobt.spec import Task, dbm_children
 
@@ -176,7 +176,7 @@ class TraceEncoder:
             dbms[sbm.name] = {
                 "V": v,
                 "V_hat": vh,
-                "STEP": [step(sig[k]) for k in sbm.pf],
+                "STEP": [1 if sig[k] > 0.0 else 0 for k in sbm.pf],  # eq. (3), as 0/1
                 "released": _released(sbm, sig),
             }
         chosen = self.sbms[ev.sbm]
@@ -208,12 +208,12 @@ class TraceEncoder:
         return {"result": {k: getattr(result, k) for k in keys}}
 
 
-def _released(sbm: _Sbm, sig: Sequence[float]) -> list[float]:
+def _released(sbm: _Sbm, sig: Sequence[float]) -> list[int]:
     """Eq. (2)'s gate per DBM: STEP of the releasers summed strictly downstream of it, D(i)."""
     below = [0.0] * len(sbm.graph.child)
     for i, c in sbm.graph.down_links:  # children before parents
         below[i] = sig[sbm.releaser[c]] + below[c]
-    return [step(t) for t in below]
+    return [1 if t > 0.0 else 0 for t in below]
 
 
 def _reason(values: Sequence[float]) -> str:

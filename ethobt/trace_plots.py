@@ -9,15 +9,14 @@ joint angles over time). The geometry is the header's ``scene``.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import matplotlib.pyplot as plt
-from matplotlib.patches import Circle, Rectangle, Wedge
 
 from ethobt.plots import save_figure
+from ethobt.scene_draw import draw_arena
 from ethobt.trace import Trace
 
 #: Most DBM curves per SBM panel: the ever-selected ones first, then the largest V.
@@ -90,25 +89,15 @@ def plot_scene(trace: Trace, out: Path) -> None:
 
 def _plot_arena(trace: Trace, scene: Mapping[str, Any], out: Path) -> None:
     fig, ax = plt.subplots(figsize=(6, 6))
-    half = float(scene.get("half_size", 1.0))
-    ax.add_patch(Rectangle((-half, -half), 2 * half, 2 * half, fill=False, lw=3, ec="#343a40"))
-    for key, colour in (("goal", "#74c0fc"), ("dock", "#ffd43b")):
-        if key in scene:
-            g = scene[key]
-            ax.add_patch(Circle((g["x"], g["y"]), g["r"], fc=colour, alpha=0.5, label=key))
-    _draw_path(ax, trace)
     ticks = trace.ticks
-    if ticks and "box.x" in ticks[0]["true"]:
-        b = float(scene.get("box_half", 0.075))
-        for t, alpha, label in ((ticks[0], 0.3, "box (start)"), (ticks[-1], 0.9, "box (end)")):
-            x, y = t["true"]["box.x"], t["true"]["box.y"]
-            ax.add_patch(Rectangle((x - b, y - b), 2 * b, 2 * b, fc="#c0392b", alpha=alpha,
-                                   label=label))  # fmt: skip
+    _draw_path(ax, trace)
     if ticks:
-        _draw_robot(ax, ticks[-1], scene)
-    ax.set_xlim(-half - 0.05, half + 0.05)
-    ax.set_ylim(-half - 0.05, half + 0.05)
-    ax.set_aspect("equal")
+        first, last = ticks[0]["true"], ticks[-1]
+        start = (first["box.x"], first["box.y"]) if "box.x" in first else None
+        state = last["true"] if "robot.x" in last["true"] else {**last["percepts"], **last["true"]}
+        draw_arena(ax, scene, state, start)
+    else:
+        draw_arena(ax, scene, None)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     result = trace.result or {}
@@ -133,17 +122,6 @@ def _draw_path(ax: Any, trace: Trace) -> None:
                 label=label)  # fmt: skip
     if path:
         ax.plot(*path[0], "ko", ms=5, label="start")
-
-
-def _draw_robot(ax: Any, tick: Mapping[str, Any], scene: Mapping[str, Any]) -> None:
-    src = tick["true"] if "robot.x" in tick["true"] else tick["percepts"]
-    x, y, heading = src["robot.x"], src["robot.y"], src["robot.heading"]
-    fov, reach = float(scene.get("half_fov", 30.0)), min(float(scene.get("camera_range", 1)), 0.6)
-    ax.add_patch(Wedge((x, y), reach, heading - fov, heading + fov, fc="#fab005", alpha=0.2))
-    r = float(scene.get("robot_radius", 0.12))
-    ax.add_patch(Circle((x, y), r, fc="#495057", alpha=0.8))
-    h = math.radians(heading)
-    ax.plot([x, x + r * math.cos(h)], [y, y + r * math.sin(h)], color="white", lw=2)
 
 
 def _plot_joints(trace: Trace, out: Path) -> None:

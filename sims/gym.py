@@ -8,6 +8,8 @@ Fig. 11 state encoding (``MultiDiscrete``); the continuous percepts are in ``inf
 from __future__ import annotations
 
 import math
+import os
+import sys
 from typing import Any, SupportsFloat
 
 import gymnasium
@@ -26,6 +28,8 @@ FIG11_SHAPE = (3, 4, 5, 3)
 ALIGN_THRESHOLD = 10.0  # deg: alpha's "threshold", the same as beta's first bin
 BEARING_CENTRE = 5.0  # deg: gamma's "box straight ahead"
 CLOSE, NEAR = 0.3, 0.6  # m: delta's bin edges (0.3 = the tasks' "box close")
+#: Primitives per episode before it is truncated (the registered specs' ``max_episode_steps``).
+MAX_EPISODE_STEPS = 300
 
 
 def fig11_state(percepts: Percepts) -> tuple[int, int, int, int]:
@@ -59,27 +63,53 @@ class PBIGEnv(gymnasium.Env[npt.NDArray[np.int64], np.int64]):
 
     ``start`` names a start of ``sims.arena.STARTS``; ``None`` draws ``left`` or ``right``
     from the reset seed. Episodes are truncated after ``max_steps`` primitives.
+
+    ``render_mode="rgb_array"``: :meth:`render` returns the arena (walls, goal, dock, box,
+    robot with its camera's field of view, the path so far) as an RGB array, drawn from the
+    world's true state. ``"human"``: the physics world opens its pybullet window (given a
+    display); otherwise the same picture is shown in a matplotlib window after every step
+    (where matplotlib has an interactive backend).
     """
 
-    metadata: dict[str, Any] = {"render_modes": []}
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
 
     def __init__(
         self,
         backend: str = "kinematic",
         start: str | None = None,
-        max_steps: int = 300,
+        max_steps: int = MAX_EPISODE_STEPS,
+        render_mode: str | None = None,
         **world_params: Any,
     ) -> None:
         from sims import make_world
+        from sims.scene import describe
 
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            known = ", ".join(self.metadata["render_modes"])
+            raise ValueError(f"unknown render_mode '{render_mode}' (known: {known})")
+        self.render_mode = render_mode
         self.start = start
         self.max_steps = max_steps
+        #: "human" on the physics world: its own pybullet window shows the scene
+        self._gui = render_mode == "human" and backend == "bullet" and _has_display()
+        if self._gui:
+            world_params = {"gui": True, **world_params}
         self.world = make_world(backend, primitives=TABLE2_PRIMITIVES, **world_params)
+        self.scene = describe(self.world) or {}
+        self._percepts: Percepts = {}
+        self._path: list[tuple[float, float]] = []
+        self._window: Any = None
         self.action_space = spaces.Discrete(len(ACTIONS))
         self.observation_space = spaces.MultiDiscrete(list(FIG11_SHAPE))
         self._steps = 0
 
     def _observe(self, percepts: Percepts) -> tuple[npt.NDArray[np.int64], dict[str, Any]]:
+        self._percepts = percepts
+        self._path.append(
+            (float(percepts.get("true.robot.x", 0.0)), float(percepts.get("true.robot.y", 0.0)))
+        )
+        if self.render_mode == "human":
+            self.render()
         info: dict[str, Any] = {k: v for k, v in percepts.items() if math.isfinite(float(v))}
         return np.array(fig11_state(percepts), dtype=np.int64), info
 
@@ -92,6 +122,7 @@ class PBIGEnv(gymnasium.Env[npt.NDArray[np.int64], np.int64]):
             start = ("left", "right")[int(self.np_random.integers(2))]
         world_seed = int(self.np_random.integers(2**31))
         self._steps = 0
+        self._path = []
         return self._observe(self.world.reset(seed=world_seed, start=start))
 
     def step(
@@ -105,11 +136,71 @@ class PBIGEnv(gymnasium.Env[npt.NDArray[np.int64], np.int64]):
         obs, info = self._observe(percepts)
         return obs, 1.0 if goal else 0.0, terminated, truncated, info
 
+    def render(self) -> npt.NDArray[np.uint8] | None:
+        """The arena as an (H, W, 3) RGB array (``rgb_array``), or shown in a window (``human``)."""
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() without a render_mode: pass render_mode='rgb_array'")
+            return None
+        if self._gui:
+            return None  # the physics world draws itself in its pybullet window
+        frame = self._frame()
+        if self.render_mode == "human":
+            self._show(frame)
+            return None
+        return frame
+
+    def _frame(self) -> npt.NDArray[np.uint8]:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        from ethobt.scene_draw import draw_arena
+
+        fig = Figure(figsize=(4, 4), dpi=80)
+        canvas = FigureCanvasAgg(fig)
+        ax = fig.add_axes((0.02, 0.02, 0.96, 0.96))
+        ax.set_axis_off()
+        if len(self._path) > 1:
+            xs, ys = zip(*self._path, strict=True)
+            ax.plot(xs, ys, "-", color="#4c6ef5", lw=1.5)
+        state = {k.removeprefix("true."): v for k, v in self._percepts.items()}
+        draw_arena(ax, self.scene, state)
+        canvas.draw()
+        return np.asarray(canvas.buffer_rgba())[..., :3].copy()
+
+    def _show(self, frame: npt.NDArray[np.uint8]) -> None:
+        import matplotlib.pyplot as plt
+
+        if self._window is None:
+            plt.ion()
+            _, ax = plt.subplots(figsize=(4, 4))
+            ax.set_axis_off()
+            self._window = ax.imshow(frame)
+        else:
+            self._window.set_data(frame)
+        plt.pause(1.0 / self.metadata["render_fps"])
+
     def close(self) -> None:
+        if self._window is not None:
+            import matplotlib.pyplot as plt
+
+            plt.close(self._window.figure)
+            self._window = None
         self.world.close()
+
+
+def _has_display() -> bool:
+    """Whether a window can open (on Linux: DISPLAY or WAYLAND_DISPLAY is set)."""
+    return not sys.platform.startswith("linux") or bool(
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    )
 
 
 for _backend in ("kinematic", "bullet"):
     _id = f"ethobt/PBIG-{_backend}-v0"
     if _id not in gymnasium.registry:
-        gymnasium.register(id=_id, entry_point="sims.gym:PBIGEnv", kwargs={"backend": _backend})
+        gymnasium.register(
+            id=_id,
+            entry_point="sims.gym:PBIGEnv",
+            kwargs={"backend": _backend},
+            max_episode_steps=MAX_EPISODE_STEPS,
+        )

@@ -100,3 +100,37 @@ def test_reward_one_when_the_box_reaches_the_goal(backend: str) -> None:
     env.close()
     assert rewards == [0.0] * (len(actions) - 1) + [1.0]
     assert terminated and info["box_in_goal"]
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_rgb_array_render_draws_the_arena_and_moves_with_the_robot(backend: str) -> None:
+    env = gymnasium.make(f"ethobt/PBIG-{backend}-v0", render_mode="rgb_array")
+    try:
+        assert env.spec is not None and env.spec.max_episode_steps == sims.gym.MAX_EPISODE_STEPS
+        env.reset(seed=0)
+        first = env.render()
+        assert isinstance(first, np.ndarray) and first.shape == (320, 320, 3)
+        assert first.dtype == np.uint8 and len(np.unique(first.reshape(-1, 3), axis=0)) > 5
+        for _ in range(5):
+            env.step(np.int64(ACTIONS.index("MOVE_F")))
+        assert not np.array_equal(env.render(), first)
+    finally:
+        env.close()
+
+
+def test_render_modes_are_declared_and_unknown_ones_rejected() -> None:
+    assert sims.gym.PBIGEnv.metadata["render_modes"] == ["rgb_array", "human"]
+    with pytest.raises(ValueError, match="unknown render_mode"):
+        sims.gym.PBIGEnv("kinematic", render_mode="ansi")
+
+
+def test_human_render_on_the_kinematic_world_shows_frames(monkeypatch: pytest.MonkeyPatch) -> None:
+    import matplotlib.pyplot as plt
+
+    shown: list[int] = []
+    monkeypatch.setattr(plt, "pause", lambda interval: shown.append(1))
+    env = sims.gym.PBIGEnv("kinematic", render_mode="human")
+    env.reset(seed=0)
+    env.step(np.int64(0))
+    assert env.render() is None and len(shown) == 3  # reset, step, render
+    env.close()

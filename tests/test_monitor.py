@@ -78,7 +78,7 @@ def test_snapshots_are_rate_limited_and_skip_unchanged_ticks() -> None:
     Interpreter(loaded.task).run(KinematicWorld(), max_steps=3, observers=[monitor])
     snap = Snapshotter(monitor, rate=1.0)
     line = snap.poll()
-    assert line is not None and line["tick"] == 2
+    assert line is not None and json.loads(line)["tick"] == 2
     assert snap.poll() is None and snap.poll(force=True) is None  # nothing new
 
 

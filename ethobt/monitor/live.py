@@ -16,7 +16,7 @@ from typing import Any
 
 from ethobt.interpreter import Interpreter, RunResult
 from ethobt.observers import Observer, RunInfo, TickRecord
-from ethobt.trace import SELECTION_KEYS, TraceEncoder, TraceSource
+from ethobt.trace import SELECTION_KEYS, TraceEncoder, TraceSource, dumps
 from ethobt.world import World
 
 
@@ -77,19 +77,33 @@ class LiveMonitor:
     def __init__(self, source: TraceSource, control: RunControl) -> None:
         self.source = source
         self.control = control
-        self.encoder: TraceEncoder | None = None
-        self.header: dict[str, Any] | None = None
+        self.info: RunInfo | None = None
         self.record: TickRecord | None = None
         self.switches: list[dict[str, Any]] = []
         self.path: list[tuple[float, float]] = []
         self.result: dict[str, Any] | None = None
         self._last: tuple[Any, ...] | None = None
+        self._encoder: TraceEncoder | None = None
+        self._header: dict[str, Any] | None = None
+        self._lock = threading.Lock()
         self.started = threading.Event()
 
     def start(self, info: RunInfo) -> None:
-        self.encoder = TraceEncoder(info.task)
-        self.header = self.encoder.header(info, self.source)
+        self.info = info
         self.started.set()
+
+    @property
+    def encoder(self) -> TraceEncoder | None:
+        """Built when a page first asks (a 4,000-DBM task takes a while), not in the loop."""
+        with self._lock:
+            if self._encoder is None and self.info is not None:
+                self._encoder = TraceEncoder(self.info.task)
+                self._header = self._encoder.header(self.info, self.source)
+            return self._encoder
+
+    @property
+    def header(self) -> dict[str, Any] | None:
+        return self._header if self.encoder is not None else None
 
     def tick(self, record: TickRecord) -> None:
         key = (record.sbm, record.dbm, record.ap, record.mode)
@@ -115,18 +129,18 @@ class LiveMonitor:
 
 
 class Snapshotter:
-    """Turns the monitor's latest record into a trace line, at most a few times a second and
-    spending at most ``budget`` of the wall time on it (the encoding competes for the GIL)."""
+    """Turns the monitor's latest record into a JSON trace line, at most ``rate`` times a second
+    and spending at most ``budget`` of the wall time on it (the encoding competes for the GIL
+    with the run)."""
 
-    def __init__(self, monitor: LiveMonitor, rate: float = 20.0, budget: float = 0.05) -> None:
+    def __init__(self, monitor: LiveMonitor, rate: float = 10.0, budget: float = 0.03) -> None:
         self.monitor = monitor
         self.period = 1.0 / rate
         self.budget = budget
         self._sent: TickRecord | None = None
         self._due = 0.0
-        self.line: dict[str, Any] | None = None
 
-    def poll(self, force: bool = False) -> dict[str, Any] | None:
+    def poll(self, force: bool = False) -> str | None:
         """A new trace line if the run moved on and one is due (or ``force``), else None."""
         record, now = self.monitor.record, time.perf_counter()
         encoder = self.monitor.encoder
@@ -135,10 +149,10 @@ class Snapshotter:
         if now < self._due and not force:
             return None
         self._sent = record
-        self.line = encoder.tick(record)
+        line = dumps(encoder.tick(record))
         spent = time.perf_counter() - now
         self._due = now + max(self.period, spent / self.budget)
-        return self.line
+        return line
 
 
 def serve_run(

@@ -33,7 +33,7 @@ from ethobt.trace import Trace, TraceFormatError, dumps
 
 STATIC = Path(__file__).resolve().parent / "static"
 #: How often an event stream looks for a new tick (seconds).
-POLL = 0.05
+POLL = 0.1
 
 
 def _json(data: Any) -> Response:
@@ -88,9 +88,9 @@ def live_app(monitor: LiveMonitor, control: RunControl) -> Starlette:
                 if line is not None or len(monitor.switches) > switches or finished:
                     new_switches, new_path = monitor.switches[switches:], monitor.path[path:]
                     switches, path = switches + len(new_switches), path + len(new_path)
-                    message = {"tick": line, "switches": new_switches, "path": new_path,
-                               "status": _status(monitor, control)}  # fmt: skip
-                    yield f"data: {dumps(message)}\n\n"
+                    rest = {"switches": new_switches, "path": new_path,
+                            "status": _status(monitor, control)}  # fmt: skip
+                    yield f'data: {{"tick": {line or "null"}, {dumps(rest)[1:]}\n\n'
                     if finished:
                         break
                 await asyncio.sleep(POLL)

@@ -1,0 +1,191 @@
+"""How much an idle live monitor slows a run (issue 14: target <= 10 %).
+
+Three ways of running the same episode, interleaved round by round so that machine noise
+hits all three alike, medians compared as ratios:
+
+- ``plain``: ``Interpreter.run`` with no observer;
+- ``served``: the monitor observer attached and its starlette app served by uvicorn in a
+  thread of this process, no page connected;
+- ``watched``: the same with one client reading the live event stream (a separate process,
+  as a browser would be), so the server encodes trace lines while the run goes on.
+
+Tasks: ``tasks/pbig_charging.yaml`` on the kinematic world, and a 4,000-DBM synthetic in-tree
+(``benchmarks/synthetic.py``) fed by a seeded percept stream.
+``--serve PORT`` instead serves a live run of the 4,000-DBM task for a browser.
+
+Run: ``python benchmarks/monitor_overhead.py [--rounds 15]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Callable, Mapping
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+import uvicorn  # noqa: E402
+
+from benchmarks.synthetic import coinciding_stream, generate  # noqa: E402
+from ethobt import Interpreter, load_task  # noqa: E402
+from ethobt.monitor.live import LiveMonitor, RunControl  # noqa: E402
+from ethobt.monitor.server import bind, live_app, serve  # noqa: E402
+from ethobt.trace import TraceSource  # noqa: E402
+from ethobt.world import TABLE2_PRIMITIVES, Percepts, World  # noqa: E402
+from sims.kinematic import KinematicWorld  # noqa: E402
+
+CLIENT = """
+import sys, urllib.request
+with urllib.request.urlopen(sys.argv[1], timeout=600) as r:
+    for line in r:
+        pass
+"""
+
+
+class StreamWorld:
+    """A world that replays a fixed percept stream (the synthetic tasks' percepts ``xk``)."""
+
+    primitives = TABLE2_PRIMITIVES
+
+    def __init__(self, stream: list[dict[str, float]]) -> None:
+        self.stream = stream
+        self.i = 0
+
+    def reset(self, seed: int | None = None, start: str | None = None) -> Percepts:
+        self.i = 0
+        return self.stream[0]
+
+    def act(self, primitive: str) -> Percepts:
+        self.i = (self.i + 1) % len(self.stream)
+        return self.stream[self.i]
+
+    def close(self) -> None:
+        pass
+
+
+def synthetic(n_dbms: int, ticks: int) -> tuple[Interpreter, StreamWorld]:
+    spec = generate(1, n_dbms, "tree", seed=0)
+    with tempfile.TemporaryDirectory() as tmp:
+        loaded = load_task(spec.write(Path(tmp)))
+    return Interpreter(loaded.task), StreamWorld(coinciding_stream(spec, ticks, seed=0))
+
+
+class Served:
+    """The monitor app for one observer, served by uvicorn in a daemon thread."""
+
+    def __init__(self, monitor: LiveMonitor, control: RunControl) -> None:
+        self.sock = bind(0)
+        config = uvicorn.Config(live_app(monitor, control), log_level="warning")
+        self.server = uvicorn.Server(config)
+        self.thread = threading.Thread(
+            target=self.server.run, kwargs={"sockets": [self.sock]}, daemon=True
+        )
+        self.thread.start()
+        while not self.server.started:
+            time.sleep(0.01)
+        self.url = f"http://127.0.0.1:{self.sock.getsockname()[1]}/api/events"
+
+    def stop(self) -> None:
+        self.server.should_exit = True
+        self.thread.join(10)
+
+
+def timed(
+    interp: Interpreter, world: World, steps: int, mode: str, repeat: int
+) -> tuple[float, float]:
+    """(wall, process CPU) seconds of ``repeat`` runs in ``mode`` (plain | served | watched),
+    setup excluded. CPU time counts the server thread too, and not the machine's other load."""
+    if mode == "plain":
+        start, cpu = time.perf_counter(), time.process_time()
+        for _ in range(repeat):
+            interp.run(world, max_steps=steps)
+        return time.perf_counter() - start, time.process_time() - cpu
+    control = RunControl()
+    monitor = LiveMonitor(TraceSource(), control)  # one for all repeats (its lists just grow)
+    served = Served(monitor, control)
+    client = None
+    if mode == "watched":
+        client = subprocess.Popen([sys.executable, "-c", CLIENT, served.url])
+    time.sleep(0.5)  # the server idle (and the client connected) before the run starts
+    try:
+        start, cpu = time.perf_counter(), time.process_time()
+        for _ in range(repeat):
+            interp.run(world, max_steps=steps, observers=[monitor])
+        return time.perf_counter() - start, time.process_time() - cpu
+    finally:
+        time.sleep(0.1)  # let the stream deliver the end
+        if client is not None:
+            client.kill()
+            client.wait()
+        served.stop()
+
+
+Case = tuple[Callable[[], tuple[Interpreter, World]], int, int]  # make, max ticks, repeat
+
+
+def measure(cases: Mapping[str, Case], rounds: int) -> None:
+    modes = ("plain", "served", "watched")
+    print(f"{rounds} interleaved rounds; medians per run; slowdown against plain (wall | CPU)")
+    for name, (make, steps, repeat) in cases.items():
+        interp, world = make()
+        steps = interp.run(world, max_steps=steps).steps  # warm-up; the ticks of one run
+        wall: dict[str, list[float]] = {m: [] for m in modes}
+        cpu: dict[str, list[float]] = {m: [] for m in modes}
+        for _ in range(rounds):
+            for m in modes:
+                w, c = timed(interp, world, steps, m, repeat)
+                wall[m].append(w / repeat)
+                cpu[m].append(c / repeat)
+        w_med = {m: statistics.median(v) for m, v in wall.items()}
+        c_med = {m: statistics.median(v) for m, v in cpu.items()}
+        cells = "  ".join(
+            f"{m} {w_med[m] * 1e3:7.1f} ms ({(w_med[m] / w_med['plain'] - 1) * 100:+5.1f} % | "
+            f"{(c_med[m] / c_med['plain'] - 1) * 100:+5.1f} %)"
+            for m in modes[1:]
+        )
+        print(f"{name:<27} {steps:>4} ticks  plain {w_med['plain'] * 1e3:7.1f} ms  {cells}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=15)
+    parser.add_argument("--serve", type=int, metavar="PORT", help="serve a live 4,000-DBM run")
+    parser.add_argument("--speed", type=float, default=5.0, help="with --serve: ticks/s")
+    args = parser.parse_args()
+    if args.serve is not None:
+        interp, world = synthetic(4000, 2000)
+        control = RunControl(speed=args.speed)
+        monitor = LiveMonitor(TraceSource(), control)
+
+        def begin() -> None:
+            threading.Thread(
+                target=interp.run, args=(world,), kwargs={"observers": [monitor]}, daemon=True
+            ).start()
+            monitor.started.wait(30)
+
+        serve(live_app(monitor, control), args.serve, on_ready=begin)
+        return
+    charging = ROOT / "tasks" / "pbig_charging.yaml"
+
+    def pbig_charging() -> tuple[Interpreter, World]:
+        task = load_task(charging).task
+        return Interpreter(task), KinematicWorld(task.primitive_table())
+
+    measure(
+        {
+            "pbig_charging (kinematic)": (pbig_charging, 600, 40),
+            "synthetic tree, 4,000 DBMs": (lambda: synthetic(4000, 600), 600, 1),
+        },
+        args.rounds,
+    )
+
+
+if __name__ == "__main__":
+    main()
