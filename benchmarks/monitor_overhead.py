@@ -160,7 +160,7 @@ def main() -> None:
     parser.add_argument("--speed", type=float, default=5.0, help="with --serve: ticks/s")
     args = parser.parse_args()
     if args.serve is not None:
-        interp, world = synthetic(4000, 2000)
+        interp, world = synthetic(4000, 200)  # the stream repeats
         control = RunControl(speed=args.speed)
         monitor = LiveMonitor(TraceSource(), control)
 

@@ -10,7 +10,8 @@ goal, and every other node centred on its parents. O(nodes), iterative (a 4,000-
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import math
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -31,22 +32,28 @@ class SbmLayout:
     rows: int
 
 
-def tree_positions(children: Sequence[int | None]) -> tuple[list[float], list[float]]:
-    """(column, row) of every node of an in-tree given by each node's child (None: a goal)."""
+def tree_positions(
+    children: Sequence[int | None], collapsed: Collection[int] = ()
+) -> tuple[list[float], list[float]]:
+    """(column, row) of every node of an in-tree given by each node's child (None: a goal).
+
+    A ``collapsed`` node hides everything upstream of it; hidden nodes get NaN and the rest is
+    laid out as if they did not exist, so collapsing makes the picture smaller.
+    """
     graph = DbmGraph.from_children(children)
     n = len(children)
     parents: list[list[int]] = [[] for _ in range(n)]
     for i, c in enumerate(graph.child):
-        if c >= 0:
+        if c >= 0 and c not in collapsed:
             parents[c].append(i)
-    deepest = max(graph.depth, default=0)
-    x = [float(deepest - d) for d in graph.depth]
-    y = [0.0] * n
+    x = [math.nan] * n
+    y = [math.nan] * n
     row = 0
     for goal in (i for i in range(n) if graph.child[i] < 0):
         stack: list[tuple[int, bool]] = [(goal, False)]
         while stack:
             node, done = stack.pop()
+            x[node] = -float(graph.depth[node])
             if done:
                 ps = parents[node]
                 y[node] = (y[ps[0]] + y[ps[-1]]) / 2.0
@@ -56,7 +63,8 @@ def tree_positions(children: Sequence[int | None]) -> tuple[list[float], list[fl
             else:
                 y[node] = float(row)
                 row += 1
-    return x, y
+    left = min((v for v in x if not math.isnan(v)), default=0.0)
+    return [v - left for v in x], y
 
 
 def structure_layout(structure: Mapping[str, Mapping[str, Any]]) -> list[SbmLayout]:
@@ -65,20 +73,23 @@ def structure_layout(structure: Mapping[str, Mapping[str, Any]]) -> list[SbmLayo
     for name, sbm in structure.items():
         names = list(sbm["dbms"])
         where = {n: i for i, n in enumerate(names)}
-        children = [None if nxt is None else where[nxt] for nxt in sbm["next"]]
-        x, y = tree_positions(children)
+        at = relayout(sbm, ())
         out.append(
             SbmLayout(
                 name,
                 tuple(names),
-                tuple(-1 if c is None else c for c in children),
-                tuple(x),
-                tuple(y),
-                int(max(x, default=0.0)) + 1,
-                int(max(y, default=0.0)) + 1,
+                tuple(-1 if c is None else where[c] for c in sbm["next"]),
+                tuple(at["x"]),
+                tuple(at["y"]),
+                at["columns"],
+                at["rows"],
             )
         )
     return out
+
+
+def _extent(values: Sequence[float]) -> int:
+    return int(max((v for v in values if not math.isnan(v)), default=0.0)) + 1
 
 
 def task_layout(task: Task) -> list[SbmLayout]:
@@ -96,6 +107,13 @@ def selected_path(child: Sequence[int], start: int | None) -> list[int]:
         path.append(node)
         node = child[node]
     return path
+
+
+def relayout(sbm: Mapping[str, Any], collapsed: Collection[int]) -> dict[str, Any]:
+    """One SBM (a trace header's entry) laid out with some nodes collapsed, for the page."""
+    where = {n: i for i, n in enumerate(sbm["dbms"])}
+    x, y = tree_positions([None if c is None else where[c] for c in sbm["next"]], collapsed)
+    return {"x": x, "y": y, "columns": _extent(x), "rows": _extent(y)}
 
 
 def layout_json(layouts: Sequence[SbmLayout]) -> list[dict[str, Any]]:

@@ -133,7 +133,7 @@ class Snapshotter:
     and spending at most ``budget`` of the wall time on it (the encoding competes for the GIL
     with the run)."""
 
-    def __init__(self, monitor: LiveMonitor, rate: float = 10.0, budget: float = 0.03) -> None:
+    def __init__(self, monitor: LiveMonitor, rate: float = 10.0, budget: float = 0.02) -> None:
         self.monitor = monitor
         self.period = 1.0 / rate
         self.budget = budget

@@ -27,7 +27,7 @@ from starlette.responses import FileResponse, JSONResponse, Response, StreamingR
 from starlette.routing import Mount, Route
 from starlette.staticfiles import StaticFiles
 
-from ethobt.layout import layout_json, structure_layout
+from ethobt.layout import layout_json, relayout, structure_layout
 from ethobt.monitor.live import LiveMonitor, RunControl, Snapshotter
 from ethobt.trace import Trace, TraceFormatError, dumps
 
@@ -41,6 +41,9 @@ def _json(data: Any) -> Response:
 
 
 def _base_routes(info: Callable[[], dict[str, Any] | None]) -> list[Any]:
+    """The page, its files, ``/api/info`` and ``POST /api/layout`` (one SBM laid out again
+    with some nodes collapsed: ``{"sbm": name, "collapsed": [index, ...]}``)."""
+
     async def page(request: Request) -> FileResponse:
         return FileResponse(STATIC / "index.html")
 
@@ -53,10 +56,23 @@ def _base_routes(info: Callable[[], dict[str, Any] | None]) -> list[Any]:
     async def no_icon(request: Request) -> Response:
         return Response(status_code=204)
 
+    async def layout_route(request: Request) -> Response:
+        data = info()
+        try:
+            body = json.loads(await request.body())
+            sbm = data["header"]["sbms"][body["sbm"]] if data else None
+            collapsed = {int(i) for i in body.get("collapsed", [])}
+        except (ValueError, TypeError, KeyError) as err:
+            return JSONResponse({"error": f"bad layout request: {err}"}, status_code=400)
+        if sbm is None:
+            return JSONResponse({"ready": False}, status_code=503)
+        return _json(relayout(sbm, collapsed))
+
     return [
         Route("/", page),
         Route("/favicon.ico", no_icon),
         Route("/api/info", info_route),
+        Route("/api/layout", layout_route, methods=["POST"]),
         Mount("/static", StaticFiles(directory=STATIC), name="static"),
     ]
 

@@ -36,14 +36,35 @@ async function start() {
   setupTree();
   setupTimeline();
   if (info.mode === "replay") setupReplay(); else setupLive();
-  fit(S.sbms.reduce((n, s) => n + s.dbms.length, 0) > 200);
+  for (const s of S.sbms) if (s.dbms.length > AUTO_VISIBLE) await collapseDeep(s);
+  fit();
   requestAnimationFrame(frame);
 }
 
 function prepareSbm(l) {
   const parents = l.dbms.map(() => []);
   l.child.forEach((c, i) => { if (c >= 0) parents[c].push(i); });
-  return {...l, parents, collapsedSbm: false, collapsed: new Set(), hidden: new Uint8Array(l.dbms.length), y0: 0};
+  const depth = l.dbms.map(() => -1);  // links to the goal
+  const at = (i) => (depth[i] >= 0 ? depth[i] : (depth[i] = l.child[i] < 0 ? 0 : 1 + at(l.child[i])));
+  for (let i = l.dbms.length - 1; i >= 0; i--) at(i);  // a child comes later: shallow recursion
+  return {...l, parents, depth, collapsedSbm: false, collapsed: new Set(), hidden: new Uint8Array(l.dbms.length), y0: 0};
+}
+
+async function relayout(s) {  // the server lays the SBM out again without its collapsed parts
+  const r = await fetch("/api/layout", {method: "POST", body: JSON.stringify({sbm: s.name, collapsed: [...s.collapsed]})});
+  const l = await r.json();
+  Object.assign(s, {x: l.x, y: l.y, rows: l.rows, columns: l.columns});
+  l.x.forEach((v, i) => { s.hidden[i] = v === null ? 1 : 0; });
+  layoutBands();
+}
+
+const AUTO_VISIBLE = 150;
+async function collapseDeep(s) {  // show the nodes nearest the goal, about AUTO_VISIBLE of them
+  let d = 0;
+  const count = (k) => s.depth.filter((x) => x <= k).length;
+  while (count(d + 1) <= AUTO_VISIBLE && d + 1 <= Math.max(...s.depth)) d++;
+  s.collapsed = new Set(s.depth.map((x, i) => i).filter((i) => s.depth[i] === d && s.parents[i].length));
+  await relayout(s);
 }
 
 function layoutBands() {
@@ -54,13 +75,6 @@ function layoutBands() {
   S.dirty = true;
 }
 
-function recomputeHidden(s) {
-  s.hidden.fill(0);
-  for (const k of s.collapsed) {
-    const stack = [...s.parents[k]];
-    while (stack.length) { const n = stack.pop(); if (!s.hidden[n]) { s.hidden[n] = 1; stack.push(...s.parents[n]); } }
-  }
-}
 
 const nodeX = (s, i) => 20 + s.x[i] * COLW;
 const nodeY = (s, i) => (s.y0 + 1 + s.y[i]) * ROWH;
@@ -97,12 +111,13 @@ const fmt = (v) => (v == null ? "–" : Math.abs(v) >= 100 ? v.toFixed(0) : v.to
 const esc = (t) => String(t).replace(/[&<>"]/g, (c) => ({"&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;"}[c]));
 
 function topRows(names, score, keep) {
+  // all rows for a small SBM; for a large one the largest scores (those above 0), in that order
   const idx = names.map((_, i) => i);
   if (idx.length <= MAX_ROWS) return {rows: idx, more: 0};
-  idx.sort((a, b) => score(b) - score(a));
-  const rows = idx.slice(0, MAX_ROWS);
+  const ranked = idx.filter((i) => score(i) > 0 || i === keep).sort((a, b) => score(b) - score(a));
+  const rows = ranked.slice(0, MAX_ROWS);
   if (keep >= 0 && !rows.includes(keep)) rows[rows.length - 1] = keep;
-  return {rows: rows.sort((a, b) => a - b), more: names.length - rows.length};
+  return {rows, more: names.length - rows.length};
 }
 
 function drawBars() {
@@ -117,7 +132,7 @@ function drawBars() {
     html += `<div class="row${n === sel.sbm ? " selected" : ""}" data-sbm="${esc(n)}" title="drives ${fmt(v.drives)} + perception ${fmt(v.perception)} + effect ${fmt(v.effect)}">` +
       `<span class="name">${esc(n)}</span><div class="track">${terms}</div><span class="num">${fmt(v.V)}</span></div>`;
   }
-  if (sb.more) html += `<div class="more">… ${sb.more} more SBMs</div>`;
+  if (sb.more) html += `<div class="more">… ${sb.more} more SBMs (only the largest above 0 are listed)</div>`;
   $("sbm-bars").innerHTML = html;
 
   const shown = S.focus && S.focus.sbm in t.dbms ? S.focus.sbm : sel.sbm;
@@ -132,7 +147,7 @@ function drawBars() {
       `<span class="name">${esc(s.dbms[i])}</span><div class="track">${bar("v", cols.V[i], maxV)}${bar("hat", cols.V_hat[i], maxV)}</div>` +
       `<span class="num">${fmt(cols.V[i])}</span></div>`;
   }
-  if (db.more) html += `<div class="more">… ${db.more} more DBMs (largest V shown)</div>`;
+  if (db.more) html += `<div class="more">… ${db.more} more DBMs (only the largest V, V̂ above 0 are listed)</div>`;
   $("dbm-bars").innerHTML = html;
 
   const sig = S.info.header.signals, vals = t.signals;
@@ -164,12 +179,13 @@ function setupTree() {
   window.addEventListener("mouseup", () => { setTimeout(() => { drag = null; }, 0); });
   c.addEventListener("click", (e) => { if (!drag || !drag.moved) inspect(hit(e)); });
   c.addEventListener("dblclick", (e) => toggleCollapse(hit(e)));
-  $("fit").onclick = () => fit(false);
+  $("fit").onclick = () => fit();
   $("follow").onclick = () => { S.follow = !S.follow; $("follow").classList.toggle("on", S.follow); };
-  $("expand").onclick = () => {
-    for (const s of S.sbms) { s.collapsed.clear(); s.collapsedSbm = false; recomputeHidden(s); }
+  $("expand").onclick = async () => {
+    for (const s of S.sbms) { s.collapsedSbm = false; if (s.collapsed.size) { s.collapsed.clear(); await relayout(s); } }
     layoutBands();
   };
+  $("collapse").onclick = async () => { for (const s of S.sbms) if (s.dbms.length > AUTO_VISIBLE) await collapseDeep(s); };
   $("search").addEventListener("input", search);
   $("search").addEventListener("keydown", (e) => { if (e.key === "Enter") nextMatch(); });
   new ResizeObserver(() => { S.dirty = true; }).observe(c);
@@ -203,14 +219,13 @@ function inspect(h) {
   S.dirty = true;
 }
 
-function toggleCollapse(h) {
+async function toggleCollapse(h) {
   if (!h) return;
   const s = S.sbms.find((x) => x.name === h.sbm);
   if (h.header) { s.collapsedSbm = !s.collapsedSbm; layoutBands(); return; }
   if (!s.parents[h.node].length) return;
   if (s.collapsed.has(h.node)) s.collapsed.delete(h.node); else s.collapsed.add(h.node);
-  recomputeHidden(s);
-  S.dirty = true;
+  await relayout(s);
 }
 
 function search() {
@@ -229,19 +244,19 @@ function search() {
   if (S.matches.length) nextMatch();
 }
 
-function nextMatch() {
+async function nextMatch() {
   if (!S.matches.length) return;
   S.matchAt = (S.matchAt + 1) % S.matches.length;
   const [s, i] = S.matches[S.matchAt];
-  reveal(s, i);
+  await reveal(s, i);
   centreOn(s, i, Math.max(S.view.s, 0.6));
 }
 
-function reveal(s, i) {  // expand whatever hides node i
+async function reveal(s, i) {  // expand whatever hides node i
   if (s.collapsedSbm) { s.collapsedSbm = false; layoutBands(); }
   if (s.hidden[i]) {
     for (let n = s.child[i]; n >= 0; n = s.child[n]) s.collapsed.delete(n);
-    recomputeHidden(s);
+    await relayout(s);
   }
 }
 
@@ -256,20 +271,18 @@ function centreOn(s, i, scale) {
 function keepInView() {
   const sel = S.cur.selected, s = S.sbms.find((x) => x.name === sel.sbm);
   if (!s || sel.dbm == null || s.collapsedSbm) return;
-  const i = s.dbms.indexOf(sel.dbm), c = $("tree"), v = S.view;
-  if (s.hidden[i]) return;
+  let i = s.dbms.indexOf(sel.dbm);
+  while (i >= 0 && s.hidden[i]) i = s.child[i];  // collapsed away: its visible step to the goal
+  if (i < 0) return;
+  const c = $("tree"), v = S.view;
   const x = nodeX(s, i) * v.s + v.ox, y = nodeY(s, i) * v.s + v.oy;
   if (x < 0 || y < 0 || x + BOXW * v.s > c.clientWidth || y + BOXH * v.s > c.clientHeight) centreOn(s, i, v.s);
 }
 
-function fit(large) {
+function fit() {
   const c = $("tree"), w = c.clientWidth || 800, h = c.clientHeight || 500;
-  const s = Math.min(1.2, w / (S.width * COLW + 40), h / (S.height * ROWH + 20));
-  if (large && s < 0.3) {  // a large task: start readable, at the selection or the first goal
-    S.view = {s: 0.8, ox: 20, oy: 10};
-  } else {
-    S.view = {s, ox: 20 * s, oy: 10};
-  }
+  const s = Math.max(0.01, Math.min(1.2, w / (S.width * COLW + 40), h / (S.height * ROWH + 20)));
+  S.view = {s, ox: 20 * s, oy: 10};
   S.dirty = true;
 }
 
@@ -356,8 +369,9 @@ function countUp(s, i) {
 // ---------------------------------------------------------------- scene (arena or arm)
 function drawScene() {
   const c = $("scene"), g = c.getContext("2d"), sc = S.info.header.scene, W = c.width, H = c.height;
+  c.hidden = !sc;  // a world without a scene (e.g. a percept stream): no picture
+  if (!sc) return;
   g.setTransform(1, 0, 0, 1, 0, 0); g.clearRect(0, 0, W, H);
-  if (!sc) { g.fillStyle = "#868e96"; g.fillText("no scene for this world", 10, 20); return; }
   if (sc.kind === "arm") { drawArm(g, sc, W, H); return; }
   const h = sc.half_size, k = (W - 20) / (2 * h);
   const X = (x) => 10 + (x + h) * k, Y = (y) => H - 10 - (y + h) * k;
