@@ -24,7 +24,7 @@ from ethobt.observers import Observer
 from ethobt.patterns import PatternNotAvailable
 from ethobt.render import FORMATS, render_dot, render_json, render_mermaid, render_text
 from ethobt.spec import json_schema
-from ethobt.trace import TraceSource, TraceWriter
+from ethobt.trace import Trace, TraceSource, TraceWriter
 from ethobt.world import World
 
 app = typer.Typer(
@@ -325,20 +325,62 @@ def replay(
     trace: Annotated[Path, typer.Argument(help="a trace written by 'ethobt run --trace'")],
     serve: Annotated[bool, typer.Option(help="serve the monitor page over the trace")] = True,
     port: Annotated[int, typer.Option(help="monitor port on 127.0.0.1 (0: any free)")] = 8765,
+    check: Annotated[
+        bool, typer.Option(help="run the task again as the header says; exit 1 if it differs")
+    ] = False,
 ) -> None:
-    """Step through a recorded trace in the browser monitor (scrubber, jump to switches)."""
+    """Step through a recorded trace in the browser monitor (scrubber, jumps to switches)."""
     from ethobt.trace import TraceFormatError, read_trace
 
     try:
         recorded = read_trace(trace)
     except TraceFormatError as err:
         fail(str(err))
-    if not serve:
-        console.print(f"{trace}: {len(recorded.ticks)} ticks, {len(recorded.switches())} switches")
-        return
-    from ethobt.monitor.server import serve_replay
+    if check:
+        _check_replay(trace, recorded)
+    elif serve:
+        from ethobt.monitor.server import MonitorError, serve_replay
 
-    serve_replay(recorded, port=port)
+        try:
+            serve_replay(recorded, port=port)
+        except MonitorError as err:
+            fail(f"{trace}: {err}")
+
+
+def _check_replay(path: Path, recorded: Trace) -> None:
+    """Run the trace's task again (same file, world, parameters, seed, start) and compare."""
+    import io
+
+    from ethobt.trace import file_sha256, first_difference, read_trace_text
+
+    h = recorded.header
+    if not h.get("task_file"):
+        fail(f"{path}: the trace does not name its task file")
+    loaded = load(Path(h["task_file"]))
+    if file_sha256(loaded.path) != h["task_sha256"]:
+        fail(f"{path}: {loaded.path} changed since the trace was recorded (sha256 differs)", 1)
+    w = h["world"]
+    params = {k: v for k, v in w["params"].items() if k not in ("gui", "snapshots")}
+    the_world = make_world(loaded, w["backend"], w["seed"], **params)
+    source = trace_source(loaded, the_world, w["backend"], w["seed"], params)
+    out = io.StringIO()
+    try:
+        with user_errors(loaded.path):
+            _interpreter(loaded).run(
+                the_world,
+                seed=h["seed"],
+                start=h["start"],
+                max_steps=h["max_steps"],
+                observers=[TraceWriter(out, source)],
+            )
+    finally:
+        the_world.close()
+    difference = first_difference(recorded, read_trace_text(out.getvalue(), path))
+    if difference is not None:
+        fail(f"{path}: a fresh run differs at {difference}", 1)
+    console.print(
+        f"{path}: a fresh run gives the same {len(recorded.ticks)} ticks", highlight=False
+    )
 
 
 @app.command()

@@ -14,7 +14,7 @@ import datetime
 import hashlib
 import json
 import math
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
@@ -338,10 +338,19 @@ TICK_KEYS = ("tick", "percepts", "true", "drives", "signals", "sbms", "dbms", "s
 
 def read_trace(path: Path) -> Trace:
     """Read and check a whole trace (header first, ticks numbered 0, 1, ...)."""
+    return _parse(path, _lines(path))
+
+
+def read_trace_text(text: str, path: Path) -> Trace:
+    """A trace held in memory (e.g. a fresh run's), checked as :func:`read_trace` does."""
+    return _parse(path, enumerate(text.splitlines(keepends=True), start=1))
+
+
+def _parse(path: Path, lines: Iterable[tuple[int, str]]) -> Trace:
     header: dict[str, Any] | None = None
     ticks: list[dict[str, Any]] = []
     result: dict[str, Any] | None = None
-    for number, text in _lines(path):
+    for number, text in lines:
         where = f"{path}:{number}"
         if not text.strip():
             continue
@@ -389,3 +398,20 @@ def state_at(at: str, tick: int | None = None) -> tuple[dict[str, Any], dict[str
         drives = data.get("drives")
         return data["percepts"], drives if isinstance(drives, dict) else None
     return data, None
+
+
+def first_difference(recorded: Trace, fresh: Trace) -> str | None:
+    """Where a fresh run's trace departs from a recorded one (the header's time aside)."""
+    for key in ("task", "task_sha256", "world", "seed", "start", "max_steps", "signals", "sbms"):
+        if recorded.header.get(key) != fresh.header.get(key):
+            old, new = recorded.header.get(key), fresh.header.get(key)
+            return f"header '{key}': recorded {old!r}, now {new!r}"
+    for old, new in zip(recorded.ticks, fresh.ticks, strict=False):
+        for key in TICK_KEYS:
+            if old[key] != new[key]:
+                return f"tick {old['tick']}, '{key}': recorded {old[key]!r}, now {new[key]!r}"
+    if len(recorded.ticks) != len(fresh.ticks):
+        return f"recorded {len(recorded.ticks)} ticks, now {len(fresh.ticks)}"
+    if recorded.result != fresh.result:
+        return f"result: recorded {recorded.result!r}, now {fresh.result!r}"
+    return None

@@ -153,11 +153,20 @@ def replay_app(trace: Trace) -> Starlette:
     return Starlette(routes=routes)
 
 
+class MonitorError(ValueError):
+    """The monitor cannot be served: the ``--port`` is taken or not allowed (bad input)."""
+
+
 def bind(port: int) -> socket.socket:
     """A listening socket on 127.0.0.1 (port 0: a free one)."""
     sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-    sock.bind(("127.0.0.1", port))
+    try:
+        sock.bind(("127.0.0.1", port))
+    except (OSError, OverflowError) as err:
+        sock.close()
+        why = getattr(err, "strerror", None) or str(err)
+        raise MonitorError(f"cannot serve the monitor on 127.0.0.1:{port}: {why}") from None
     return sock
 
 
