@@ -99,14 +99,15 @@ class Served:
 
 def timed(
     interp: Interpreter, world: World, steps: int, mode: str, repeat: int
-) -> tuple[float, float]:
-    """(wall, process CPU) seconds of ``repeat`` runs in ``mode`` (plain | served | watched),
-    setup excluded. CPU time counts the server thread too, and not the machine's other load."""
+) -> tuple[float, float, float]:
+    """(wall, process CPU, run thread CPU) seconds of ``repeat`` runs in ``mode`` (plain |
+    served | watched), setup excluded. Process CPU counts the server thread too, and not the
+    machine's other load; the run thread's CPU is the tick loop's own."""
     if mode == "plain":
-        start, cpu = time.perf_counter(), time.process_time()
+        start, cpu, own = time.perf_counter(), time.process_time(), time.thread_time()
         for _ in range(repeat):
             interp.run(world, max_steps=steps)
-        return time.perf_counter() - start, time.process_time() - cpu
+        return time.perf_counter() - start, time.process_time() - cpu, time.thread_time() - own
     control = RunControl()
     monitor = LiveMonitor(TraceSource(), control)  # one for all repeats (its lists just grow)
     served = Served(monitor, control)
@@ -115,10 +116,10 @@ def timed(
         client = subprocess.Popen([sys.executable, "-c", CLIENT, served.url])
     time.sleep(0.5)  # the server idle (and the client connected) before the run starts
     try:
-        start, cpu = time.perf_counter(), time.process_time()
+        start, cpu, own = time.perf_counter(), time.process_time(), time.thread_time()
         for _ in range(repeat):
             interp.run(world, max_steps=steps, observers=[monitor])
-        return time.perf_counter() - start, time.process_time() - cpu
+        return time.perf_counter() - start, time.process_time() - cpu, time.thread_time() - own
     finally:
         time.sleep(0.1)  # let the stream deliver the end
         if client is not None:
@@ -130,27 +131,29 @@ def timed(
 Case = tuple[Callable[[], tuple[Interpreter, World]], int, int]  # make, max ticks, repeat
 
 
+METRICS = ("wall", "CPU", "run thread")
+
+
 def measure(cases: Mapping[str, Case], rounds: int) -> None:
     modes = ("plain", "served", "watched")
-    print(f"{rounds} interleaved rounds; medians per run; slowdown against plain (wall | CPU)")
+    print(f"{rounds} interleaved rounds; medians per run; slowdown against plain in "
+          f"{' | '.join(METRICS)} time")  # fmt: skip
     for name, (make, steps, repeat) in cases.items():
         interp, world = make()
         steps = interp.run(world, max_steps=steps).steps  # warm-up; the ticks of one run
-        wall: dict[str, list[float]] = {m: [] for m in modes}
-        cpu: dict[str, list[float]] = {m: [] for m in modes}
+        samples: dict[str, list[tuple[float, ...]]] = {m: [] for m in modes}
         for _ in range(rounds):
             for m in modes:
-                w, c = timed(interp, world, steps, m, repeat)
-                wall[m].append(w / repeat)
-                cpu[m].append(c / repeat)
-        w_med = {m: statistics.median(v) for m, v in wall.items()}
-        c_med = {m: statistics.median(v) for m, v in cpu.items()}
+                samples[m].append(tuple(t / repeat for t in timed(interp, world, steps, m, repeat)))
+        med = {
+            m: [statistics.median(s[k] for s in v) for k in range(3)] for m, v in samples.items()
+        }
         cells = "  ".join(
-            f"{m} {w_med[m] * 1e3:7.1f} ms ({(w_med[m] / w_med['plain'] - 1) * 100:+5.1f} % | "
-            f"{(c_med[m] / c_med['plain'] - 1) * 100:+5.1f} %)"
+            f"{m} "
+            + " | ".join(f"{(med[m][k] / med['plain'][k] - 1) * 100:+5.1f} %" for k in range(3))
             for m in modes[1:]
         )
-        print(f"{name:<27} {steps:>4} ticks  plain {w_med['plain'] * 1e3:7.1f} ms  {cells}")
+        print(f"{name:<27} {steps:>4} ticks  plain {med['plain'][0] * 1e3:7.1f} ms  {cells}")
 
 
 def main() -> None:
