@@ -349,33 +349,18 @@ def replay(
 
 def _check_replay(path: Path, recorded: Trace) -> None:
     """Run the trace's task again (same file, world, parameters, seed, start) and compare."""
-    import io
+    from ethobt.trace_check import TraceCheckError, first_difference, rerun
 
-    from ethobt.trace import file_sha256, first_difference, read_trace_text
+    def build(loaded: LoadedTask, backend: str, seed: int | None, params: dict) -> tuple:
+        the_world = make_world(loaded, backend, seed, **params)
+        return the_world, trace_source(loaded, the_world, backend, seed, params)
 
-    h = recorded.header
-    if not h.get("task_file"):
-        fail(f"{path}: the trace does not name its task file")
-    loaded = load(Path(h["task_file"]))
-    if file_sha256(loaded.path) != h["task_sha256"]:
-        fail(f"{path}: {loaded.path} changed since the trace was recorded (sha256 differs)", 1)
-    w = h["world"]
-    params = {k: v for k, v in w["params"].items() if k not in ("gui", "snapshots")}
-    the_world = make_world(loaded, w["backend"], w["seed"], **params)
-    source = trace_source(loaded, the_world, w["backend"], w["seed"], params)
-    out = io.StringIO()
     try:
-        with user_errors(loaded.path):
-            _interpreter(loaded).run(
-                the_world,
-                seed=h["seed"],
-                start=h["start"],
-                max_steps=h["max_steps"],
-                observers=[TraceWriter(out, source)],
-            )
-    finally:
-        the_world.close()
-    difference = first_difference(recorded, read_trace_text(out.getvalue(), path))
+        with user_errors(path):
+            fresh = rerun(recorded, build)
+    except TraceCheckError as err:
+        fail(str(err), 1)
+    difference = first_difference(recorded, fresh)
     if difference is not None:
         fail(f"{path}: a fresh run differs at {difference}", 1)
     console.print(

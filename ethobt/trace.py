@@ -399,19 +399,3 @@ def state_at(at: str, tick: int | None = None) -> tuple[dict[str, Any], dict[str
         return data["percepts"], drives if isinstance(drives, dict) else None
     return data, None
 
-
-def first_difference(recorded: Trace, fresh: Trace) -> str | None:
-    """Where a fresh run's trace departs from a recorded one (the header's time aside)."""
-    for key in ("task", "task_sha256", "world", "seed", "start", "max_steps", "signals", "sbms"):
-        if recorded.header.get(key) != fresh.header.get(key):
-            old, new = recorded.header.get(key), fresh.header.get(key)
-            return f"header '{key}': recorded {old!r}, now {new!r}"
-    for old, new in zip(recorded.ticks, fresh.ticks, strict=False):
-        for key in TICK_KEYS:
-            if old[key] != new[key]:
-                return f"tick {old['tick']}, '{key}': recorded {old[key]!r}, now {new[key]!r}"
-    if len(recorded.ticks) != len(fresh.ticks):
-        return f"recorded {len(recorded.ticks)} ticks, now {len(fresh.ticks)}"
-    if recorded.result != fresh.result:
-        return f"result: recorded {recorded.result!r}, now {fresh.result!r}"
-    return None
