@@ -131,29 +131,35 @@ def timed(
 Case = tuple[Callable[[], tuple[Interpreter, World]], int, int]  # make, max ticks, repeat
 
 
-METRICS = ("wall", "CPU", "run thread")
+#: wall time (median and the least disturbed run), process CPU, the run thread's own CPU
+METRICS = ("wall (median)", "wall (min)", "CPU", "run thread")
+
+
+def _summary(samples: list[tuple[float, float, float]]) -> list[float]:
+    wall, cpu, own = zip(*samples, strict=True)
+    return [statistics.median(wall), min(wall), statistics.median(cpu), statistics.median(own)]
 
 
 def measure(cases: Mapping[str, Case], rounds: int) -> None:
     modes = ("plain", "served", "watched")
-    print(f"{rounds} interleaved rounds; medians per run; slowdown against plain in "
-          f"{' | '.join(METRICS)} time")  # fmt: skip
+    print(f"{rounds} interleaved rounds; slowdown against plain in {' | '.join(METRICS)}")
     for name, (make, steps, repeat) in cases.items():
         interp, world = make()
         steps = interp.run(world, max_steps=steps).steps  # warm-up; the ticks of one run
-        samples: dict[str, list[tuple[float, ...]]] = {m: [] for m in modes}
+        samples: dict[str, list[tuple[float, float, float]]] = {m: [] for m in modes}
         for _ in range(rounds):
             for m in modes:
-                samples[m].append(tuple(t / repeat for t in timed(interp, world, steps, m, repeat)))
-        med = {
-            m: [statistics.median(s[k] for s in v) for k in range(3)] for m, v in samples.items()
-        }
+                w, c, o = timed(interp, world, steps, m, repeat)
+                samples[m].append((w / repeat, c / repeat, o / repeat))
+        got = {m: _summary(v) for m, v in samples.items()}
         cells = "  ".join(
             f"{m} "
-            + " | ".join(f"{(med[m][k] / med['plain'][k] - 1) * 100:+5.1f} %" for k in range(3))
+            + " | ".join(
+                f"{(x / p - 1) * 100:+5.1f} %" for x, p in zip(got[m], got["plain"], strict=True)
+            )
             for m in modes[1:]
         )
-        print(f"{name:<27} {steps:>4} ticks  plain {med['plain'][0] * 1e3:7.1f} ms  {cells}")
+        print(f"{name:<27} {steps:>4} ticks  plain {got['plain'][0] * 1e3:7.1f} ms  {cells}")
 
 
 def main() -> None:

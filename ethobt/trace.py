@@ -198,7 +198,7 @@ class TraceEncoder:
                 else _reason(dbms[chosen.name]["V"]),
                 "ap": record.ap,
                 "mode": record.mode,
-                "action": action if isinstance(action, str) else [float(a) for a in action or ()],
+                "action": action if isinstance(action, str) else _joints(action),
             },
         }
 
@@ -206,6 +206,11 @@ class TraceEncoder:
     def result(result: RunResult) -> dict[str, Any]:
         keys = ("success", "reason", "steps", "message")
         return {"result": {k: getattr(result, k) for k in keys}}
+
+
+def _joints(action: Any) -> list[float]:
+    """Joint targets (an rnnpb AP's numpy array, or a sequence) as a JSON list."""
+    return [] if action is None else [float(a) for a in action]
 
 
 def _released(sbm: _Sbm, sig: Sequence[float]) -> list[int]:
@@ -398,4 +403,3 @@ def state_at(at: str, tick: int | None = None) -> tuple[dict[str, Any], dict[str
         drives = data.get("drives")
         return data["percepts"], drives if isinstance(drives, dict) else None
     return data, None
-

@@ -46,7 +46,8 @@ def _chosen_dbms(trace: Trace, sbm: str) -> list[int]:
     names = trace.header["sbms"][sbm]["dbms"]
     picked = {s["dbm"] for s in trace.switches() if s["sbm"] == sbm and s["dbm"]}
     order = [i for i, n in enumerate(names) if n in picked]
-    best = [max(t["dbms"][sbm]["V"][i] or 0.0 for t in trace.ticks) for i in range(len(names))]
+    best = [max((t["dbms"][sbm]["V"][i] or 0.0 for t in trace.ticks), default=0.0)
+            for i in range(len(names))]  # fmt: skip
     rest = sorted((i for i in range(len(names)) if i not in order), key=lambda i: -best[i])
     return [*order, *(i for i in rest if best[i] > 0)][:MAX_CURVES]
 

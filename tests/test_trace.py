@@ -148,3 +148,21 @@ def test_bad_traces_are_one_positioned_error(tmp_path: Path, text: str, message:
     with pytest.raises(TraceFormatError) as err:
         read_trace(path)
     assert str(err.value).startswith(f"{path}{message}")
+
+
+def test_arm_runs_record_joint_targets_and_true_joint_angles() -> None:
+    from ethobt import Interpreter
+    from sims import make_world
+
+    loaded = load_task(TASKS / "arm_reach.yaml")
+    world = make_world("arm", primitives=loaded.task.primitive_table(), start="A")
+    out = io.StringIO()
+    source = TraceSource(scene=describe(world))
+    Interpreter(loaded.task, loaded.path.parent).run(
+        world, max_steps=3, observers=[TraceWriter(out, source)]
+    )
+    header, tick, *_ = (json.loads(line) for line in out.getvalue().splitlines())
+    assert header["scene"]["kind"] == "arm" and header["scene"]["links"] == [1.0, 0.8]
+    action = tick["selected"]["action"]
+    assert isinstance(action, list) and len(action) == 2 and all(0 <= a <= 1 for a in action)
+    assert set(tick["true"]) == {"q0", "q1"}
