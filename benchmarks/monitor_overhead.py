@@ -109,7 +109,8 @@ def timed(
             interp.run(world, max_steps=steps)
         return time.perf_counter() - start, time.process_time() - cpu, time.thread_time() - own
     control = RunControl()
-    monitor = LiveMonitor(TraceSource(), control)  # one for all repeats (its lists just grow)
+    # one for all repeats (its lists just grow), its encoder built up front as run --serve does
+    monitor = LiveMonitor(TraceSource(), control, interp.task)
     served = Served(monitor, control)
     client = None
     if mode == "watched":

@@ -16,6 +16,7 @@ from typing import Any
 
 from ethobt.interpreter import Interpreter, RunResult
 from ethobt.observers import Observer, RunInfo, TickRecord
+from ethobt.spec import Task
 from ethobt.trace import SELECTION_KEYS, TraceEncoder, TraceSource, dumps
 from ethobt.world import World
 
@@ -74,7 +75,8 @@ class RunControl:
 class LiveMonitor:
     """An observer that keeps what the page needs: the latest record, switches and path."""
 
-    def __init__(self, source: TraceSource, control: RunControl) -> None:
+    def __init__(self, source: TraceSource, control: RunControl, task: Task | None = None) -> None:
+        """``task``: build the trace encoder now, before the run (else on the first request)."""
         self.source = source
         self.control = control
         self.info: RunInfo | None = None
@@ -83,7 +85,7 @@ class LiveMonitor:
         self.path: list[tuple[float, float]] = []
         self.result: dict[str, Any] | None = None
         self._last: tuple[Any, ...] | None = None
-        self._encoder: TraceEncoder | None = None
+        self._encoder: TraceEncoder | None = None if task is None else TraceEncoder(task)
         self._header: dict[str, Any] | None = None
         self._lock = threading.Lock()
         self.started = threading.Event()
@@ -96,8 +98,11 @@ class LiveMonitor:
     def encoder(self) -> TraceEncoder | None:
         """Built when a page first asks (a 4,000-DBM task takes a while), not in the loop."""
         with self._lock:
-            if self._encoder is None and self.info is not None:
+            if self.info is None:
+                return None
+            if self._encoder is None or self._encoder.task is not self.info.task:
                 self._encoder = TraceEncoder(self.info.task)
+            if self._header is None:
                 self._header = self._encoder.header(self.info, self.source)
             return self._encoder
 
@@ -172,7 +177,7 @@ def serve_run(
     from ethobt.monitor.server import live_app, serve
 
     control = RunControl(speed, paused)
-    monitor = LiveMonitor(source, control)
+    monitor = LiveMonitor(source, control, interp.task)
     outcome: dict[str, Any] = {}
 
     def work() -> None:
