@@ -37,7 +37,8 @@ from benchmarks.synthetic import coinciding_stream, generate  # noqa: E402
 from ethobt import Interpreter, load_task  # noqa: E402
 from ethobt.monitor.live import LiveMonitor, RunControl  # noqa: E402
 from ethobt.monitor.server import bind, live_app, serve  # noqa: E402
-from ethobt.trace import TraceSource  # noqa: E402
+from ethobt.observers import EachTick, TickRecord  # noqa: E402
+from ethobt.trace import TraceEncoder, TraceSource, dumps  # noqa: E402
 from ethobt.world import TABLE2_PRIMITIVES, Percepts, World  # noqa: E402
 from sims.kinematic import KinematicWorld  # noqa: E402
 
@@ -163,6 +164,19 @@ def measure(cases: Mapping[str, Case], rounds: int) -> None:
         print(f"{name:<27} {steps:>4} ticks  plain {got['plain'][0] * 1e3:7.1f} ms  {cells}")
 
 
+def line_cost(n_dbms: int = 4000) -> None:
+    """Size and encoding time of one trace line of a large task (what a watched run pays)."""
+    interp, world = synthetic(n_dbms, 20)
+    records: list[TickRecord] = []
+    interp.run(world, max_steps=20, observers=[EachTick(records.append)])
+    encoder = TraceEncoder(interp.task)
+    start = time.perf_counter()
+    lines = [dumps(encoder.tick(r)) for r in records]
+    took = (time.perf_counter() - start) / len(records)
+    size = len(lines[-1]) / 1000
+    print(f"one {n_dbms:,}-DBM trace line: {size:.0f} kB, encoded in {took * 1e3:.1f} ms")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=15)
@@ -188,6 +202,7 @@ def main() -> None:
         task = load_task(charging).task
         return Interpreter(task), KinematicWorld(task.primitive_table())
 
+    line_cost()
     measure(
         {
             "pbig_charging (kinematic)": (pbig_charging, 600, 40),

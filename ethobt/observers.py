@@ -39,8 +39,8 @@ class RunInfo:
 class TickRecord:
     """One tick of the loop: what was perceived, valued, selected and done (Fig. 5).
 
-    Not frozen: a frozen dataclass takes about 4.6 µs to build against 0.9 µs, a tenth of a
-    small task's tick (about 42 µs for ``tasks/pbig_charging.yaml``); observers only read it.
+    Not frozen: a frozen dataclass is about five times slower to build (``python -m timeit``:
+    4.6 µs against 0.9 µs here), which is a tenth of a small task's tick; observers only read it.
     """
 
     tick: int
