@@ -7,6 +7,7 @@ import threading
 import time
 import urllib.error
 import urllib.request
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -30,6 +31,13 @@ def _post(url: str, body: dict) -> dict:
         return json.loads(r.read())
 
 
+def _until(condition: Callable[[], bool], timeout: float = 10.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < deadline, "timed out"
+        time.sleep(0.01)
+
+
 def test_in_tree_layout_puts_the_goal_right_and_parents_around_their_child() -> None:
     x, y = tree_positions([2, 2, 3, None])  # a and b feed c, c feeds the goal d
     assert x == [0.0, 0.0, 1.0, 2.0]
@@ -51,12 +59,14 @@ def test_paused_loop_runs_exactly_one_tick_per_step() -> None:
         daemon=True,
     )
     run.start()
-    time.sleep(0.2)
+    _until(lambda: monitor.record is not None)
+    time.sleep(0.1)
     assert monitor.record is not None and monitor.record.tick == 0  # held at the first tick
     for expected in (1, 2, 3):
         control.command("step")
-        time.sleep(0.1)
-        assert monitor.record.tick == expected
+        _until(lambda: monitor.record is not None and monitor.record.tick >= expected)
+        time.sleep(0.05)
+        assert monitor.record.tick == expected  # and no further
     control.command("resume")
     run.join(5)
     assert monitor.result is not None and monitor.result["success"]
@@ -114,8 +124,7 @@ def test_live_routes_step_a_paused_run_and_stream_its_ticks() -> None:
         assert info["mode"] == "live" and info["status"]["paused"]
         status = _post(url + "api/control", {"action": "step"})
         assert status["paused"]
-        time.sleep(0.2)
-        assert _get(url + "api/info")["status"]["tick"] == 1
+        _until(lambda: _get(url + "api/info")["status"]["tick"] == 1)
         with urllib.request.urlopen(url + "api/events", timeout=10) as stream:
             first = json.loads(stream.readline().decode().removeprefix("data: "))
         assert first["tick"]["tick"] == 1 and first["switches"][0]["dbm"] == "move_to_box"

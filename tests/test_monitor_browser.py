@@ -59,7 +59,9 @@ def _selected_node_border(page: Any) -> tuple[int, int, int]:
     """The colour of the tree canvas at the left border of the selected DBM's box."""
     return tuple(
         page.evaluate(
-            """() => {
+            """async () => {
+              // the canvas is redrawn on the next animation frame after a tick arrives
+              await new Promise((ok) => requestAnimationFrame(() => requestAnimationFrame(ok)));
               const S = window.ethobtMonitor, sel = S.cur.selected;
               const s = S.sbms.find((x) => x.name === sel.sbm), i = s.dbms.indexOf(sel.dbm);
               const c = document.getElementById('tree'), dpr = window.devicePixelRatio || 1;
