@@ -64,7 +64,7 @@ def test_paused_loop_runs_exactly_one_tick_per_step() -> None:
     assert monitor.record is not None and monitor.record.tick == 0  # held at the first tick
     for expected in (1, 2, 3):
         control.command("step")
-        _until(lambda: monitor.record is not None and monitor.record.tick >= expected)
+        _until(lambda n=expected: monitor.record is not None and monitor.record.tick >= n)
         time.sleep(0.05)
         assert monitor.record.tick == expected  # and no further
     control.command("resume")
