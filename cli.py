@@ -36,7 +36,6 @@ from typer.core import TyperGroup
 import sims  # registers the built-in world backends (ethobt never imports a simulator)
 from ethobt import errors as codes
 from ethobt import registry
-from ethobt.bounded import load_json
 from ethobt.errors import EthobtError
 from ethobt.expr.compiler import ExpressionRuntimeError
 from ethobt.fileio import locked, write_atomic
@@ -47,7 +46,8 @@ from ethobt.patterns import PatternNotAvailable
 from ethobt.render import FORMATS, render_dot, render_json, render_mermaid, render_text
 from ethobt.rnnpb.cli import imitate_app
 from ethobt.spec import json_schema
-from ethobt.trace import TraceWriter, open_trace
+from ethobt.trace import Trace, TraceSource, TraceWriter
+from ethobt.trace_files import trace_output
 from ethobt.world import World
 
 if TYPE_CHECKING:
@@ -138,17 +138,45 @@ def make_world(loaded: LoadedTask, backend: str | None, seed: int | None, **extr
     through the backend's declared model (checked by load), so ``lag: 2`` arrives as an int."""
     spec = loaded.task.world
     with user_errors(loaded.path):
-        declared = registry.world(backend or spec.backend).params.model_validate(spec.params)
-        given = declared.model_dump(exclude_unset=True)
-        params = {**given, **{k: v for k, v in extra.items() if v is not None}}
         return sims.make_world(
             backend or spec.backend,
             primitives=loaded.task.primitive_table(),
             seed=spec.seed if seed is None else seed,
             start=spec.start,
-            **params,
+            **_world_params(loaded, backend, extra),
         )
     raise AssertionError("unreachable")
+
+
+def _world_params(
+    loaded: LoadedTask, backend: str | None, extra: dict[str, object]
+) -> dict[str, object]:
+    """The task's ``world.params`` as the backend declares them (``lag: 2`` an int), and
+    the command line's on top."""
+    spec = loaded.task.world
+    declared = registry.world(backend or spec.backend).params.model_validate(spec.params)
+    given = declared.model_dump(exclude_unset=True)
+    return {**given, **{k: v for k, v in extra.items() if v is not None}}
+
+
+def trace_source(
+    loaded: LoadedTask,
+    the_world: World,
+    backend: str | None,
+    seed: int | None,
+    extra: dict[str, object],
+) -> TraceSource:
+    """What the trace header records beyond the run itself (task file, world, its scene)."""
+    from sims.scene import describe
+
+    spec = loaded.task.world
+    return TraceSource(
+        loaded.path,
+        backend or spec.backend,
+        _world_params(loaded, backend, extra),
+        spec.seed if seed is None else seed,
+        describe(the_world),
+    )
 
 
 def print_summary(task_name: str, result: RunResult) -> None:
@@ -194,6 +222,10 @@ def run(
     ] = None,
     snapshot_every: Annotated[int, typer.Option(help="ticks between snapshots")] = 10,
     quiet: Annotated[bool, typer.Option(help="print only the verdict line")] = False,
+    serve: Annotated[bool, typer.Option(help="watch the run in a browser (live monitor)")] = False,
+    port: Annotated[int, typer.Option(help="monitor port on 127.0.0.1 (0: any free)")] = 8765,
+    speed: Annotated[float, typer.Option(help="monitor: ticks per second (0: no limit)")] = 20.0,
+    paused: Annotated[bool, typer.Option(help="monitor: start paused")] = False,
 ) -> None:
     """Run a task on a simulated world and print what the robot did."""
     loaded = load(task, world)
@@ -213,16 +245,31 @@ def run(
         recorder = PathRecorder()
     the_world = make_world(loaded, world, seed, **bullet_only)
     interp = _interpreter(loaded)
+    source = trace_source(loaded, the_world, world, seed, bullet_only)
     try:
         with user_errors(task), ExitStack() as stack:
             observers: list[Observer] = [recorder] if recorder is not None else []
             if trace is not None:
                 part = None if trace_part_mb is None else int(trace_part_mb * 1e6)
-                opened = stack.enter_context(open_trace(trace, part, trace_keep))
-                observers.append(TraceWriter(opened))
-            result = interp.run(
-                the_world, seed=seed, start=start, max_steps=max_steps, observers=observers
-            )
+                opened = stack.enter_context(trace_output(trace, part, trace_keep))
+                observers.append(TraceWriter(opened, source))
+            if serve:
+                from ethobt.monitor.live import serve_run
+
+                result = serve_run(
+                    interp,
+                    the_world,
+                    source,
+                    port=port,
+                    speed=speed,
+                    paused=paused,
+                    run=dict(seed=seed, start=start, max_steps=max_steps),
+                    observers=observers,
+                )
+            else:
+                result = interp.run(
+                    the_world, seed=seed, start=start, max_steps=max_steps, observers=observers
+                )
     finally:
         the_world.close()
     if quiet:
@@ -389,28 +436,113 @@ def _interpreter(loaded: LoadedTask) -> Interpreter:
 @app.command("show-tree")
 def show_tree(
     task: Annotated[Path, typer.Argument(help="task YAML file")],
-    format: Annotated[str, typer.Option("--format", help="text | json | dot | mermaid")] = "text",
+    format: Annotated[
+        str, typer.Option("--format", help="text | json | dot | mermaid | svg | png")
+    ] = "text",
     at: Annotated[
-        Path | None, typer.Option(help="JSON file of percepts: show eqs. (1)-(5) values")
+        str | None,
+        typer.Option(help="percepts (JSON file or inline), a trace line, or a trace file"),
     ] = None,
+    tick: Annotated[int | None, typer.Option(help="with a trace file: this tick")] = None,
+    out: Annotated[Path | None, typer.Option(help="write here (svg/png) instead of stdout")] = None,
 ) -> None:
     """Show the SBM/DBM structure, and with --at the values and the selection."""
-    if format not in FORMATS:
-        fail(f"unknown format '{format}' (known: {', '.join(FORMATS)})")
+    from ethobt.trace import TraceFormatError, state_at
+
+    if format not in (*FORMATS, "svg", "png"):
+        fail(f"unknown format '{format}' (known: {', '.join(FORMATS)}, svg, png)")
+    if format == "png" and out is None:
+        fail("--format png needs --out FILE")
     loaded = load(task)
     interp = _interpreter(loaded)
     ev = None
     if at is not None:
-        percepts = load_json(at, max_bytes=1_000_000, what="percepts file")
-        if not isinstance(percepts, dict):
-            fail(f"{at}: percepts must be a JSON object of name -> number or boolean")
-        with user_errors(at):
-            ev = interp.evaluate(percepts)
-    if format == "text":
+        try:
+            percepts, drives = state_at(at, tick)
+        except TraceFormatError as err:
+            fail(str(err))
+        with user_errors(Path(at) if not at.lstrip().startswith("{") else task):
+            ev = interp.evaluate(percepts, drives)
+    if format in ("svg", "png"):
+        from ethobt.fileio import write_atomic
+        from ethobt.treeview import render_figure
+
+        picture = render_figure(interp, ev, format)
+        if out is None:
+            sys.stdout.write(picture.decode("utf-8"))
+        else:
+            write_atomic(out, picture)
+    elif format == "text":
         console.print(render_text(interp, ev))
     else:
         render = {"json": render_json, "dot": render_dot, "mermaid": render_mermaid}[format]
         sys.stdout.write(render(interp, ev) + ("\n" if format == "json" else ""))
+
+
+@app.command()
+def plot(
+    trace: Annotated[Path, typer.Argument(help="a trace written by 'ethobt run --trace'")],
+    out: Annotated[Path, typer.Option(help="directory for the PNGs")] = Path("plots"),
+) -> None:
+    """PNGs of a trace: V_SBM and V / V̂ over time with the switches, and the arena and path."""
+    from ethobt.trace import TraceFormatError, read_trace
+    from ethobt.trace_plots import plot_trace
+
+    try:
+        written = plot_trace(read_trace(trace), out)
+    except TraceFormatError as err:
+        fail(str(err))
+    console.print("wrote " + ", ".join(map(str, written)), highlight=False, soft_wrap=True)
+
+
+@app.command()
+def replay(
+    trace: Annotated[Path, typer.Argument(help="a trace written by 'ethobt run --trace'")],
+    serve: Annotated[bool, typer.Option(help="serve the monitor page over the trace")] = True,
+    port: Annotated[int, typer.Option(help="monitor port on 127.0.0.1 (0: any free)")] = 8765,
+    check: Annotated[
+        bool, typer.Option(help="run the task again as the header says; exit 1 if it differs")
+    ] = False,
+) -> None:
+    """Step through a recorded trace in the browser monitor (scrubber, jumps to switches)."""
+    from ethobt.trace import TraceFormatError, read_trace
+
+    try:
+        recorded = read_trace(trace)
+    except TraceFormatError as err:
+        fail(str(err))
+    if check:
+        _check_replay(trace, recorded)
+    elif serve:
+        from ethobt.monitor.server import MonitorError, serve_replay
+
+        try:
+            serve_replay(recorded, port=port)
+        except MonitorError as err:
+            fail(f"{trace}: {err}")
+
+
+def _check_replay(path: Path, recorded: Trace) -> None:
+    """Run the trace's task again (same file, world, parameters, seed, start) and compare."""
+    from ethobt.trace_check import TraceCheckError, first_difference, rerun
+
+    def build(
+        loaded: LoadedTask, backend: str, seed: int | None, params: dict[str, object]
+    ) -> tuple[World, TraceSource]:
+        the_world = make_world(loaded, backend, seed, **params)
+        return the_world, trace_source(loaded, the_world, backend, seed, params)
+
+    try:
+        with user_errors(path):
+            fresh = rerun(recorded, build)
+    except TraceCheckError as err:
+        fail(str(err), 1)
+    difference = first_difference(recorded, fresh)
+    if difference is not None:
+        fail(f"{path}: a fresh run differs at {difference}", 1)
+    console.print(
+        f"{path}: a fresh run gives the same {len(recorded.ticks)} ticks", highlight=False
+    )
 
 
 @app.command()

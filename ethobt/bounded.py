@@ -22,6 +22,20 @@ MAX_DEPTH = 100
 MAX_INT_DIGITS = 64
 
 
+def regular_file(path: Path | str, what: str = "file") -> None:
+    """PathError unless ``path`` is a regular file (not a FIFO, device or directory)."""
+    try:
+        info = os.stat(path)
+    except FileNotFoundError:
+        raise PathError(path, "file not found") from None
+    except OSError as err:
+        raise PathError(path, f"cannot read file: {err.strerror or err}", EXIT_OS) from None
+    if stat.S_ISDIR(info.st_mode):
+        raise PathError(path, f"is a directory, not a {what}")
+    if not stat.S_ISREG(info.st_mode):
+        raise PathError(path, f"is not a regular file (a FIFO or a device); not read as {what}")
+
+
 def read_bytes(path: Path | str, max_bytes: int, what: str = "file") -> bytes:
     """The bytes of the regular file ``path``; PathError if it is anything else or too big."""
     try:
@@ -88,6 +102,15 @@ def _depth(value: Any, limit: int) -> int:
         )
         stack.extend((child, depth + 1) for child in children)
     return deepest
+
+
+def loads(text: str, max_depth: int = MAX_DEPTH) -> Any:
+    """``json.loads`` with the limits; raises what json does (JSONDecodeError with its
+    position), ValueError (a limit) or RecursionError."""
+    value = json.loads(text, parse_int=_int, parse_float=_float, parse_constant=_constant)
+    if _depth(value, max_depth) > max_depth:
+        raise ValueError(f"JSON nested deeper than {max_depth} levels")
+    return value
 
 
 def parse_json(text: str, where: Path | str, max_depth: int = MAX_DEPTH) -> Any:

@@ -35,9 +35,13 @@ class RunInfo:
     max_steps: int
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class TickRecord:
-    """One tick of the loop: what was perceived, valued, selected and done (Fig. 5)."""
+    """One tick of the loop: what was perceived, valued, selected and done (Fig. 5).
+
+    Not frozen: a frozen dataclass is about five times slower to build (``python -m timeit``:
+    4.6 µs against 0.9 µs here), which is a tenth of a small task's tick; observers only read it.
+    """
 
     tick: int
     percepts: Percepts

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import io
 from collections.abc import Mapping, Sequence
 from functools import cache
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -14,7 +16,9 @@ from matplotlib.backend_bases import FigureCanvasBase  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from ethobt.errors import PathError  # noqa: E402
-from ethobt.fileio import open_atomic  # noqa: E402
+from ethobt.fileio import (
+    open_atomic,  # noqa: E402
+    )
 from ethobt.interpreter import RunResult  # noqa: E402
 from ethobt.observers import RunInfo, TickRecord  # noqa: E402
 
@@ -126,3 +130,11 @@ def save_figure(fig: Figure, out: Path, dpi: int = 120) -> None:
     with open_atomic(out) as fh:
         fig.savefig(fh, dpi=dpi, format=kind)
     plt.close(fig)
+def figure_bytes(fig: Figure, fmt: str = "png", dpi: int = 120, **options: Any) -> bytes:
+    """The figure rendered in memory (then closed), ready for :func:`ethobt.fileio.write_atomic`."""
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format=fmt, dpi=dpi, **options)
+    plt.close(fig)
+    return buffer.getvalue()
+
+

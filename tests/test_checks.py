@@ -63,8 +63,9 @@ def test_a_trace_of_an_arm_run_records_joint_targets(tmp_path: Path) -> None:
     trace = tmp_path / "t.jsonl"
     args = ["run", str(TASKS / "arm_reach.yaml"), "--quiet", "--trace", str(trace)]
     assert CliRunner().invoke(app, args).exit_code == 0
-    ticks = [json.loads(line) for line in trace.read_text().splitlines()[1:]]
-    assert len(ticks) == 37 and all(len(t["action"]) == 2 for t in ticks)
+    lines = [json.loads(line) for line in trace.read_text().splitlines()[1:]]
+    ticks = [line for line in lines if "tick" in line]  # the last line is the result
+    assert len(ticks) == 37 and all(len(t["selected"]["action"]) == 2 for t in ticks)
 
 
 @pytest.mark.parametrize(

@@ -23,7 +23,7 @@ def test_run_prints_verdict_and_timeline(tmp_path: Path) -> None:
     code, out = invoke("run", PBIG, "--start", "right", "--trace", str(trace), "--plot", str(plot))
     assert code == 0
     assert "success" in out and "move_to_box" in out and "push" in out
-    assert len(trace.read_text().splitlines()) == 1 + 70  # header + one line per primitive
+    assert len(trace.read_text().splitlines()) == 1 + 70 + 1  # header, a line per primitive, result
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
@@ -75,7 +75,7 @@ def test_show_tree_text_dot_and_mermaid() -> None:
 
 
 def test_show_tree_bad_format_and_bad_percepts(tmp_path: Path) -> None:
-    code, _ = invoke("show-tree", PBIG, "--format", "svg")
+    code, _ = invoke("show-tree", PBIG, "--format", "pdf")
     assert code == 2
     bad = tmp_path / "bad.json"
     bad.write_text("[1, 2")

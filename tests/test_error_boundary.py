@@ -23,6 +23,7 @@ from ethobt.errors import EXIT_INTERRUPTED
 from ethobt.interpreter import TIMELINE_LIMIT, Interpreter
 from ethobt.loading import load_task
 from ethobt.render import render_dot, render_mermaid
+from ethobt.trace import TRACE_VERSION
 from tests.conftest import ROOT, TASKS, make_task
 
 
@@ -158,9 +159,10 @@ def test_a_gzip_trace_holds_the_header_and_every_tick(tmp_path: Path) -> None:
     args = ["run", str(TASKS / "pbig.yaml"), "--quiet", "--max-steps", "30", "--trace", str(out)]
     result = CliRunner().invoke(app, args)
     assert result.exit_code in (0, 1), result.stderr
-    lines = gzip.decompress(out.read_bytes()).decode().splitlines()
-    assert json.loads(lines[0])["ethobt_trace"] == 1
-    assert [json.loads(line)["tick"] for line in lines[1:]] == list(range(len(lines) - 1))
+    header, *lines = map(json.loads, gzip.decompress(out.read_bytes()).decode().splitlines())
+    assert header["ethobt_trace"] == TRACE_VERSION
+    ticks = [line["tick"] for line in lines if "tick" in line]  # the last line: the result
+    assert ticks == list(range(len(lines) - 1)) and "result" in lines[-1]
 
 
 def test_a_rotated_trace_is_complete_parts_each_with_the_header(tmp_path: Path) -> None:
@@ -183,8 +185,8 @@ def test_a_rotated_trace_is_complete_parts_each_with_the_header(tmp_path: Path) 
     first_ticks = []
     for part in parts:
         lines = [json.loads(line) for line in part.read_text().splitlines()]
-        assert lines[0]["ethobt_trace"] == 1
-        ticks = [line["tick"] for line in lines[1:]]
+        assert lines[0]["ethobt_trace"] == TRACE_VERSION
+        ticks = [line["tick"] for line in lines[1:] if "tick" in line]
         assert ticks == list(range(ticks[0], ticks[0] + len(ticks)))
         first_ticks.append(ticks[0])
     assert first_ticks[0] > 0 and sorted(first_ticks) == first_ticks

@@ -40,6 +40,7 @@ def _run(args: list[str], cwd: Path, kill_at: int | None) -> bool:
             os.dup2(null, 1)
             os.dup2(null, 2)
             os.environ.pop(fileio.KILL_ENV, None)
+            os.environ["SOURCE_DATE_EPOCH"] = "0"  # a trace's header time: the same every run
             if kill_at is not None:
                 os.environ[fileio.KILL_ENV] = str(kill_at)
             fileio._write_points = 0

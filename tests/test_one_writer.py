@@ -31,7 +31,8 @@ def _writes(path: Path) -> list[str]:
             if isinstance(a, ast.Constant) and isinstance(a.value, str)
         ]
         first = node.args[0] if node.args else None
-        to_path = not (isinstance(first, ast.Name) and first.id in ("fh", "raw"))
+        # an open handle of fileio's, or an in-memory buffer
+        to_path = not (isinstance(first, ast.Name) and first.id in ("fh", "raw", "buffer"))
         if name in WRITE_METHODS or (name == "open" and any(set(m) & set("wax+") for m in modes)):
             found.append(f"{path.relative_to(ROOT)}:{node.lineno}: {name}")
         numpy = isinstance(node.func, ast.Attribute) and getattr(node.func.value, "id", "") == "np"
