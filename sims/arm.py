@@ -25,7 +25,7 @@ from typing import Any
 import matplotlib.axes
 import numpy as np
 
-from ethobt.rnnpb.references import ARM2, ARM3, Robot, forward_kinematics
+from ethobt.arm_geometry import ARM2, ARM3, ArmGeometry, forward_kinematics
 from ethobt.world import Percepts, Primitive
 
 URDF = Path(__file__).with_name("assets") / "arm3.urdf"
@@ -35,7 +35,7 @@ GOALS = ("A", "B")
 class _ArmWorld(ABC):
     """Joint state, goal choice and percepts shared by both arms."""
 
-    robot: Robot
+    robot: ArmGeometry
 
     def __init__(
         self,

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from ethobt.arm_geometry import forward_kinematics
 from ethobt.rnnpb.metrics import errors, first_below, successful, successful_mean
-from ethobt.rnnpb.references import ALPHA, T_MEANS, Timing, forward_kinematics, references
+from ethobt.rnnpb.references import ALPHA, T_MEANS, Timing, references
 
 TIMING = Timing(4, 6, 4)  # t_start = 2, T_trans = steps 4..9, t_end = 12
 

@@ -10,9 +10,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from ethobt.arm_geometry import forward_kinematics  # noqa: E402
 from ethobt.rnnpb.network import Array  # noqa: E402
 from ethobt.rnnpb.pbmap import PbMap  # noqa: E402
-from ethobt.rnnpb.references import forward_kinematics  # noqa: E402
 
 #: Marker per goal (direction) and colour per style, as in Figs. 10-11.
 _MARKERS = {"A": "^", "B": "v"}

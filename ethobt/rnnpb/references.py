@@ -17,14 +17,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from ethobt import arm_geometry as geometry
+from ethobt.arm_geometry import ArmGeometry
 from ethobt.rnnpb.network import Sizes
 
 Array = NDArray[np.floating]
-
-#: Link lengths of the virtual two-joint arm (Fig. 5), arbitrary units.
-LINKS = (1.0, 0.8)
-#: Joint range of the virtual arm: 0-180 degrees maps to 0-1.
-JOINT_RANGE_DEG = 180.0
 
 
 @dataclass(frozen=True)
@@ -61,32 +58,14 @@ class Timing:
 
 
 @dataclass(frozen=True)
-class Robot:
-    """One robot's initial posture, goals and network sizes (normalised joint space)."""
+class Robot(ArmGeometry):
+    """An arm's geometry (``ethobt.arm_geometry``) with the network sizes that learn it."""
 
-    name: str
-    init: tuple[float, ...]
-    goals: dict[str, tuple[float, ...]]
     sizes: Sizes
-    normal_axis: tuple[float, ...]  # the offset direction is this axis made orthogonal to the path
 
 
-ARM2 = Robot(
-    name="arm2",
-    init=(0.25, 0.50),
-    goals={"A": (0.70, 0.25), "B": (0.70, 0.80)},
-    sizes=Sizes(n_io=2, n_hidden=60, n_context=40, n_pb=2),
-    normal_axis=(0.0, 1.0),
-)
-
-#: The NAO right arm's shoulder pitch, shoulder roll and elbow roll, normalised to their limits.
-ARM3 = Robot(
-    name="arm3",
-    init=(0.70, 0.60, 0.25),
-    goals={"A": (0.35, 0.30, 0.55), "B": (0.35, 0.85, 0.75)},
-    sizes=Sizes(n_io=3, n_hidden=40, n_context=30, n_pb=2),
-    normal_axis=(1.0, 0.0, 0.0),
-)
+ARM2 = Robot(**vars(geometry.ARM2), sizes=Sizes(n_io=2, n_hidden=60, n_context=40, n_pb=2))
+ARM3 = Robot(**vars(geometry.ARM3), sizes=Sizes(n_io=3, n_hidden=40, n_context=30, n_pb=2))
 
 ROBOTS = {r.name: r for r in (ARM2, ARM3)}
 
@@ -151,15 +130,3 @@ def references(case: int = 1, robot: str = "arm2", timing: Timing | None = None)
     seqs = np.stack([movement(rob, n[0], styles[n[1:]], timing) for n in names])
     return ReferenceSet(names, seqs, timing, rob)
 
-
-def forward_kinematics(q: Array, links: tuple[float, float] = LINKS) -> Array:
-    """Joint positions of the virtual two-joint arm for normalised angles q (..., 2).
-
-    Returns (..., 3, 2): shoulder, elbow and hand in the plane (Fig. 5).
-    """
-    theta = np.asarray(q, dtype=float) * np.deg2rad(JOINT_RANGE_DEG)
-    a1 = theta[..., 0]
-    a2 = a1 + theta[..., 1]
-    elbow = np.stack([links[0] * np.cos(a1), links[0] * np.sin(a1)], axis=-1)
-    hand = elbow + np.stack([links[1] * np.cos(a2), links[1] * np.sin(a2)], axis=-1)
-    return np.stack([np.zeros_like(elbow), elbow, hand], axis=-2)
