@@ -17,10 +17,11 @@ import numpy as np
 import typer
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
-from ethobt.rnnpb.experiment import ExperimentConfig, run_experiment, write_results
+from ethobt.rnnpb.experiment import ExperimentConfig, run_experiment
 from ethobt.rnnpb.metrics import errors
 from ethobt.rnnpb.model_io import Model, ModelFileError, load_demos, load_model, save_model
 from ethobt.rnnpb.network import Sizes, init_params, init_pb_internal
+from ethobt.rnnpb.protocol import PROTOCOLS
 from ethobt.rnnpb.references import Timing
 from ethobt.rnnpb.training import OPTIMIZERS, Ensemble, Hyper, generate, recognize
 
@@ -208,6 +209,13 @@ def experiment(
     teacher_forcing: Annotated[
         bool, typer.Option(help="Feed the demonstrated joints as input while training.")
     ] = False,
+    protocol: Annotated[
+        str,
+        typer.Option(
+            help="ours (closed-loop training) or paper (teacher forcing, NAO-like arm3 "
+            "demonstrations, arm3 imitation through eq. 11)."
+        ),
+    ] = "ours",
     seed: int = 0,
     checkpoints: Annotated[str, typer.Option(help="Iterations kept for PB maps.")] = "0,8000",
     eval_every: Annotated[int, typer.Option(min=1)] = 500,
@@ -215,10 +223,33 @@ def experiment(
     recognize_iterations: Annotated[
         int, typer.Option(min=1, help="BPTT steps recognising each PB (eq. 10).")
     ] = 300,
+    shard_size: Annotated[int, typer.Option(min=0, help="Networks per shard (0: one).")] = 50,
+    backend: Annotated[str, typer.Option(help="local (processes), ray, or inline.")] = "local",
+    address: Annotated[
+        str | None, typer.Option(help="Ray cluster address (default: start Ray here).")
+    ] = None,
+    jobs: Annotated[
+        int | None, typer.Option(min=1, help="Concurrent local shards (default: the cores).")
+    ] = None,
+    save_every: Annotated[
+        int, typer.Option(min=1, help="Iterations between a shard's saved states.")
+    ] = 10_000,
+    retries: Annotated[int, typer.Option(min=0, help="Reruns of a failed shard.")] = 2,
 ) -> None:
-    """Sec. V of the RNNPB paper: K networks, error curves, success counts, PB maps."""
+    """Sec. V of the RNNPB paper: K networks, error curves, success counts, PB maps.
+
+    Resumable: shards and their saved states live in OUT/shards; rerun the same command
+    after a kill and finished shards are loaded, unfinished ones go on from their state.
+    """
+    from ethobt.rnnpb.report import write_results
+    from ethobt.shards import BACKENDS, ShardError, default_jobs
+
     if robot not in ("arm2", "arm3"):
         _fail(f"--robot: unknown robot {robot!r}; choose arm2 or arm3")
+    if protocol not in PROTOCOLS:
+        _fail(f"--protocol: unknown protocol {protocol!r}; choose one of {PROTOCOLS}")
+    if backend not in BACKENDS:
+        _fail(f"--backend: unknown backend {backend!r}; choose one of {BACKENDS}")
     marks = tuple(int(v) for v in _parse_floats(checkpoints, "--checkpoints"))
     config = ExperimentConfig(
         case=case,
@@ -229,16 +260,39 @@ def experiment(
         seed=seed,
         checkpoints=marks,
         eval_every=eval_every,
+        protocol=protocol,
+        recognize_iterations=recognize_iterations,
+        shard_size=shard_size,
+        save_every=save_every,
     )
-    with _progress(iterations, f"{config.label} x{networks}") as bar:
-        result = run_experiment(config, lambda it: bar.update(bar.task_ids[0], completed=it))
+    n_shards = -(-networks // (shard_size or networks))
+    what = f"{config.label} x{networks} ({protocol}, {n_shards} shards on {backend})"
+    total = iterations if backend == "inline" else n_shards
+    with _progress(total, what) as bar:
+        task = bar.task_ids[0]
+        try:
+            result = run_experiment(
+                config,
+                (lambda it: bar.update(task, completed=it)) if n_shards == 1 else None,
+                backend=backend,
+                jobs=jobs or (1 if backend == "inline" else default_jobs()),
+                address=address,
+                store=out / "shards",
+                retries=retries,
+                on_shard=None if backend == "inline" else (lambda *_: bar.advance(task)),
+            )
+        except ShardError as exc:
+            _fail(f"{out}: {exc} (rerun the same command to resume)")
     summary = write_results(result, out, grid, recognize_iterations)
-    succ = summary["success"]
-    assert isinstance(succ, dict)
+    succ, interval = summary["success"], summary["success_interval_95"]
+    assert isinstance(succ, dict) and isinstance(interval, dict)
+    low, high = interval["recognized_all_actions"]
     print(
-        f"{config.label}: {succ['all_actions']}/{networks} networks with E_goal < 0.05 on every "
-        f"action (paper: {summary['paper_success_all_actions']}/100), "
-        f"{succ['mean_over_actions']}/{networks} by the mean; {result.wall_s:.0f} s; "
-        f"results in {out}"
+        f"{config.label} ({protocol}): {succ['all_actions']}/{networks} networks with "
+        f"E_goal < 0.05 on every action from the learned PBs, {succ['recognized_all_actions']}"
+        f"/{networks} from the recognised PBs (95 % interval {low:.0f}-{high:.0f}; paper: "
+        f"{summary['paper_success_all_actions']}/100), {succ['mean_over_actions']}/{networks} "
+        f"by the mean; {result.wall_s:.0f} s; results in {out}"
     )
+    print(f"failed networks by actions missed: {summary['recognized_failures_missed_actions']}")
     print(f"developmental order: {summary['developmental_order']}")

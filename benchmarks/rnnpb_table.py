@@ -1,9 +1,11 @@
 """Markdown tables of finished ``ethobt imitate experiment`` runs (docs/reproduction-rnnpb.md).
 
 Reads each run folder's ``summary.json`` and ``curves.npz`` and prints one row per run:
-success counts (E_goal < 0.05 on every action, and by the mean over actions, eqs. 12-13),
-the count at a chosen earlier iteration, the paper's count, mean final errors, the wall
-time, and the developmental order (goal criterion reached before the means criterion).
+success counts (E_goal < 0.05 on every action, eqs. 12-13) from the learned PBs and from
+the PBs recognised by eq. (10) with their 95 % Wilson intervals, the count at a chosen
+earlier iteration, the paper's count, how many actions the failed networks miss, and the
+developmental order with one threshold for goal and means, plus its sensitivity curve
+(share of networks that learn the goal first, per threshold).
 
     python benchmarks/rnnpb_table.py results/arm2-case2-sgd-200k results/arm3-sgd-200k
 """
@@ -32,28 +34,37 @@ def _iteration(value: float | None) -> str:
     return "–" if value is None else f"{value:,.0f}"
 
 
-def _rows(run: Path, early: int) -> tuple[str, str]:
+def _interval(summary: dict, key: str) -> str:
+    low, high = summary["success_interval_95"][key]
+    return f"{low:.0f}–{high:.0f}"
+
+
+def _rows(run: Path, early: int) -> tuple[str, str, str]:
     summary = json.loads((run / "summary.json").read_text())
     curves = np.load(run / "curves.npz")
     cfg = summary["config"]
     what = "arm3" if cfg["robot"] == "arm3" else f"arm2 case {cfg['case']}"
-    optimizer = cfg["hyper"]["optimizer"]
+    head = f"| {what} | {cfg['protocol']} | {cfg['hyper']['optimizer']} | {cfg['iterations']:,} "
     n = cfg["networks"]
     ok = summary["success"]
+    missed = summary["recognized_failures_missed_actions"]
     success = (
-        f"| {what} | {optimizer} | {cfg['iterations']:,} | **{ok['all_actions']}/{n}** "
-        f"| {ok['mean_over_actions']}/{n} | {_count_at(curves, early)}/{n} "
-        f"| {summary['paper_success_all_actions']}/100 | {summary['mean_final_e_goal']:.3f} "
-        f"| {summary['mean_final_e_shape']:.3f} | {summary['wall_seconds']:,.0f} s |"
+        f"{head}| {ok['all_actions']}/{n} ({_interval(summary, 'all_actions')}) "
+        f"| **{ok['recognized_all_actions']}/{n}** ({_interval(summary, 'recognized_all_actions')}) "
+        f"| {_count_at(curves, early)}/{n} | {summary['paper_success_all_actions']}/100 "
+        f"| {' '.join(str(v) for v in missed[1:])} "
+        f"| {summary['mean_final_e_goal']:.3f} | {summary['mean_final_e_shape']:.3f} "
+        f"| {summary['wall_seconds']:,.0f} s |"
     )
     order = summary["developmental_order"]
     development = (
-        f"| {what} | {optimizer} | {order['networks_reaching_both']} | {order['goal_first']} "
-        f"| {order['same_evaluation']} | **{order['shape_first']}** | {order['goal_only']} "
+        f"{head}| {order['threshold']} | {order['reaching_both']} | **{order['goal_first']}** "
+        f"| {order['same_evaluation']} | {order['shape_first']} "
         f"| {_iteration(order['median_goal_iteration'])} "
         f"/ {_iteration(order['median_shape_iteration'])} |"
     )
-    return success, development
+    curve = " | ".join(f"{row['goal_first_share']:.2f}" for row in summary["order_sensitivity"])
+    return success, development, f"{head}| {curve} |"
 
 
 @app.command()
@@ -61,22 +72,29 @@ def main(
     runs: Annotated[list[Path], typer.Argument(help="Experiment output folders.")],
     early: Annotated[int, typer.Option(help="Earlier iteration to count successes at.")] = 8000,
 ) -> None:
-    """Print the success table and the developmental-order table of the given runs."""
+    """Print the success, developmental-order and sensitivity tables of the given runs."""
     rows = [_rows(run, early) for run in runs]
+    head = "| movements | protocol | optimiser | iterations "
     print(
-        "| movements | optimiser | iterations | every action | mean over actions "
-        f"| every action at {early:,} | paper (SGD, 200k) | mean E_goal | mean E_shape "
-        "| wall time |"
+        f"{head}| every action, learned PBs (95 %) | every action, recognised PBs (95 %) "
+        f"| learned PBs at {early:,} | paper (SGD, 200k) "
+        "| failed networks missing 1, 2, ... actions | mean E_goal | mean E_shape | wall time |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|")
-    print("\n".join(success for success, _ in rows))
+    print("|---" * 12 + "|")
+    print("\n".join(row[0] for row in rows))
     print()
     print(
-        "| movements | optimiser | reach both | goal first | same evaluation | means first "
-        "| goal only | median iteration goal / means |"
+        f"{head}| threshold | reach both | goal first | same evaluation | means first "
+        "| median iteration goal / means |"
     )
-    print("|---|---|---|---|---|---|---|---|")
-    print("\n".join(development for _, development in rows))
+    print("|---" * 10 + "|")
+    print("\n".join(row[1] for row in rows))
+    print()
+    summary = json.loads((runs[0] / "summary.json").read_text())
+    thresholds = " | ".join(str(row["threshold"]) for row in summary["order_sensitivity"])
+    print(f"{head}| share goal first at threshold {thresholds} |")
+    print("|---" * (4 + len(summary["order_sensitivity"])) + "|")
+    print("\n".join(row[2] for row in rows))
 
 
 if __name__ == "__main__":

@@ -106,13 +106,16 @@ def test_experiment_writes_summary_and_figures(tmp_path: Path) -> None:
     assert set(summary["checkpoints"]) == {"0", "20"}
     for name in ("errors.png", "pbmap_0.png", "pbmap_20.png", "movements_0.png", "curves.npz"):
         assert (out / name).is_file(), name
-    assert "arm2-case2: " in res.output
+    assert "arm2-case2 (ours): " in res.output
     table = runner.invoke(rnnpb_table.app, [str(out), "--early", "10"])
     assert table.exit_code == 0, table.output
-    success_row, order_row = (
-        line for line in table.output.splitlines() if line.startswith("| arm2 case 2 | sgd |")
+    success_row, order_row, curve_row = (
+        line for line in table.output.splitlines() if line.startswith("| arm2 case 2 | ours |")
     )
-    ok = summary["success"]["all_actions"]
-    assert success_row.startswith(f"| arm2 case 2 | sgd | 20 | **{ok}/3** |")
+    ok = summary["success"]
+    assert success_row.startswith(f"| arm2 case 2 | ours | sgd | 20 | {ok['all_actions']}/3 (")
+    assert f"**{ok['recognized_all_actions']}/3**" in success_row
     assert "| 31/100 |" in success_row
-    assert order_row.count("|") == 9
+    assert order_row.count("|") == 11
+    assert curve_row.count("|") == 5 + len(summary["order_sensitivity"])
+    assert (out / "shards").is_dir()  # finished shards, for a resumed run

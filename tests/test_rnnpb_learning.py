@@ -61,7 +61,11 @@ def test_generation_reaches_both_goals(trained: ExperimentResult) -> None:
     final = trained.e_goal[-1, 0]
     assert final.max() < E_GOAL_BOUND
     assert trained.e_goal[0, 0].min() > 0.2  # untrained: far from every goal
-    assert trained.success() == {"all_actions": 1, "mean_over_actions": 1}
+    assert trained.success() == {
+        "all_actions": 1,
+        "mean_over_actions": 1,
+        "recognized_all_actions": 1,
+    }
     params, pb = trained.checkpoints[ITERATIONS]
     seqs = np.swapaxes(trained.refs.sequences, 0, 1)
     gen = generate(params, trained.refs.robot.sizes, pb, seqs[0], 50)[:, 0]
@@ -72,14 +76,14 @@ def test_generation_reaches_both_goals(trained: ExperimentResult) -> None:
 
 
 def test_goal_is_learned_before_means(trained: ExperimentResult) -> None:
-    """Developmental order: E_goal < 0.05 is reached while E_shape is still above 0.02."""
-    order = trained.developmental_order()
-    assert order["shape_first"] == 0
-    assert (order["goal_first"], order["goal_only"]) in {(1, 0), (0, 1)}
+    """Developmental order with one threshold for both: mean E_goal < 0.03 is reached while
+    the mean E_shape is still above 0.03 (measured: iteration 250 against 700)."""
+    order = trained.developmental_order(0.03)
+    assert (order["goal_first"], order["shape_first"], order["same_evaluation"]) == (1, 0, 0)
     goal_curve = trained.e_goal[:, 0].mean(axis=1)
     shape_curve = trained.e_shape[:, 0].mean(axis=1)
-    reached = int(np.argmax(goal_curve < 0.05))
-    assert shape_curve[reached] > 0.02
+    reached = int(np.argmax(goal_curve < 0.03))
+    assert shape_curve[reached] > 0.03
 
 
 def test_recognition_recovers_training_pbs(trained: ExperimentResult) -> None:

@@ -1,40 +1,60 @@
 """The 100-network experiments of Sec. V of the RNNPB paper (Fig. 9, success counts, Figs. 10-12).
 
-K networks with different initial psi^0 learn the same reference movements in one
-ensemble. Every ``eval_every`` iterations each network generates every movement closed
-loop from its learned PB and E_goal / E_shape (eqs. 12-13) are recorded; at the
-checkpoints (default 0, 8000 and the last iteration, as in Figs. 10-11) the ensemble is
-kept for the PB-space analysis.
+K networks with different initial psi^0 learn the same movements. The K networks are
+split into shards (groups of networks, each seeded per network, so a network is the same
+in any shard) that :func:`ethobt.shards.run_shards` runs inline, on local processes or on
+Ray; a shard saves its whole state every ``save_every`` iterations and resumes from it
+after a kill. Every ``eval_every`` iterations each network generates every movement
+closed loop from its learned PB and E_goal / E_shape (eqs. 12-13) are recorded; at the
+checkpoints (default 0, 8000 and the last iteration, as in Figs. 10-11) the networks are
+kept for the PB-space analysis; at the end each demonstration is imitated through
+recognition (eq. 10, :mod:`ethobt.rnnpb.protocol`).
 """
 
 from __future__ import annotations
 
+import hashlib
+import io
 import json
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
-from ethobt.rnnpb.metrics import GOAL_THRESHOLD, errors, first_below, successful, successful_mean
-from ethobt.rnnpb.model_io import Model, save_model
+from ethobt.fileio import write_atomic
+from ethobt.rnnpb import training
+from ethobt.rnnpb.metrics import (
+    ORDER_THRESHOLDS,
+    developmental_order,
+    errors,
+    order_sensitivity,
+    successful,
+    successful_mean,
+    wilson_interval,
+)
 from ethobt.rnnpb.network import Array, Params, init_params, init_pb_internal
-from ethobt.rnnpb.pbmap import pb_map
+from ethobt.rnnpb.plant import NaoLike
+from ethobt.rnnpb.protocol import Imitation, check_protocol, demonstrations, imitate
 from ethobt.rnnpb.references import ReferenceSet, Timing, references
 from ethobt.rnnpb.training import Ensemble, Hyper, generate
+from ethobt.shards import run_shards
 
-#: Threshold on the mean E_shape for "means learned" (developmental order). A network that
-#: reaches the goals along each goal's average path has E_shape 0.046 (case 1), 0.070
-#: (case 2), 0.031 (arm3), so only a network that separates the styles gets below 0.02.
-SHAPE_THRESHOLD = 0.02
 #: The paper's success counts at 200,000 iterations (Sec. V-A and V-B).
 PAPER_COUNTS = {"arm2-case1": 36, "arm2-case2": 31, "arm3": 6}
+#: The one threshold of the developmental-order test reported in the summary.
+ORDER_THRESHOLD = 0.05
 
 
 @dataclass(frozen=True)
 class ExperimentConfig:
-    """One experiment: which movements, how many networks, how long, how to learn."""
+    """One experiment: which movements, how many networks, how long, how to learn and score.
+
+    ``shard_size`` networks per shard (0: one shard); ``save_every`` iterations between a
+    shard's saved states. Under ``protocol="paper"`` training is teacher-forced.
+    """
 
     case: int = 1
     robot: str = "arm2"
@@ -47,6 +67,16 @@ class ExperimentConfig:
     checkpoints: tuple[int, ...] = (0, 8000, 200_000)
     eval_every: int = 500
     timing: Timing = field(default_factory=Timing)
+    protocol: str = "ours"
+    nao: NaoLike = field(default_factory=NaoLike)
+    recognize_iterations: int = 300
+    shard_size: int = 0
+    save_every: int = 10_000
+
+    def __post_init__(self) -> None:
+        check_protocol(self.protocol)
+        if self.protocol == "paper" and not self.hyper.teacher_forcing:
+            object.__setattr__(self, "hyper", replace(self.hyper, teacher_forcing=True))
 
     @property
     def label(self) -> str:
@@ -54,44 +84,182 @@ class ExperimentConfig:
         return "arm3" if self.robot == "arm3" else f"arm2-case{self.case}"
 
     def seeds(self) -> list[int]:
-        """One seed per network, so network k is the same in any ensemble size."""
+        """One seed per network, so network k is the same in any ensemble or shard."""
         return [self.seed * 100_003 + k for k in range(self.networks)]
+
+    def digest(self) -> str:
+        """What a network's numbers depend on (not the network count or the sharding)."""
+        cfg = asdict(self)
+        for key in ("networks", "shard_size", "save_every"):
+            cfg.pop(key)
+        return hashlib.sha1(json.dumps(cfg, sort_keys=True).encode()).hexdigest()[:10]
+
+
+@dataclass(frozen=True)
+class ShardSpec:
+    """Networks lo..hi-1 of an experiment; ``state`` folder for saved states (or None)."""
+
+    config: ExperimentConfig
+    lo: int
+    hi: int
+    state: str | None = None
+    processes: int = 1
+
+    @property
+    def key(self) -> str:
+        c = self.config
+        return f"{c.label}-{c.protocol}-{c.digest()}-{self.lo:05d}-{self.hi:05d}"
+
+
+@dataclass
+class ShardResult:
+    """Curves (T, k, S), checkpointed networks and the final imitation of one shard."""
+
+    iterations: Array
+    e_goal: Array
+    e_shape: Array
+    checkpoints: dict[int, tuple[Params, Array]]
+    imitation: Imitation
+    wall_s: float
+
+
+def shard_specs(config: ExperimentConfig, state: Path | None, jobs: int) -> list[ShardSpec]:
+    """The experiment's shards; with several concurrent shards each uses one process."""
+    size = config.shard_size or config.networks
+    bounds = [*range(0, config.networks, size), config.networks]
+    processes = 1 if jobs > 1 and len(bounds) > 2 else training.WORKERS
+    folder = None if state is None else str(state)
+    pairs = zip(bounds[:-1], bounds[1:], strict=True)
+    return [ShardSpec(config, lo, hi, folder, processes) for lo, hi in pairs]
+
+
+def evaluate(ens: Ensemble, refs: ReferenceSet, demos: Array) -> tuple[Array, Array]:
+    """E_goal and E_shape (K, S) of every network generating every demonstration from its
+    learned PB (closed loop)."""
+    seqs = np.swapaxes(demos, 0, 1)  # (L, S, n_io)
+    gen = generate(ens.params, ens.sizes, ens.pb, seqs[0], seqs.shape[0])
+    err = errors(seqs, gen, refs.timing)
+    return err.e_goal, err.e_shape
+
+
+def _save_state(path: Path, ens: Ensemble, curves: dict[str, list[Array]], kept: dict) -> None:
+    """Everything a shard needs to go on bitwise as if never stopped, written atomically."""
+    arrays: dict[str, np.ndarray] = {f"p{i}": a for i, a in enumerate(ens.params.arrays())}
+    arrays["u"] = ens.pb_internal
+    arrays["meta"] = np.array([ens.iteration, ens.optimizer.step_count])
+    for i, (m, v) in enumerate(ens.optimizer.moments):
+        arrays[f"m{i}"], arrays[f"v{i}"] = m, v
+    for name, rows in curves.items():
+        arrays[f"c_{name}"] = np.asarray(rows)
+    for it, (params, pb) in kept.items():
+        for i, a in enumerate(params.arrays()):
+            arrays[f"k{it}_{i}"] = a
+        arrays[f"k{it}_pb"] = pb
+    buf = io.BytesIO()
+    np.savez(buf, allow_pickle=False, **arrays)
+    write_atomic(path, buf.getvalue())
+
+
+def _load_state(path: Path, ens: Ensemble) -> tuple[dict[str, list[Array]], dict]:
+    """Restore a saved shard into ``ens``; returns its curves and kept networks."""
+    with np.load(path) as z:
+        for a, i in zip(ens.params.arrays(), range(4), strict=True):
+            a[...] = z[f"p{i}"]
+        ens.pb_internal[...] = z["u"]
+        ens.iteration, ens.optimizer.step_count = (int(v) for v in z["meta"])
+        n_moments = sum(1 for name in z.files if name[0] == "m" and name[1:].isdigit())
+        ens.optimizer.moments = [(z[f"m{i}"], z[f"v{i}"]) for i in range(n_moments)]
+        if n_moments:
+            moments = ens.optimizer.moments
+            ens.optimizer.scratch = [(np.empty_like(m), np.empty_like(v)) for m, v in moments]
+        curves = {name: list(z[f"c_{name}"]) for name in ("it", "goal", "shape")}
+        kept_its = {int(n[1:].split("_")[0]) for n in z.files if n.startswith("k")}
+        kept = {
+            it: (Params(*(z[f"k{it}_{i}"] for i in range(4))), z[f"k{it}_pb"]) for it in kept_its
+        }
+    return curves, kept
+
+
+def train_shard(spec: ShardSpec, progress: Callable[[int], None] | None = None) -> ShardResult:
+    """Train networks lo..hi of the experiment, resuming from a saved state if there is one."""
+    config = spec.config
+    training.WORKERS = spec.processes
+    refs = references(config.case, config.robot, config.timing)
+    demos = demonstrations(refs, config.protocol, config.nao, config.seed)
+    sizes = refs.robot.sizes
+    seeds = config.seeds()[spec.lo : spec.hi]
+    params = init_params(sizes, seeds, config.init_scale)
+    pb_u = init_pb_internal(len(refs.names), sizes.n_pb, seeds, config.pb_spread)
+    ens = Ensemble(params, sizes, pb_u, config.hyper)
+    seqs = np.swapaxes(demos, 0, 1).astype(params.w21.dtype)
+    marks = set(range(0, config.iterations, config.eval_every)) | {config.iterations}
+    keep = {c for c in config.checkpoints if c <= config.iterations} | {config.iterations}
+    path = None if spec.state is None else Path(spec.state) / f"{spec.key}.state.npz"
+    curves: dict[str, list[Array]] = {"it": [], "goal": [], "shape": []}
+    kept: dict[int, tuple[Params, Array]] = {}
+    start = time.perf_counter()
+
+    def record(it: int) -> None:
+        if it in marks:
+            g, s = evaluate(ens, refs, demos)
+            curves["it"].append(np.asarray(it))
+            curves["goal"].append(g)
+            curves["shape"].append(s)
+        if it in keep:
+            kept[it] = (ens.params.select(slice(None)), ens.pb.copy())
+
+    if path is not None and path.is_file():
+        curves, kept = _load_state(path, ens)
+    else:
+        record(0)
+    while ens.iteration < config.iterations:
+        ens.step(seqs)
+        record(ens.iteration)
+        if progress is not None:
+            progress(ens.iteration)
+        if path is not None and ens.iteration % config.save_every == 0:
+            _save_state(path, ens, curves, kept)
+    imitation = imitate(
+        ens.params, sizes, demos, refs, config.protocol, config.nao, seeds,
+        config.recognize_iterations,
+    )
+    return ShardResult(
+        iterations=np.asarray(curves["it"]),
+        e_goal=np.asarray(curves["goal"]),
+        e_shape=np.asarray(curves["shape"]),
+        checkpoints=kept,
+        imitation=imitation,
+        wall_s=time.perf_counter() - start,
+    )
 
 
 @dataclass
 class ExperimentResult:
-    """Error curves (T, K, S) at the evaluation iterations and the checkpointed ensembles."""
+    """Error curves (T, K, S), checkpointed networks and the imitation of all K networks."""
 
     config: ExperimentConfig
     refs: ReferenceSet
+    demos: Array  # (S, L, n_io) what the networks learned from
     iterations: Array  # (T,)
     e_goal: Array  # (T, K, S)
     e_shape: Array  # (T, K, S)
     checkpoints: dict[int, tuple[Params, Array]]  # iteration -> (psi, PBs (K, S, P))
+    imitation: Imitation
     wall_s: float = 0.0
 
     def success(self) -> dict[str, int]:
-        """Networks with E_goal < 0.05 for every action, and by the mean over actions."""
+        """Networks with E_goal < 0.05 on every action (learned PBs and recognised PBs), and
+        by the mean over actions (learned PBs)."""
         final = self.e_goal[-1]
         return {
             "all_actions": int(successful(final).sum()),
             "mean_over_actions": int(successful_mean(final).sum()),
+            "recognized_all_actions": int(successful(self.imitation.e_goal).sum()),
         }
 
-    def developmental_order(self) -> dict[str, float | int | None]:
-        """Per network, the first iterations where the mean E_goal < 0.05 and E_shape < 0.02."""
-        goal_it = first_below(self.e_goal.mean(axis=2).T, self.iterations, GOAL_THRESHOLD)
-        shape_it = first_below(self.e_shape.mean(axis=2).T, self.iterations, SHAPE_THRESHOLD)
-        both = ~np.isnan(goal_it) & ~np.isnan(shape_it)
-        return {
-            "networks_reaching_both": int(both.sum()),
-            "goal_first": int((goal_it[both] < shape_it[both]).sum()),
-            "same_evaluation": int((goal_it[both] == shape_it[both]).sum()),
-            "shape_first": int((goal_it[both] > shape_it[both]).sum()),
-            "goal_only": int((~np.isnan(goal_it) & np.isnan(shape_it)).sum()),
-            "median_goal_iteration": _median(goal_it),
-            "median_shape_iteration": _median(shape_it),
-        }
+    def developmental_order(self, threshold: float = ORDER_THRESHOLD) -> dict:
+        """Goal before means with one threshold for both (see metrics.developmental_order)."""
+        return developmental_order(self.e_goal, self.e_shape, self.iterations, threshold)
 
     def selected_network(self) -> int:
         """The network analysed in Figs. 10-11: the successful one with the lowest mean E_goal
@@ -104,131 +272,95 @@ class ExperimentResult:
 
     def summary(self) -> dict[str, object]:
         """Everything ``summary.json`` holds."""
-        cfg = asdict(self.config)
-        final_goal, final_shape = self.e_goal[-1], self.e_shape[-1]
+        n = self.config.networks
+        success = self.success()
+        failed = ~successful(self.imitation.e_goal)
+        missed = (self.imitation.e_goal[failed] >= 0.05).sum(axis=1)
         return {
-            "config": cfg,
+            "config": asdict(self.config),
             "references": list(self.refs.names),
-            "success": self.success(),
+            "success": success,
+            "success_interval_95": {
+                k: [round(v * n, 1) for v in wilson_interval(c, n)] for k, c in success.items()
+            },
+            "recognized_failures_missed_actions": np.bincount(
+                missed, minlength=len(self.refs.names) + 1
+            ).tolist(),
             "paper_success_all_actions": PAPER_COUNTS[self.config.label],
             "developmental_order": self.developmental_order(),
+            "order_sensitivity": order_sensitivity(
+                self.e_goal, self.e_shape, self.iterations, ORDER_THRESHOLDS
+            ),
             "selected_network": self.selected_network(),
-            "mean_final_e_goal": float(final_goal.mean()),
-            "mean_final_e_shape": float(final_shape.mean()),
-            "final_e_goal": final_goal.round(5).tolist(),
-            "final_e_shape": final_shape.round(5).tolist(),
+            "mean_final_e_goal": float(self.e_goal[-1].mean()),
+            "mean_final_e_shape": float(self.e_shape[-1].mean()),
+            "final_e_goal": self.e_goal[-1].round(5).tolist(),
+            "final_e_shape": self.e_shape[-1].round(5).tolist(),
+            "recognized_e_goal": self.imitation.e_goal.round(5).tolist(),
+            "recognized_e_shape": self.imitation.e_shape.round(5).tolist(),
             "wall_seconds": round(self.wall_s, 1),
         }
 
 
-def _median(values: Array) -> float | None:
-    """Median of the finite values (None when there are none, so JSON stays valid)."""
-    finite = values[np.isfinite(values)]
-    return float(np.median(finite)) if finite.size else None
-
-
-def evaluate(ens: Ensemble, refs: ReferenceSet) -> tuple[Array, Array]:
-    """E_goal and E_shape (K, S) of every network generating every movement from its PB."""
-    seqs = np.swapaxes(refs.sequences, 0, 1)  # (L, S, n_io)
-    gen = generate(ens.params, ens.sizes, ens.pb, seqs[0], seqs.shape[0])
-    err = errors(seqs, gen, refs.timing)
-    return err.e_goal, err.e_shape
-
-
-def run_experiment(
-    config: ExperimentConfig, progress: Callable[[int], None] | None = None
-) -> ExperimentResult:
-    """Train the ensemble for ``config.iterations``, recording curves and checkpoints.
-
-    ``progress(iteration)`` is called after every iteration (for a progress bar).
-    """
+def merge(config: ExperimentConfig, parts: list[ShardResult], wall_s: float) -> ExperimentResult:
+    """The shards' results joined along the network axis, in network order."""
     refs = references(config.case, config.robot, config.timing)
-    sizes = refs.robot.sizes
-    seeds = config.seeds()
-    params = init_params(sizes, seeds, config.init_scale)
-    pb_u = init_pb_internal(len(refs.names), sizes.n_pb, seeds, config.pb_spread)
-    ens = Ensemble(params, sizes, pb_u, config.hyper)
-    seqs = np.swapaxes(refs.sequences, 0, 1).astype(params.w21.dtype)
-    marks = set(range(0, config.iterations, config.eval_every)) | {config.iterations}
-    keep = {c for c in config.checkpoints if c <= config.iterations} | {config.iterations}
-    its, goals, shapes = [], [], []
-    checkpoints: dict[int, tuple[Params, Array]] = {}
-    start = time.perf_counter()
-    for it in range(config.iterations + 1):
-        if it in marks:
-            g, s = evaluate(ens, refs)
-            its.append(it)
-            goals.append(g)
-            shapes.append(s)
-        if it in keep:
-            checkpoints[it] = (ens.params.select(slice(None)), ens.pb.copy())
-        if it < config.iterations:
-            ens.step(seqs)
-            if progress is not None:
-                progress(it + 1)
+
+    def cat(arrays: list[Array], axis: int = 0) -> Array:
+        return np.concatenate(arrays, axis=axis)
+
+    checkpoints = {
+        it: (
+            Params(*(cat(list(a)) for a in zip(*(p.checkpoints[it][0].arrays() for p in parts),
+                                                strict=True))),
+            cat([p.checkpoints[it][1] for p in parts]),
+        )
+        for it in parts[0].checkpoints
+    }
     return ExperimentResult(
         config=config,
         refs=refs,
-        iterations=np.asarray(its),
-        e_goal=np.asarray(goals),
-        e_shape=np.asarray(shapes),
+        demos=demonstrations(refs, config.protocol, config.nao, config.seed),
+        iterations=parts[0].iterations,
+        e_goal=cat([p.e_goal for p in parts], 1),
+        e_shape=cat([p.e_shape for p in parts], 1),
         checkpoints=checkpoints,
-        wall_s=time.perf_counter() - start,
+        imitation=Imitation(*(cat([getattr(p.imitation, f) for p in parts]) for f in
+                              ("pb", "e_goal", "e_shape"))),
+        wall_s=wall_s,
     )
 
 
-def write_results(
-    result: ExperimentResult, out: Path, grid: int = 21, recognize_iterations: int = 300
-) -> dict[str, object]:
-    """Write summary.json, curves.npz, the selected network per checkpoint and the figures.
+def run_experiment(
+    config: ExperimentConfig,
+    progress: Callable[[int], None] | None = None,
+    *,
+    backend: str = "inline",
+    jobs: int = 1,
+    address: str | None = None,
+    store: Path | None = None,
+    retries: int = 2,
+    on_shard: Callable[[str, ShardResult], None] | None = None,
+) -> ExperimentResult:
+    """Train all shards on ``backend`` (see :func:`ethobt.shards.run_shards`) and merge them.
 
-    Figures: ``errors.png`` (Fig. 9), ``pbmap_<it>.png`` and ``movements_<it>.png``
-    (Figs. 10-12) for the selected network at each checkpoint.
+    With ``store`` finished shards and saved states are kept there and a rerun resumes;
+    ``progress(iteration)`` follows the iterations of an inline run.
     """
-    from ethobt.rnnpb import plots
-
-    out.mkdir(parents=True, exist_ok=True)
-    refs = result.refs
-    seqs = np.swapaxes(refs.sequences, 0, 1)
-    summary = result.summary()
-    np.savez(
-        out / "curves.npz",
-        iterations=result.iterations,
-        e_goal=result.e_goal,
-        e_shape=result.e_shape,
+    start = time.perf_counter()
+    specs = shard_specs(config, None if store is None else store / "state", jobs)
+    if store is not None:
+        (store / "state").mkdir(parents=True, exist_ok=True)
+    task = partial(train_shard, progress=progress) if backend == "inline" else train_shard
+    parts = run_shards(
+        task,
+        specs,
+        [s.key for s in specs],
+        backend=backend,
+        jobs=jobs,
+        address=address,
+        retries=retries,
+        store=store,
+        on_done=on_shard,
     )
-    plots.plot_error_curves(
-        result.iterations,
-        result.e_goal.mean(axis=(1, 2)),
-        result.e_shape.mean(axis=(1, 2)),
-        out / "errors.png",
-    )
-    k = result.selected_network()
-    maps: dict[str, object] = {}
-    for it, (params, pb) in sorted(result.checkpoints.items()):
-        one = params.select(slice(k, k + 1))
-        pmap = pb_map(one, refs.robot.sizes, seqs, refs.timing, grid, recognize_iterations)
-        plots.plot_pb_map(pmap, refs.names, out / f"pbmap_{it}.png", f"network {k}, iteration {it}")
-        plots.plot_movements(
-            seqs, pmap.generated, refs.names, out / f"movements_{it}.png", refs.robot.name == "arm2"
-        )
-        model = Model(
-            params=one,
-            sizes=refs.robot.sizes,
-            timing=refs.timing,
-            hyper=result.config.hyper,
-            names=refs.names,
-            pb=pb[k],
-            y0=refs.sequences[0, 0],
-            demos=refs.sequences,
-            iterations=it,
-        )
-        save_model(out / f"network{k}_{it}.npz", model)
-        maps[str(it)] = {
-            "recognized_pb": pmap.recognized.round(4).tolist(),
-            "recognized_e_goal": pmap.recognized_e_goal.round(5).tolist(),
-            "recognized_e_shape": pmap.recognized_e_shape.round(5).tolist(),
-        }
-    summary["checkpoints"] = maps
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    return summary
+    return merge(config, parts, time.perf_counter() - start)

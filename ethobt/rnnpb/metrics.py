@@ -79,3 +79,61 @@ def first_below(curve: Array, iterations: Array, threshold: float) -> Array:
     idx = np.argmax(below, axis=-1)
     it = np.asarray(iterations, dtype=float)[idx]
     return np.where(below.any(axis=-1), it, np.nan)
+
+
+#: Thresholds of the developmental-order sensitivity curve (one threshold for goal and shape).
+ORDER_THRESHOLDS = (0.01, 0.02, 0.03, 0.04, 0.05, 0.075, 0.1)
+
+
+def developmental_order(
+    e_goal: Array, e_shape: Array, iterations: Array, threshold: float
+) -> dict[str, float | int | None]:
+    """Goal before means with ONE threshold for both: per network, the first evaluation at
+    which its mean E_goal (eq. 12) and its mean E_shape (eq. 13) over the actions fall below
+    ``threshold``; curves are (T, K, S). A criterion never met counts as met after the last
+    evaluation, so a network that only reaches the goal learned the goal first.
+    """
+    goal_it = first_below(np.asarray(e_goal).mean(axis=2).T, iterations, threshold)
+    shape_it = first_below(np.asarray(e_shape).mean(axis=2).T, iterations, threshold)
+    goal, shape = np.nan_to_num(goal_it, nan=np.inf), np.nan_to_num(shape_it, nan=np.inf)
+    reached = np.isfinite(goal) | np.isfinite(shape)
+    n = int(goal.size)
+    goal_first = int((goal < shape).sum())
+    return {
+        "threshold": threshold,
+        "networks": n,
+        "reaching_either": int(reached.sum()),
+        "reaching_both": int((np.isfinite(goal) & np.isfinite(shape)).sum()),
+        "goal_first": goal_first,
+        "same_evaluation": int(((goal == shape) & reached).sum()),
+        "shape_first": int((shape < goal).sum()),
+        "goal_first_share": goal_first / n if n else 0.0,
+        "median_goal_iteration": _median(goal_it),
+        "median_shape_iteration": _median(shape_it),
+    }
+
+
+def order_sensitivity(
+    e_goal: Array,
+    e_shape: Array,
+    iterations: Array,
+    thresholds: tuple[float, ...] = ORDER_THRESHOLDS,
+) -> list[dict[str, float | int | None]]:
+    """:func:`developmental_order` at each threshold: the sensitivity curve."""
+    return [developmental_order(e_goal, e_shape, iterations, t) for t in thresholds]
+
+
+def _median(values: Array) -> float | None:
+    """Median of the finite values (None when there are none, so JSON stays valid)."""
+    finite = values[np.isfinite(values)]
+    return float(np.median(finite)) if finite.size else None
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """95 % Wilson score interval of a success count out of n (as fractions)."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return (max(0.0, float(centre - half)), min(1.0, float(centre + half)))
