@@ -48,9 +48,10 @@ def _rows(run: Path, early: int) -> tuple[str, str, str]:
     n = cfg["networks"]
     ok = summary["success"]
     missed = summary["recognized_failures_missed_actions"]
+    recognized = ok["recognized_all_actions"]
     success = (
         f"{head}| {ok['all_actions']}/{n} ({_interval(summary, 'all_actions')}) "
-        f"| **{ok['recognized_all_actions']}/{n}** ({_interval(summary, 'recognized_all_actions')}) "
+        f"| **{recognized}/{n}** ({_interval(summary, 'recognized_all_actions')}) "
         f"| {_count_at(curves, early)}/{n} | {summary['paper_success_all_actions']}/100 "
         f"| {' '.join(str(v) for v in missed[1:])} "
         f"| {summary['mean_final_e_goal']:.3f} | {summary['mean_final_e_shape']:.3f} "
