@@ -8,9 +8,13 @@ case-1 movements and one SGD update) for
   (adam)     the ensemble with Adam instead of SGD (its update runs in this process only),
   (loop)     the same networks trained one at a time in a Python loop,
   (torch)    a straightforward PyTorch autograd implementation of one network (CPU),
+  (torch K)  the same K-network ensemble batched in PyTorch (``benchmarks/torch_ensemble.py``:
+             baddbmm over the K axis, autograd, in-place SGD), with 1 intra-op thread and
+             with torch's default threads; ``--torch-compile`` adds the torch.compile'd cell,
 all in the same run, plus the fraction of this machine's float32 matmul peak the ensemble
-reaches and the extrapolated wall time of the full case-1 experiment (100 x 200,000).
-Torch is optional (``pip install .[bench]``); without it that column is skipped.
+reaches, a per-phase profile of one iteration (forward, backward, update) and the
+extrapolated wall time of the full case-1 experiment (100 x 200,000).
+Torch is optional (``pip install .[bench]``); without it those columns are skipped.
 The ensemble's GEMMs are all small enough for OpenBLAS to run them on the calling thread,
 so ``OPENBLAS_NUM_THREADS`` only changes the matmul peak measured here:
 
@@ -28,7 +32,15 @@ from pathlib import Path
 import numpy as np
 
 from ethobt.rnnpb import training
-from ethobt.rnnpb.network import Sizes, init_params, init_pb_internal
+from ethobt.rnnpb.network import (
+    Sizes,
+    Workspace,
+    backward,
+    forward,
+    init_params,
+    init_pb_internal,
+    sigmoid,
+)
 from ethobt.rnnpb.references import references
 from ethobt.rnnpb.training import Ensemble, Hyper
 
@@ -118,6 +130,58 @@ def torch_rate(iterations: int) -> float | None:
     return iterations / (time.perf_counter() - start)
 
 
+def torch_ensemble_rates(k: int, iterations: int, compiled: bool) -> dict[str, float] | None:
+    """Network-iterations per second of the batched PyTorch ensemble, per thread setting."""
+    try:
+        import torch
+        from torch_ensemble import make_step, rate
+    except ImportError:
+        return None
+    refs, sizes = _refs()
+    default_threads = torch.get_num_threads()
+    rates = {}
+    for threads in sorted({1, default_threads}):
+        torch.set_num_threads(threads)
+        rates[f"eager_{threads}_threads"] = rate(make_step(refs, sizes, k), k, iterations)
+    if compiled:
+        torch.set_num_threads(1)
+        rates["compiled_cell_1_thread"] = rate(make_step(refs, sizes, k, compiled=True), k,
+                                               iterations)
+    torch.set_num_threads(default_threads)
+    return rates
+
+
+def profile(k: int, iterations: int) -> dict[str, float]:
+    """Milliseconds per iteration of each phase of the one-process ensemble step."""
+    refs, sizes = _refs()
+    seeds = list(range(k))
+    ens = Ensemble(init_params(sizes, seeds), sizes, init_pb_internal(6, 2, seeds), Hyper())
+    work = Workspace()
+    x = sigmoid(ens.pb_internal)
+    trace = forward(ens.params, sizes, x, refs[0], refs.shape[0], work=work)
+    grads = backward(ens.params, sizes, trace, refs, work=work)
+    arrays = [*ens.params.arrays(), ens.pb_internal]
+    g = [*grads.params.arrays(), grads.pb_internal]
+    phases = {
+        "forward": lambda: forward(ens.params, sizes, x, refs[0], refs.shape[0], work=work),
+        "backward": lambda: backward(ens.params, sizes, trace, refs, work=work),
+        "sgd_update": lambda: ens.optimizer.update(arrays, g, [1e-9] * 5),
+        "whole_step_1_proc": lambda: ens.step(refs),
+    }
+    saved, training.WORKERS = training.WORKERS, 1
+    try:
+        out = {}
+        for name, fn in phases.items():
+            fn()
+            start = time.perf_counter()
+            for _ in range(iterations):
+                fn()
+            out[name] = 1e3 * (time.perf_counter() - start) / iterations
+        return out
+    finally:
+        training.WORKERS = saved
+
+
 def matmul_peak() -> float:
     """This machine's float32 GEMM rate (GFLOP/s) on 1024 x 1024 matrices."""
     rng = np.random.default_rng(0)
@@ -141,6 +205,7 @@ def main() -> None:
     parser.add_argument("--iterations", type=int, default=30)
     parser.add_argument("--loop-networks", type=int, default=10)
     parser.add_argument("--torch-iterations", type=int, default=20)
+    parser.add_argument("--torch-compile", action="store_true")
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args()
 
@@ -151,6 +216,9 @@ def main() -> None:
     adam = ensemble_rate(args.networks, args.iterations, workers, Hyper.default("adam"))
     loop = loop_rate(args.loop_networks, max(1, args.iterations // 3))
     tor = torch_rate(args.torch_iterations)
+    batched = torch_ensemble_rates(args.networks, max(3, args.iterations // 3), args.torch_compile)
+    best_torch = None if batched is None else max(batched.values())
+    phases = profile(args.networks, max(3, args.iterations // 3))
     peak = matmul_peak()
     gflops = ens * flops_per_network_iteration(sizes, refs.shape[0], refs.shape[1]) / 1e9
     full_s = FULL_NETWORKS * FULL_ITERATIONS / ens
@@ -164,6 +232,9 @@ def main() -> None:
         "torch_net_it_per_s": None if tor is None else round(tor, 1),
         "ensemble_over_loop": round(ens / loop, 2),
         "ensemble_over_torch": None if tor is None else round(ens / tor, 2),
+        "torch_ensemble_net_it_per_s": batched and {k: round(v, 1) for k, v in batched.items()},
+        "ensemble_over_torch_ensemble": None if best_torch is None else round(ens / best_torch, 2),
+        "profile_ms_per_iteration": {k: round(v, 2) for k, v in phases.items()},
         "ensemble_gflops": round(gflops, 2),
         "matmul_peak_gflops": round(peak, 1),
         "fraction_of_peak": round(gflops / peak, 4),
@@ -181,6 +252,17 @@ def main() -> None:
         print("torch: skipped (torch is not installed; pip install '.[bench]')")
     else:
         print(f"torch    (one network):   {tor:10.1f} network-iterations/s  ({ens / tor:.1f}x)")
+    if batched is None or best_torch is None:
+        print("torch ensemble: skipped (torch is not installed; pip install '.[bench]')")
+    else:
+        for name, value in batched.items():
+            print(f"torch ensemble (K={args.networks}, {name}): {value:10.1f} network-iterations/s")
+        print(f"ensemble / best batched torch ensemble: {ens / best_torch:.2f}x")
+    flops = flops_per_network_iteration(sizes, refs.shape[0], refs.shape[1]) * args.networks
+    print(f"profile, one process, K={args.networks}, ms per iteration: " + ", ".join(
+        f"{name} {ms:.1f}" for name, ms in phases.items()
+    ) + f"; the six GEMMs are {flops / 1e6:.0f} MFLOP, "
+        f"{flops / peak / 1e6:.1f} ms at the matmul peak")
     print(
         f"ensemble {gflops:.1f} GFLOP/s of a {peak:.0f} GFLOP/s float32 matmul peak "
         f"({100 * gflops / peak:.1f}%)"

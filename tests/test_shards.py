@@ -109,3 +109,17 @@ def test_ray_gives_the_same_numbers_and_reruns_a_shard_whose_worker_died(
     expected = run_shards(square_noise, specs, keys, backend="local")
     assert run_shards(square_noise, specs, keys, backend="ray") == expected
     assert run_shards(dies_once, specs, keys, backend="ray", retries=1) == expected
+
+
+def test_an_rnnpb_experiment_gives_the_same_numbers_on_ray(ray_instance: object) -> None:
+    from ethobt.rnnpb.experiment import ExperimentConfig, run_experiment
+
+    config = ExperimentConfig(
+        networks=4, iterations=30, eval_every=10, checkpoints=(0,), seed=7, shard_size=2,
+        recognize_iterations=10,
+    )
+    local = run_experiment(config, backend="local", jobs=2)
+    on_ray = run_experiment(config, backend="ray")
+    assert np.array_equal(local.e_goal, on_ray.e_goal)
+    assert np.array_equal(local.imitation.e_goal, on_ray.imitation.e_goal)
+    assert local.summary()["success"] == on_ray.summary()["success"]
