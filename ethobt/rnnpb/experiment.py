@@ -348,6 +348,7 @@ def run_experiment(
     ``progress(iteration)`` follows the iterations of an inline run.
     """
     start = time.perf_counter()
+    store = None if store is None else store.resolve()  # Ray workers run in other folders
     specs = shard_specs(config, None if store is None else store / "state", jobs)
     if store is not None:
         (store / "state").mkdir(parents=True, exist_ok=True)
