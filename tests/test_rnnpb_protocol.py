@@ -119,3 +119,17 @@ def test_success_intervals_are_wilson_intervals() -> None:
     low, high = wilson_interval(36, 100)
     assert (round(low, 3), round(high, 3)) == (0.273, 0.458)
     assert wilson_interval(0, 32)[0] == 0.0 and wilson_interval(32, 32)[1] == 1.0
+
+
+def test_recognition_from_a_given_pb_lowers_the_generation_error() -> None:
+    from ethobt.rnnpb.network import loss_and_gradients
+    from ethobt.rnnpb.training import refine_pb
+
+    sizes = ARM3.sizes
+    params = init_params(sizes, [5, 6])
+    refs = np.swapaxes(references(robot="arm3").sequences, 0, 1).astype(np.float32)
+    u0 = init_pb_internal(4, 2, [5, 6])
+    before = loss_and_gradients(params, sizes, u0, refs)[1].loss
+    u = refine_pb(params, sizes, refs, u0.copy(), 30)
+    after = loss_and_gradients(params, sizes, u, refs)[1].loss
+    assert np.all(after < before)

@@ -35,11 +35,11 @@ from ethobt.rnnpb.metrics import (
     successful_mean,
     wilson_interval,
 )
-from ethobt.rnnpb.network import Array, Params, init_params, init_pb_internal
+from ethobt.rnnpb.network import Array, Params, init_params, init_pb_internal, sigmoid
 from ethobt.rnnpb.plant import NaoLike
 from ethobt.rnnpb.protocol import Imitation, check_protocol, demonstrations, imitate
 from ethobt.rnnpb.references import ReferenceSet, Timing, references
-from ethobt.rnnpb.training import Ensemble, Hyper, generate
+from ethobt.rnnpb.training import Ensemble, Hyper, generate, refine_pb
 from ethobt.shards import run_shards
 
 #: The paper's success counts at 200,000 iterations (Sec. V-A and V-B).
@@ -53,7 +53,8 @@ class ExperimentConfig:
     """One experiment: which movements, how many networks, how long, how to learn and score.
 
     ``shard_size`` networks per shard (0: one shard); ``save_every`` iterations between a
-    shard's saved states. Under ``protocol="paper"`` training is teacher-forced.
+    shard's saved states. Under ``protocol="paper"`` training is teacher-forced and the
+    curves come from PBs recognised in ``track_iterations`` eq. (10) steps.
     """
 
     case: int = 1
@@ -70,6 +71,7 @@ class ExperimentConfig:
     protocol: str = "ours"
     nao: NaoLike = field(default_factory=NaoLike)
     recognize_iterations: int = 300
+    track_iterations: int = 30
     shard_size: int = 0
     save_every: int = 10_000
 
@@ -133,11 +135,20 @@ def shard_specs(config: ExperimentConfig, state: Path | None, jobs: int) -> list
     return [ShardSpec(config, lo, hi, folder, processes) for lo, hi in pairs]
 
 
-def evaluate(ens: Ensemble, refs: ReferenceSet, demos: Array) -> tuple[Array, Array]:
-    """E_goal and E_shape (K, S) of every network generating every demonstration from its
-    learned PB (closed loop)."""
+def evaluate(
+    ens: Ensemble, refs: ReferenceSet, demos: Array, track_iterations: int = 0
+) -> tuple[Array, Array]:
+    """E_goal and E_shape (K, S) of every network generating every demonstration closed loop
+    from its learned PB, or with ``track_iterations`` from the PB recognised by that many
+    eq. (10) steps started at the learned PB (the paper protocol's curves: a teacher-forced
+    network's learned PB is not the one that regenerates its demonstration)."""
     seqs = np.swapaxes(demos, 0, 1)  # (L, S, n_io)
-    gen = generate(ens.params, ens.sizes, ens.pb, seqs[0], seqs.shape[0])
+    pb = ens.pb
+    if track_iterations:
+        demo = seqs.astype(ens.params.w21.dtype)
+        u = refine_pb(ens.params, ens.sizes, demo, ens.pb_internal.copy(), track_iterations)
+        pb = sigmoid(u)
+    gen = generate(ens.params, ens.sizes, pb, seqs[0], seqs.shape[0])
     err = errors(seqs, gen, refs.timing)
     return err.e_goal, err.e_shape
 
@@ -195,13 +206,14 @@ def train_shard(spec: ShardSpec, progress: Callable[[int], None] | None = None) 
     marks = set(range(0, config.iterations, config.eval_every)) | {config.iterations}
     keep = {c for c in config.checkpoints if c <= config.iterations} | {config.iterations}
     path = None if spec.state is None else Path(spec.state) / f"{spec.key}.state.npz"
+    track = config.track_iterations if config.protocol == "paper" else 0
     curves: dict[str, list[Array]] = {"it": [], "goal": [], "shape": []}
     kept: dict[int, tuple[Params, Array]] = {}
     start = time.perf_counter()
 
     def record(it: int) -> None:
         if it in marks:
-            g, s = evaluate(ens, refs, demos)
+            g, s = evaluate(ens, refs, demos, track)
             curves["it"].append(np.asarray(it))
             curves["goal"].append(g)
             curves["shape"].append(s)
