@@ -10,11 +10,11 @@ import pytest
 
 from ethobt.rnnpb.experiment import ExperimentConfig, ShardSpec, run_experiment, train_shard
 from ethobt.rnnpb.metrics import developmental_order, order_sensitivity, wilson_interval
-from ethobt.rnnpb.network import init_params
+from ethobt.rnnpb.network import init_params, init_pb_internal, loss_and_gradients
 from ethobt.rnnpb.plant import NaoLike, Plant, demonstrate
 from ethobt.rnnpb.protocol import demonstrations, generate_on_arm
 from ethobt.rnnpb.references import ARM3, references
-from ethobt.rnnpb.training import Hyper, generate
+from ethobt.rnnpb.training import Hyper, generate, refine_pb
 
 SMALL = dict(iterations=40, eval_every=10, checkpoints=(0, 20), recognize_iterations=20)
 
@@ -122,9 +122,6 @@ def test_success_intervals_are_wilson_intervals() -> None:
 
 
 def test_recognition_from_a_given_pb_lowers_the_generation_error() -> None:
-    from ethobt.rnnpb.network import loss_and_gradients
-    from ethobt.rnnpb.training import refine_pb
-
     sizes = ARM3.sizes
     params = init_params(sizes, [5, 6])
     refs = np.swapaxes(references(robot="arm3").sequences, 0, 1).astype(np.float32)
