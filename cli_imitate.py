@@ -287,9 +287,12 @@ def experiment(
     succ, interval = summary["success"], summary["success_interval_95"]
     assert isinstance(succ, dict) and isinstance(interval, dict)
     low, high = interval["recognized_all_actions"]
+    learned = "learned PBs" if protocol == "ours" else (
+        f"learned PBs after {config.track_iterations} eq. (10) steps"
+    )
     print(
         f"{config.label} ({protocol}): {succ['all_actions']}/{networks} networks with "
-        f"E_goal < 0.05 on every action from the learned PBs, {succ['recognized_all_actions']}"
+        f"E_goal < 0.05 on every action from the {learned}, {succ['recognized_all_actions']}"
         f"/{networks} from the recognised PBs (95 % interval {low:.0f}-{high:.0f}; paper: "
         f"{summary['paper_success_all_actions']}/100), {succ['mean_over_actions']}/{networks} "
         f"by the mean; {result.wall_s:.0f} s; results in {out}"

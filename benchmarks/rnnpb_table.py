@@ -1,8 +1,9 @@
 """Markdown tables of finished ``ethobt imitate experiment`` runs (docs/reproduction-rnnpb.md).
 
 Reads each run folder's ``summary.json`` and ``curves.npz`` and prints one row per run:
-success counts (E_goal < 0.05 on every action, eqs. 12-13) from the learned PBs and from
-the PBs recognised by eq. (10) with their 95 % Wilson intervals, the count at a chosen
+success counts (E_goal < 0.05 on every action, eqs. 12-13) at the curves' last evaluation
+(learned PBs; under the paper protocol refined by a few eq. (10) steps) and from the PBs
+recognised by eq. (10) from a grid of starts, with their 95 % Wilson intervals, the count at a chosen
 earlier iteration, the paper's count, how many actions the failed networks miss, and the
 developmental order with one threshold for goal and means, plus its sensitivity curve
 (share of networks that learn the goal first, per threshold).
@@ -77,8 +78,9 @@ def main(
     rows = [_rows(run, early) for run in runs]
     head = "| movements | protocol | optimiser | iterations "
     print(
-        f"{head}| every action, learned PBs (95 %) | every action, recognised PBs (95 %) "
-        f"| learned PBs at {early:,} | paper (SGD, 200k) "
+        f"{head}| every action, curves' last evaluation (95 %) "
+        "| every action, recognised PBs (95 %) "
+        f"| curves at {early:,} | paper (SGD, 200k) "
         "| failed networks missing 1, 2, ... actions | mean E_goal | mean E_shape | wall time |"
     )
     print("|---" * 12 + "|")
