@@ -1,12 +1,13 @@
 """Markdown tables of finished ``ethobt imitate experiment`` runs (docs/reproduction-rnnpb.md).
 
 Reads each run folder's ``summary.json`` and ``curves.npz`` and prints one row per run:
-success counts (E_goal < 0.05 on every action, eqs. 12-13) at the curves' last evaluation
-(learned PBs; under the paper protocol refined by a few eq. (10) steps) and from the PBs
-recognised by eq. (10) from a grid of starts, with their 95 % Wilson intervals, the
-count at a chosen earlier iteration, the paper's count, how many actions the failed networks miss, and the
-developmental order with one threshold for goal and means, plus its sensitivity curve
-(share of networks that learn the goal first, per threshold).
+success counts (E_goal < 0.05 on every action, eqs. 12-13) at the curves' last
+evaluation (learned PBs; under the paper protocol refined by a few eq. (10) steps) and
+from the PBs recognised by eq. (10) from a grid of starts, with their 95 % Wilson
+intervals, the count at a chosen earlier iteration, the paper's count, how many actions
+the failed networks miss, and the developmental order with one threshold for goal and
+means, plus its sensitivity curve (share of networks that learn the goal first, per
+threshold).
 
     python benchmarks/rnnpb_table.py results/arm2-case2-sgd-200k results/arm3-sgd-200k
 """
