@@ -21,6 +21,7 @@ from ethobt.rnnpb.experiment import ExperimentConfig, run_experiment
 from ethobt.rnnpb.metrics import errors
 from ethobt.rnnpb.model_io import Model, ModelFileError, load_demos, load_model, save_model
 from ethobt.rnnpb.network import Sizes, init_params, init_pb_internal
+from ethobt.rnnpb.plant import NaoLike
 from ethobt.rnnpb.protocol import PROTOCOLS
 from ethobt.rnnpb.references import Timing
 from ethobt.rnnpb.training import OPTIMIZERS, Ensemble, Hyper, generate, recognize
@@ -235,6 +236,15 @@ def experiment(
         int, typer.Option(min=1, help="Iterations between a shard's saved states.")
     ] = 10_000,
     retries: Annotated[int, typer.Option(min=0, help="Reruns of a failed shard.")] = 2,
+    nao_lag: Annotated[
+        int, typer.Option(min=0, help="Paper protocol, arm3: steps before a target acts.")
+    ] = NaoLike.lag,
+    nao_gain: Annotated[
+        float, typer.Option(min=0.01, max=1.0, help="... share of the error the servo closes.")
+    ] = NaoLike.gain,
+    nao_noise: Annotated[
+        float, typer.Option(min=0.0, help="... joint-sensor noise (normalised).")
+    ] = NaoLike.noise,
 ) -> None:
     """Sec. V of the RNNPB paper: K networks, error curves, success counts, PB maps.
 
@@ -264,6 +274,7 @@ def experiment(
         recognize_iterations=recognize_iterations,
         shard_size=shard_size,
         save_every=save_every,
+        nao=NaoLike(nao_lag, nao_gain, nao_noise),
     )
     n_shards = -(-networks // (shard_size or networks))
     what = f"{config.label} x{networks} ({protocol}, {n_shards} shards on {backend})"
