@@ -66,7 +66,10 @@ def _rows(run: Path, early: int) -> tuple[str, str, str]:
         f"| {_iteration(order['median_goal_iteration'])} "
         f"/ {_iteration(order['median_shape_iteration'])} |"
     )
-    curve = " | ".join(f"{row['goal_first_share']:.2f}" for row in summary["order_sensitivity"])
+    curve = " | ".join(
+        f"{row['goal_first_share']:.2f} ({row['shape_first']})"
+        for row in summary["order_sensitivity"]
+    )
     return success, development, f"{head}| {curve} |"
 
 
@@ -96,7 +99,7 @@ def main(
     print()
     summary = json.loads((runs[0] / "summary.json").read_text())
     thresholds = " | ".join(str(row["threshold"]) for row in summary["order_sensitivity"])
-    print(f"{head}| share goal first at threshold {thresholds} |")
+    print(f"{head}| share goal first (networks means first) at threshold {thresholds} |")
     print("|---" * (4 + len(summary["order_sensitivity"])) + "|")
     print("\n".join(row[2] for row in rows))
 
