@@ -182,16 +182,20 @@ def profile(k: int, iterations: int) -> dict[str, float]:
         training.WORKERS = saved
 
 
-def matmul_peak() -> float:
-    """This machine's float32 GEMM rate (GFLOP/s) on 1024 x 1024 matrices."""
+def matmul_peak(bursts: int = 10) -> float:
+    """This machine's float32 GEMM rate (GFLOP/s) on 1024 x 1024 matrices: the best of
+    ``bursts`` bursts of three products (on a loaded machine, the closest to its peak)."""
     rng = np.random.default_rng(0)
     a = rng.random((1024, 1024), dtype=np.float32)
     b = rng.random((1024, 1024), dtype=np.float32)
     a @ b
-    start = time.perf_counter()
-    for _ in range(20):
-        a @ b
-    return 2 * 1024**3 * 20 / (time.perf_counter() - start) / 1e9
+    best = 0.0
+    for _ in range(bursts):
+        start = time.perf_counter()
+        for _ in range(3):
+            a @ b
+        best = max(best, 2 * 1024**3 * 3 / (time.perf_counter() - start) / 1e9)
+    return best
 
 
 def flops_per_network_iteration(sizes: Sizes, length: int, n_seq: int) -> float:
@@ -206,17 +210,26 @@ def main() -> None:
     parser.add_argument("--loop-networks", type=int, default=10)
     parser.add_argument("--torch-iterations", type=int, default=20)
     parser.add_argument("--torch-compile", action="store_true")
+    parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args()
 
     refs, sizes = _refs()
     workers = training.WORKERS
-    ens = ensemble_rate(args.networks, args.iterations, workers)
+    # the ensemble and its batched torch peer alternate for --rounds rounds; each keeps its
+    # best round, so a burst of load on the shared machine hurts neither more than the other
+    ens, batched = 0.0, None
+    for _ in range(args.rounds):
+        ens = max(ens, ensemble_rate(args.networks, args.iterations, workers))
+        rates = torch_ensemble_rates(
+            args.networks, max(3, args.iterations // 3), args.torch_compile
+        )
+        if rates is not None:
+            batched = {k: max(v, (batched or {}).get(k, 0.0)) for k, v in rates.items()}
     one = ens if workers == 1 else ensemble_rate(args.networks, args.iterations, 1)
     adam = ensemble_rate(args.networks, args.iterations, workers, Hyper.default("adam"))
     loop = loop_rate(args.loop_networks, max(1, args.iterations // 3))
     tor = torch_rate(args.torch_iterations)
-    batched = torch_ensemble_rates(args.networks, max(3, args.iterations // 3), args.torch_compile)
     best_torch = None if batched is None else max(batched.values())
     phases = profile(args.networks, max(3, args.iterations // 3))
     peak = matmul_peak()
