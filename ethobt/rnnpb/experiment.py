@@ -192,9 +192,17 @@ def _load_state(path: Path, ens: Ensemble) -> tuple[dict[str, list[Array]], dict
 
 
 def train_shard(spec: ShardSpec, progress: Callable[[int], None] | None = None) -> ShardResult:
-    """Train networks lo..hi of the experiment, resuming from a saved state if there is one."""
+    """Train networks lo..hi of the experiment, resuming from a saved state if there is one,
+    on ``spec.processes`` processes (the caller's setting is restored afterwards)."""
+    saved, training.WORKERS = training.WORKERS, spec.processes
+    try:
+        return _train(spec, progress)
+    finally:
+        training.WORKERS = saved
+
+
+def _train(spec: ShardSpec, progress: Callable[[int], None] | None) -> ShardResult:
     config = spec.config
-    training.WORKERS = spec.processes
     refs = references(config.case, config.robot, config.timing)
     demos = demonstrations(refs, config.protocol, config.nao, config.seed)
     sizes = refs.robot.sizes
