@@ -13,10 +13,10 @@ from sims import arena
 
 def describe(world: object) -> dict[str, Any] | None:
     """The arena (walls, goal, dock, sizes, camera) or the arm (links, joints); None if unknown."""
-    from ethobt.rnnpb.references import JOINT_RANGE_DEG, LINKS, Robot
+    from ethobt.arm_geometry import JOINT_RANGE_DEG, LINKS, ArmGeometry
 
     robot = getattr(world, "robot", None)
-    if isinstance(robot, Robot):  # the arm worlds
+    if isinstance(robot, ArmGeometry):  # the arm worlds
         return {
             "kind": "arm",
             "joints": len(robot.init),

@@ -45,6 +45,8 @@ WORKERS = int(os.environ.get("ETHOBT_WORKERS", min(2, _CORES or 1)))
 MIN_PER_WORKER = 16
 
 _workers: list[Connection] = []
+# A forked child (a shard process, see ethobt.shards) must not talk to its parent's workers.
+os.register_at_fork(after_in_child=_workers.clear)
 
 
 def _serve(conn: Connection) -> None:
@@ -252,6 +254,19 @@ def generate(params: Params, sizes: Sizes, pb: Array, y0: Array, length: int) ->
     return joints(trace, sizes)
 
 
+def refine_pb(
+    params: Params, sizes: Sizes, refs: Array, u: Array, iterations: int, rate: float = 0.05
+) -> Array:
+    """Eq. (10) from given internal PBs u (K, R, P): ``iterations`` Adam steps on u alone
+    for the sequences refs (L, R, n_io), psi frozen. Returns the new u (u is updated)."""
+    opt = Optimizer(Hyper("adam", rate, rate))
+    work = Workspace()
+    for _ in range(iterations):
+        trace = forward(params, sizes, sigmoid(u), refs[0], refs.shape[0], work=work)
+        opt.update([u], [backward(params, sizes, trace, refs, work=work).pb_internal], [rate])
+    return u
+
+
 def recognize(
     params: Params,
     sizes: Sizes,
@@ -273,12 +288,7 @@ def recognize(
     dtype = params.w21.dtype
     u = np.broadcast_to(logit(m), (k, n_ref, *m.shape)).reshape(k, -1, sizes.n_pb).astype(dtype)
     batch = np.repeat(np.asarray(refs, dtype), m.shape[0], axis=1)  # (L, R*M, n_io)
-    opt = Optimizer(Hyper("adam", rate, rate))
-    work = Workspace()
-    for _ in range(iterations):
-        trace = forward(params, sizes, sigmoid(u), batch[0], length, work=work)
-        opt.update([u], [backward(params, sizes, trace, batch, work=work).pb_internal], [rate])
-    x = sigmoid(u)
+    x = sigmoid(refine_pb(params, sizes, batch, u, iterations, rate))
     e = generate(params, sizes, x, batch[0], length) - batch[:, None]
     loss = 0.5 * np.einsum("lksi,lksi->ks", e, e).reshape(k, n_ref, m.shape[0])
     best = np.argmin(loss, axis=2)  # (K, R)
