@@ -575,14 +575,7 @@ def schema(
 ) -> None:
     """Write the JSON Schema of the DSL (generated from ethobt/spec.py)."""
     text = json.dumps(json_schema(), indent=2) + "\n"
-    if check:
-        current = out.read_text(encoding="utf-8") if out.exists() else ""
-        if current != text:
-            fail(f"{out} is stale: run 'ethobt schema' to regenerate it", code=1)
-        console.print(f"{out}: up to date", highlight=False)
-        return
-    write_atomic(out, text)
-    console.print(f"wrote {out}", highlight=False)
+    _write_or_check(out, text, check, "schema")
 
 
 @app.command()
@@ -594,10 +587,15 @@ def reference(
     from ethobt.docgen import reference as generate
 
     text = generate()
+    _write_or_check(out, text, check, "reference")
+
+
+def _write_or_check(out: Path, text: str, check: bool, command: str) -> None:
+    """Write a generated file, or (``check``) exit 1 if the committed one differs."""
     if check:
         current = out.read_text(encoding="utf-8") if out.exists() else ""
         if current != text:
-            fail(f"{out} is stale: run 'ethobt reference' to regenerate it", code=1)
+            fail(f"{out} is stale: run 'ethobt {command}' to regenerate it", code=1)
         console.print(f"{out}: up to date", highlight=False)
         return
     write_atomic(out, text)
