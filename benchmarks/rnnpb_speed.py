@@ -25,8 +25,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import os
 import time
+from collections.abc import Callable
+from multiprocessing.connection import Connection
 from pathlib import Path
 
 import numpy as np
@@ -36,6 +39,7 @@ from ethobt.rnnpb import training
 from ethobt.rnnpb.network import (
     Sizes,
     Workspace,
+    _step_sums,
     backward,
     forward,
     init_params,
@@ -69,6 +73,96 @@ def ensemble_rate(k: int, iterations: int, workers: int, hyper: Hyper | None = N
         return k * iterations / (time.perf_counter() - start)
     finally:
         training.WORKERS = saved
+
+
+def _child(
+    fn: Callable[[list[int], Callable[[], object]], float],
+    seeds: list[int],
+    ready: Callable[[], object],
+    conn: Connection,
+) -> None:
+    """One process of :func:`_concurrently`: its rate, computed without worker processes."""
+    training.WORKERS = 1
+    conn.send(fn(seeds, ready))
+
+
+def _concurrently(
+    fn: Callable[[list[int], Callable[[], object]], float], k: int, processes: int
+) -> float:
+    """Sum of ``fn(seeds)``'s rates over ``processes`` forked processes started together,
+    each with its share of the K network seeds (nothing passes between them)."""
+    context = multiprocessing.get_context("fork")
+    barrier = context.Barrier(processes)
+    bounds = [round(i * k / processes) for i in range(processes + 1)]
+    pipes = []
+    for lo, hi in zip(bounds[:-1], bounds[1:], strict=True):
+        ours, theirs = context.Pipe()
+        args = (fn, list(range(lo, hi)), barrier.wait, theirs)
+        context.Process(target=_child, args=args, daemon=True).start()
+        theirs.close()
+        pipes.append(ours)
+    return float(sum(conn.recv() for conn in pipes))
+
+
+def _shard_rate(seeds: list[int], iterations: int, ready: Callable[[], object]) -> float:
+    """Network-iterations per second of one shard's ensemble in this process."""
+    refs, sizes = _refs()
+    ens = Ensemble(init_params(sizes, seeds), sizes, init_pb_internal(6, 2, seeds), Hyper())
+    ens.step(refs)
+    ready()
+    start = time.perf_counter()
+    for _ in range(iterations):
+        ens.step(refs)
+    return len(seeds) * iterations / (time.perf_counter() - start)
+
+
+def sharded_rate(k: int, iterations: int, processes: int) -> float:
+    """Network-iterations per second of K networks trained as ``ethobt imitate experiment``
+    trains them: independent shards of K / processes networks, one forked process each."""
+    return _concurrently(lambda seeds, ready: _shard_rate(seeds, iterations, ready), k, processes)
+
+
+def _gemm_rate(seeds: list[int], iterations: int, ready: Callable[[], object]) -> float:
+    """FLOP/s of one iteration's GEMMs alone, at the ensemble's shapes, on random data:
+    per step the two forward and two backward batched products over the networks, then the
+    two weight-gradient sums (``network._step_sums``); no element-wise work between them."""
+    refs, sizes = _refs()
+    length, n_seq = refs.shape[0], refs.shape[1]
+    k, h, o = len(seeds), sizes.n_hidden, sizes.n_out
+    rng = np.random.default_rng(0)
+
+    def rand(*shape: int) -> np.ndarray:
+        return rng.random(shape, dtype=np.float32)
+
+    t_in, t_hid, w_in, w_out = rand(length - 1, k, n_seq, o), rand(length - 1, k, n_seq, h), \
+        rand(k, o, h), rand(k, h, o)
+    back_in, back_out, out_o, out_h = rand(k, h, o), rand(k, o, h), rand(k, n_seq, o), \
+        rand(k, n_seq, h)
+    work = Workspace()
+
+    def gemms() -> None:
+        for n in range(length - 1):
+            np.matmul(t_in[n], w_in, out=out_h)
+            np.matmul(t_hid[n], w_out, out=out_o)
+            np.matmul(t_hid[n], back_in, out=out_o)
+            np.matmul(t_in[n], back_out, out=out_h)
+        _step_sums(t_hid, t_in, work, "hid_out")
+        _step_sums(t_hid, t_in, work, "hid_in")
+
+    gemms()
+    ready()
+    start = time.perf_counter()
+    for _ in range(iterations):
+        gemms()
+    flops = k * iterations * flops_per_network_iteration(sizes, length, n_seq)
+    return flops / (time.perf_counter() - start)
+
+
+def gemm_ceiling(k: int, iterations: int, processes: int) -> float:
+    """GFLOP/s of the GEMMs alone on ``processes`` processes: the most the ensemble's
+    matrix shapes (six rows per product, one per movement) allow through numpy."""
+    return _concurrently(lambda seeds, ready: _gemm_rate(seeds, iterations, ready), k,
+                         processes) / 1e9
 
 
 def loop_rate(k: int, iterations: int) -> float:
@@ -217,16 +311,20 @@ def main() -> None:
 
     refs, sizes = _refs()
     workers = training.WORKERS
-    # the ensemble and its batched torch peer alternate for --rounds rounds; each keeps its
-    # best round, so a burst of load on the shared machine hurts neither more than the other
-    ens, batched = 0.0, None
+    # the ensemble (both ways of using the cores) and its batched torch peer alternate for
+    # --rounds rounds; each keeps its best round, so a burst of load on the shared machine
+    # hurts neither more than the other
+    ens = sharded = 0.0
+    batched: dict[str, float] | None = None
     for _ in range(args.rounds):
         ens = max(ens, ensemble_rate(args.networks, args.iterations, workers))
+        sharded = max(sharded, sharded_rate(args.networks, args.iterations, workers))
         rates = torch_ensemble_rates(
             args.networks, max(3, args.iterations // 3), args.torch_compile
         )
         if rates is not None:
             batched = {k: max(v, (batched or {}).get(k, 0.0)) for k, v in rates.items()}
+    best = max(ens, sharded)
     one = ens if workers == 1 else ensemble_rate(args.networks, args.iterations, 1)
     adam = ensemble_rate(args.networks, args.iterations, workers, Hyper.default("adam"))
     loop = loop_rate(args.loop_networks, max(1, args.iterations // 3))
@@ -234,53 +332,64 @@ def main() -> None:
     best_torch = None if batched is None else max(batched.values())
     phases = profile(args.networks, max(3, args.iterations // 3))
     peak = matmul_peak()
-    gflops = ens * flops_per_network_iteration(sizes, refs.shape[0], refs.shape[1]) / 1e9
-    full_s = FULL_NETWORKS * FULL_ITERATIONS / ens
+    ceiling = gemm_ceiling(args.networks, args.iterations, workers)
+    flops = flops_per_network_iteration(sizes, refs.shape[0], refs.shape[1])
+    gflops = best * flops / 1e9
+    full_s = FULL_NETWORKS * FULL_ITERATIONS / best
     full_adam_s = FULL_NETWORKS * FULL_ITERATIONS / adam
+    ratio = None if best_torch is None else best / best_torch
     rows = {
         "ensemble_net_it_per_s": round(ens, 1),
+        "sharded_net_it_per_s": round(sharded, 1),
         "workers": workers,
         "one_process_net_it_per_s": round(one, 1),
         "adam_net_it_per_s": round(adam, 1),
         "loop_net_it_per_s": round(loop, 1),
         "torch_net_it_per_s": None if tor is None else round(tor, 1),
-        "ensemble_over_loop": round(ens / loop, 2),
-        "ensemble_over_torch": None if tor is None else round(ens / tor, 2),
+        "ensemble_over_loop": round(best / loop, 2),
+        "ensemble_over_torch": None if tor is None else round(best / tor, 2),
         "torch_ensemble_net_it_per_s": batched and {k: round(v, 1) for k, v in batched.items()},
-        "ensemble_over_torch_ensemble": None if best_torch is None else round(ens / best_torch, 2),
+        "ensemble_over_torch_ensemble": None if ratio is None else round(ratio, 2),
         "profile_ms_per_iteration": {k: round(v, 2) for k, v in phases.items()},
         "ensemble_gflops": round(gflops, 2),
+        "gemm_only_gflops": round(ceiling, 2),
         "matmul_peak_gflops": round(peak, 1),
         "fraction_of_peak": round(gflops / peak, 4),
+        "gemm_only_fraction_of_peak": round(ceiling / peak, 4),
         "full_case1_run_minutes": round(full_s / 60, 1),
         "full_case1_adam_run_minutes": round(full_adam_s / 60, 1),
         "openblas_threads": os.environ.get("OPENBLAS_NUM_THREADS", "default"),
         "networks": args.networks,
         "iterations": args.iterations,
     }
-    print(f"ensemble (K={args.networks}, {workers} proc): {ens:10.1f} network-iterations/s")
-    print(f"ensemble (K={args.networks}, 1 proc): {one:10.1f} network-iterations/s")
-    print(f"ensemble (K={args.networks}, {workers} proc, Adam): {adam:10.1f} network-iterations/s")
-    print(f"loop     (one at a time): {loop:10.1f} network-iterations/s  ({ens / loop:.1f}x)")
+    k = args.networks
+    print(f"ensemble (K={k}, split over {workers} proc): {ens:10.1f} network-iterations/s")
+    print(f"ensemble (K={k}, {workers} shards of {k // workers}, as imitate experiment): "
+          f"{sharded:10.1f} network-iterations/s")
+    print(f"ensemble (K={k}, 1 proc): {one:10.1f} network-iterations/s")
+    print(f"ensemble (K={k}, {workers} proc, Adam): {adam:10.1f} network-iterations/s")
+    print(f"loop     (one at a time): {loop:10.1f} network-iterations/s  ({best / loop:.1f}x)")
     if tor is None:
         print("torch: skipped (torch is not installed; pip install '.[bench]')")
     else:
-        print(f"torch    (one network):   {tor:10.1f} network-iterations/s  ({ens / tor:.1f}x)")
-    if batched is None or best_torch is None:
+        print(f"torch    (one network):   {tor:10.1f} network-iterations/s  ({best / tor:.1f}x)")
+    if batched is None or ratio is None:
         print("torch ensemble: skipped (torch is not installed; pip install '.[bench]')")
     else:
         for name, value in batched.items():
-            print(f"torch ensemble (K={args.networks}, {name}): {value:10.1f} network-iterations/s")
-        print(f"ensemble / best batched torch ensemble: {ens / best_torch:.2f}x")
-    flops = flops_per_network_iteration(sizes, refs.shape[0], refs.shape[1]) * args.networks
-    print(f"profile, one process, K={args.networks}, ms per iteration: " + ", ".join(
+            print(f"torch ensemble (K={k}, {name}): {value:10.1f} network-iterations/s")
+        print(f"{'MET' if ratio >= 1.5 else 'MISSED'}  best ensemble / best batched torch "
+              f"ensemble: {ratio:.2f}x (target >= 1.5x)")
+    print(f"profile, one process, K={k}, ms per iteration: " + ", ".join(
         f"{name} {ms:.1f}" for name, ms in phases.items()
-    ) + f"; the six GEMMs are {flops / 1e6:.0f} MFLOP, "
-        f"{flops / peak / 1e6:.1f} ms at the matmul peak")
+    ) + f"; the six GEMMs are {k * flops / 1e6:.0f} MFLOP, "
+        f"{k * flops / peak / 1e6:.1f} ms at the matmul peak")
     print(
-        f"ensemble {gflops:.1f} GFLOP/s of a {peak:.0f} GFLOP/s float32 matmul peak "
-        f"({100 * gflops / peak:.1f}%)"
+        f"{'MET' if gflops >= 0.3 * peak else 'MISSED'}  ensemble {gflops:.1f} GFLOP/s of a "
+        f"{peak:.0f} GFLOP/s float32 matmul peak ({100 * gflops / peak:.1f}%, target >= 30%)"
     )
+    print(f"the same GEMMs alone on {workers} proc, nothing between them: {ceiling:.1f} GFLOP/s "
+          f"({100 * ceiling / peak:.1f}% of the peak: the most these shapes allow via numpy)")
     print(f"full case-1 run (100 networks x 200,000 iterations): {full_s / 60:.0f} min")
     print(f"the same with Adam: {full_adam_s / 60:.0f} min")
     if args.json is not None:

@@ -248,11 +248,12 @@ def forward(
         bias_h = 0.5 * pb_term + w_in.sum(axis=1)[:, None, :]  # (Kc, S, H)
         bias_o = np.repeat((0.5 * params.b2[c] + w_out.sum(axis=1))[:, None, :], n_seq, axis=1)
         outs, hids, ins = t_out[:, c], t_hid[:, c], t_in[:, c]
+        if demo is not None:
+            ins[..., :io] = demo[:-1, None]  # the joint inputs of every step at once
         for n in range(1, length):
             inp, hid, out = ins[n - 1], hids[n - 1], outs[n]
             if demo is not None:
-                np.copyto(inp, outs[n - 1])
-                inp[..., :io] = demo[n - 1]
+                np.copyto(inp[..., io:], outs[n - 1][..., io:])
             np.matmul(inp, w_in, out=hid)
             hid += bias_h
             np.tanh(hid, out=hid)
@@ -327,18 +328,17 @@ def backward(
         err *= quarter  # dE/dy_n / 4 from step n itself; the context has no target
         grad = np.zeros(d_outs.shape[1:], dtype=dtype)  # dE/ds_n / 4
         grad_hid = np.empty(d_hids.shape[1:], dtype=dtype)
-        slope_out, slope_hid = np.empty_like(grad), np.empty_like(grad_hid)
+        # the slopes 1 - t^2 of every step in two passes each; the step loop multiplies
+        for slope, t in ((d_outs, t_outs), (d_hids, t_hids)):
+            np.square(t, out=slope)
+            np.subtract(1.0, slope, out=slope)
         for j in range(length - 2, -1, -1):
             if j < length - 2:
                 np.matmul(d_hids[j + 1], back_in, out=grad)
             grad[..., :io] += err[j]
-            np.square(t_outs[j], out=slope_out)
-            np.subtract(1.0, slope_out, out=slope_out)
-            np.multiply(slope_out, grad, out=d_outs[j])
+            np.multiply(d_outs[j], grad, out=d_outs[j])
             np.matmul(d_outs[j], back_out, out=grad_hid)
-            np.square(t_hids[j], out=slope_hid)
-            np.subtract(1.0, slope_hid, out=slope_hid)
-            np.multiply(slope_hid, grad_hid, out=d_hids[j])
+            np.multiply(d_hids[j], grad_hid, out=d_hids[j])
         sum_out = d_outs.sum(axis=0).sum(axis=1)  # (Kc, n_out) = dE/db2
         d_hid_seq = d_hids.sum(axis=0)  # (Kc, S, H)
         sum_hid = d_hid_seq.sum(axis=1)  # (Kc, H) = dE/db1
