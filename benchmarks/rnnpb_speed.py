@@ -225,8 +225,27 @@ def torch_rate(iterations: int) -> float | None:
     return iterations / (time.perf_counter() - start)
 
 
-def torch_ensemble_rates(k: int, iterations: int, compiled: bool) -> dict[str, float] | None:
-    """Network-iterations per second of the batched PyTorch ensemble, per thread setting."""
+def _torch_shard_rate(seeds: list[int], iterations: int, ready: Callable[[], object]) -> float:
+    """Network-iterations per second of one shard's batched torch ensemble, 1 thread."""
+    import torch
+    from torch_ensemble import make_step
+
+    torch.set_num_threads(1)
+    refs, sizes = _refs()
+    step = make_step(refs, sizes, len(seeds))
+    step()
+    ready()
+    start = time.perf_counter()
+    for _ in range(iterations):
+        step()
+    return len(seeds) * iterations / (time.perf_counter() - start)
+
+
+def torch_ensemble_rates(
+    k: int, iterations: int, compiled: bool, processes: int
+) -> dict[str, float] | None:
+    """Network-iterations per second of the batched PyTorch ensemble, per thread setting,
+    and sharded like ours: ``processes`` processes of K / processes networks, 1 thread each."""
     try:
         import torch
         from torch_ensemble import make_step, rate
@@ -235,6 +254,10 @@ def torch_ensemble_rates(k: int, iterations: int, compiled: bool) -> dict[str, f
     refs, sizes = _refs()
     default_threads = torch.get_num_threads()
     rates = {}
+    if processes > 1:
+        rates[f"{processes}_shards_1_thread"] = _concurrently(
+            lambda seeds, ready: _torch_shard_rate(seeds, iterations, ready), k, processes
+        )
     for threads in sorted({1, default_threads}):
         torch.set_num_threads(threads)
         rates[f"eager_{threads}_threads"] = rate(make_step(refs, sizes, k), k, iterations)
@@ -320,7 +343,7 @@ def main() -> None:
         ens = max(ens, ensemble_rate(args.networks, args.iterations, workers))
         sharded = max(sharded, sharded_rate(args.networks, args.iterations, workers))
         rates = torch_ensemble_rates(
-            args.networks, max(3, args.iterations // 3), args.torch_compile
+            args.networks, max(3, args.iterations // 3), args.torch_compile, workers
         )
         if rates is not None:
             batched = {k: max(v, (batched or {}).get(k, 0.0)) for k, v in rates.items()}
