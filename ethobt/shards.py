@@ -15,6 +15,9 @@ Backends (docs/scaling.md):
   ``address`` or on a Ray instance started here; the task, its specs and its results must
   be picklable, and on a cluster the task's module must be importable on every node.
 
+A task may call :func:`report_progress`; on the inline and local backends the caller's
+``on_progress`` sees it (a progress bar over shards that take an hour each).
+
 The result list is in the order of the specs whatever the backend, so the merged tables
 and figures are the same; a task that is deterministic in its spec gives the same numbers
 on every backend.
@@ -26,10 +29,13 @@ import multiprocessing
 import os
 import pickle
 import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from functools import partial
 from multiprocessing.connection import Connection, wait
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, Generic, TypeVar
 
 from ethobt.fileio import write_atomic
 
@@ -37,6 +43,40 @@ S = TypeVar("S")
 R = TypeVar("R")
 
 BACKENDS = ("local", "ray", "inline")
+
+
+#: Where :func:`report_progress` sends in this process: set while a shard's task runs.
+_reporter: Callable[[float], None] | None = None
+
+#: A shard's progress is passed on when it has grown by this fraction of its work.
+PROGRESS_STEP = 0.001
+
+
+def report_progress(done: float) -> None:
+    """A shard's task says which fraction (0..1) of its work is done. On the inline and
+    local backends this reaches ``on_progress(key, done)`` of :func:`run_shards` (every
+    PROGRESS_STEP at most); on Ray and outside a shard it is dropped."""
+    if _reporter is not None:
+        _reporter(done)
+
+
+@contextmanager
+def _reporting(send: Callable[[float], None]) -> Iterator[None]:
+    """Route :func:`report_progress` to ``send``, thinned to steps of PROGRESS_STEP."""
+    global _reporter
+    last = -1.0
+
+    def thinned(done: float) -> None:
+        nonlocal last
+        if done - last >= PROGRESS_STEP or (done >= 1.0 > last):
+            last = done
+            send(done)
+
+    saved, _reporter = _reporter, thinned
+    try:
+        yield
+    finally:
+        _reporter = saved
 
 
 class ShardError(RuntimeError):
@@ -79,11 +119,13 @@ def run_shards(
     retries: int = 2,
     store: Path | None = None,
     on_done: Callable[[str, R], None] | None = None,
+    on_progress: Callable[[str, float], None] | None = None,
 ) -> list[R]:
     """``[task(spec) for spec in specs]``, each spec a shard named by its key (unique, usable
     as a file name); finished shards found in ``store`` are loaded instead of run.
 
-    ``on_done(key, result)`` is called once per shard as it finishes (loaded ones first).
+    ``on_done(key, result)`` is called once per shard as it finishes (loaded ones first);
+    ``on_progress(key, done)`` whenever a running shard's task calls :func:`report_progress`.
     Raises :class:`ShardError` when a shard fails ``retries + 1`` times, ValueError on a
     bad backend or on duplicate keys.
     """
@@ -110,11 +152,14 @@ def run_shards(
                 finish(key, found, stored=True)
             else:
                 todo.append((key, spec))
+        progress = on_progress or (lambda key, done: None)
         if backend == "inline":
             for key, spec in todo:
-                finish(key, _inline(task, spec, key, retries))
+                with _reporting(partial(progress, key)):
+                    result = _inline(task, spec, key, retries)
+                finish(key, result)
         elif backend == "local":
-            _run_local(task, todo, jobs or default_jobs(), retries, folder, finish)
+            _run_local(task, todo, jobs or default_jobs(), retries, folder, finish, progress)
         else:
             _run_ray(task, todo, address, retries, finish)
     return [results[key] for key in keys]
@@ -133,24 +178,44 @@ def _inline(task: Callable[[S], R], spec: S, key: str, retries: int) -> R:
 
 
 def _child(task: Callable[[S], R], spec: S, key: str, folder: Path, conn: Connection) -> None:
-    """A forked shard process: run the task, store its result, report 'ok' or the error."""
+    """A forked shard process: run the task, store its result, send its progress as it goes
+    and then ``(DONE, None)`` or ``(DONE, the error in one line)``."""
     try:
-        save_result(folder, key, task(spec))
-        conn.send(None)
+        with _reporting(lambda done: conn.send((_PROGRESS, done))):
+            save_result(folder, key, task(spec))
+        conn.send((_DONE, None))
     except BaseException as exc:  # reported to the parent in one line
-        conn.send(f"{type(exc).__name__}: {exc}")
+        conn.send((_DONE, f"{type(exc).__name__}: {exc}"))
     finally:
         conn.close()
 
 
-def _answer(conn: Connection, exitcode: int | None) -> str | None:
-    """What a finished shard process reported: None for success, else the failure."""
-    try:
-        answer: str | None = conn.recv()
-    except EOFError:  # it died before it could say
-        answer = f"its process ended with status {exitcode}"
-    conn.close()
-    return answer
+_PROGRESS, _DONE = "progress", "done"
+
+
+@dataclass
+class _Running(Generic[S]):
+    """A shard process of the local backend and what it has said so far."""
+
+    key: str
+    spec: S
+    tries: int
+    conn: Connection
+    process: Any
+    answered: bool = False
+    error: str | None = None
+
+    def read(self, progress: Callable[[str, float], None]) -> None:
+        """One message: progress is passed on, the final answer kept (EOF: it died)."""
+        try:
+            kind, value = self.conn.recv()
+        except EOFError:  # it died before it could say
+            self.process.join()
+            kind, value = _DONE, f"its process ended with status {self.process.exitcode}"
+        if kind == _PROGRESS:
+            progress(self.key, value)
+        else:
+            self.answered, self.error = True, value
 
 
 def _run_local(
@@ -160,11 +225,12 @@ def _run_local(
     retries: int,
     folder: Path,
     finish: Callable[..., None],
+    progress: Callable[[str, float], None],
 ) -> None:
     """At most ``jobs`` forked shard processes at a time; a dead or failed one is rerun."""
     context = multiprocessing.get_context("fork")
     queue = [(key, spec, 0) for key, spec in todo]
-    running: dict[Any, tuple[str, S, int, Connection, Any]] = {}
+    running: dict[Any, _Running[S]] = {}
     try:
         while queue or running:
             while queue and len(running) < jobs:
@@ -173,23 +239,30 @@ def _run_local(
                 proc = context.Process(target=_child, args=(task, spec, key, folder, theirs))
                 proc.start()
                 theirs.close()
-                running[proc.sentinel] = (key, spec, tries, ours, proc)
-            for sentinel in wait(list(running)):
-                key, spec, tries, conn, proc = running.pop(sentinel)
-                proc.join()
-                error = _answer(conn, proc.exitcode)
-                if error is None:
-                    result = load_result(folder, key)
-                    finish(key, result, stored=True)
-                elif tries < retries:
-                    queue.append((key, spec, tries + 1))
+                running[proc.sentinel] = _Running(key, spec, tries, ours, proc)
+            talking = {r.conn: r for r in running.values() if not r.answered}
+            for ready in wait([*running, *talking]):
+                if ready in talking:
+                    if not talking[ready].answered:
+                        talking[ready].read(progress)
+                    continue
+                shard = running.pop(ready)
+                shard.process.join()
+                while not shard.answered:
+                    shard.read(progress)
+                shard.conn.close()
+                if shard.error is None:
+                    finish(shard.key, load_result(folder, shard.key), stored=True)
+                elif shard.tries < retries:
+                    queue.append((shard.key, shard.spec, shard.tries + 1))
                 else:
-                    raise ShardError(f"shard {key} failed {retries + 1} times: {error}")
+                    raise ShardError(f"shard {shard.key} failed {retries + 1} times: "
+                                     f"{shard.error}")
     finally:
-        for _, _, _, conn, proc in running.values():
-            proc.kill()
-            proc.join()
-            conn.close()
+        for shard in running.values():
+            shard.process.kill()
+            shard.process.join()
+            shard.conn.close()
 
 
 def _run_ray(

@@ -9,7 +9,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ethobt.shards import ShardError, load_result, run_shards, save_result
+from ethobt.shards import (
+    PROGRESS_STEP,
+    ShardError,
+    load_result,
+    report_progress,
+    run_shards,
+    save_result,
+)
 
 
 def square_noise(spec: tuple[int, str]) -> list[float]:
@@ -32,6 +39,15 @@ def counted(spec: tuple[int, str]) -> list[float]:
     """Records that it ran."""
     seed, folder = spec
     (Path(folder) / f"ran{seed}").touch()
+    return square_noise(spec)
+
+
+def reports_progress(spec: tuple[int, str]) -> list[float]:
+    """Says it is a quarter, half, then all done, then 10,000 times a tiny bit more."""
+    for done in (0.25, 0.5, 1.0):
+        report_progress(done)
+    for i in range(10_000):
+        report_progress(1.0 + i * 1e-6)
     return square_noise(spec)
 
 
@@ -77,6 +93,18 @@ def test_stored_results_are_loaded_not_run_again(tmp_path: Path) -> None:
     done: list[str] = []
     again = run_shards(counted, specs, keys, store=store, on_done=lambda k, _: done.append(k))
     assert again == out and not (tmp_path / "ran0").exists() and done == keys
+
+
+def test_a_running_shards_progress_reaches_the_caller_thinned(tmp_path: Path) -> None:
+    specs, keys = _specs(tmp_path, 2)
+    for backend in ("inline", "local"):
+        seen: dict[str, list[float]] = {}
+        run_shards(reports_progress, specs, keys, backend=backend, jobs=2,
+                   on_progress=lambda key, done: seen.setdefault(key, []).append(done))
+        for key in keys:
+            assert seen[key][:3] == [0.25, 0.5, 1.0]
+            assert len(seen[key]) <= 3 + 0.01 / PROGRESS_STEP + 1  # steps of 1e-6 are thinned
+    report_progress(0.5)  # outside a shard: dropped
 
 
 def test_bad_backend_and_duplicate_keys_are_refused(tmp_path: Path) -> None:

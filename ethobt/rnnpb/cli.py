@@ -289,19 +289,24 @@ def experiment(
     )
     n_shards = -(-networks // (shard_size or networks))
     what = f"{config.label} x{networks} ({protocol}, {n_shards} shards on {backend})"
-    total = iterations if backend == "inline" else n_shards
-    with _progress(total, what) as bar:
+    done: dict[str, float] = {}  # per shard, the fraction of its iterations done
+    with _progress(iterations, what) as bar:
         task = bar.task_ids[0]
+
+        def advance(key: str, fraction: float) -> None:
+            done[key] = fraction
+            bar.update(task, completed=round(iterations * sum(done.values()) / n_shards))
+
         try:
             result = run_experiment(
                 config,
-                (lambda it: bar.update(task, completed=it)) if n_shards == 1 else None,
                 backend=backend,
                 jobs=jobs or (1 if backend == "inline" else default_jobs()),
                 address=address,
                 store=out / "shards",
                 retries=retries,
-                on_shard=None if backend == "inline" else (lambda *_: bar.advance(task)),
+                on_shard=lambda key, _: advance(key, 1.0),
+                on_progress=advance,
             )
         except ShardError as exc:
             _fail(f"{out}: {exc} (rerun the same command to resume)")
@@ -319,5 +324,20 @@ def experiment(
         f"{summary['paper_success_all_actions']}/100), {succ['mean_over_actions']}/{networks} "
         f"by the mean; {result.wall_s:.0f} s; results in {out}"
     )
-    print(f"failed networks by actions missed: {summary['recognized_failures_missed_actions']}")
-    print(f"developmental order: {summary['developmental_order']}")
+    missed = summary["recognized_failures_missed_actions"]
+    order = summary["developmental_order"]
+    assert isinstance(missed, list) and isinstance(order, dict)
+    by_count = ", ".join(f"{n} miss {m}" for m, n in enumerate(missed) if m and n) or "none"
+    print(f"failed networks, by actions missed: {by_count}")
+    print(
+        f"developmental order (one threshold, {order['threshold']}): the goal first in "
+        f"{order['goal_first']}, the means first in {order['shape_first']}, both at the same "
+        f"evaluation in {order['same_evaluation']} of {order['networks']} networks; median "
+        f"iteration goal {_iteration(order['median_goal_iteration'])}, means "
+        f"{_iteration(order['median_shape_iteration'])}"
+    )
+
+
+def _iteration(value: object) -> str:
+    """A median iteration of the developmental order ('never' when no network got there)."""
+    return f"{value:,.0f}" if isinstance(value, int | float) else "never"

@@ -19,7 +19,6 @@ import json
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
-from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -41,7 +40,7 @@ from ethobt.rnnpb.plant import NaoLike
 from ethobt.rnnpb.protocol import Imitation, check_protocol, demonstrations, imitate
 from ethobt.rnnpb.references import ReferenceSet, Timing, references
 from ethobt.rnnpb.training import Ensemble, Hyper, generate, refine_pb
-from ethobt.shards import run_shards
+from ethobt.shards import report_progress, run_shards
 
 #: The paper's success counts at 200,000 iterations (Sec. V-A and V-B).
 PAPER_COUNTS = {"arm2-case1": 36, "arm2-case2": 31, "arm3": 6}
@@ -240,6 +239,7 @@ def _train(spec: ShardSpec, progress: Callable[[int], None] | None) -> ShardResu
         record(ens.iteration)
         if progress is not None:
             progress(ens.iteration)
+        report_progress(ens.iteration / config.iterations)
         if path is not None and ens.iteration % config.save_every == 0:
             _save_state(path, ens, curves, kept)
     imitation = imitate(
@@ -356,7 +356,6 @@ def merge(config: ExperimentConfig, parts: list[ShardResult], wall_s: float) -> 
 
 def run_experiment(
     config: ExperimentConfig,
-    progress: Callable[[int], None] | None = None,
     *,
     backend: str = "inline",
     jobs: int = 1,
@@ -364,20 +363,20 @@ def run_experiment(
     store: Path | None = None,
     retries: int = 2,
     on_shard: Callable[[str, ShardResult], None] | None = None,
+    on_progress: Callable[[str, float], None] | None = None,
 ) -> ExperimentResult:
     """Train all shards on ``backend`` (see :func:`ethobt.shards.run_shards`) and merge them.
 
     With ``store`` finished shards and saved states are kept there and a rerun resumes;
-    ``progress(iteration)`` follows the iterations of an inline run.
+    ``on_progress(shard key, fraction of its iterations done)`` follows the training.
     """
     start = time.perf_counter()
     store = None if store is None else store.resolve()  # Ray workers run in other folders
     specs = shard_specs(config, None if store is None else store / "state", jobs)
     if store is not None:
         (store / "state").mkdir(parents=True, exist_ok=True)
-    task = partial(train_shard, progress=progress) if backend == "inline" else train_shard
     parts = run_shards(
-        task,
+        train_shard,
         specs,
         [s.key for s in specs],
         backend=backend,
@@ -386,5 +385,6 @@ def run_experiment(
         retries=retries,
         store=store,
         on_done=on_shard,
+        on_progress=on_progress,
     )
     return merge(config, parts, time.perf_counter() - start)
