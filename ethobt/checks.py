@@ -1,8 +1,8 @@
 """What can be known about a task and its world before a run (the second half of ``validate``).
 
-:func:`ethobt.spec.check_references` checks the names a task uses against the task itself;
-:func:`check_world` checks the task against its world backend's declaration in
-:mod:`ethobt.registry`:
+:func:`check_references` checks the names a task uses against the task itself (every
+name exists, each SBM's ``next`` links form an in-tree); :func:`check_world` checks the
+task against its world backend's declaration in :mod:`ethobt.registry`:
 
 - every percept an expression reads is one the world reports (a near match is suggested);
 - no expression reads a perception filter, releaser or internal state: expressions read
@@ -19,15 +19,102 @@ from __future__ import annotations
 import re
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 from pydantic import ValidationError
 
 from ethobt import registry
 from ethobt.registry import Loc, WorldKind
-from ethobt.spec import Task, expression_names, pattern_kind
+from ethobt.spec import SbmSpec, Task, dbm_children, expression_names, pattern_kind
 
 #: One problem: where, what, and the character offset inside the scalar at ``loc``.
 Problem = tuple[Loc, str, int]
+
+
+def check_references(task: Task) -> list[tuple[Loc, str]]:
+    """Every name used must exist; each SBM's ``next`` links must form an in-tree."""
+    errors: list[tuple[Loc, str]] = []
+
+    def need(name: str | None, table: dict[str, Any], what: str, loc: Loc) -> None:
+        if name is not None and name not in table:
+            errors.append((loc, registry.unknown(what, name, table)))
+
+    for name in set(task.perception) & set(task.releasers):
+        errors.append((("releasers", name), f"'{name}' is both a perception filter and a releaser"))
+    tables: dict[str, dict[str, Any]] = {
+        "primitive": task.primitives,
+        "state encoder": task.state_encoders,
+        "internal state": task.internal_states,
+        "action pattern": task.action_patterns,
+        "perception filter": task.perception,
+    }
+    for ap_name, ap in task.action_patterns.items():
+        base: Loc = ("action_patterns", ap_name)
+        for drive in ap.reduces:
+            need(drive, task.internal_states, "internal state", (*base, "reduces", drive))
+        for ref in pattern_kind(ap).references(ap):
+            need(ref.name, tables[ref.what], ref.what, (*base, *ref.loc))
+    signals = {**task.perception, **task.releasers}
+    for sbm_name, sbm in task.sbms.items():
+        base = ("sbms", sbm_name)
+        for j, drive in enumerate(sbm.drives):
+            need(drive, task.internal_states, "internal state", (*base, "drives", j))
+        for j, pf in enumerate(sbm.perception):
+            need(pf, task.perception, "perception filter", (*base, "perception", j))
+        need(sbm.goal, task.perception, "perception filter", (*base, "goal"))
+        need(sbm.explore, task.action_patterns, "action pattern", (*base, "explore"))
+        if sbm.learn is not None:
+            for j, pf in enumerate(sbm.learn.pfs):
+                need(pf, task.perception, "perception filter", (*base, "learn", "pfs", j))
+            for j, ap_name in enumerate(sbm.learn.aps):
+                need(ap_name, task.action_patterns, "action pattern", (*base, "learn", "aps", j))
+        errors.extend(_check_dbms(task, sbm, base, need, signals))
+    return errors
+
+
+def _check_dbms(
+    task: Task, sbm: SbmSpec, base: Loc, need: Any, signals: dict[str, Any]
+) -> list[tuple[Loc, str]]:
+    errors: list[tuple[Loc, str]] = []
+    names: dict[str, int] = {}
+    for j, dbm in enumerate(sbm.dbms):
+        loc: Loc = (*base, "dbms", j)
+        if dbm.name in names:
+            errors.append(((*loc, "name"), f"DBM name '{dbm.name}' is used twice in this SBM"))
+        names.setdefault(dbm.name, j)
+    for j, dbm in enumerate(sbm.dbms):
+        loc = (*base, "dbms", j)
+        need(dbm.pf, task.perception, "perception filter", (*loc, "pf"))
+        need(dbm.releaser, signals, "releaser or perception filter", (*loc, "releaser"))
+        need(dbm.ap, task.action_patterns, "action pattern", (*loc, "ap"))
+        need(dbm.next, names, "DBM", (*loc, "next"))
+    if errors:
+        return errors
+    ring = find_cycle(dbm_children(sbm))
+    if ring:
+        cycle = " -> ".join(sbm.dbms[i].name for i in (*ring, ring[0]))
+        explicit = [i for i in ring if "next" in sbm.dbms[i].model_fields_set]
+        errors.append(
+            ((*base, "dbms", (explicit or ring)[0], "next"), f"'next' links form a cycle: {cycle}")
+        )
+    return errors
+
+
+def find_cycle(children: list[int | None]) -> list[int] | None:
+    """The nodes of one cycle of child links, in link order, or ``None``; O(nodes)."""
+    state = [0] * len(children)  # 0 unvisited, 1 on the current walk, 2 reaches a leaf
+    for start in range(len(children)):
+        walk: list[int] = []
+        node: int | None = start
+        while node is not None and state[node] == 0:
+            state[node] = 1
+            walk.append(node)
+            node = children[node]
+        if node is not None and state[node] == 1:
+            return walk[walk.index(node) :]
+        for i in walk:
+            state[i] = 2
+    return None
 
 
 def expressions(task: Task) -> Iterator[tuple[Loc, str | float | bool]]:

@@ -13,9 +13,9 @@ from typing import Any
 from pydantic import ValidationError
 
 from ethobt import registry
-from ethobt.checks import check_world
+from ethobt.checks import check_references, check_world
 from ethobt.errors import EthobtError, TaskFileError
-from ethobt.spec import Task, check_references
+from ethobt.spec import Task
 from ethobt.yamlio.document import YamlDocument
 from ethobt.yamlio.reader import load_yaml
 

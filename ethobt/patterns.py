@@ -249,7 +249,7 @@ for _kind in BUILTIN_KINDS:
 def build_patterns(
     task: Task, encoders: Mapping[str, StateEncoder], base_dir: Path
 ) -> dict[str, ActionPattern]:
-    """Compile every AP of a validated task (names already checked by spec.check_references)."""
+    """Compile every AP of a validated task (names already checked by checks.check_references)."""
     ctx = BuildContext(task.primitive_table(), encoders, base_dir)
     aps = task.action_patterns
     return {name: pattern_kind(ap).build(name, ap, ctx) for name, ap in aps.items()}

@@ -15,7 +15,8 @@ from typing import Any
 import pytest
 
 import sims  # noqa: F401  (registers the built-in world backends)
-from ethobt.spec import Task, check_references
+from ethobt.checks import check_references
+from ethobt.spec import Task
 
 ROOT = Path(__file__).resolve().parent.parent
 TASKS = ROOT / "tasks"

@@ -98,9 +98,9 @@ def test_stored_results_are_loaded_not_run_again(tmp_path: Path) -> None:
 def test_a_running_shards_progress_reaches_the_caller_thinned(tmp_path: Path) -> None:
     specs, keys = _specs(tmp_path, 2)
     for backend in ("inline", "local"):
-        seen: dict[str, list[float]] = {}
+        seen: dict[str, list[float]] = {key: [] for key in keys}
         run_shards(reports_progress, specs, keys, backend=backend, jobs=2,
-                   on_progress=lambda key, done: seen.setdefault(key, []).append(done))
+                   on_progress=lambda key, done, seen=seen: seen[key].append(done))
         for key in keys:
             assert seen[key][:3] == [0.25, 0.5, 1.0]
             assert len(seen[key]) <= 3 + 0.01 / PROGRESS_STEP + 1  # steps of 1e-6 are thinned
