@@ -1,6 +1,7 @@
 """Tables 3, 4 and Fig. 13 of the ASM paper on the paper's protocol -> docs/reproduction-asm.md.
 
-    python benchmarks/asm_tables.py [--seeds 100] [--workers 2] [--out docs/reproduction-asm.md]
+    python benchmarks/asm_tables.py [--seeds 100] [--backend local|ray|inline] [--address ADDR]
+        [--jobs 2] [--store results/asm_tables] [--out docs/reproduction-asm.md]
 
 Table 3 / Fig. 13 (Sec. 5.4): for every method (SPRL, Q-learning, Dyna-Q), seed and Fig. 12
 start, move-to-box, turn and push of ``tasks/pbig_learn.yaml`` are each learned from scratch
@@ -10,17 +11,23 @@ then runs greedily in the otherwise hand-coded task; every run is averaged, a fa
 counted at the task's step bound. Table 4 (Sec. 5.5): the DBM sequence of the PBIG SBM of
 ``tasks/pbig_charging_learn.yaml`` is learned for 10 episodes, alone and with the (learned)
 charging SBM competing; APs run per episode, and how many episodes hit the time bound.
+
+Every (protocol, method, seed, start) of Table 3 and (setting, method, seed) of Table 4 is one
+shard of ``ethobt.shards.run_shards`` (docs/scaling.md): local processes by default, a Ray
+cluster with ``--backend ray``; a shard whose process dies is rerun, and a killed run resumes
+from the shards stored under ``--store``. The tables are the same on every backend.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
+import os
 import shutil
 import sys
 import tempfile
 import time
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +45,7 @@ from ethobt.learning.episodes import SequenceExplorer, run_dbm_episode  # noqa: 
 from ethobt.learning.runner import alone, make_learner  # noqa: E402
 from ethobt.loading import LoadedTask, load_task  # noqa: E402
 from ethobt.plots import plot_curves  # noqa: E402
+from ethobt.shards import BACKENDS, run_shards  # noqa: E402
 from ethobt.spec import PolicyPattern  # noqa: E402
 from ethobt.world import World  # noqa: E402
 
@@ -268,12 +276,37 @@ def verdicts(t3: list[dict[str, Any]], t4: list[dict[str, Any]]) -> str:
     return "\n".join(out)
 
 
+def _digest() -> str:
+    """A hash of the two task files: stored shards of other task files are never reused."""
+    h = hashlib.sha256()
+    for path in (LEARN_TASK, DBM_TASK):
+        h.update(path.read_bytes())
+    return h.hexdigest()[:10]
+
+
+def job_key(job: tuple[Any, ...]) -> str:
+    """A shard's key: its table, every field of its job and the task files' hash."""
+    table = "t3" if len(job) == 4 else "t4"
+    return "-".join([table, *map(str, job), _digest()])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").split("\n")[0])
     parser.add_argument("--seeds", type=int, default=100)
-    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--backend", choices=BACKENDS, default="local",
+                        help="local processes, a Ray cluster (ray) or this process (inline)")
+    parser.add_argument("--address", default=None, help="Ray cluster (default: start Ray here)")
+    parser.add_argument("--jobs", "--workers", type=int, default=None,
+                        help="concurrent local shards (default: the cores)")
+    parser.add_argument("--store", type=Path, default=ROOT / "results" / "asm_tables",
+                        help="finished shards; a rerun after a kill loads them")
+    parser.add_argument("--retries", type=int, default=2)
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "reproduction-asm.md")
     args = parser.parse_args()
+    if args.backend == "ray":  # Ray workers import this module's jobs from the checkout
+        os.environ["PYTHONPATH"] = os.pathsep.join(
+            p for p in (str(ROOT), os.environ.get("PYTHONPATH")) if p
+        )
     clock = time.perf_counter()
     seeds = range(args.seeds)
     jobs3 = [("hand", "hand", s, st) for s in seeds for st in STARTS] + [
@@ -286,17 +319,17 @@ def main() -> None:
         MofNCompleteColumn(),
         TimeElapsedColumn(),
     )
-    t3: list[dict[str, Any]] = []
-    t4: list[dict[str, Any]] = []
-    with Progress(*columns) as bar, ProcessPoolExecutor(args.workers) as pool:
-        job = bar.add_task("Table 3 / Fig. 13", total=len(jobs3))
-        for row in pool.map(table3_job, jobs3):
-            t3.append(row)
-            bar.advance(job)
-        job = bar.add_task("Table 4", total=len(jobs4))
-        for row in pool.map(table4_job, jobs4):
-            t4.append(row)
-            bar.advance(job)
+    tables: list[list[dict[str, Any]]] = []
+    with Progress(*columns) as bar:
+        for name, fn, jobs in (("Table 3 / Fig. 13", table3_job, jobs3),
+                               ("Table 4", table4_job, jobs4)):
+            task = bar.add_task(name, total=len(jobs))
+            tables.append(run_shards(
+                fn, jobs, [job_key(j) for j in jobs], backend=args.backend, jobs=args.jobs,
+                address=args.address, retries=args.retries, store=args.store,
+                on_done=lambda *_, task=task: bar.advance(task),
+            ))
+    t3, t4 = tables
     hand = [r for r in t3 if r["job"][0] == "hand"]
     text = TEMPLATE.format(
         seeds=args.seeds,
