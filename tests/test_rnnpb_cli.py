@@ -109,6 +109,10 @@ def test_experiment_writes_summary_and_figures(tmp_path: Path) -> None:
     for name in ("errors.png", "pbmap_0.png", "pbmap_20.png", "movements_0.png", "curves.npz"):
         assert (out / name).is_file(), name
     assert "arm2-case2 (ours): " in res.output
+    order = summary["developmental_order"]
+    assert (f"the goal first in {order['goal_first']}, the means first in "
+            f"{order['shape_first']}") in res.output  # sentences, not a raw dict
+    assert "{" not in res.output.split("results in")[-1]
     table = runner.invoke(rnnpb_table.app, [str(out), "--early", "10"])
     assert table.exit_code == 0, table.output
     success_row, order_row, curve_row = (
