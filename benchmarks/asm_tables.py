@@ -21,8 +21,6 @@ from the shards stored under ``--store``. The tables are the same on every backe
 from __future__ import annotations
 
 import argparse
-import hashlib
-import os
 import shutil
 import sys
 import tempfile
@@ -31,12 +29,11 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 import sims  # noqa: E402
+from benchmarks import sharding  # noqa: E402
 from benchmarks.stats import mean_ci, mean_text  # noqa: E402
 from ethobt.fileio import write_atomic  # noqa: E402
 from ethobt.interpreter import Interpreter, RunResult  # noqa: E402
@@ -45,7 +42,6 @@ from ethobt.learning.episodes import SequenceExplorer, run_dbm_episode  # noqa: 
 from ethobt.learning.runner import alone, make_learner  # noqa: E402
 from ethobt.loading import LoadedTask, load_task  # noqa: E402
 from ethobt.plots import plot_curves  # noqa: E402
-from ethobt.shards import BACKENDS, run_shards  # noqa: E402
 from ethobt.spec import PolicyPattern  # noqa: E402
 from ethobt.world import World  # noqa: E402
 
@@ -276,60 +272,21 @@ def verdicts(t3: list[dict[str, Any]], t4: list[dict[str, Any]]) -> str:
     return "\n".join(out)
 
 
-def _digest() -> str:
-    """A hash of the two task files: stored shards of other task files are never reused."""
-    h = hashlib.sha256()
-    for path in (LEARN_TASK, DBM_TASK):
-        h.update(path.read_bytes())
-    return h.hexdigest()[:10]
-
-
-def job_key(job: tuple[Any, ...]) -> str:
-    """A shard's key: its table, every field of its job and the task files' hash."""
-    table = "t3" if len(job) == 4 else "t4"
-    return "-".join([table, *map(str, job), _digest()])
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").split("\n")[0])
     parser.add_argument("--seeds", type=int, default=100)
-    parser.add_argument("--backend", choices=BACKENDS, default="local",
-                        help="local processes, a Ray cluster (ray) or this process (inline)")
-    parser.add_argument("--address", default=None, help="Ray cluster (default: start Ray here)")
-    parser.add_argument("--jobs", "--workers", type=int, default=None,
-                        help="concurrent local shards (default: the cores)")
-    parser.add_argument("--store", type=Path, default=ROOT / "results" / "asm_tables",
-                        help="finished shards; a rerun after a kill loads them")
-    parser.add_argument("--retries", type=int, default=2)
+    sharding.add_options(parser, "asm_tables")
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "reproduction-asm.md")
     args = parser.parse_args()
-    if args.backend == "ray":  # Ray workers import this module's jobs from the checkout
-        os.environ["PYTHONPATH"] = os.pathsep.join(
-            p for p in (str(ROOT), os.environ.get("PYTHONPATH")) if p
-        )
     clock = time.perf_counter()
     seeds = range(args.seeds)
     jobs3 = [("hand", "hand", s, st) for s in seeds for st in STARTS] + [
         (p, m, s, st) for p in PROTOCOLS for m in METHODS for s in seeds for st in STARTS
     ]
     jobs4 = [(setting, m, s) for setting in ("alone", "compete") for m in METHODS for s in seeds]
-    columns = (
-        TextColumn("{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-    )
-    tables: list[list[dict[str, Any]]] = []
-    with Progress(*columns) as bar:
-        for name, fn, jobs in (("Table 3 / Fig. 13", table3_job, jobs3),
-                               ("Table 4", table4_job, jobs4)):
-            task = bar.add_task(name, total=len(jobs))
-            tables.append(run_shards(
-                fn, jobs, [job_key(j) for j in jobs], backend=args.backend, jobs=args.jobs,
-                address=args.address, retries=args.retries, store=args.store,
-                on_done=lambda *_, task=task: bar.advance(task),
-            ))
-    t3, t4 = tables
+    with sharding.Shards(args, sharding.digest(LEARN_TASK, DBM_TASK)) as shards:
+        t3 = shards.map("Table 3 / Fig. 13", "t3", table3_job, jobs3)
+        t4 = shards.map("Table 4", "t4", table4_job, jobs4)
     hand = [r for r in t3 if r["job"][0] == "hand"]
     text = TEMPLATE.format(
         seeds=args.seeds,

@@ -1,6 +1,7 @@
 """Does `ethobt learn` leave a task that works? Measured over many seeds, against targets.
 
-    python benchmarks/learn_reliability.py [--seeds 20] [--method-seeds 50] [--workers 2]
+    python benchmarks/learn_reliability.py [--seeds 20] [--method-seeds 50] [--jobs 2]
+        [--backend local|ray|inline] [--store results/learn_reliability]
 
 1. Both SBMs of ``tasks/pbig_charging_learn.yaml`` learned (``--sbm pbig``, then ``--sbm
    charging``, each alone), then the whole task run from each of the world's 4 starts.
@@ -26,7 +27,6 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +34,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 import sims  # noqa: E402
+from benchmarks import sharding  # noqa: E402
 from benchmarks.stats import mean_text, rate_text  # noqa: E402
 from ethobt.interpreter import Interpreter  # noqa: E402
 from ethobt.learning import compare, learn_ap, learn_sbm, save  # noqa: E402
@@ -41,6 +42,7 @@ from ethobt.loading import LoadedTask, load_task  # noqa: E402
 from ethobt.world import World  # noqa: E402
 
 TASKS = ROOT / "tasks"
+TASK_FILES = ("pbig_charging_learn.yaml", "pbig_learn.yaml")
 APS = ("move_to_box", "turn", "push")
 RUN_SEEDS = (100, 101, 102)  # world seeds of the final runs: apart from the check seeds
 
@@ -86,7 +88,9 @@ def learn_and_keep(path: Path, learn: Callable[[LoadedTask, World], Any], seed: 
     }
 
 
-def both_sbms(seed: int, compete: bool) -> dict:
+def both_sbms(job: tuple[int, bool]) -> dict:
+    """Both SBMs learned for one seed, alone or pbig with --compete; then every start."""
+    seed, compete = job
     with tempfile.TemporaryDirectory() as folder:
         path = copy_task("pbig_charging_learn.yaml", Path(folder))
         order = ("charging", "pbig") if compete else ("pbig", "charging")
@@ -156,25 +160,26 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--seeds", type=int, default=20, help="seeds 0..N-1 for 1-3")
     parser.add_argument("--method-seeds", type=int, default=50, help="seeds for SPRL vs Q")
-    parser.add_argument("--workers", type=int, default=2)
+    sharding.add_options(parser, "learn_reliability")
     args = parser.parse_args()
     seeds = range(args.seeds)
     clock = time.perf_counter()
-    with ProcessPoolExecutor(args.workers) as pool:
-        alone = list(pool.map(both_sbms, seeds, [False] * args.seeds))
-        paper = list(pool.map(both_sbms, seeds, [True] * args.seeds))
-        aps = list(pool.map(three_aps, seeds))
-        readme = list(pool.map(readme_example, range(10)))
+    files = sharding.digest(*(TASKS / name for name in TASK_FILES))
+    with sharding.Shards(args, files) as shards:
+        alone = shards.map("1. both SBMs", "alone", both_sbms, [(s, False) for s in seeds])
+        paper = shards.map("2. --compete", "compete", both_sbms, [(s, True) for s in seeds])
+        aps = shards.map("3. three APs", "aps", three_aps, list(seeds))
+        readme = shards.map("4. README example", "readme", readme_example, list(range(10)))
         jobs = [
             (m, ap, s)
             for ap in ("move_to_box", "turn")
             for m in ("sprl", "q", "dyna")
             for s in range(args.method_seeds)
         ]
-        methods = list(pool.map(episodes_to_rule, jobs))
+        methods = shards.map("5. SPRL, Q, Dyna-Q", "methods", episodes_to_rule, jobs)
     print(
         f"seeds 0-{args.seeds - 1} (1-3), 0-9 (4), 0-{args.method_seeds - 1} (5); "
-        f"{time.perf_counter() - clock:.0f} s with {args.workers} workers\n"
+        f"{time.perf_counter() - clock:.0f} s on the {args.backend} backend\n"
     )
 
     ok, runs = sum(r["ok"] for r in alone), sum(r["runs"] for r in alone)
