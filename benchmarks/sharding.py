@@ -4,7 +4,8 @@ A benchmark maps a job function over its jobs (seeds, methods, starts ...); each
 shard, keyed by its fields and a hash of the input files, so that a killed run resumes from
 ``--store`` and a changed task file never reuses a stale result. The same command line on
 every benchmark: ``--backend local|ray|inline``, ``--address``, ``--jobs``, ``--retries``,
-``--store``.
+``--store``. The key does not know the code: after changing the code, remove the store
+(or pass another) to measure anew.
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ def add_options(parser: argparse.ArgumentParser, store: str) -> None:
                         help="concurrent local shards (default: the cores)")
     parser.add_argument("--retries", type=int, default=2)
     parser.add_argument("--store", type=Path, default=ROOT / "results" / store,
-                        help="finished shards; a rerun after a kill loads them")
+                        help="finished shards; a rerun loads them (remove it after a code change)")
 
 
 def digest(*paths: Path) -> str:
