@@ -4,21 +4,26 @@ Measures network-iterations per second (one iteration = one BPTT pass over the s
 case-1 movements and one SGD update) for
   (ensemble) the K-network ensemble of ethobt.rnnpb in one batched numpy computation,
              split over ``training.WORKERS`` processes (``ETHOBT_WORKERS``, default 2 here),
+  (sharded)  the same K networks as ``imitate experiment`` trains them: independent shards
+             of K / WORKERS networks, one forked process each,
   (1 proc)   the same ensemble in this process alone,
   (adam)     the ensemble with Adam instead of SGD (its update runs in this process only),
   (loop)     the same networks trained one at a time in a Python loop,
   (torch)    a straightforward PyTorch autograd implementation of one network (CPU),
   (torch K)  the same K-network ensemble batched in PyTorch (``benchmarks/torch_ensemble.py``:
              baddbmm over the K axis, autograd, in-place SGD), with 1 intra-op thread and
-             with torch's default threads; ``--torch-compile`` adds the torch.compile'd cell,
-all in the same run, plus the fraction of this machine's float32 matmul peak the ensemble
-reaches, a per-phase profile of one iteration (forward, backward, update) and the
-extrapolated wall time of the full case-1 experiment (100 x 200,000).
+             with torch's default threads, and sharded like ours (WORKERS processes of one
+             thread); ``--torch-compile`` adds the torch.compile'd cell,
+all in the same run, plus the fraction of this machine's float32 matmul peak the best
+ensemble reaches, the same for the GEMMs alone at the ensemble's shapes (the ceiling numpy
+allows), a per-phase profile of one iteration (forward, backward, update) and the
+extrapolated wall time of the full case-1 experiment (100 x 200,000). The two targets
+(best ensemble / best torch >= 1.5x, >= 30 % of peak) are printed as MET or MISSED.
 Torch is optional (``pip install .[bench]``); without it those columns are skipped.
 The ensemble's GEMMs are all small enough for OpenBLAS to run them on the calling thread,
 so ``OPENBLAS_NUM_THREADS`` only changes the matmul peak measured here:
 
-    python benchmarks/rnnpb_speed.py --networks 100 --iterations 30
+    python benchmarks/rnnpb_speed.py --networks 100
 """
 
 from __future__ import annotations
