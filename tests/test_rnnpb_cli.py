@@ -64,6 +64,7 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path: Path) -> None:
         (["experiment", "--robot", "arm9", "--networks", "1", "--iterations", "1"], "--robot"),
         (["experiment", "--protocol", "nature", "--networks", "1"], "--protocol"),
         (["experiment", "--backend", "spark", "--networks", "1"], "--backend"),
+        (["experiment", "--kernel", "cuda", "--networks", "1"], "--kernel: unknown kernel"),
     ]
     broken = tmp_path / "broken.csv"
     broken.write_text("q0,q1\n0.1,zz\n")

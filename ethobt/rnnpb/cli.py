@@ -18,6 +18,7 @@ import typer
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
 from ethobt.bounded import ensure_fits
+from ethobt.rnnpb import kernel as step_kernel
 from ethobt.rnnpb.experiment import ExperimentConfig, run_experiment
 from ethobt.rnnpb.metrics import errors
 from ethobt.rnnpb.model_io import Model, ModelFileError, load_demos, load_model, save_model
@@ -46,12 +47,18 @@ def _progress(total: int, what: str) -> Iterator[Progress]:
         yield bar
 
 
-def _hyper(optimizer: str, lr: float | None, k_bp: float | None, teacher: bool) -> Hyper:
+def _hyper(
+    optimizer: str, lr: float | None, k_bp: float | None, teacher: bool, kernel: str
+) -> Hyper:
     if optimizer not in OPTIMIZERS:
         _fail(f"--optimizer: unknown optimizer {optimizer!r}; choose one of {OPTIMIZERS}")
+    try:
+        step_kernel.check(kernel)
+    except (ValueError, step_kernel.KernelUnavailable) as exc:
+        _fail(f"--kernel: {exc}")
     base = Hyper.default(optimizer)
     try:
-        return Hyper(optimizer, lr or base.lr, k_bp or base.k_bp, teacher)
+        return Hyper(optimizer, lr or base.lr, k_bp or base.k_bp, teacher, kernel)
     except ValueError as exc:
         _fail(f"--lr/--k-bp: {exc}")
 
@@ -90,6 +97,9 @@ def train(
     teacher_forcing: Annotated[
         bool, typer.Option(help="Feed the demonstrated joints as input while training.")
     ] = False,
+    kernel: Annotated[
+        str, typer.Option(help="Step loops: numpy (the reference) or compiled (C, faster).")
+    ] = "numpy",
     hidden: Annotated[int, typer.Option(min=1)] = 60,
     context: Annotated[int, typer.Option(min=1)] = 40,
     t_start: Annotated[int, typer.Option(min=1, help="Steps of the waiting phase T_start.")] = 10,
@@ -112,7 +122,7 @@ def train(
     timing = Timing(t_start, t_trans, length - t_start - t_trans)
     sizes = Sizes(seqs.shape[2], hidden, context, 2)
     ensure_fits(rnnpb_bytes(sizes, networks, len(names), length, iterations), "training")
-    hyper = _hyper(optimizer, lr, k_bp, teacher_forcing)
+    hyper = _hyper(optimizer, lr, k_bp, teacher_forcing, kernel)
     seeds = [seed * 100_003 + k for k in range(networks)]
     ens = Ensemble(init_params(sizes, seeds), sizes, init_pb_internal(len(names), 2, seeds), hyper)
     refs = np.swapaxes(seqs, 0, 1)
@@ -221,6 +231,9 @@ def experiment(
     teacher_forcing: Annotated[
         bool, typer.Option(help="Feed the demonstrated joints as input while training.")
     ] = False,
+    kernel: Annotated[
+        str, typer.Option(help="Step loops: numpy (the reference) or compiled (C, faster).")
+    ] = "numpy",
     protocol: Annotated[
         str,
         typer.Option(
@@ -277,7 +290,7 @@ def experiment(
         robot=robot,
         networks=networks,
         iterations=iterations,
-        hyper=_hyper(optimizer, lr, k_bp, teacher_forcing),
+        hyper=_hyper(optimizer, lr, k_bp, teacher_forcing, kernel),
         seed=seed,
         checkpoints=marks,
         eval_every=eval_every,

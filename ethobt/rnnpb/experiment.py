@@ -94,6 +94,8 @@ class ExperimentConfig:
         cfg = asdict(self)
         for key in ("networks", "shard_size", "save_every"):
             cfg.pop(key)
+        if cfg["hyper"]["kernel"] == "numpy":  # the digests of runs before the kernel existed
+            cfg["hyper"].pop("kernel")
         return hashlib.sha1(json.dumps(cfg, sort_keys=True).encode()).hexdigest()[:10]
 
 

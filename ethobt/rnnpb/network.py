@@ -30,6 +30,8 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numpy.typing import DTypeLike, NDArray
 
+from ethobt.rnnpb import kernel as step_kernel
+
 Array = NDArray[np.floating]
 
 #: Initial value of the context units in generation (Sec. III-D of the RNNPB paper).
@@ -202,9 +204,13 @@ def _to_tanh(s: Array) -> Array:
     return 2.0 * s - 1.0
 
 
-def _bytes_per_network(params: Params) -> int:
-    """Bytes of one network's two weight matrices, for :func:`_chunks`."""
-    return int(params.w21[0].nbytes + params.w32[0].nbytes)
+def _kernel_chunks(kernel: str, k: int, params: Params) -> list[slice]:
+    """The numpy loops run in cache-sized chunks of networks (:func:`_chunks`); the
+    compiled kernel takes all K at once (it keeps one network's weights in cache)."""
+    step_kernel.check(kernel)
+    if kernel == "compiled":
+        return [slice(0, k)]
+    return _chunks(k, int(params.w21[0].nbytes + params.w32[0].nbytes))
 
 
 def forward(
@@ -215,6 +221,7 @@ def forward(
     length: int,
     teacher: Array | None = None,
     work: Workspace | None = None,
+    kernel: str = "numpy",
 ) -> Trace:
     """Eqs. (1)-(2) closed loop for ``length`` steps with static PBs x (K, S, P) in (0, 1).
 
@@ -225,6 +232,7 @@ def forward(
     layer is ``t' = tanh(t W / 4 + bias)`` on the tanh forms t: one matmul, one add, one
     tanh per layer and step, the static PB term and the constants folded into the bias.
     With ``work`` the trajectories are written into its buffers (valid until the next call).
+    ``kernel="compiled"`` runs the step loop in C (ethobt/rnnpb/kernel.py).
     """
     k, n_seq, _ = x.shape
     dtype = params.w21.dtype
@@ -250,6 +258,10 @@ def forward(
         outs, hids, ins = t_out[:, c], t_hid[:, c], t_in[:, c]
         if demo is not None:
             ins[..., :io] = demo[:-1, None]  # the joint inputs of every step at once
+        if kernel == "compiled":  # c is every network: outs, hids and ins are contiguous
+            forced = None if demo is None else ins
+            step_kernel.forward_steps(w_in, bias_h, w_out, bias_o, outs, hids, io, forced)
+            return
         for n in range(1, length):
             inp, hid, out = ins[n - 1], hids[n - 1], outs[n]
             if demo is not None:
@@ -261,7 +273,7 @@ def forward(
             out += bias_o
             np.tanh(out, out=out)
 
-    for c in _chunks(k, _bytes_per_network(params)):
+    for c in _kernel_chunks(kernel, k, params):
         chunk(c)
     return Trace(t_out=t_out, t_hid=t_hid, t_in=t_in, x=x, teacher=teacher)
 
@@ -293,6 +305,7 @@ def backward(
     refs: Array,
     mask: Array | None = None,
     work: Workspace | None = None,
+    kernel: str = "numpy",
 ) -> Gradients:
     """BPTT of eqs. (5)-(9) for E = 1/2 sum mask * ||y_ref - y_gen||^2 over steps 1..L-1.
 
@@ -326,19 +339,10 @@ def backward(
             err *= mask[1:, None, :, None]
         loss[c] = 0.5 * np.einsum("lksi,lksi->k", err, err)
         err *= quarter  # dE/dy_n / 4 from step n itself; the context has no target
-        grad = np.zeros(d_outs.shape[1:], dtype=dtype)  # dE/ds_n / 4
-        grad_hid = np.empty(d_hids.shape[1:], dtype=dtype)
-        # the slopes 1 - t^2 of every step in two passes each; the step loop multiplies
-        for slope, t in ((d_outs, t_outs), (d_hids, t_hids)):
-            np.square(t, out=slope)
-            np.subtract(1.0, slope, out=slope)
-        for j in range(length - 2, -1, -1):
-            if j < length - 2:
-                np.matmul(d_hids[j + 1], back_in, out=grad)
-            grad[..., :io] += err[j]
-            np.multiply(d_outs[j], grad, out=d_outs[j])
-            np.matmul(d_outs[j], back_out, out=grad_hid)
-            np.multiply(d_hids[j], grad_hid, out=d_hids[j])
+        if kernel == "compiled":  # c is every network: the slices are contiguous
+            step_kernel.backward_steps(back_in, back_out, err, t_out, t_hid, d_out, d_hid)
+        else:
+            _backward_steps(back_in, back_out, err, t_outs, t_hids, d_outs, d_hids)
         sum_out = d_outs.sum(axis=0).sum(axis=1)  # (Kc, n_out) = dE/db2
         d_hid_seq = d_hids.sum(axis=0)  # (Kc, S, H)
         sum_hid = d_hid_seq.sum(axis=1)  # (Kc, H) = dE/db1
@@ -353,9 +357,31 @@ def backward(
         g_x = np.matmul(d_hid_seq, w_pb)  # eq. (9), (Kc, S, P)
         g_u[c] = g_x * x[c] * (1.0 - x[c])
 
-    for c in _chunks(k, _bytes_per_network(params)):
+    for c in _kernel_chunks(kernel, k, params):
         chunk(c)
     return Gradients(g, g_u, loss)
+
+
+def _backward_steps(
+    back_in: Array, back_out: Array, err: Array, t_outs: Array, t_hids: Array,
+    d_outs: Array, d_hids: Array,
+) -> None:
+    """The deltas of eqs. (5)-(8) backwards in time, in numpy, into d_outs and d_hids."""
+    length = t_outs.shape[0] + 1
+    io = err.shape[-1]
+    grad = np.zeros(d_outs.shape[1:], dtype=d_outs.dtype)  # dE/ds_n / 4
+    grad_hid = np.empty(d_hids.shape[1:], dtype=d_hids.dtype)
+    # the slopes 1 - t^2 of every step in two passes each; the step loop multiplies
+    for slope, t in ((d_outs, t_outs), (d_hids, t_hids)):
+        np.square(t, out=slope)
+        np.subtract(1.0, slope, out=slope)
+    for j in range(length - 2, -1, -1):
+        if j < length - 2:
+            np.matmul(d_hids[j + 1], back_in, out=grad)
+        grad[..., :io] += err[j]
+        np.multiply(d_outs[j], grad, out=d_outs[j])
+        np.matmul(d_outs[j], back_out, out=grad_hid)
+        np.multiply(d_hids[j], grad_hid, out=d_hids[j])
 
 
 def loss_and_gradients(
@@ -366,12 +392,13 @@ def loss_and_gradients(
     mask: Array | None = None,
     teacher: bool = False,
     work: Workspace | None = None,
+    kernel: str = "numpy",
 ) -> tuple[Trace, Gradients]:
     """One forward pass from the references' first postures (L, S, n_io) and its gradients."""
     forced = refs if teacher else None
     x = sigmoid(pb_internal)
-    trace = forward(params, sizes, x, refs[0], refs.shape[0], forced, work)
-    return trace, backward(params, sizes, trace, refs, mask, work)
+    trace = forward(params, sizes, x, refs[0], refs.shape[0], forced, work, kernel)
+    return trace, backward(params, sizes, trace, refs, mask, work, kernel)
 
 
 def joints(trace: Trace, sizes: Sizes) -> Array:

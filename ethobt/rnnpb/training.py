@@ -17,6 +17,7 @@ from multiprocessing.connection import Connection
 
 import numpy as np
 
+from ethobt.rnnpb.kernel import KERNELS
 from ethobt.rnnpb.network import (
     Array,
     Gradients,
@@ -54,11 +55,14 @@ def _serve(conn: Connection) -> None:
     work = Workspace()
     while True:
         try:
-            params, sizes, pb_internal, refs, mask, teacher = conn.recv()
+            params, sizes, pb_internal, refs, mask, teacher, kernel = conn.recv()
         except EOFError:
             return
         try:
-            conn.send(loss_and_gradients(params, sizes, pb_internal, refs, mask, teacher, work)[1])
+            answer = loss_and_gradients(
+                params, sizes, pb_internal, refs, mask, teacher, work, kernel
+            )[1]
+            conn.send(answer)
         except Exception as exc:  # handed back to the caller
             conn.send(exc)
 
@@ -82,6 +86,7 @@ def ensemble_gradients(
     mask: Array | None = None,
     teacher: bool = False,
     work: Workspace | None = None,
+    kernel: str = "numpy",
 ) -> Gradients:
     """:func:`loss_and_gradients` of a whole ensemble, its networks split over WORKERS
     forked processes when there are enough of them; every network's arithmetic is the same
@@ -89,15 +94,16 @@ def ensemble_gradients(
     k = params.k
     shares = max(1, min(WORKERS, k // MIN_PER_WORKER))
     if shares == 1 or multiprocessing.current_process().daemon:  # a daemon cannot fork
-        return loss_and_gradients(params, sizes, pb_internal, refs, mask, teacher, work)[1]
+        return loss_and_gradients(params, sizes, pb_internal, refs, mask, teacher, work, kernel)[1]
     bounds = [round(i * k / shares) for i in range(shares + 1)]
     parts = [slice(lo, hi) for lo, hi in zip(bounds[:-1], bounds[1:], strict=True)]
     remote = [_worker(i) for i in range(len(parts) - 1)]
     for conn, c in zip(remote, parts[1:], strict=True):
-        conn.send((_part(params, c), sizes, pb_internal[c], refs, mask, teacher))
+        conn.send((_part(params, c), sizes, pb_internal[c], refs, mask, teacher, kernel))
     try:
+        mine = parts[0]
         local = loss_and_gradients(
-            _part(params, parts[0]), sizes, pb_internal[parts[0]], refs, mask, teacher, work
+            _part(params, mine), sizes, pb_internal[mine], refs, mask, teacher, work, kernel
         )[1]
     finally:
         answers = [conn.recv() for conn in remote]  # read even on an error: no stale answers
@@ -127,16 +133,20 @@ def _part(params: Params, c: slice) -> Params:
 
 @dataclass(frozen=True)
 class Hyper:
-    """Step sizes: eps for psi, k_bp for the PBs (values chosen in docs/reproduction-rnnpb.md)."""
+    """Step sizes: eps for psi, k_bp for the PBs (values chosen in docs/reproduction-rnnpb.md);
+    ``kernel``: the step loops in numpy or compiled (ethobt/rnnpb/kernel.py)."""
 
     optimizer: str = "sgd"
     lr: float = 0.01
     k_bp: float = 0.1
     teacher_forcing: bool = False
+    kernel: str = "numpy"
 
     def __post_init__(self) -> None:
         if self.optimizer not in OPTIMIZERS:
             raise ValueError(f"unknown optimizer {self.optimizer!r}; choose one of {OPTIMIZERS}")
+        if self.kernel not in KERNELS:
+            raise ValueError(f"unknown kernel {self.kernel!r}; choose one of {KERNELS}")
         if not (math.isfinite(self.lr) and math.isfinite(self.k_bp)):
             raise ValueError("learning rates must be finite numbers")
         if self.lr <= 0 or self.k_bp <= 0:
@@ -223,6 +233,7 @@ class Ensemble:
             mask,
             self.hyper.teacher_forcing,
             self.work,
+            self.hyper.kernel,
         )
         arrays = [*self.params.arrays(), self.pb_internal]
         g = [*grads.params.arrays(), grads.pb_internal]
