@@ -6,6 +6,8 @@ case-1 movements and one SGD update) for
              split over ``training.WORKERS`` processes (``ETHOBT_WORKERS``, default 2 here),
   (sharded)  the same K networks as ``imitate experiment`` trains them: independent shards
              of K / WORKERS networks, one forked process each,
+  (compiled) both again with the step loops in the compiled kernel (``--kernel compiled``,
+             ethobt/rnnpb/kernel.py), where pip built it,
   (1 proc)   the same ensemble in this process alone,
   (adam)     the ensemble with Adam instead of SGD (its update runs in this process only),
   (loop)     the same networks trained one at a time in a Python loop,
@@ -40,7 +42,9 @@ from pathlib import Path
 import numpy as np
 
 from ethobt.fileio import write_atomic
+from ethobt.rnnpb import kernel as step_kernel
 from ethobt.rnnpb import training
+from ethobt.rnnpb.kernel import KERNELS
 from ethobt.rnnpb.network import (
     Sizes,
     Workspace,
@@ -63,12 +67,12 @@ def _refs() -> tuple[np.ndarray, Sizes]:
     return np.swapaxes(rs.sequences, 0, 1).astype(np.float32), rs.robot.sizes
 
 
-def ensemble_rate(k: int, iterations: int, workers: int, hyper: Hyper | None = None) -> float:
+def ensemble_rate(k: int, iterations: int, workers: int, hyper: Hyper) -> float:
     """Network-iterations per second of one K-network ensemble on ``workers`` processes."""
     refs, sizes = _refs()
     seeds = list(range(k))
     pb = init_pb_internal(6, 2, seeds)
-    ens = Ensemble(init_params(sizes, seeds), sizes, pb, hyper or Hyper())
+    ens = Ensemble(init_params(sizes, seeds), sizes, pb, hyper)
     saved, training.WORKERS = training.WORKERS, workers
     try:
         ens.step(refs)  # warm-up (starts the worker processes)
@@ -109,10 +113,13 @@ def _concurrently(
     return float(sum(conn.recv() for conn in pipes))
 
 
-def _shard_rate(seeds: list[int], iterations: int, ready: Callable[[], object]) -> float:
+def _shard_rate(
+    seeds: list[int], iterations: int, ready: Callable[[], object], kernel: str
+) -> float:
     """Network-iterations per second of one shard's ensemble in this process."""
     refs, sizes = _refs()
-    ens = Ensemble(init_params(sizes, seeds), sizes, init_pb_internal(6, 2, seeds), Hyper())
+    hyper = Hyper(kernel=kernel)
+    ens = Ensemble(init_params(sizes, seeds), sizes, init_pb_internal(6, 2, seeds), hyper)
     ens.step(refs)
     ready()
     start = time.perf_counter()
@@ -121,10 +128,12 @@ def _shard_rate(seeds: list[int], iterations: int, ready: Callable[[], object]) 
     return len(seeds) * iterations / (time.perf_counter() - start)
 
 
-def sharded_rate(k: int, iterations: int, processes: int) -> float:
+def sharded_rate(k: int, iterations: int, processes: int, kernel: str = "numpy") -> float:
     """Network-iterations per second of K networks trained as ``ethobt imitate experiment``
     trains them: independent shards of K / processes networks, one forked process each."""
-    return _concurrently(lambda seeds, ready: _shard_rate(seeds, iterations, ready), k, processes)
+    return _concurrently(
+        lambda seeds, ready: _shard_rate(seeds, iterations, ready, kernel), k, processes
+    )
 
 
 def _gemm_rate(seeds: list[int], iterations: int, ready: Callable[[], object]) -> float:
@@ -274,20 +283,24 @@ def torch_ensemble_rates(
     return rates
 
 
-def profile(k: int, iterations: int) -> dict[str, float]:
+def profile(k: int, iterations: int, kernel: str = "numpy") -> dict[str, float]:
     """Milliseconds per iteration of each phase of the one-process ensemble step."""
     refs, sizes = _refs()
     seeds = list(range(k))
-    ens = Ensemble(init_params(sizes, seeds), sizes, init_pb_internal(6, 2, seeds), Hyper())
+    hyper = Hyper(kernel=kernel)
+    ens = Ensemble(init_params(sizes, seeds), sizes, init_pb_internal(6, 2, seeds), hyper)
     work = Workspace()
     x = sigmoid(ens.pb_internal)
-    trace = forward(ens.params, sizes, x, refs[0], refs.shape[0], work=work)
-    grads = backward(ens.params, sizes, trace, refs, work=work)
+    length = refs.shape[0]
+    trace = forward(ens.params, sizes, x, refs[0], length, work=work, kernel=kernel)
+    grads = backward(ens.params, sizes, trace, refs, work=work, kernel=kernel)
     arrays = [*ens.params.arrays(), ens.pb_internal]
     g = [*grads.params.arrays(), grads.pb_internal]
     phases = {
-        "forward": lambda: forward(ens.params, sizes, x, refs[0], refs.shape[0], work=work),
-        "backward": lambda: backward(ens.params, sizes, trace, refs, work=work),
+        "forward": lambda: forward(
+            ens.params, sizes, x, refs[0], length, work=work, kernel=kernel
+        ),
+        "backward": lambda: backward(ens.params, sizes, trace, refs, work=work, kernel=kernel),
         "sgd_update": lambda: ens.optimizer.update(arrays, g, [1e-9] * 5),
         "whole_step_1_proc": lambda: ens.step(refs),
     }
@@ -338,63 +351,73 @@ def main() -> None:
     args = parser.parse_args()
 
     refs, sizes = _refs()
-    workers = training.WORKERS
-    # the ensemble (both ways of using the cores) and its batched torch peer alternate for
-    # --rounds rounds; each keeps its best round, so a burst of load on the shared machine
-    # hurts neither more than the other
-    ens = sharded = 0.0
+    workers, k = training.WORKERS, args.networks
+    kernels = [name for name in KERNELS if name == "numpy" or step_kernel.available()]
+    # every ensemble row (both ways of using the cores, each kernel) and the batched torch
+    # peer alternate for --rounds rounds; each keeps its best round, so a burst of load on
+    # the shared machine hurts none more than the others
+    ours: dict[str, float] = {}
     batched: dict[str, float] | None = None
+
+    def keep(rates: dict[str, float], into: dict[str, float]) -> None:
+        for name, value in rates.items():
+            into[name] = max(value, into.get(name, 0.0))
+
     for _ in range(args.rounds):
-        ens = max(ens, ensemble_rate(args.networks, args.iterations, workers))
-        sharded = max(sharded, sharded_rate(args.networks, args.iterations, workers))
-        rates = torch_ensemble_rates(
-            args.networks, max(3, args.iterations // 3), args.torch_compile, workers
-        )
+        for name in kernels:
+            keep({
+                f"{name}_split_{workers}_proc":
+                    ensemble_rate(k, args.iterations, workers, Hyper(kernel=name)),
+                f"{name}_{workers}_shards": sharded_rate(k, args.iterations, workers, name),
+            }, ours)
+        rates = torch_ensemble_rates(k, max(3, args.iterations // 3), args.torch_compile,
+                                     workers)
         if rates is not None:
-            batched = {k: max(v, (batched or {}).get(k, 0.0)) for k, v in rates.items()}
-    best = max(ens, sharded)
-    one = ens if workers == 1 else ensemble_rate(args.networks, args.iterations, 1)
-    adam = ensemble_rate(args.networks, args.iterations, workers, Hyper.default("adam"))
+            batched = batched or {}
+            keep(rates, batched)
+    for name in kernels:
+        ours[f"{name}_1_proc"] = ensemble_rate(k, args.iterations, 1, Hyper(kernel=name))
+    best_name = max(ours, key=lambda name: ours[name])
+    best = ours[best_name]
+    adam = ensemble_rate(k, args.iterations, workers, Hyper.default("adam"))
     loop = loop_rate(args.loop_networks, max(1, args.iterations // 3))
     tor = torch_rate(args.torch_iterations)
     best_torch = None if batched is None else max(batched.values())
-    phases = profile(args.networks, max(3, args.iterations // 3))
+    phases = {name: profile(k, max(3, args.iterations // 3), name) for name in kernels}
     peak = matmul_peak()
-    ceiling = gemm_ceiling(args.networks, args.iterations, workers)
+    ceiling = gemm_ceiling(k, args.iterations, workers)
     flops = flops_per_network_iteration(sizes, refs.shape[0], refs.shape[1])
     gflops = best * flops / 1e9
     full_s = FULL_NETWORKS * FULL_ITERATIONS / best
-    full_adam_s = FULL_NETWORKS * FULL_ITERATIONS / adam
     ratio = None if best_torch is None else best / best_torch
     rows = {
-        "ensemble_net_it_per_s": round(ens, 1),
-        "sharded_net_it_per_s": round(sharded, 1),
+        "ensemble_net_it_per_s": {name: round(v, 1) for name, v in ours.items()},
+        "best_ensemble": best_name,
         "workers": workers,
-        "one_process_net_it_per_s": round(one, 1),
         "adam_net_it_per_s": round(adam, 1),
         "loop_net_it_per_s": round(loop, 1),
         "torch_net_it_per_s": None if tor is None else round(tor, 1),
         "ensemble_over_loop": round(best / loop, 2),
         "ensemble_over_torch": None if tor is None else round(best / tor, 2),
-        "torch_ensemble_net_it_per_s": batched and {k: round(v, 1) for k, v in batched.items()},
+        "torch_ensemble_net_it_per_s": batched and {n: round(v, 1) for n, v in batched.items()},
         "ensemble_over_torch_ensemble": None if ratio is None else round(ratio, 2),
-        "profile_ms_per_iteration": {k: round(v, 2) for k, v in phases.items()},
+        "profile_ms_per_iteration": {
+            name: {phase: round(ms, 2) for phase, ms in p.items()} for name, p in phases.items()
+        },
         "ensemble_gflops": round(gflops, 2),
         "gemm_only_gflops": round(ceiling, 2),
         "matmul_peak_gflops": round(peak, 1),
         "fraction_of_peak": round(gflops / peak, 4),
         "gemm_only_fraction_of_peak": round(ceiling / peak, 4),
         "full_case1_run_minutes": round(full_s / 60, 1),
-        "full_case1_adam_run_minutes": round(full_adam_s / 60, 1),
         "openblas_threads": os.environ.get("OPENBLAS_NUM_THREADS", "default"),
-        "networks": args.networks,
+        "networks": k,
         "iterations": args.iterations,
     }
-    k = args.networks
-    print(f"ensemble (K={k}, split over {workers} proc): {ens:10.1f} network-iterations/s")
-    print(f"ensemble (K={k}, {workers} shards of {k // workers}, as imitate experiment): "
-          f"{sharded:10.1f} network-iterations/s")
-    print(f"ensemble (K={k}, 1 proc): {one:10.1f} network-iterations/s")
+    for name, value in ours.items():
+        print(f"ensemble (K={k}, {name.replace('_', ' ')}): {value:10.1f} network-iterations/s")
+    if "compiled" not in kernels:
+        print("compiled kernel: skipped (not built: no C compiler when ethobt was installed)")
     print(f"ensemble (K={k}, {workers} proc, Adam): {adam:10.1f} network-iterations/s")
     print(f"loop     (one at a time): {loop:10.1f} network-iterations/s  ({best / loop:.1f}x)")
     if tor is None:
@@ -406,20 +429,22 @@ def main() -> None:
     else:
         for name, value in batched.items():
             print(f"torch ensemble (K={k}, {name}): {value:10.1f} network-iterations/s")
-        print(f"{'MET' if ratio >= 1.5 else 'MISSED'}  best ensemble / best batched torch "
-              f"ensemble: {ratio:.2f}x (target >= 1.5x)")
-    print(f"profile, one process, K={k}, ms per iteration: " + ", ".join(
-        f"{name} {ms:.1f}" for name, ms in phases.items()
-    ) + f"; the six GEMMs are {k * flops / 1e6:.0f} MFLOP, "
-        f"{k * flops / peak / 1e6:.1f} ms at the matmul peak")
+        print(f"{'MET' if ratio >= 1.5 else 'MISSED'}  best ensemble ({best_name}) / best "
+              f"batched torch ensemble: {ratio:.2f}x (target >= 1.5x)")
+    for name, p in phases.items():
+        print(f"profile, {name} kernel, one process, K={k}, ms per iteration: " + ", ".join(
+            f"{phase} {ms:.1f}" for phase, ms in p.items()))
+    print(f"the six GEMMs of an iteration are {k * flops / 1e6:.0f} MFLOP, "
+          f"{k * flops / peak / 1e6:.1f} ms at the matmul peak")
     print(
-        f"{'MET' if gflops >= 0.3 * peak else 'MISSED'}  ensemble {gflops:.1f} GFLOP/s of a "
-        f"{peak:.0f} GFLOP/s float32 matmul peak ({100 * gflops / peak:.1f}%, target >= 30%)"
+        f"{'MET' if gflops >= 0.3 * peak else 'MISSED'}  ensemble ({best_name}) {gflops:.1f} "
+        f"GFLOP/s of a {peak:.0f} GFLOP/s float32 matmul peak ({100 * gflops / peak:.1f}%, "
+        "target >= 30%)"
     )
-    print(f"the same GEMMs alone on {workers} proc, nothing between them: {ceiling:.1f} GFLOP/s "
+    print(f"numpy's GEMMs alone on {workers} proc, nothing between them: {ceiling:.1f} GFLOP/s "
           f"({100 * ceiling / peak:.1f}% of the peak: the most these shapes allow via numpy)")
-    print(f"full case-1 run (100 networks x 200,000 iterations): {full_s / 60:.0f} min")
-    print(f"the same with Adam: {full_adam_s / 60:.0f} min")
+    print(f"full case-1 run (100 networks x 200,000 iterations, {best_name}): "
+          f"{full_s / 60:.0f} min")
     if args.json is not None:
         write_atomic(args.json, json.dumps(rows, indent=2) + "\n")
 

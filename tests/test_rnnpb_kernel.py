@@ -131,3 +131,17 @@ def test_the_kernel_is_part_of_an_experiments_digest_but_numpy_keeps_old_digests
         hyper=Hyper(kernel="compiled"),
     )
     assert fast.digest() != paper.digest()
+
+
+def test_asking_for_a_kernel_that_was_not_built_is_one_line_and_exit_2(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from typer.testing import CliRunner
+
+    from ethobt.rnnpb.cli import imitate_app
+
+    monkeypatch.setattr(kernel, "_library", lambda: None)  # as after a build without a compiler
+    res = CliRunner().invoke(imitate_app, ["experiment", "--kernel", "compiled", "--networks", "1"])
+    assert res.exit_code == 2
+    lines = res.output.strip().splitlines()
+    assert len(lines) == 1 and "--kernel: the compiled RNNPB kernel is not built here" in lines[0]
