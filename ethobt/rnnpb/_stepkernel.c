@@ -61,24 +61,20 @@ int rnnpb_simd(void) {
 #endif
 }
 
-void rnnpb_forward(ARGS_F) {
 #ifdef HAVE_AVX2_COPY
-    if (rnnpb_simd()) {
-        rnnpb_forward_avx2(K, L, S, O, H, io, OP, HP, w_in, bias_h, w_out, bias_o, t_out, t_hid, t_in);
-        return;
-    }
+#define DISPATCH(f, ...) (rnnpb_simd() ? f##_avx2(__VA_ARGS__) : f##_generic(__VA_ARGS__))
+#else
+#define DISPATCH(f, ...) f##_generic(__VA_ARGS__)
 #endif
-    rnnpb_forward_generic(K, L, S, O, H, io, OP, HP, w_in, bias_h, w_out, bias_o, t_out, t_hid, t_in);
+
+void rnnpb_forward(ARGS_F) {
+    DISPATCH(rnnpb_forward, K, L, S, O, H, io, OP, HP, w_in, bias_h, w_out, bias_o, t_out, t_hid,
+             t_in);
 }
 
 void rnnpb_backward(ARGS_B) {
-#ifdef HAVE_AVX2_COPY
-    if (rnnpb_simd()) {
-        rnnpb_backward_avx2(K, L, S, O, H, io, OP, HP, back_in, back_out, err, t_out, t_hid, d_out, d_hid);
-        return;
-    }
-#endif
-    rnnpb_backward_generic(K, L, S, O, H, io, OP, HP, back_in, back_out, err, t_out, t_hid, d_out, d_hid);
+    DISPATCH(rnnpb_backward, K, L, S, O, H, io, OP, HP, back_in, back_out, err, t_out, t_hid,
+             d_out, d_hid);
 }
 
 /* A module, so that setuptools builds and installs it like any extension; kernel.py finds
