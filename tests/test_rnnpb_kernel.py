@@ -10,6 +10,7 @@ import pytest
 
 from ethobt.rnnpb import kernel
 from ethobt.rnnpb.experiment import ExperimentConfig
+from ethobt.rnnpb.kernel import KERNELS
 from ethobt.rnnpb.network import (
     Sizes,
     init_params,
@@ -17,7 +18,7 @@ from ethobt.rnnpb.network import (
     loss_and_gradients,
 )
 from ethobt.rnnpb.references import references
-from ethobt.rnnpb.training import Ensemble, Hyper
+from ethobt.rnnpb.training import Ensemble, Hyper, recognize
 
 compiled = pytest.mark.skipif(not kernel.available(), reason="the C kernel is not built")
 
@@ -101,7 +102,7 @@ def test_the_kernel_refuses_float64_in_one_sentence() -> None:
 def test_teacher_forced_training_learns_on_both_kernels_from_the_same_start() -> None:
     refs, sizes, seeds = _refs(ARM2), ARM2.robot.sizes, [0, 1, 2]
     final = {}
-    for name in kernel.KERNELS:
+    for name in KERNELS:
         hyper = Hyper("sgd", teacher_forcing=True, kernel=name)
         ens = Ensemble(init_params(sizes, seeds), sizes, init_pb_internal(6, 2, seeds), hyper)
         losses: list[np.ndarray] = []
@@ -145,3 +146,12 @@ def test_asking_for_a_kernel_that_was_not_built_is_one_line_and_exit_2(
     assert res.exit_code == 2
     lines = res.output.strip().splitlines()
     assert len(lines) == 1 and "--kernel: the compiled RNNPB kernel is not built here" in lines[0]
+
+
+@compiled
+def test_eq_10_recognition_finds_the_same_pbs_on_both_kernels() -> None:
+    refs, sizes = _refs(ARM2), ARM2.robot.sizes
+    params = init_params(sizes, [0, 1])
+    found = {name: recognize(params, sizes, refs, iterations=20, kernel=name) for name in KERNELS}
+    np.testing.assert_allclose(found["compiled"][0], found["numpy"][0], atol=1e-4)
+    np.testing.assert_allclose(found["compiled"][1], found["numpy"][1], rtol=1e-3)

@@ -148,7 +148,8 @@ def evaluate(
     pb = ens.pb
     if track_iterations:
         demo = seqs.astype(ens.params.w21.dtype)
-        u = refine_pb(ens.params, ens.sizes, demo, ens.pb_internal.copy(), track_iterations)
+        u = ens.pb_internal.copy()
+        u = refine_pb(ens.params, ens.sizes, demo, u, track_iterations, kernel=ens.hyper.kernel)
         pb = sigmoid(u)
     gen = generate(ens.params, ens.sizes, pb, seqs[0], seqs.shape[0])
     err = errors(seqs, gen, refs.timing)
@@ -246,7 +247,7 @@ def _train(spec: ShardSpec, progress: Callable[[int], None] | None) -> ShardResu
             _save_state(path, ens, curves, kept)
     imitation = imitate(
         ens.params, sizes, demos, refs, config.protocol, config.nao, seeds,
-        config.recognize_iterations,
+        config.recognize_iterations, config.hyper.kernel,
     )
     return ShardResult(
         iterations=np.asarray(curves["it"]),

@@ -93,12 +93,13 @@ def imitate(
     nao: NaoLike,
     seeds: Sequence[int],
     recognize_iterations: int = 300,
+    kernel: str = "numpy",
 ) -> Imitation:
     """Eq. (10) on each demonstration (S, L, n_io), then generation from the recognised PB:
     closed loop, or for arm3 under the paper protocol on the NAO-like arm (eq. 11) with
     network k's sensor noise drawn from seeds[k]."""
     seqs = np.swapaxes(np.asarray(demos, params.w21.dtype), 0, 1)  # (L, S, n_io)
-    pb, _ = recognize(params, sizes, seqs, iterations=recognize_iterations)
+    pb, _ = recognize(params, sizes, seqs, iterations=recognize_iterations, kernel=kernel)
     length = seqs.shape[0]
     if protocol == "paper" and refs.robot.name == "arm3":
         gen = generate_on_arm(params, sizes, pb, seqs[0], length, nao, seeds)

@@ -266,15 +266,23 @@ def generate(params: Params, sizes: Sizes, pb: Array, y0: Array, length: int) ->
 
 
 def refine_pb(
-    params: Params, sizes: Sizes, refs: Array, u: Array, iterations: int, rate: float = 0.05
+    params: Params,
+    sizes: Sizes,
+    refs: Array,
+    u: Array,
+    iterations: int,
+    rate: float = 0.05,
+    kernel: str = "numpy",
 ) -> Array:
     """Eq. (10) from given internal PBs u (K, R, P): ``iterations`` Adam steps on u alone
     for the sequences refs (L, R, n_io), psi frozen. Returns the new u (u is updated)."""
     opt = Optimizer(Hyper("adam", rate, rate))
     work = Workspace()
+    length = refs.shape[0]
     for _ in range(iterations):
-        trace = forward(params, sizes, sigmoid(u), refs[0], refs.shape[0], work=work)
-        opt.update([u], [backward(params, sizes, trace, refs, work=work).pb_internal], [rate])
+        trace = forward(params, sizes, sigmoid(u), refs[0], length, work=work, kernel=kernel)
+        grads = backward(params, sizes, trace, refs, work=work, kernel=kernel)
+        opt.update([u], [grads.pb_internal], [rate])
     return u
 
 
@@ -285,6 +293,7 @@ def recognize(
     starts: int = 3,
     iterations: int = 300,
     rate: float = 0.05,
+    kernel: str = "numpy",
 ) -> tuple[Array, Array]:
     """Eq. (10): psi frozen, the PB of each sequence refs (L, R, n_io) found by BPTT.
 
@@ -299,7 +308,7 @@ def recognize(
     dtype = params.w21.dtype
     u = np.broadcast_to(logit(m), (k, n_ref, *m.shape)).reshape(k, -1, sizes.n_pb).astype(dtype)
     batch = np.repeat(np.asarray(refs, dtype), m.shape[0], axis=1)  # (L, R*M, n_io)
-    x = sigmoid(refine_pb(params, sizes, batch, u, iterations, rate))
+    x = sigmoid(refine_pb(params, sizes, batch, u, iterations, rate, kernel))
     e = generate(params, sizes, x, batch[0], length) - batch[:, None]
     loss = 0.5 * np.einsum("lksi,lksi->ks", e, e).reshape(k, n_ref, m.shape[0])
     best = np.argmin(loss, axis=2)  # (K, R)
