@@ -12,6 +12,7 @@ import os
 import shutil
 import subprocess
 import sys
+import sysconfig
 import venv
 from pathlib import Path
 
@@ -21,7 +22,9 @@ ROOT = Path(__file__).resolve().parent.parent
 
 pytestmark = pytest.mark.install
 #: What the wheel is built from.
-SOURCES = ("pyproject.toml", "README.md", "LICENSE", "cli.py", "ethobt", "sims")
+SOURCES = (
+    "pyproject.toml", "setup.py", "MANIFEST.in", "README.md", "LICENSE", "cli.py", "ethobt", "sims"
+)
 
 
 def _clean_env() -> dict[str, str]:
@@ -39,7 +42,7 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> Path:
     for name in SOURCES:
         if (ROOT / name).is_dir():
             shutil.copytree(
-                ROOT / name, source / name, ignore=shutil.ignore_patterns("__pycache__")
+                ROOT / name, source / name, ignore=shutil.ignore_patterns("__pycache__", "*.so")
             )
         else:
             shutil.copy(ROOT / name, source / name)
@@ -114,3 +117,16 @@ def test_validate_and_imitate_work_outside_the_checkout(installed: Path, tmp_pat
         assert done.returncode == 0 and done.stdout.endswith(": ok\n"), done.stderr
     done = _run(installed, "imitate", "--help", cwd=tmp_path)
     assert done.returncode == 0 and "train" in done.stdout
+
+
+def test_the_wheel_carries_the_compiled_kernel_where_a_compiler_built_it(
+    installed: Path, tmp_path: Path
+) -> None:
+    compiler = (sysconfig.get_config_var("CC") or "cc").split()[0]
+    if shutil.which(compiler) is None:
+        pytest.skip(f"no C compiler {compiler!r} here")
+    demos = ROOT / "demos" / "arm2_case1.csv"
+    args = ("imitate", "train", str(demos), "--kernel", "compiled", "--out", "arm.npz")
+    done = _run(installed, *args, "--iterations", "5", "--networks", "2", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "arm.npz").is_file()
