@@ -116,7 +116,7 @@ def padded(a: Array) -> Array:
     return out
 
 
-def _ptr(a: Array) -> int | None:
+def _ptr(a: Array) -> int:
     if not (a.dtype == np.float32 and a.flags.c_contiguous):
         raise ValueError("the compiled kernel takes C-contiguous float32 arrays")
     return int(a.ctypes.data)
