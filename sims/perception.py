@@ -205,7 +205,8 @@ def detect(
 
 def wrap_deg(a: FloatArray | float) -> FloatArray:
     """Angles wrapped into [-180, 180)."""
-    return (np.asarray(a) + 180.0) % 360.0 - 180.0
+    wrapped: FloatArray = (np.asarray(a, dtype=float) + 180.0) % 360.0 - 180.0
+    return wrapped
 
 
 Pose = tuple[float, float, float]  # x, y (m), heading (deg)
