@@ -33,22 +33,22 @@ from rich.console import Console
 from rich.table import Table
 from typer.core import TyperGroup
 
-import sims  # registers the built-in world backends (ethobt never imports a simulator)
-from ethobt import errors as codes
-from ethobt import registry
-from ethobt.errors import EthobtError
-from ethobt.expr.compiler import ExpressionRuntimeError
-from ethobt.fileio import locked, write_atomic
-from ethobt.interpreter import Interpreter, RunResult, RunStopped
-from ethobt.loading import LoadedTask, TaskValidationError, load_task
-from ethobt.observers import Observer
-from ethobt.patterns import PatternNotAvailable
-from ethobt.render import FORMATS, render_dot, render_json, render_mermaid, render_text
+import ethobt.sims  # registers the built-in world backends (ethobt never imports a simulator)
+from ethobt.base import errors as codes
+from ethobt.base.errors import EthobtError
+from ethobt.base.fileio import locked, write_atomic
+from ethobt.dsl import registry
+from ethobt.dsl.expr.compiler import ExpressionRuntimeError
+from ethobt.dsl.loading import LoadedTask, TaskValidationError, load_task
+from ethobt.dsl.spec import json_schema
+from ethobt.dsl.world import World
+from ethobt.engine.interpreter import Interpreter, RunStopped
+from ethobt.engine.observers import Observer, RunResult
+from ethobt.engine.patterns import PatternNotAvailable
 from ethobt.rnnpb.cli import imitate_app
-from ethobt.spec import json_schema
-from ethobt.trace import Trace, TraceSource, TraceWriter
-from ethobt.trace_files import trace_output
-from ethobt.world import World
+from ethobt.traces.files import trace_output
+from ethobt.traces.trace import Trace, TraceSource, TraceWriter
+from ethobt.views.render import FORMATS, render_dot, render_json, render_mermaid, render_text
 
 if TYPE_CHECKING:
     from ethobt.learning import Comparison, LearnRun
@@ -138,7 +138,7 @@ def make_world(loaded: LoadedTask, backend: str | None, seed: int | None, **extr
     through the backend's declared model (checked by load), so ``lag: 2`` arrives as an int."""
     spec = loaded.task.world
     with user_errors(loaded.path):
-        return sims.make_world(
+        return ethobt.sims.make_world(
             backend or spec.backend,
             primitives=loaded.task.primitive_table(),
             seed=spec.seed if seed is None else seed,
@@ -167,7 +167,7 @@ def trace_source(
     extra: dict[str, object],
 ) -> TraceSource:
     """What the trace header records beyond the run itself (task file, world, its scene)."""
-    from sims.scene import describe
+    from ethobt.sims.scene import describe
 
     spec = loaded.task.world
     return TraceSource(
@@ -239,7 +239,7 @@ def run(
         fail(f"--snapshot-every must be at least 1, got {snapshot_every}")
     recorder = None
     if plot is not None:
-        from ethobt.plots import PathRecorder, figure_format
+        from ethobt.views.plots import PathRecorder, figure_format
 
         figure_format(plot)  # a bad extension is refused before the run
         recorder = PathRecorder()
@@ -254,7 +254,7 @@ def run(
                 opened = stack.enter_context(trace_output(trace, part, trace_keep))
                 observers.append(TraceWriter(opened, source))
             if serve:
-                from ethobt.monitor.live import serve_run
+                from ethobt.monitor.session import serve_run
 
                 result = serve_run(
                     interp,
@@ -278,7 +278,7 @@ def run(
     else:
         print_summary(loaded.task.name, result)
     if plot is not None:
-        from ethobt.plots import plot_trajectory
+        from ethobt.views.plots import plot_trajectory
 
         assert recorder is not None
         title = f"{loaded.task.name} ({start or 'default start'})"
@@ -323,8 +323,8 @@ def learn(
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
     from ethobt import learning
-    from ethobt.errors import TaskFileError
-    from ethobt.plots import figure_format, plot_curves
+    from ethobt.base.errors import TaskFileError
+    from ethobt.views.plots import figure_format, plot_curves
 
     if (ap is None) == (sbm is None):
         fail(f"{task}: give exactly one of --ap and --sbm")
@@ -447,7 +447,7 @@ def show_tree(
     out: Annotated[Path | None, typer.Option(help="write here (svg/png) instead of stdout")] = None,
 ) -> None:
     """Show the SBM/DBM structure, and with --at the values and the selection."""
-    from ethobt.trace import TraceFormatError, state_at
+    from ethobt.traces.trace import TraceFormatError, state_at
 
     if format not in (*FORMATS, "svg", "png"):
         fail(f"unknown format '{format}' (known: {', '.join(FORMATS)}, svg, png)")
@@ -464,8 +464,8 @@ def show_tree(
         with user_errors(Path(at) if not at.lstrip().startswith("{") else task):
             ev = interp.evaluate(percepts, drives)
     if format in ("svg", "png"):
-        from ethobt.fileio import write_atomic
-        from ethobt.treeview import render_figure
+        from ethobt.base.fileio import write_atomic
+        from ethobt.views.treeview import render_figure
 
         picture = render_figure(interp, ev, format)
         if out is None:
@@ -485,8 +485,8 @@ def plot(
     out: Annotated[Path, typer.Option(help="directory for the PNGs")] = Path("plots"),
 ) -> None:
     """PNGs of a trace: V_SBM and V / V̂ over time with the switches, and the arena and path."""
-    from ethobt.trace import TraceFormatError, read_trace
-    from ethobt.trace_plots import plot_trace
+    from ethobt.traces.trace import TraceFormatError, read_trace
+    from ethobt.views.trace_plots import plot_trace
 
     try:
         written = plot_trace(read_trace(trace), out)
@@ -505,7 +505,7 @@ def replay(
     ] = False,
 ) -> None:
     """Step through a recorded trace in the browser monitor (scrubber, jumps to switches)."""
-    from ethobt.trace import TraceFormatError, read_trace
+    from ethobt.traces.trace import TraceFormatError, read_trace
 
     try:
         recorded = read_trace(trace)
@@ -524,7 +524,7 @@ def replay(
 
 def _check_replay(path: Path, recorded: Trace) -> None:
     """Run the trace's task again (same file, world, parameters, seed, start) and compare."""
-    from ethobt.trace_check import TraceCheckError, first_difference, rerun
+    from ethobt.traces.check import TraceCheckError, first_difference, rerun
 
     def build(
         loaded: LoadedTask, backend: str, seed: int | None, params: dict[str, object]
@@ -573,7 +573,7 @@ def schema(
     check: Annotated[bool, typer.Option(help="exit 1 if the committed schema is stale")] = False,
     out: Annotated[Path, typer.Option(help="where to write the JSON Schema")] = SCHEMA_PATH,
 ) -> None:
-    """Write the JSON Schema of the DSL (generated from ethobt/spec.py)."""
+    """Write the JSON Schema of the DSL (generated from ethobt/dsl/spec.py)."""
     text = json.dumps(json_schema(), indent=2) + "\n"
     _write_or_check(out, text, check, "schema")
 
@@ -584,7 +584,7 @@ def reference(
     out: Annotated[Path, typer.Option(help="where to write it")] = Path("docs/dsl-reference.md"),
 ) -> None:
     """Write the DSL reference (fields, percepts, starts, functions) from the code."""
-    from ethobt.docgen import reference as generate
+    from ethobt.dsl.docgen import reference as generate
 
     text = generate()
     _write_or_check(out, text, check, "reference")

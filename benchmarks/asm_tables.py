@@ -13,7 +13,7 @@ counted at the task's step bound. Table 4 (Sec. 5.5): the DBM sequence of the PB
 charging SBM competing; APs run per episode, and how many episodes hit the time bound.
 
 Every (protocol, method, seed, start) of Table 3 and (setting, method, seed) of Table 4 is one
-shard of ``ethobt.shards.run_shards`` (docs/scaling.md): local processes by default, a Ray
+shard of ``ethobt.scale.shards.run_shards`` (docs/scaling.md): local processes by default, a Ray
 cluster with ``--backend ray``; a shard whose process dies is rerun, and a killed run resumes
 from the shards stored under ``--store``. The tables are the same on every backend.
 """
@@ -32,18 +32,19 @@ from typing import Any
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-import sims  # noqa: E402
+import ethobt.sims  # noqa: E402
 from benchmarks import sharding  # noqa: E402
 from benchmarks.stats import mean_ci, mean_text  # noqa: E402
-from ethobt.fileio import write_atomic  # noqa: E402
-from ethobt.interpreter import Interpreter, RunResult  # noqa: E402
+from ethobt.base.fileio import write_atomic  # noqa: E402
+from ethobt.dsl.loading import LoadedTask, load_task  # noqa: E402
+from ethobt.dsl.spec import PolicyPattern  # noqa: E402
+from ethobt.dsl.world import World  # noqa: E402
+from ethobt.engine.interpreter import Interpreter  # noqa: E402
+from ethobt.engine.observers import RunResult  # noqa: E402
 from ethobt.learning import Protocol, learn_ap, learn_sbm, save  # noqa: E402
 from ethobt.learning.episodes import SequenceExplorer, run_dbm_episode  # noqa: E402
 from ethobt.learning.runner import alone, make_learner  # noqa: E402
-from ethobt.loading import LoadedTask, load_task  # noqa: E402
-from ethobt.plots import plot_curves  # noqa: E402
-from ethobt.spec import PolicyPattern  # noqa: E402
-from ethobt.world import World  # noqa: E402
+from ethobt.views.plots import plot_curves  # noqa: E402
 
 METHODS = ("sprl", "q", "dyna")
 NAMES = {"hand": "hand-coded", "sprl": "SPRL", "q": "Q-learning", "dyna": "Dyna-Q"}
@@ -62,7 +63,7 @@ DBM_TASK = ROOT / "tasks" / "pbig_charging_learn.yaml"
 
 def world(loaded: LoadedTask, seed: int = 0) -> World:
     spec = loaded.task.world
-    return sims.make_world(
+    return ethobt.sims.make_world(
         spec.backend, primitives=loaded.task.primitive_table(), seed=seed, **spec.params
     )
 

@@ -15,9 +15,9 @@ import time
 
 import numpy as np
 
-from ethobt.world import TABLE2_PRIMITIVES
-from sims.bullet import BulletWorld
-from sims.calibration import view_object
+from ethobt.dsl.world import TABLE2_PRIMITIVES
+from ethobt.sims.bullet import BulletWorld
+from ethobt.sims.calibration import view_object
 
 GRID = {
     "box": ([0.25, 0.4, 0.6, 0.9, 1.3, 1.8], [0.0, 30.0]),

@@ -14,9 +14,9 @@ import time
 from pathlib import Path
 
 from ethobt import Interpreter, load_task
-from ethobt.observers import EachTick
-from ethobt.world import TABLE2_PRIMITIVES
-from sims.kinematic import KinematicWorld
+from ethobt.dsl.world import TABLE2_PRIMITIVES
+from ethobt.engine.observers import EachTick
+from ethobt.sims.kinematic import KinematicWorld
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -33,13 +33,13 @@ from typing import Any
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-import sims  # noqa: E402
+import ethobt.sims  # noqa: E402
 from benchmarks import sharding  # noqa: E402
 from benchmarks.stats import mean_text, rate_text  # noqa: E402
-from ethobt.interpreter import Interpreter  # noqa: E402
+from ethobt.dsl.loading import LoadedTask, load_task  # noqa: E402
+from ethobt.dsl.world import World  # noqa: E402
+from ethobt.engine.interpreter import Interpreter  # noqa: E402
 from ethobt.learning import compare, learn_ap, learn_sbm, save  # noqa: E402
-from ethobt.loading import LoadedTask, load_task  # noqa: E402
-from ethobt.world import World  # noqa: E402
 
 TASKS = ROOT / "tasks"
 TASK_FILES = ("pbig_charging_learn.yaml", "pbig_learn.yaml")
@@ -49,7 +49,7 @@ RUN_SEEDS = (100, 101, 102)  # world seeds of the final runs: apart from the che
 
 def world(loaded: LoadedTask, seed: int) -> World:
     spec = loaded.task.world
-    return sims.make_world(
+    return ethobt.sims.make_world(
         spec.backend, primitives=loaded.task.primitive_table(), seed=seed, **spec.params
     )
 

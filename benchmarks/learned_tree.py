@@ -23,11 +23,11 @@ import matplotlib  # noqa: E402
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-import sims  # noqa: E402
+import ethobt.sims  # noqa: E402
+from ethobt.dsl.loading import load_task  # noqa: E402
+from ethobt.dsl.spec import Task, dbm_children  # noqa: E402
 from ethobt.learning import learn_sbm, save  # noqa: E402
-from ethobt.loading import load_task  # noqa: E402
-from ethobt.plots import save_figure  # noqa: E402
-from ethobt.spec import Task, dbm_children  # noqa: E402
+from ethobt.views.plots import save_figure  # noqa: E402
 
 
 def learned_file(seed: int, folder: Path) -> Path:
@@ -36,7 +36,9 @@ def learned_file(seed: int, folder: Path) -> Path:
     for sbm in ("pbig", "charging"):
         loaded = load_task(path)
         spec = loaded.task.world
-        world = sims.make_world(spec.backend, primitives=loaded.task.primitive_table(), seed=seed)
+        world = ethobt.sims.make_world(
+            spec.backend, primitives=loaded.task.primitive_table(), seed=seed
+        )
         run = learn_sbm(loaded, world, sbm, seed=seed)
         save(loaded, run)
     return path

@@ -35,12 +35,12 @@ import uvicorn  # noqa: E402
 
 from benchmarks.synthetic import coinciding_stream, generate  # noqa: E402
 from ethobt import Interpreter, load_task  # noqa: E402
+from ethobt.dsl.world import TABLE2_PRIMITIVES, Percepts, World  # noqa: E402
+from ethobt.engine.observers import EachTick, TickRecord  # noqa: E402
 from ethobt.monitor.live import LiveMonitor, RunControl  # noqa: E402
 from ethobt.monitor.server import bind, live_app, serve  # noqa: E402
-from ethobt.observers import EachTick, TickRecord  # noqa: E402
-from ethobt.trace import TraceEncoder, TraceSource, dumps  # noqa: E402
-from ethobt.world import TABLE2_PRIMITIVES, Percepts, World  # noqa: E402
-from sims.kinematic import KinematicWorld  # noqa: E402
+from ethobt.sims.kinematic import KinematicWorld  # noqa: E402
+from ethobt.traces.trace import TraceEncoder, TraceSource, dumps  # noqa: E402
 
 CLIENT = """
 import sys, urllib.request

@@ -22,7 +22,7 @@ sys.path.insert(0, str(ROOT))
 from playwright.sync_api import sync_playwright  # noqa: E402
 
 from benchmarks.synthetic import generate  # noqa: E402
-from ethobt.layout import tree_positions  # noqa: E402
+from ethobt.views.layout import tree_positions  # noqa: E402
 
 DRAW = """() => { const t0 = performance.now();
   for (let k = 0; k < 10; k++) drawTree(); return (performance.now() - t0) / 10; }"""

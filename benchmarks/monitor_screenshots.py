@@ -23,7 +23,7 @@ sys.path.insert(0, str(ROOT))
 
 from playwright.sync_api import Page, sync_playwright  # noqa: E402
 
-from ethobt.fileio import write_atomic  # noqa: E402
+from ethobt.base.fileio import write_atomic  # noqa: E402
 from tests.conftest import served  # noqa: E402
 
 TASK = str(ROOT / "tasks" / "pbig_charging.yaml")

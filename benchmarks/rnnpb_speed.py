@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ethobt.fileio import write_atomic
+from ethobt.base.fileio import write_atomic
 from ethobt.rnnpb import kernel as step_kernel
 from ethobt.rnnpb import training
 from ethobt.rnnpb.kernel import KERNELS

@@ -1,4 +1,4 @@
-"""The benchmarks' experiments as shards of ``ethobt.shards.run_shards`` (docs/scaling.md).
+"""The benchmarks' experiments as shards of ``ethobt.scale.shards.run_shards`` (docs/scaling.md).
 
 A benchmark maps a job function over its jobs (seeds, methods, starts ...); each job is one
 shard, keyed by its fields and a hash of the input files, so that a killed run resumes from
@@ -19,7 +19,7 @@ from typing import Any, TypeVar
 
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from ethobt.shards import BACKENDS, run_shards
+from ethobt.scale.shards import BACKENDS, run_shards
 
 ROOT = Path(__file__).resolve().parent.parent
 

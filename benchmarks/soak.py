@@ -25,10 +25,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from ethobt.fileio import write_atomic  # noqa: E402
-from ethobt.interpreter import Interpreter  # noqa: E402
-from ethobt.loading import load_task  # noqa: E402
-from ethobt.observers import EachTick, TickRecord  # noqa: E402
+from ethobt.base.fileio import write_atomic  # noqa: E402
+from ethobt.dsl.loading import load_task  # noqa: E402
+from ethobt.engine.interpreter import Interpreter  # noqa: E402
+from ethobt.engine.observers import EachTick, TickRecord  # noqa: E402
 
 TASK = ROOT / "tasks" / "pbig_charging.yaml"
 EVERY = 100_000
@@ -53,10 +53,10 @@ def endless_task_text() -> str:
 
 
 def through_interpreter(task_path: Path, ticks: int) -> list[tuple[int, float]]:
-    import sims
+    import ethobt.sims
 
     loaded = load_task(task_path)
-    world = sims.make_world(
+    world = ethobt.sims.make_world(
         "kinematic",
         primitives=loaded.task.primitive_table(),
         seed=0,

@@ -23,9 +23,9 @@ from typing import Any, Literal
 
 import yaml
 
-from ethobt.fileio import write_atomic
-from ethobt.registry import Percept, WorldKind, register_world
-from ethobt.world import World
+from ethobt.base.fileio import write_atomic
+from ethobt.dsl.registry import Percept, WorldKind, register_world
+from ethobt.dsl.world import World
 
 Kind = Literal["chain", "tree"]
 #: The benchmark's sizes: (SBMs, DBMs in total); an SBM has at least 4 DBMs.

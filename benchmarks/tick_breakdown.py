@@ -1,11 +1,11 @@
 """Where the microseconds of one ethobt tick go, step by step (docs/performance.md, issue 16).
 
 For a few synthetic tasks of :mod:`benchmarks.synthetic` (percepts as a
-:class:`~ethobt.world.PerceptVector`, as the built-in worlds hand them over) the script
+:class:`~ethobt.dsl.world.PerceptVector`, as the built-in worlds hand them over) the script
 times the whole tick of :func:`benchmarks.ticking.ethobt_tick` and, alone on the same
 percepts, each of its steps: the drive levels, the signals, eqs. (1)-(2), the rest of
 ``Evaluator.evaluate`` (eq. (5), both selections, the ``Evaluation``) and the AP step.
-A small task is one generated function (``ethobt.unrolled``): its steps are that function
+A small task is one generated function (``ethobt.engine.unrolled``): its steps are that function
 and the reading of its inputs. Best of 7 repeats; the machine is shared, so read the
 shares, not the last digit.
 
@@ -26,7 +26,7 @@ sys.path.insert(0, str(ROOT))
 from benchmarks.synthetic import Kind, coinciding_stream, generate  # noqa: E402
 from benchmarks.ticking import as_vectors, ethobt_tick  # noqa: E402
 from ethobt import Interpreter, load_task  # noqa: E402
-from ethobt.motivation import dbm_values_array  # noqa: E402
+from ethobt.engine.motivation import dbm_values_array  # noqa: E402
 
 TASKS: tuple[tuple[Kind, int, int], ...] = (
     ("chain", 1, 4), ("tree", 1, 40), ("chain", 10, 40), ("tree", 1, 400), ("chain", 10, 400),

@@ -7,7 +7,7 @@ BT.CPP XML (a ReactiveFallback over the SBMs, per SBM a ReactiveFallback over
 ``ReactiveSequence(Above x_k, Act k)`` from the goal end back: the py_trees encoding of
 ``tick_vs_py_trees.py``) and the percept sets as a binary file, checks that ethobt and
 BT.CPP select the same action on every set, then times ethobt (percepts as a dict and as
-a :class:`~ethobt.world.PerceptVector`) and BT.CPP in interleaved rounds of one run.
+a :class:`~ethobt.dsl.world.PerceptVector`) and BT.CPP in interleaved rounds of one run.
 
 Run: ``python benchmarks/tick_vs_btcpp.py --btcpp-prefix DIR`` (DIR: where BT.CPP is
 installed, docs/performance.md says how to build it). Exit status: 0 after the table (the
@@ -56,7 +56,7 @@ from benchmarks.ticking import (  # noqa: E402
     print_targets,
 )
 from ethobt import Interpreter, load_task  # noqa: E402
-from ethobt.fileio import write_atomic  # noqa: E402
+from ethobt.base.fileio import write_atomic  # noqa: E402
 
 HARNESS = ROOT / "benchmarks" / "btcpp"
 #: (DBMs, lowest ethobt ticks/s over BT.CPP ticks/s) of issue 16.

@@ -46,8 +46,8 @@ from benchmarks.synthetic import (  # noqa: E402
 )
 from benchmarks.ticking import ethobt_tick, per_tick, print_targets  # noqa: E402
 from ethobt import Interpreter, load_task  # noqa: E402
-from ethobt.observers import EachTick  # noqa: E402
-from ethobt.world import Percepts  # noqa: E402
+from ethobt.dsl.world import Percepts  # noqa: E402
+from ethobt.engine.observers import EachTick  # noqa: E402
 
 Status = py_trees.common.Status
 
@@ -192,7 +192,7 @@ def memory_of_loaded(directory: Path, kind: Kind, n: int) -> tuple[int, int, int
 
 def pbig_charging_tick(budget: float, rounds: int) -> tuple[float, int]:
     """Seconds per interpreter tick of tasks/pbig_charging.yaml on recorded kinematic percepts."""
-    from sims.kinematic import KinematicWorld  # the world only records the percepts
+    from ethobt.sims.kinematic import KinematicWorld  # the world only records the percepts
 
     task = load_task(ROOT / "tasks" / "pbig_charging.yaml").task
     recorded: list[Percepts] = []

@@ -15,7 +15,7 @@ from rich.console import Console
 
 from benchmarks.synthetic import SyntheticTask
 from ethobt import Interpreter
-from ethobt.world import PerceptLayout, Percepts, PerceptVector
+from ethobt.dsl.world import PerceptLayout, Percepts, PerceptVector
 
 Tick = Callable[[Any], Any]
 #: A target line: (what, met or None if not measured, the measured numbers).

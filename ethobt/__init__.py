@@ -18,17 +18,18 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from ethobt.errors import TaskFileError
-from ethobt.evaluation import Evaluation
-from ethobt.interpreter import Interpreter, RunResult
-from ethobt.loading import LoadedTask, TaskValidationError, load_task
-
-# The submodule first: importing it later would rebind ``ethobt.render`` to the module.
-from ethobt.render import FORMATS, render_dot, render_json, render_mermaid, render_text
-from ethobt.spec import Task
-from ethobt.world import Percepts, World
+from ethobt.base.errors import TaskFileError
+from ethobt.base.version import __version__
+from ethobt.dsl.loading import LoadedTask, TaskValidationError, load_task
+from ethobt.dsl.spec import Task
+from ethobt.dsl.world import Percepts, World
+from ethobt.engine.interpreter import Interpreter
+from ethobt.engine.observers import RunResult
+from ethobt.engine.values import Evaluation
+from ethobt.views.render import FORMATS, render_dot, render_json, render_mermaid, render_text
 
 __all__ = [
+    "__version__",
     "Evaluation",
     "Interpreter",
     "LoadedTask",
@@ -43,7 +44,6 @@ __all__ = [
     "run",
     "validate",
 ]
-__version__ = "0.1.0"
 
 
 _compiled: dict[int, tuple[Task, Interpreter]] = {}
@@ -53,7 +53,7 @@ def validate(path: str | Path, backend: str | None = None) -> list[TaskFileError
     """What ``ethobt validate`` reports for one file: no errors (ok) or the positioned ones.
 
     ``backend`` checks the task against another world backend than its own; a backend that
-    is not registered raises :class:`ethobt.registry.RegistryError`.
+    is not registered raises :class:`ethobt.dsl.registry.RegistryError`.
     """
     try:
         load_task(path, backend)

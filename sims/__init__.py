@@ -1,7 +1,7 @@
-"""Simulated worlds; each implements :class:`ethobt.world.World`.
+"""Simulated worlds; each implements :class:`ethobt.dsl.world.World`.
 
-Importing ``sims`` registers its four backends (:mod:`sims.backends`) in
-:mod:`ethobt.registry`; an installed copy also declares them as ``ethobt.worlds`` entry points.
+Importing ``sims`` registers its four backends (:mod:`ethobt.sims.backends`) in
+:mod:`ethobt.dsl.registry`; an installed copy also declares them as ``ethobt.worlds`` entry points.
 """
 
 from __future__ import annotations
@@ -9,9 +9,9 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from ethobt import registry
-from ethobt.world import Primitive, World
-from sims.backends import BUILTIN_WORLDS
+from ethobt.dsl import registry
+from ethobt.dsl.world import Primitive, World
+from ethobt.sims.backends import BUILTIN_WORLDS
 
 for _kind in BUILTIN_WORLDS:
     registry.register_world(_kind)

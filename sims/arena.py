@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from ethobt.world import Primitive
+from ethobt.dsl.world import Primitive
 
 HALF_SIZE = 1.0  # the arena spans [-1, 1] x [-1, 1]
 ROBOT_RADIUS = 0.12  # about 0.25 m across

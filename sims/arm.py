@@ -1,6 +1,6 @@
 """Arm worlds for imitated movements: the virtual two-joint arm and a three-joint pybullet arm.
 
-Both implement :class:`ethobt.world.JointWorld`. The two-joint arm (Sec. IV-B of the
+Both implement :class:`ethobt.dsl.world.JointWorld`. The two-joint arm (Sec. IV-B of the
 RNNPB paper) is kinematic: each control step the joints move a fraction ``gain`` of the
 way to their target. The three-joint arm (Sec. IV-C) is ``assets/arm3.urdf`` with the
 NAO right arm's shoulder pitch, shoulder roll and elbow roll limits under pybullet
@@ -24,10 +24,10 @@ from typing import Any
 import matplotlib.axes
 import numpy as np
 
-from ethobt.arm_geometry import ARM2, ARM3, ArmGeometry, forward_kinematics
-from ethobt.world import Percepts, Primitive
+from ethobt.base.arm_geometry import ARM2, ARM3, ArmGeometry, forward_kinematics
+from ethobt.dsl.world import Percepts, Primitive
 
-URDF = "arm3.urdf"  # a package resource, see :func:`sims.resources.urdf_path`
+URDF = "arm3.urdf"  # a package resource, see :func:`ethobt.sims.resources.urdf_path`
 GOALS = ("A", "B")
 
 
@@ -170,9 +170,9 @@ class BulletArm3World(_ArmWorld):
         max_velocity: float = 3.0,
         goal_tolerance: float = 0.05,
     ) -> None:
-        from sims import quiet_pybullet
-        from sims.quiet_pybullet import pb
-        from sims.resources import urdf_path
+        from ethobt.sims import quiet_pybullet
+        from ethobt.sims.quiet_pybullet import pb
+        from ethobt.sims.resources import urdf_path
 
         super().__init__(primitives, seed, goal_tolerance, sensor_noise)
         self._pb = pb

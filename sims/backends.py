@@ -1,4 +1,4 @@
-"""The four built-in world backends, declared for :mod:`ethobt.registry`.
+"""The four built-in world backends, declared for :mod:`ethobt.dsl.registry`.
 
 ``pyproject.toml`` names these objects under the ``ethobt.worlds`` entry point group, and
 ``import sims`` registers them too (a checkout run without reinstalling). The heavy
@@ -12,9 +12,9 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from ethobt.registry import Percept, WorldKind
-from ethobt.world import Primitive, World
-from sims import arena
+from ethobt.dsl.registry import Percept, WorldKind
+from ethobt.dsl.world import Primitive, World
+from ethobt.sims import arena
 
 #: What the arena worlds report (the same names and units in both, docs/dsl.md).
 ARENA_PERCEPTS = (
@@ -110,25 +110,25 @@ ARM_STARTS = {"A": "goal A is shown", "B": "goal B is shown (no start: drawn fro
 
 
 def _kinematic(primitives: Mapping[str, Primitive], **kw: Any) -> World:
-    from sims.kinematic import KinematicWorld
+    from ethobt.sims.kinematic import KinematicWorld
 
     return KinematicWorld(primitives, **kw)
 
 
 def _bullet(primitives: Mapping[str, Primitive], **kw: Any) -> World:
-    from sims.bullet import BulletWorld
+    from ethobt.sims.bullet import BulletWorld
 
     return BulletWorld(primitives, **kw)
 
 
 def _arm(primitives: Mapping[str, Primitive], **kw: Any) -> World:
-    from sims.arm import VirtualArmWorld
+    from ethobt.sims.arm import VirtualArmWorld
 
     return VirtualArmWorld(primitives, **kw)
 
 
 def _arm3(primitives: Mapping[str, Primitive], **kw: Any) -> World:
-    from sims.arm import BulletArm3World
+    from ethobt.sims.arm import BulletArm3World
 
     return BulletArm3World(primitives, **kw)
 

@@ -1,11 +1,11 @@
 """The pybullet arena: a differential-drive robot with a pan/tilt camera (Sec. 5.1-5.3, ASM paper).
 
-The playground of ``sims.arena`` rebuilt in rigid-body physics: a 2 m x 2 m floor with
+The playground of ``ethobt.sims.arena`` rebuilt in rigid-body physics: a 2 m x 2 m floor with
 its edge marked, a red box to push, a green goal zone and a blue charging dock. Each
 Table 2 primitive becomes wheel velocity commands run until the wheel encoders have
 turned through the angles the wheel geometry asks for; what the robot really does is
 what physics gives (slip, contact with the box). Percepts come from the camera image
-through ``sims.perception`` (HSV blobs -> Bayes-filter logical sensors); the robot's
+through ``ethobt.sims.perception`` (HSV blobs -> Bayes-filter logical sensors); the robot's
 own pose is dead-reckoned from the wheel encoders. Ground truth is under ``true.*``.
 """
 
@@ -20,10 +20,10 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from ethobt.fileio import open_atomic
-from ethobt.world import TABLE2_PRIMITIVES, PerceptLayout, Percepts, PerceptVector, Primitive
-from sims import arena, quiet_pybullet
-from sims.perception import (
+from ethobt.base.fileio import open_atomic
+from ethobt.dsl.world import TABLE2_PRIMITIVES, PerceptLayout, Percepts, PerceptVector, Primitive
+from ethobt.sims import arena, quiet_pybullet
+from ethobt.sims.perception import (
     OBJECT_RGBA,
     AreaCalibration,
     CameraModel,
@@ -34,10 +34,10 @@ from sims.perception import (
     load_calibration,
     wrap_deg,
 )
-from sims.quiet_pybullet import pb
-from sims.resources import urdf_path
+from ethobt.sims.quiet_pybullet import pb
+from ethobt.sims.resources import urdf_path
 
-#: The robot model, a package resource (see :func:`sims.resources.urdf_path`).
+#: The robot model, a package resource (see :func:`ethobt.sims.resources.urdf_path`).
 URDF = "robot.urdf"
 WHEEL_RADIUS = 0.035
 WHEEL_TRACK = 0.2
@@ -64,7 +64,7 @@ def _quat(heading_deg: float) -> tuple[float, float, float, float]:
 
 
 class BulletWorld:
-    """The PBIG and charging arena in pybullet; implements ``ethobt.world.World``."""
+    """The PBIG and charging arena in pybullet; implements ``ethobt.dsl.world.World``."""
 
     def __init__(
         self,
@@ -177,7 +177,7 @@ class BulletWorld:
     # -- World protocol ----------------------------------------------------------------
 
     def reset(self, seed: int | None = None, start: str | None = None) -> Percepts:
-        """Put robot and box at a named start of ``sims.arena.STARTS`` and clear the beliefs."""
+        """Put robot and box at a named start of ``ethobt.sims.arena.STARTS``; clear the beliefs."""
         if seed is not None:
             self._seed = seed
         self.rng = np.random.default_rng(self._seed)

@@ -1,7 +1,7 @@
 """Calibration of blob area -> distance for the pybullet camera (Sec. 5.3 of the ASM paper).
 
 The paper maps a segmented blob's area to the object's distance. We measure that
-map from rendered frames: ``python -m sims.calibration`` places the robot at known
+map from rendered frames: ``python -m ethobt.sims.calibration`` places the robot at known
 distances and bearings from each object and rewrites ``sims/calibration.json``.
 """
 
@@ -14,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ethobt.fileio import write_atomic
-from sims import arena
-from sims.bullet import MAST_X, BulletWorld
-from sims.perception import CALIBRATION_PATH, AreaCalibration, Detection, detect, wrap_deg
+from ethobt.base.fileio import write_atomic
+from ethobt.sims import arena
+from ethobt.sims.bullet import MAST_X, BulletWorld
+from ethobt.sims.perception import CALIBRATION_PATH, AreaCalibration, Detection, detect, wrap_deg
 
 CALIBRATION_RANGES: Mapping[str, tuple[float, float]] = {
     "box": (0.22, 1.8),
@@ -57,7 +57,7 @@ def view_object(
 def calibrate(n: int = 120, seed: int = 0, path: Path = CALIBRATION_PATH) -> dict[str, object]:
     """Measure and save every object's area -> distance table from rendered frames.
 
-    ``python -m sims.calibration`` rewrites ``sims/calibration.json``; frames whose blob is
+    ``python -m ethobt.sims.calibration`` rewrites ``sims/calibration.json``; frames whose blob is
     cut by the image side are left out (their area says little).
     """
     rng = np.random.default_rng(seed)

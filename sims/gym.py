@@ -1,6 +1,6 @@
 """gymnasium environments of the PBIG task (Sec. 5 of the ASM paper) on either world.
 
-``import sims.gym`` registers ``ethobt/PBIG-kinematic-v0`` and ``ethobt/PBIG-bullet-v0``.
+``import ethobt.sims.gym`` registers ``ethobt/PBIG-kinematic-v0`` and ``ethobt/PBIG-bullet-v0``.
 Actions are the ten primitives of Table 2 (``Discrete(10)``); the observation is the
 Fig. 11 state encoding (``MultiDiscrete``); the continuous percepts are in ``info``.
 """
@@ -17,8 +17,8 @@ import numpy as np
 import numpy.typing as npt
 from gymnasium import spaces
 
-from ethobt.world import TABLE2_PRIMITIVES, Percepts
-from sims import arena
+from ethobt.dsl.world import TABLE2_PRIMITIVES, Percepts
+from ethobt.sims import arena
 
 #: Action index -> primitive name, in Table 2's order.
 ACTIONS: tuple[str, ...] = tuple(TABLE2_PRIMITIVES)
@@ -61,7 +61,7 @@ def fig11_state(percepts: Percepts) -> tuple[int, int, int, int]:
 class PBIGEnv(gymnasium.Env[npt.NDArray[np.int64], np.int64]):
     """Push the box into the goal: reward 1 on ``box_in_goal``; overruns end the episode.
 
-    ``start`` names a start of ``sims.arena.STARTS``; ``None`` draws ``left`` or ``right``
+    ``start`` names a start of ``ethobt.sims.arena.STARTS``; ``None`` draws ``left`` or ``right``
     from the reset seed. Episodes are truncated after ``max_steps`` primitives.
 
     ``render_mode="rgb_array"``: :meth:`render` returns the arena (walls, goal, dock, box,
@@ -81,8 +81,8 @@ class PBIGEnv(gymnasium.Env[npt.NDArray[np.int64], np.int64]):
         render_mode: str | None = None,
         **world_params: Any,
     ) -> None:
-        from sims import make_world
-        from sims.scene import describe
+        from ethobt.sims import make_world
+        from ethobt.sims.scene import describe
 
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             known = ", ".join(self.metadata["render_modes"])
@@ -153,7 +153,7 @@ class PBIGEnv(gymnasium.Env[npt.NDArray[np.int64], np.int64]):
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
 
-        from ethobt.scene_draw import draw_arena
+        from ethobt.views.scene_draw import draw_arena
 
         fig = Figure(figsize=(4, 4), dpi=80)
         canvas = FigureCanvasAgg(fig)
@@ -201,7 +201,7 @@ for _backend in ("kinematic", "bullet"):
     if _id not in gymnasium.registry:
         gymnasium.register(
             id=_id,
-            entry_point="sims.gym:PBIGEnv",
+            entry_point="ethobt.sims.gym:PBIGEnv",
             kwargs={"backend": _backend},
             max_episode_steps=MAX_EPISODE_STEPS,
         )

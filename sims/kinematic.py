@@ -16,7 +16,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from ethobt.world import (
+from ethobt.dsl.world import (
     PERCEPT_NAMES,
     TABLE2_PRIMITIVES,
     UNKNOWN_DISTANCE,
@@ -26,7 +26,7 @@ from ethobt.world import (
     Primitive,
     wrap_degrees,
 )
-from sims import arena
+from ethobt.sims import arena
 
 #: The slots of this world's percept vectors: the common names, then the ground truth.
 LAYOUT = PerceptLayout(

@@ -19,13 +19,13 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from ethobt.world import UNKNOWN_DISTANCE
-from sims import arena
+from ethobt.dsl.world import UNKNOWN_DISTANCE
+from ethobt.sims import arena
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 
-#: Where ``python -m sims.calibration`` writes the calibration in a checkout; reading goes
+#: Where ``python -m ethobt.sims.calibration`` writes the calibration in a checkout; reading goes
 #: through :mod:`importlib.resources`, so an installed ``sims`` finds its own copy.
 CALIBRATION_PATH = Path(__file__).with_name("calibration.json")
 
@@ -53,7 +53,7 @@ OBJECT_COLOURS: Mapping[str, ColourRange] = {
 }
 
 #: Horizontal extent of each object from its centre (m): the box's half diagonal, the
-#: radii of the goal zone and dock pad (``sims.arena``).
+#: radii of the goal zone and dock pad (``ethobt.sims.arena``).
 OBJECT_RADIUS: Mapping[str, float] = {
     "box": arena.BOX_HALF * math.sqrt(2.0),
     "goal": arena.GOAL_RADIUS,
@@ -162,9 +162,9 @@ class AreaCalibration:
 
 
 def load_calibration(path: Path | None = None) -> dict[str, AreaCalibration]:
-    """The per-object area calibration (measured by ``sims.calibration.calibrate``): the
+    """The per-object area calibration (measured by ``ethobt.sims.calibration.calibrate``): the
     package's own ``calibration.json`` unless ``path`` is given."""
-    source = resources.files("sims").joinpath("calibration.json") if path is None else path
+    source = resources.files("ethobt.sims").joinpath("calibration.json") if path is None else path
     data = json.loads(source.read_text(encoding="utf-8"))
     return {
         name: AreaCalibration(tuple(data[name]["areas"]), tuple(data[name]["dists"]))

@@ -16,5 +16,5 @@ atexit.register(_opened.close)
 
 def urdf_path(name: str) -> str:
     """The path of ``sims/assets/<name>`` for ``pybullet.loadURDF``."""
-    resource = resources.files("sims").joinpath("assets", name)
+    resource = resources.files("ethobt.sims").joinpath("assets", name)
     return str(_opened.enter_context(resources.as_file(resource)))

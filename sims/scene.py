@@ -8,12 +8,12 @@ from __future__ import annotations
 
 from typing import Any
 
-from sims import arena
+from ethobt.sims import arena
 
 
 def describe(world: object) -> dict[str, Any] | None:
     """The arena (walls, goal, dock, sizes, camera) or the arm (links, joints); None if unknown."""
-    from ethobt.arm_geometry import JOINT_RANGE_DEG, LINKS, ArmGeometry
+    from ethobt.base.arm_geometry import JOINT_RANGE_DEG, LINKS, ArmGeometry
 
     robot = getattr(world, "robot", None)
     if isinstance(robot, ArmGeometry):  # the arm worlds

@@ -14,9 +14,9 @@ from typing import Any
 
 import pytest
 
-import sims  # noqa: F401  (registers the built-in world backends)
-from ethobt.checks import check_references
-from ethobt.spec import Task
+import ethobt.sims  # noqa: F401  (registers the built-in world backends)
+from ethobt.dsl.checks import check_references
+from ethobt.dsl.spec import Task
 
 ROOT = Path(__file__).resolve().parent.parent
 TASKS = ROOT / "tasks"

@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 import ethobt
-from ethobt.spec import PolicyPattern
-from sims.kinematic import KinematicWorld
+from ethobt.dsl.spec import PolicyPattern
+from ethobt.sims.kinematic import KinematicWorld
 from tests.conftest import TASKS
 
 

@@ -90,7 +90,7 @@ CASES = [
         "greater than",
     ),
     ("empty repeat", "repeat: [MOVE_F]", "repeat: []", 7, 16, "at least 1"),
-    # what validate knows of the world before a run (ethobt/checks.py)
+    # what validate knows of the world before a run (ethobt/dsl/checks.py)
     ("unknown percept", "box.dist < 0.3", "box.visible < 0.3", 4, 9, "percept 'box.visible'"),
     ("percept near match", "box.dist < 0.3", "box.dst < 0.3", 4, 9, "did you mean 'box.dist'"),
     ("percept in rule", '"box.bearing > 5"', '"box.angle > 5"', 10, 14, "percept 'box.angle'"),

@@ -9,13 +9,13 @@ from pathlib import Path
 import pytest
 from matplotlib.image import imread
 
-from ethobt.interpreter import Interpreter
-from ethobt.loading import load_task
-from ethobt.world import World
-from sims import arena, make_world
-from sims.bullet import BulletWorld
-from sims.calibration import view_object
-from sims.kinematic import KinematicWorld, relative
+from ethobt.dsl.loading import load_task
+from ethobt.dsl.world import World
+from ethobt.engine.interpreter import Interpreter
+from ethobt.sims import arena, make_world
+from ethobt.sims.bullet import BulletWorld
+from ethobt.sims.calibration import view_object
+from ethobt.sims.kinematic import KinematicWorld, relative
 from tests.conftest import TASKS
 
 
@@ -27,7 +27,7 @@ def world() -> Iterator[BulletWorld]:
 
 
 def test_bullet_world_satisfies_the_protocol_and_reports_every_percept(world: BulletWorld) -> None:
-    from sims.backends import BULLET
+    from ethobt.sims.backends import BULLET
 
     assert isinstance(world, World)
     p = world.reset(start="left")

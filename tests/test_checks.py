@@ -1,4 +1,4 @@
-"""validate checks a task against its world before a run (ethobt/checks.py); arm worlds."""
+"""validate checks a task against its world before a run (ethobt/dsl/checks.py); arm worlds."""
 
 from __future__ import annotations
 

@@ -8,10 +8,10 @@ from pathlib import Path
 from typer.testing import CliRunner
 
 from cli import app
+from ethobt.dsl.loading import load_task
+from ethobt.dsl.world import Primitive
 from ethobt.learning import learn_sbm, save
-from ethobt.loading import load_task
-from ethobt.world import Primitive
-from sims.kinematic import KinematicWorld
+from ethobt.sims.kinematic import KinematicWorld
 from tests.conftest import TASKS
 
 

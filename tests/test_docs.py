@@ -8,7 +8,7 @@ import pytest
 from typer.testing import CliRunner
 
 from cli import app
-from ethobt import docgen, registry
+from ethobt.dsl import docgen, registry
 from tests.conftest import ROOT, TASKS
 
 TUTORIAL = ROOT / "docs" / "tutorial.md"

@@ -19,11 +19,12 @@ from typer.testing import CliRunner
 import ethobt
 from benchmarks.soak import endless_task_text
 from cli import app
-from ethobt.errors import EXIT_INTERRUPTED
-from ethobt.interpreter import TIMELINE_LIMIT, Interpreter
-from ethobt.loading import load_task
-from ethobt.render import render_dot, render_mermaid
-from ethobt.trace import TRACE_VERSION
+from ethobt.base.errors import EXIT_INTERRUPTED
+from ethobt.dsl.loading import load_task
+from ethobt.engine.interpreter import Interpreter
+from ethobt.engine.observers import TIMELINE_LIMIT
+from ethobt.traces.trace import TRACE_VERSION
+from ethobt.views.render import render_dot, render_mermaid
 from tests.conftest import ROOT, TASKS, make_task
 
 

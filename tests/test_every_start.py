@@ -12,11 +12,11 @@ from pathlib import Path
 
 import pytest
 
-import sims
-from ethobt.interpreter import Interpreter
+import ethobt.sims
+from ethobt.dsl.loading import LoadedTask, load_task
+from ethobt.dsl.world import World
+from ethobt.engine.interpreter import Interpreter
 from ethobt.learning import learn_sbm, save
-from ethobt.loading import LoadedTask, load_task
-from ethobt.world import World
 from tests.conftest import TASKS
 
 ARENA_TASKS = ["pbig.yaml", "charging.yaml", "pbig_charging.yaml", "pbig_learn.yaml"]
@@ -25,7 +25,7 @@ PHYSICS_TASKS = ["pbig.yaml", "pbig_charging.yaml"]
 
 def world_of(loaded: LoadedTask, backend: str | None = None) -> World:
     spec = loaded.task.world
-    return sims.make_world(
+    return ethobt.sims.make_world(
         backend or spec.backend,
         primitives=loaded.task.primitive_table(),
         seed=spec.seed,

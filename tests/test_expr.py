@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from ethobt.expr.compiler import (
+from ethobt.dsl.expr.compiler import (
     MAX_DEPTH,
     MAX_SOURCE_LENGTH,
     ExpressionError,

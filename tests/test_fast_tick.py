@@ -15,10 +15,16 @@ import numpy as np
 import pytest
 
 from ethobt import Interpreter
-from ethobt.expr.compiler import ExpressionRuntimeError, MissingPerceptError, compile_expression
-from ethobt.motivation import DbmGraph, _forest_values, _sums_exact, dbm_values, dbm_values_array
-from ethobt.spec import Task
-from ethobt.world import PERCEPT_NAMES, PerceptLayout, PerceptVector
+from ethobt.dsl.expr.compiler import ExpressionRuntimeError, MissingPerceptError, compile_expression
+from ethobt.dsl.spec import Task
+from ethobt.dsl.world import PERCEPT_NAMES, PerceptLayout, PerceptVector
+from ethobt.engine.motivation import (
+    DbmGraph,
+    _forest_values,
+    _sums_exact,
+    dbm_values,
+    dbm_values_array,
+)
 
 
 def _task(filters: dict[str, str], dbms: int, **sbm: Any) -> Task:
@@ -145,7 +151,7 @@ def test_graded_pfs_leave_the_preorder_pass_for_the_exact_loops() -> None:
 
 
 def test_the_kinematic_world_hands_over_a_vector_with_every_common_percept() -> None:
-    from sims.kinematic import LAYOUT, KinematicWorld
+    from ethobt.sims.kinematic import LAYOUT, KinematicWorld
 
     percepts = KinematicWorld().reset(start="right")
     assert isinstance(percepts, PerceptVector) and percepts.layout is LAYOUT

@@ -1,4 +1,4 @@
-"""The one writer (ethobt.fileio): atomic, symlinks, modes, read-only, backups, temporaries,
+"""The one writer (ethobt.base.fileio): atomic, symlinks, modes, read-only, backups, temporaries,
 transactions and the learn lock."""
 
 from __future__ import annotations
@@ -11,9 +11,9 @@ from pathlib import Path
 
 import pytest
 
-from ethobt import fileio
-from ethobt.errors import LockHeld, PathError
-from ethobt.fileio import Transaction, keep_backup, locked, open_atomic, recover, write_atomic
+from ethobt.base import fileio
+from ethobt.base.errors import LockHeld, PathError
+from ethobt.base.fileio import Transaction, keep_backup, locked, open_atomic, recover, write_atomic
 from tests.conftest import ROOT
 
 
@@ -152,7 +152,7 @@ def test_a_lock_held_by_another_process_is_refused(tmp_path: Path) -> None:
         [
             sys.executable,
             "-c",
-            "import sys, time; from ethobt.fileio import locked\n"
+            "import sys, time; from ethobt.base.fileio import locked\n"
             "with locked(sys.argv[1]):\n print('held', flush=True); time.sleep(30)",
             str(task),
         ],

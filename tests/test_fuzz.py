@@ -16,8 +16,8 @@ import tempfile
 from collections import Counter
 from pathlib import Path
 
-from ethobt.expr.compiler import ExpressionError, ExpressionRuntimeError, compile_expression
-from ethobt.loading import TaskValidationError, load_task
+from ethobt.dsl.expr.compiler import ExpressionError, ExpressionRuntimeError, compile_expression
+from ethobt.dsl.loading import TaskValidationError, load_task
 from tests.test_bad_input import GOOD
 
 TOKENS = [

@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import sims.gym
-from ethobt.interpreter import Interpreter
-from ethobt.loading import load_task
-from ethobt.observers import EachTick
-from sims import make_world
-from sims.gym import ACTIONS, fig11_state
+import ethobt.sims.gym
+from ethobt.dsl.loading import load_task
+from ethobt.engine.interpreter import Interpreter
+from ethobt.engine.observers import EachTick
+from ethobt.sims import make_world
+from ethobt.sims.gym import ACTIONS, fig11_state
 from tests.conftest import TASKS
 
 BACKENDS = ["kinematic", "bullet"]
@@ -49,7 +49,7 @@ def test_env_passes_the_gymnasium_checker(backend: str) -> None:
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_seeded_resets_are_reproducible(backend: str) -> None:
-    env = sims.gym.PBIGEnv(backend)
+    env = ethobt.sims.gym.PBIGEnv(backend)
     try:
 
         def rollout(seed: int) -> list[object]:
@@ -68,12 +68,12 @@ def test_seeded_resets_are_reproducible(backend: str) -> None:
 
 
 def test_overrun_terminates_without_reward_and_time_limit_truncates() -> None:
-    env = sims.gym.PBIGEnv("kinematic", start="left", max_steps=5)
+    env = ethobt.sims.gym.PBIGEnv("kinematic", start="left", max_steps=5)
     env.reset(seed=0)
     back = np.int64(ACTIONS.index("BACK"))
     results = [env.step(back) for _ in range(5)]
     assert [r[3] for r in results] == [False] * 4 + [True]  # truncated at the limit
-    env = sims.gym.PBIGEnv("kinematic", start="left", max_steps=50)
+    env = ethobt.sims.gym.PBIGEnv("kinematic", start="left", max_steps=50)
     env.reset(seed=0)
     for _ in range(7):
         obs, reward, terminated, truncated, info = env.step(back)
@@ -91,7 +91,7 @@ def test_reward_one_when_the_box_reaches_the_goal(backend: str) -> None:
     )
     world.close()
     assert result.success
-    env = sims.gym.PBIGEnv(backend, start="right")
+    env = ethobt.sims.gym.PBIGEnv(backend, start="right")
     env.reset(seed=0)
     rewards = []
     for name in actions:
@@ -106,7 +106,8 @@ def test_reward_one_when_the_box_reaches_the_goal(backend: str) -> None:
 def test_rgb_array_render_draws_the_arena_and_moves_with_the_robot(backend: str) -> None:
     env = gymnasium.make(f"ethobt/PBIG-{backend}-v0", render_mode="rgb_array")
     try:
-        assert env.spec is not None and env.spec.max_episode_steps == sims.gym.MAX_EPISODE_STEPS
+        assert env.spec is not None
+        assert env.spec.max_episode_steps == ethobt.sims.gym.MAX_EPISODE_STEPS
         env.reset(seed=0)
         first = env.render()
         assert isinstance(first, np.ndarray) and first.shape == (320, 320, 3)
@@ -119,9 +120,9 @@ def test_rgb_array_render_draws_the_arena_and_moves_with_the_robot(backend: str)
 
 
 def test_render_modes_are_declared_and_unknown_ones_rejected() -> None:
-    assert sims.gym.PBIGEnv.metadata["render_modes"] == ["rgb_array", "human"]
+    assert ethobt.sims.gym.PBIGEnv.metadata["render_modes"] == ["rgb_array", "human"]
     with pytest.raises(ValueError, match="unknown render_mode"):
-        sims.gym.PBIGEnv("kinematic", render_mode="ansi")
+        ethobt.sims.gym.PBIGEnv("kinematic", render_mode="ansi")
 
 
 def test_human_render_on_the_kinematic_world_shows_frames(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -129,7 +130,7 @@ def test_human_render_on_the_kinematic_world_shows_frames(monkeypatch: pytest.Mo
 
     shown: list[int] = []
     monkeypatch.setattr(plt, "pause", lambda interval: shown.append(1))
-    env = sims.gym.PBIGEnv("kinematic", render_mode="human")
+    env = ethobt.sims.gym.PBIGEnv("kinematic", render_mode="human")
     env.reset(seed=0)
     env.step(np.int64(0))
     assert env.render() is None and len(shown) == 3  # reset, step, render

@@ -17,8 +17,8 @@ from numpy.lib import format as npformat
 from typer.testing import CliRunner
 
 from cli import app
-from ethobt.errors import EXIT_LOCKED, EXIT_OS
-from ethobt.fileio import locked
+from ethobt.base.errors import EXIT_LOCKED, EXIT_OS
+from ethobt.base.fileio import locked
 from tests.conftest import ROOT, TASKS
 
 PBIG = TASKS / "pbig.yaml"
@@ -350,9 +350,9 @@ def test_a_second_learn_refuses_at_once_naming_the_holder(tmp_path: Path) -> Non
 
 
 def test_nan_at_run_time_stops_the_run_naming_the_percept_and_tick(tmp_path: Path) -> None:
-    from ethobt.errors import NonFiniteValue
-    from ethobt.interpreter import Interpreter
-    from ethobt.loading import load_task
+    from ethobt.base.errors import NonFiniteValue
+    from ethobt.dsl.loading import load_task
+    from ethobt.engine.interpreter import Interpreter
 
     class NanAfter:
         """A world whose box distance becomes NaN on the third tick."""

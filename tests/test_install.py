@@ -89,7 +89,7 @@ def test_the_wheel_adds_no_bare_top_level_modules(installed: Path) -> None:
     (record,) = site.glob("ethobt-*.dist-info")
     top = {line.split("/")[0].split(",")[0] for line in (record / "RECORD").read_text().split()}
     shipped = {t for t in top if not t.endswith(".dist-info") and t not in ("..", "__pycache__")}
-    assert shipped == {"cli.py", "ethobt", "sims"}  # ".." is bin/ethobt, __pycache__ cli.py's
+    assert shipped == {"cli.py", "ethobt"}  # ".." is bin/ethobt, __pycache__ cli.py's
 
 
 def test_the_schema_is_installed_and_current(installed: Path, tmp_path: Path) -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from ethobt import Interpreter, load_task, run
-from sims.kinematic import KinematicWorld
+from ethobt.sims.kinematic import KinematicWorld
 from tests.conftest import TASKS, make_task
 
 

@@ -2,7 +2,7 @@
 old or new, never broken; the task YAML and its .ltm.json are both old or both new.
 
 Each trial forks this (already imported) process, sets ETHOBT_KILL_AT_WRITE=k so that
-ethobt.fileio kills the child at its k-th write point, and inspects the files; k runs from 1
+ethobt.base.fileio kills the child at its k-th write point, and inspects the files; k runs from 1
 until a child finishes unkilled, so every write point of the command is hit once.
 """
 
@@ -18,12 +18,12 @@ import rich.progress  # noqa: F401  (imported once here, not in every forked chi
 import typer
 
 import ethobt.learning  # noqa: F401
-import ethobt.plots  # noqa: F401
 import ethobt.rnnpb.plots  # noqa: F401
-import sims.kinematic  # noqa: F401
+import ethobt.sims.kinematic  # noqa: F401
+import ethobt.views.plots  # noqa: F401
 from cli import app
-from ethobt import fileio
-from ethobt.fileio import clean_temporaries, recover
+from ethobt.base import fileio
+from ethobt.base.fileio import clean_temporaries, recover
 from tests.conftest import TASKS
 
 Snapshot = dict[str, bytes | None]

@@ -6,10 +6,10 @@ import math
 
 import pytest
 
-from ethobt.world import UNKNOWN_DISTANCE, World, wrap_degrees
-from sims import arena
-from sims.backends import KINEMATIC
-from sims.kinematic import KinematicWorld, relative
+from ethobt.dsl.world import UNKNOWN_DISTANCE, World, wrap_degrees
+from ethobt.sims import arena
+from ethobt.sims.backends import KINEMATIC
+from ethobt.sims.kinematic import KinematicWorld, relative
 
 
 def test_it_is_a_world_reporting_every_percept_name() -> None:

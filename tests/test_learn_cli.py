@@ -9,8 +9,8 @@ from pathlib import Path
 from typer.testing import CliRunner
 
 from cli import app
-from ethobt.loading import load_task
-from ethobt.spec import PolicyPattern
+from ethobt.dsl.loading import load_task
+from ethobt.dsl.spec import PolicyPattern
 from tests.conftest import TASKS
 
 

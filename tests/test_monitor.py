@@ -13,10 +13,10 @@ from pathlib import Path
 import pytest
 
 from ethobt import Interpreter, load_task
-from ethobt.layout import selected_path, tree_positions
 from ethobt.monitor.live import LiveMonitor, RunControl, Snapshotter
-from ethobt.trace import TraceSource
-from sims.kinematic import KinematicWorld
+from ethobt.sims.kinematic import KinematicWorld
+from ethobt.traces.trace import TraceSource
+from ethobt.views.layout import selected_path, tree_positions
 from tests.conftest import ROOT, TASKS, served
 
 

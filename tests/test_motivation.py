@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 
 from ethobt import evaluate
-from ethobt.motivation import DbmGraph, dbm_values, sbm_value, select_dbm, select_sbm, step
-from ethobt.spec import Task
+from ethobt.dsl.spec import Task
+from ethobt.engine.motivation import DbmGraph, dbm_values, sbm_value, select_dbm, select_sbm, step
 from tests.conftest import make_task
 
 CHAIN = ["search", "move_to_box", "turn", "push"]

@@ -1,4 +1,4 @@
-"""Nothing in the project opens a file for writing except ethobt/fileio.py (the one writer)."""
+"""Nothing in the project opens a file for writing except ethobt/base/fileio.py (the one writer)."""
 
 from __future__ import annotations
 

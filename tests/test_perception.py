@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from matplotlib.colors import rgb_to_hsv as mpl_rgb_to_hsv
 
-from ethobt.world import UNKNOWN_DISTANCE
-from sims.perception import (
+from ethobt.dsl.world import UNKNOWN_DISTANCE
+from ethobt.sims.perception import (
     OBJECT_COLOURS,
     OBJECT_RGBA,
     AreaCalibration,

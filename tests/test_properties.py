@@ -14,11 +14,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from ruamel.yaml import YAML
 
-from ethobt.expr.compiler import compile_expression
-from ethobt.loading import load_task
-from ethobt.motivation import DbmGraph, dbm_values, sbm_value, select_dbm
-from ethobt.yamlio.edit import Edit, apply_edits, write_back
-from ethobt.yamlio.reader import load_yaml
+from ethobt.dsl.expr.compiler import compile_expression
+from ethobt.dsl.loading import load_task
+from ethobt.dsl.yamlio.edit import Edit, apply_edits, write_back
+from ethobt.dsl.yamlio.reader import load_yaml
+from ethobt.engine.motivation import DbmGraph, dbm_values, sbm_value, select_dbm
 
 PERCEPTS = {"a": 0.5, "b": -2.0, "c.d": 3.0, "e": 0.0}
 Ref = Callable[[dict[str, float]], float]

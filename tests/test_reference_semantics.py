@@ -1,7 +1,7 @@
 """The optimised interpreter against a direct evaluation of eqs. (1)-(5) (docs/dsl.md "Values").
 
 The reference below is written from the definitions only (it does not use
-ethobt.motivation): for DBM i with parents P(i) and path to the goal D(i),
+ethobt.engine.motivation): for DBM i with parents P(i) and path to the goal D(i),
 ``in_i = max(V̂_p for p in P(i))`` (0 without parents), eq. (1)
 ``V_i = (in_i + V_PF_i) * STEP(V_PF_i)``, eq. (2)
 ``V̂_i = (in_i + V_PF_i) * STEP(sum of V_R_k for k in D(i))``, eq. (4) argmax V
@@ -21,9 +21,9 @@ from typing import Any
 import pytest
 
 from ethobt import Interpreter
-from ethobt.motivation import select_dbm
-from ethobt.spec import Task
-from ethobt.world import PerceptLayout, PerceptVector
+from ethobt.dsl.spec import Task
+from ethobt.dsl.world import PerceptLayout, PerceptVector
+from ethobt.engine.motivation import select_dbm
 
 OPS = {">": lambda a, b: a > b, "<=": lambda a, b: a <= b}
 

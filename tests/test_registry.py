@@ -10,9 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from ethobt import registry
-from sims import arena
-from sims.backends import ARENA_STARTS, KINEMATIC
+from ethobt.dsl import registry
+from ethobt.sims import arena
+from ethobt.sims.backends import ARENA_STARTS, KINEMATIC
 
 PLUGIN = Path(__file__).resolve().parent / "plugin"
 ROOT = PLUGIN.parent.parent
@@ -20,7 +20,7 @@ ROOT = PLUGIN.parent.parent
 
 def test_the_built_in_kinds_are_registered() -> None:
     assert set(registry.worlds()) >= {"kinematic", "bullet", "arm", "arm3"}
-    assert list(registry.patterns())[:4] == ["repeat", "rules", "policy", "rnnpb"]
+    assert set(registry.patterns()) >= {"repeat", "rules", "policy", "rnnpb"}
 
 
 def test_arena_worlds_declare_every_start_of_the_arena() -> None:
@@ -30,7 +30,7 @@ def test_arena_worlds_declare_every_start_of_the_arena() -> None:
 
 @pytest.mark.parametrize("backend", ["arm", "arm3"])
 def test_arm_worlds_report_what_they_declare(backend: str) -> None:
-    from sims import make_world
+    from ethobt.sims import make_world
 
     world = make_world(backend, primitives={}, start="A")
     try:

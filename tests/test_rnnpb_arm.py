@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from ethobt.dsl.world import TABLE2_PRIMITIVES, JointWorld, Primitive
 from ethobt.rnnpb.references import ARM2
-from ethobt.world import TABLE2_PRIMITIVES, JointWorld, Primitive
-from sims import make_world
-from sims.arm import VirtualArmWorld, draw_arm
+from ethobt.sims import make_world
+from ethobt.sims.arm import VirtualArmWorld, draw_arm
 
 
 def test_virtual_arm_moves_by_gain_and_flags_goals() -> None:
@@ -78,7 +78,7 @@ def test_trained_arm3_movements_reach_their_goals_on_the_bullet_arm() -> None:
     from ethobt.rnnpb.metrics import errors
     from ethobt.rnnpb.model_io import load_model
     from ethobt.rnnpb.pattern import RnnpbActionPattern
-    from sims.arm import BulletArm3World, run_movement
+    from ethobt.sims.arm import BulletArm3World, run_movement
 
     path = Path(__file__).resolve().parent.parent / "demos" / "arm3_model.npz"
     model = load_model(path)

@@ -10,14 +10,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from ethobt.dsl.world import JointWorld
 from ethobt.rnnpb.experiment import ExperimentConfig, ExperimentResult, run_experiment
 from ethobt.rnnpb.metrics import errors
 from ethobt.rnnpb.model_io import Model, save_model
 from ethobt.rnnpb.pattern import RnnpbActionPattern
 from ethobt.rnnpb.references import ARM3, references
 from ethobt.rnnpb.training import Hyper, generate, recognize
-from ethobt.world import JointWorld
-from sims.arm import BulletArm3World, VirtualArmWorld
+from ethobt.sims.arm import BulletArm3World, VirtualArmWorld
 
 ITERATIONS = 1000
 #: Measured with this seed: the worst E_goal over the six actions is 0.020 after 1000 Adam

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ethobt.arm_geometry import forward_kinematics
+from ethobt.base.arm_geometry import forward_kinematics
 from ethobt.rnnpb.metrics import errors, first_below, successful, successful_mean
 from ethobt.rnnpb.references import ALPHA, T_MEANS, Timing, references
 

@@ -7,7 +7,7 @@ from typer.testing import CliRunner
 
 import ethobt
 from cli import app
-from sims.arm import VirtualArmWorld
+from ethobt.sims.arm import VirtualArmWorld
 from tests.conftest import TASKS
 
 TASK = TASKS / "arm_reach.yaml"

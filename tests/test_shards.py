@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ethobt.shards import (
+from ethobt.scale.shards import (
     PROGRESS_STEP,
     ShardError,
     load_result,

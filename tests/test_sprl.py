@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import pytest
 
+from ethobt.dsl.spec import LearningSpec
 from ethobt.learning.ltm import GOAL
 from ethobt.learning.qlearning import DynaQ, QLearning
 from ethobt.learning.sprl import Sprl
 from ethobt.learning.tabular import Outcome
-from ethobt.spec import LearningSpec
 
 ALPHA, GAMMA, ETA = 0.8, 0.8, 0.2
 SPEC = LearningSpec(alpha=ALPHA, gamma=GAMMA, eta=ETA, planning_steps=5)

@@ -10,7 +10,10 @@ from pathlib import Path
 import pytest
 
 from ethobt import load_task, run
-from ethobt.trace import (
+from ethobt.dsl.world import TABLE2_PRIMITIVES
+from ethobt.sims.kinematic import KinematicWorld
+from ethobt.sims.scene import describe
+from ethobt.traces.trace import (
     TRACE_VERSION,
     TraceFormatError,
     TraceSource,
@@ -18,9 +21,6 @@ from ethobt.trace import (
     dbm_rows,
     read_trace,
 )
-from ethobt.world import TABLE2_PRIMITIVES
-from sims.kinematic import KinematicWorld
-from sims.scene import describe
 from tests.conftest import TASKS, make_task
 
 
@@ -124,7 +124,7 @@ def test_switches_list_every_change_of_selection(tmp_path: Path) -> None:
 
 
 def test_non_finite_numbers_become_null() -> None:
-    from ethobt.trace import dumps
+    from ethobt.traces.trace import dumps
 
     assert json.loads(dumps({"a": float("inf"), "b": [1.0, float("nan")]})) == {
         "a": None,
@@ -152,7 +152,7 @@ def test_bad_traces_are_one_positioned_error(tmp_path: Path, text: str, message:
 
 def test_arm_runs_record_joint_targets_and_true_joint_angles() -> None:
     from ethobt import Interpreter
-    from sims import make_world
+    from ethobt.sims import make_world
 
     loaded = load_task(TASKS / "arm_reach.yaml")
     world = make_world("arm", primitives=loaded.task.primitive_table(), start="A")

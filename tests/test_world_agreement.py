@@ -13,8 +13,8 @@ from collections.abc import Iterator
 
 import pytest
 
-from sims.bullet import BulletWorld
-from sims.kinematic import KinematicWorld, relative
+from ethobt.sims.bullet import BulletWorld
+from ethobt.sims.kinematic import KinematicWorld, relative
 
 #: Drives away from the box of the ``left`` start with all ten primitives.
 NO_CONTACT = (

@@ -8,12 +8,12 @@ from pathlib import Path
 
 import pytest
 
-from ethobt.errors import PathError, TaskFileError
+from ethobt.base.errors import PathError, TaskFileError
+from ethobt.dsl.loading import LoadedTask, load_task
+from ethobt.dsl.yamlio.edit import apply_edits, write_back
 from ethobt.learning.insert import LearnedNode
 from ethobt.learning.ltm import GOAL
 from ethobt.learning.writeback import dbm_edits, policy_edit
-from ethobt.loading import LoadedTask, load_task
-from ethobt.yamlio.edit import apply_edits, write_back
 
 TASK = """\
 # top comment
@@ -140,7 +140,7 @@ def test_crash_while_replacing_leaves_the_original(tmp_path: Path, monkeypatch) 
             raise OSError("power cut")
         real_replace(src, dst)
 
-    monkeypatch.setattr("ethobt.fileio.os.replace", crash)
+    monkeypatch.setattr("ethobt.base.fileio.os.replace", crash)
     with pytest.raises(PathError, match="power cut"):
         write_back(loaded.document, learned_text(loaded))
     assert loaded.path.read_text() == TASK
@@ -153,7 +153,7 @@ def test_crash_while_writing_leaves_the_original(tmp_path: Path, monkeypatch) ->
     def crash(fd: int) -> None:
         raise OSError("disk full")
 
-    monkeypatch.setattr("ethobt.fileio.os.fsync", crash)
+    monkeypatch.setattr("ethobt.base.fileio.os.fsync", crash)
     with pytest.raises(PathError, match="disk full"):
         write_back(loaded.document, learned_text(loaded))
     assert loaded.path.read_text() == TASK

@@ -1,4 +1,4 @@
-"""Positions, refusals and bounds of ethobt.yamlio.reader (issue 2, part 3)."""
+"""Positions, refusals and bounds of ethobt.dsl.yamlio.reader (issue 2, part 3)."""
 
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from ethobt.errors import TaskFileError
-from ethobt.yamlio.document import YamlDocument
-from ethobt.yamlio.reader import load_yaml
+from ethobt.base.errors import TaskFileError
+from ethobt.dsl.yamlio.document import YamlDocument
+from ethobt.dsl.yamlio.reader import load_yaml
 
 TASK = """\
 # a comment

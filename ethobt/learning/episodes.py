@@ -15,13 +15,14 @@ import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
-from ethobt.interpreter import Interpreter, RunResult
+from ethobt.dsl.registry import Action
+from ethobt.dsl.world import Percepts, World
+from ethobt.engine.interpreter import Interpreter
+from ethobt.engine.observers import RunInfo, RunResult, TickRecord
+from ethobt.engine.patterns import StateEncoder
 from ethobt.learning.ltm import GOAL
 from ethobt.learning.states import PatternStates
 from ethobt.learning.tabular import Learner, Outcome
-from ethobt.observers import RunInfo, TickRecord
-from ethobt.patterns import Action, StateEncoder
-from ethobt.world import Percepts, World
 
 
 @dataclass

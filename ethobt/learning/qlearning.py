@@ -13,8 +13,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+from ethobt.dsl.spec import LearningSpec
 from ethobt.learning.tabular import Learner, Outcome
-from ethobt.spec import LearningSpec
 
 
 class QLearning(Learner):

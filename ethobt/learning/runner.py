@@ -22,10 +22,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Generic, TypeVar
 
-from ethobt.bounded import finite_json, load_json
-from ethobt.errors import PathError
-from ethobt.fileio import Transaction, write_atomic
-from ethobt.interpreter import Interpreter
+from ethobt.base.bounded import finite_json, load_json
+from ethobt.base.errors import PathError
+from ethobt.base.fileio import Transaction, write_atomic
+from ethobt.dsl.loading import LoadedTask, load_task
+from ethobt.dsl.spec import LearningSpec, Task
+from ethobt.dsl.world import World
+from ethobt.dsl.yamlio.edit import Edit, apply_edits, write_back
+from ethobt.engine.interpreter import Interpreter
+from ethobt.engine.patterns import PolicyAP
 from ethobt.learning.episodes import (
     Episode,
     PolicyTrial,
@@ -41,11 +46,6 @@ from ethobt.learning.states import NO_PF, subgoal
 from ethobt.learning.tabular import Learner
 from ethobt.learning.verify import Verification, check_seeds, verify
 from ethobt.learning.writeback import dbm_edits, policy_edit
-from ethobt.loading import LoadedTask, load_task
-from ethobt.patterns import PolicyAP
-from ethobt.spec import LearningSpec, Task
-from ethobt.world import World
-from ethobt.yamlio.edit import Edit, apply_edits, write_back
 
 METHODS: dict[str, type[Learner]] = {"sprl": Sprl, "q": QLearning, "dyna": DynaQ}
 DEFAULT_STARTS = ("left", "right")  # Fig. 12: the two start configurations, alternated
@@ -427,7 +427,8 @@ def _read_state(path: Path) -> dict[str, Any]:
 
 def save(loaded: LoadedTask, run: LearnRun) -> tuple[Path | None, Path]:
     """Write the learned nodes into the task file (``.bak`` kept) and the LTM beside it, as one
-    transaction: after a crash both are old or both are new (:class:`ethobt.fileio.Transaction`).
+    transaction: after a crash both are old or both are new
+    (:class:`ethobt.base.fileio.Transaction`).
 
     Returns (the backup, or None when the text did not change; the LTM file).
     """

@@ -14,9 +14,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+from ethobt.dsl.spec import LearningSpec
 from ethobt.learning.ltm import GOAL, LongTermMemory, Tuple
 from ethobt.learning.tabular import Learner, Outcome
-from ethobt.spec import LearningSpec
 
 
 class Sprl(Learner):

@@ -11,9 +11,9 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from ethobt.interpreter import Interpreter
-from ethobt.spec import Task, dbm_children
-from ethobt.world import Percepts
+from ethobt.dsl.spec import Task, dbm_children
+from ethobt.dsl.world import Percepts
+from ethobt.engine.interpreter import Interpreter
 
 NO_PF = "(none)"
 

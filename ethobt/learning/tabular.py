@@ -15,7 +15,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ethobt.spec import ExplorationSpec, LearningSpec
+from ethobt.dsl.spec import ExplorationSpec, LearningSpec
 
 Outcome = Literal["goal", "fail"] | None
 

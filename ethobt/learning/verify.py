@@ -11,9 +11,9 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
-from ethobt.interpreter import Interpreter
-from ethobt.patterns import ActionPattern
-from ethobt.world import World
+from ethobt.dsl.registry import ActionPattern
+from ethobt.dsl.world import World
+from ethobt.engine.interpreter import Interpreter
 
 #: World seeds of the checks: apart from the seeds of learning episodes (``seed * 1000 + k``).
 CHECK_SEED_BASE = 1_000_000

@@ -11,11 +11,11 @@ from __future__ import annotations
 
 from typing import Any
 
+from ethobt.dsl.spec import Task
+from ethobt.dsl.yamlio.edit import Edit
 from ethobt.learning.insert import LearnedNode
 from ethobt.learning.ltm import GOAL
 from ethobt.learning.states import pf_for_state
-from ethobt.spec import Task
-from ethobt.yamlio.edit import Edit
 
 
 def learned_policy(encoder: str, table: dict[str, str]) -> dict[str, Any]:

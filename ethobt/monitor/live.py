@@ -4,21 +4,18 @@ The observer's ``tick`` only stores the record and appends to the switch list an
 (O(1)), so an unwatched run is barely slowed; the server turns the latest record into a trace
 line when a page asks for it (:class:`Snapshotter`). Pause, step and speed block or pace the
 loop inside ``tick``, before the action reaches the world; the loop runs in a worker thread
-beside uvicorn (:func:`serve_run`).
+beside uvicorn (:func:`ethobt.monitor.session.serve_run`).
 """
 
 from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Sequence
 from typing import Any
 
-from ethobt.interpreter import Interpreter, RunResult
-from ethobt.observers import Observer, RunInfo, TickRecord
-from ethobt.spec import Task
-from ethobt.trace import SELECTION_KEYS, TraceEncoder, TraceSource, dumps
-from ethobt.world import World
+from ethobt.dsl.spec import Task
+from ethobt.engine.observers import RunInfo, RunResult, TickRecord
+from ethobt.traces.trace import SELECTION_KEYS, TraceEncoder, TraceSource, dumps
 
 
 class RunControl:
@@ -158,49 +155,3 @@ class Snapshotter:
         spent = time.perf_counter() - now
         self._due = now + max(self.period, spent / self.budget)
         return line
-
-
-def serve_run(
-    interp: Interpreter,
-    world: World,
-    source: TraceSource,
-    *,
-    port: int,
-    speed: float,
-    paused: bool,
-    run: dict[str, Any],
-    observers: Sequence[Observer] = (),
-) -> RunResult:
-    """Run the task in a worker thread while the monitor page is served; return its result
-    once the run has ended and the server was stopped (Ctrl-C)."""
-    from ethobt.interpreter import RunStopped
-    from ethobt.monitor.server import live_app, serve
-
-    control = RunControl(speed, paused)
-    monitor = LiveMonitor(source, control, interp.task)
-    outcome: dict[str, Any] = {}
-
-    def work() -> None:
-        try:
-            outcome["result"] = interp.run(world, observers=[*observers, monitor], **run)
-        except Exception as err:  # shown on the page, raised again below
-            outcome["error"] = err
-            monitor.fail(str(err))
-            monitor.started.set()
-
-    worker = threading.Thread(target=work, name="ethobt-run", daemon=True)
-
-    def begin() -> None:  # once listening: start the run, announce the page with its header
-        worker.start()
-        monitor.started.wait(timeout=30)
-
-    serve(live_app(monitor, control), port, on_ready=begin)
-    control.close()
-    if worker.is_alive():
-        worker.join()
-    if "error" in outcome:
-        raise outcome["error"]
-    if "result" not in outcome:
-        raise RunStopped("the monitor was stopped before the run began")
-    result: RunResult = outcome["result"]
-    return result

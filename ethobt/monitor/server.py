@@ -2,7 +2,7 @@
 
 Routes, the same for a live run and a replay: ``/`` the page, ``/static/*`` its script and
 style (package data), ``/api/info`` the trace header, the layout of every SBM's in-tree
-(:mod:`ethobt.layout`), the switches and the path so far. Live: ``/api/events`` streams
+(:mod:`ethobt.views.layout`), the switches and the path so far. Live: ``/api/events`` streams
 server-sent events (the latest tick as a trace line, new switches and path points, run status)
 and ``POST /api/control`` pauses, steps and sets the speed. Replay: ``/api/tick/N``.
 """
@@ -27,9 +27,9 @@ from starlette.responses import FileResponse, JSONResponse, Response, StreamingR
 from starlette.routing import Mount, Route
 from starlette.staticfiles import StaticFiles
 
-from ethobt.layout import layout_json, relayout, structure_layout
 from ethobt.monitor.live import LiveMonitor, RunControl, Snapshotter
-from ethobt.trace import Trace, TraceFormatError, dumps
+from ethobt.traces.trace import Trace, TraceFormatError, dumps
+from ethobt.views.layout import layout_json, relayout, structure_layout
 
 STATIC = Path(__file__).resolve().parent / "static"
 #: How often an event stream looks for a new tick (seconds).

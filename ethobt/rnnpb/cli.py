@@ -17,7 +17,7 @@ import numpy as np
 import typer
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
-from ethobt.bounded import ensure_fits
+from ethobt.base.bounded import ensure_fits
 from ethobt.rnnpb import kernel as step_kernel
 from ethobt.rnnpb.experiment import ExperimentConfig, run_experiment
 from ethobt.rnnpb.metrics import errors
@@ -276,7 +276,7 @@ def experiment(
     after a kill and finished shards are loaded, unfinished ones go on from their state.
     """
     from ethobt.rnnpb.report import write_results
-    from ethobt.shards import BACKENDS, ShardError, default_jobs
+    from ethobt.scale.shards import BACKENDS, ShardError, default_jobs
 
     if robot not in ("arm2", "arm3"):
         _fail(f"--robot: unknown robot {robot!r}; choose arm2 or arm3")

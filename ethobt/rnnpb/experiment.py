@@ -2,7 +2,7 @@
 
 K networks with different initial psi^0 learn the same movements. The K networks are
 split into shards (groups of networks, each seeded per network, so a network is the same
-in any shard) that :func:`ethobt.shards.run_shards` runs inline, on local processes or on
+in any shard) that :func:`ethobt.scale.shards.run_shards` runs inline, on local processes or on
 Ray; a shard saves its whole state every ``save_every`` iterations and resumes from it
 after a kill. Every ``eval_every`` iterations each network generates every movement
 closed loop from its learned PB and E_goal / E_shape (eqs. 12-13) are recorded; at the
@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from ethobt.fileio import write_atomic
+from ethobt.base.fileio import write_atomic
 from ethobt.rnnpb import training
 from ethobt.rnnpb.metrics import (
     ORDER_THRESHOLDS,
@@ -40,7 +40,7 @@ from ethobt.rnnpb.plant import NaoLike
 from ethobt.rnnpb.protocol import Imitation, check_protocol, demonstrations, imitate
 from ethobt.rnnpb.references import ReferenceSet, Timing, references
 from ethobt.rnnpb.training import Ensemble, Hyper, generate, refine_pb
-from ethobt.shards import report_progress, run_shards
+from ethobt.scale.shards import report_progress, run_shards
 
 #: The paper's success counts at 200,000 iterations (Sec. V-A and V-B).
 PAPER_COUNTS = {"arm2-case1": 36, "arm2-case2": 31, "arm3": 6}
@@ -368,7 +368,7 @@ def run_experiment(
     on_shard: Callable[[str, ShardResult], None] | None = None,
     on_progress: Callable[[str, float], None] | None = None,
 ) -> ExperimentResult:
-    """Train all shards on ``backend`` (see :func:`ethobt.shards.run_shards`) and merge them.
+    """Train all shards on ``backend`` (see :func:`ethobt.scale.shards.run_shards`) and merge them.
 
     With ``store`` finished shards and saved states are kept there and a rerun resumes;
     ``on_progress(shard key, fraction of its iterations done)`` follows the training.

@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 from numpy.lib import format as npformat
 
-from ethobt.bounded import parse_json, read_bytes
-from ethobt.errors import EthobtError, PathError
-from ethobt.fileio import open_atomic, write_atomic
+from ethobt.base.bounded import parse_json, read_bytes
+from ethobt.base.errors import EthobtError, PathError
+from ethobt.base.fileio import open_atomic, write_atomic
 from ethobt.rnnpb.network import Array, Params, Sizes
 from ethobt.rnnpb.references import Timing
 from ethobt.rnnpb.training import Hyper

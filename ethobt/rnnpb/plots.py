@@ -11,10 +11,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from ethobt.arm_geometry import forward_kinematics  # noqa: E402
-from ethobt.plots import save_figure  # noqa: E402
+from ethobt.base.arm_geometry import forward_kinematics  # noqa: E402
 from ethobt.rnnpb.network import Array  # noqa: E402
 from ethobt.rnnpb.pbmap import PbMap  # noqa: E402
+from ethobt.views.plots import save_figure  # noqa: E402
 
 #: Marker per goal (direction) and colour per style, as in Figs. 10-11.
 _MARKERS = {"A": "^", "B": "v"}

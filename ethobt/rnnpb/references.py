@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ethobt import arm_geometry as geometry
-from ethobt.arm_geometry import ArmGeometry
+from ethobt.base import arm_geometry as geometry
+from ethobt.base.arm_geometry import ArmGeometry
 from ethobt.rnnpb.network import Sizes
 
 Array = NDArray[np.floating]
@@ -59,7 +59,7 @@ class Timing:
 
 @dataclass(frozen=True)
 class Robot(ArmGeometry):
-    """An arm's geometry (``ethobt.arm_geometry``) with the network sizes that learn it."""
+    """An arm's geometry (``ethobt.base.arm_geometry``) with the network sizes that learn it."""
 
     sizes: Sizes
 

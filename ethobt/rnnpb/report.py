@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ethobt.bounded import finite_json
-from ethobt.fileio import write_atomic
+from ethobt.base.bounded import finite_json
+from ethobt.base.fileio import write_atomic
 from ethobt.rnnpb.experiment import ExperimentResult
 from ethobt.rnnpb.model_io import Model, save_model
 from ethobt.rnnpb.pbmap import pb_map

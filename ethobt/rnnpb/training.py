@@ -46,7 +46,7 @@ WORKERS = int(os.environ.get("ETHOBT_WORKERS", min(2, _CORES or 1)))
 MIN_PER_WORKER = 16
 
 _workers: list[Connection] = []
-# A forked child (a shard process, see ethobt.shards) must not talk to its parent's workers.
+# A forked child (a shard process, see ethobt.scale.shards) must not talk to its parent's workers.
 os.register_at_fork(after_in_child=_workers.clear)
 
 

@@ -12,9 +12,9 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from ethobt.registry import BuildContext, PatternKind, Percept, Reference, WorldKind
-from ethobt.spec import Name, PatternSpec
-from ethobt.world import Percepts, Primitive
+from ethobt.dsl.registry import BuildContext, PatternKind, Percept, Reference, WorldKind
+from ethobt.dsl.spec import Name, PatternSpec
+from ethobt.dsl.world import Percepts, Primitive
 
 
 class CorridorWorld:

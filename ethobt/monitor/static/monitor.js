@@ -1,5 +1,5 @@
 // ethobt monitor page: draws trace lines (docs/trace-format.md) of a live run or a replay.
-// The layout comes from the server (ethobt/layout.py); the tree is drawn on a canvas, only the
+// The layout comes from the server (ethobt/views/layout.py); the tree is drawn on a canvas, only the
 // nodes in view, with less detail when zoomed out, so thousands of DBMs stay responsive.
 "use strict";
 

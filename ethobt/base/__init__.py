@@ -1,0 +1,1 @@
+"""Layer 0: errors, the one writer, bounded readers."""

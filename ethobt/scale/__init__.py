@@ -1,0 +1,1 @@
+"""Layer 3: mapping work over shards on processes or a Ray cluster."""

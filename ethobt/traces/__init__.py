@@ -1,0 +1,1 @@
+"""Layer 3: per-tick traces: written, read, queried, checked."""

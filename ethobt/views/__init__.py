@@ -1,0 +1,1 @@
+"""Layer 4: what people look at: trees, layouts, plots."""

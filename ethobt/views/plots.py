@@ -1,0 +1,144 @@
+"""Matplotlib figures people would rather look at than read (Agg backend, PNG files)."""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Mapping, Sequence
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.backend_bases import FigureCanvasBase  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+from ethobt.base.errors import PathError  # noqa: E402
+from ethobt.base.fileio import (
+    open_atomic,  # noqa: E402
+)
+from ethobt.engine.observers import (  # noqa: E402
+    RunInfo,
+    RunResult,  # noqa: E402
+    TickRecord,
+)
+
+
+class PathRecorder:
+    """An observer keeping the robot's (x, y) at every tick and the AP that moved it: what
+    :func:`plot_trajectory` draws. It grows with the run, so only ``run --plot`` uses it."""
+
+    def __init__(self) -> None:
+        self.path: list[tuple[float, float]] = []
+        self.aps: list[str] = []  # the AP (or "(learner)") of each step from path[i]
+
+    def start(self, info: RunInfo) -> None:
+        self.path, self.aps = [], []
+
+    def tick(self, record: TickRecord) -> None:
+        p = record.percepts
+        self.path.append((float(p.get("robot.x", 0.0)), float(p.get("robot.y", 0.0))))
+        self.aps.append(record.ap or "(learner)")
+
+    def end(self, result: RunResult) -> None:
+        f = result.final
+        self.path.append((float(f.get("robot.x", 0.0)), float(f.get("robot.y", 0.0))))
+
+    def segments(self) -> list[tuple[str, int, int]]:
+        """(AP, first step, last step + 1) of every stretch of one AP."""
+        out: list[tuple[str, int, int]] = []
+        for i, ap in enumerate(self.aps):
+            if out and out[-1][0] == ap:
+                out[-1] = (ap, out[-1][1], i + 1)
+            else:
+                out.append((ap, i, i + 1))
+        return out
+
+
+def plot_trajectory(
+    recorded: PathRecorder, result: RunResult, out: Path, title: str = "", half_size: float = 1.0
+) -> None:
+    """The robot's path coloured by active action pattern (cf. Fig. 14 of the ASM paper)."""
+    fig, ax = plt.subplots(figsize=(5, 5))
+    colours = plt.get_cmap("tab10")
+    names: list[str] = []
+    for name, start, end in recorded.segments():
+        label = None if name in names else name
+        if label:
+            names.append(name)
+        xs, ys = zip(*recorded.path[start : end + 1], strict=True)
+        ax.plot(xs, ys, "-", color=colours(names.index(name) % 10), lw=2, label=label)
+    if recorded.path:
+        ax.plot(*recorded.path[0], "ko", label="start")
+    ax.set_xlim(-half_size, half_size)
+    ax.set_ylim(-half_size, half_size)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    verdict = "success" if result.success else "failure"
+    ax.set_title(f"{title}: {verdict} in {result.steps} primitives".strip(": "))
+    ax.legend(loc="lower right", fontsize=8)
+    ax.grid(True, alpha=0.3)
+    save_figure(fig, out)
+
+
+def plot_curves(
+    curves: Mapping[str, Sequence[float]],
+    out: Path,
+    *,
+    xlabel: str = "episode",
+    ylabel: str = "steps",
+    title: str = "",
+    spread: Mapping[str, Sequence[float]] | None = None,
+) -> None:
+    """Learning curves, one line per method, with an optional ±spread band."""
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for name, ys in curves.items():
+        xs = range(1, len(ys) + 1)
+        (line,) = ax.plot(xs, ys, marker="o", ms=3, label=name)
+        if spread and name in spread:
+            lo = [y - s for y, s in zip(ys, spread[name], strict=True)]
+            hi = [y + s for y, s in zip(ys, spread[name], strict=True)]
+            ax.fill_between(xs, lo, hi, color=line.get_color(), alpha=0.15)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    save_figure(fig, out)
+
+
+@cache
+def _image_formats() -> list[str]:
+    return sorted(FigureCanvasBase.get_supported_filetypes())
+
+
+def figure_format(out: Path) -> str:
+    """The image format named by ``out``'s extension; PathError if matplotlib cannot write it
+    (checked before a run, so that a bad name never wastes one)."""
+    known = _image_formats()
+    kind = out.suffix.lower().lstrip(".")
+    if kind not in known:
+        raise PathError(out, f"unknown image format '{out.suffix}' (known: {', '.join(known)})")
+    return kind
+
+
+def save_figure(fig: Figure, out: Path, dpi: int = 120) -> None:
+    """Save and close ``fig``, atomically (:mod:`ethobt.base.fileio`)."""
+    kind = figure_format(out)
+    fig.tight_layout()
+    with open_atomic(out) as fh:
+        fig.savefig(fh, dpi=dpi, format=kind)
+    plt.close(fig)
+def figure_bytes(fig: Figure, fmt: str = "png", dpi: int = 120, **options: Any) -> bytes:
+    """The figure rendered in memory (then closed), ready for
+    :func:`ethobt.base.fileio.write_atomic`."""
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format=fmt, dpi=dpi, **options)
+    plt.close(fig)
+    return buffer.getvalue()
+
+

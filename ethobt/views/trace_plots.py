@@ -1,0 +1,140 @@
+"""``ethobt plot TRACE``: motivation over time and the arena, drawn from a trace alone.
+
+``values.png``: V_SBM of every SBM (eq. (5)) and, per SBM, V (eq. (1), solid) and V̂ (eq. (2),
+dashed) of its DBMs over the ticks, with every switch of the selection marked.
+``arena.png``: walls, goal zone, dock, the box at start and end, the robot's path coloured by
+the running AP and its last pose with the camera's field of view (or, for an arm world, the
+joint angles over time). The geometry is the header's ``scene``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import matplotlib.pyplot as plt
+
+from ethobt.traces.trace import Trace
+from ethobt.views.plots import save_figure
+from ethobt.views.scene_draw import draw_arena
+
+#: Most DBM curves per SBM panel: the ever-selected ones first, then the largest V.
+MAX_CURVES = 8
+
+
+def plot_trace(trace: Trace, out_dir: Path) -> list[Path]:
+    """Write the trace's figures into ``out_dir``; return their paths."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = [out_dir / "values.png", out_dir / "arena.png"]
+    plot_values(trace, written[0])
+    plot_scene(trace, written[1])
+    return written
+
+
+def _mark_switches(ax: Any, trace: Trace, label: bool) -> None:
+    for sw in trace.switches()[1:]:
+        ax.axvline(sw["tick"], color="#adb5bd", lw=0.8, ls=":")
+    if label:
+        for sw in trace.switches():
+            text = f"{sw['sbm']}/{sw['dbm'] or sw['ap'] or '-'}"
+            ax.annotate(text, (sw["tick"], 1.0), xycoords=("data", "axes fraction"),
+                        rotation=60, fontsize=6, va="bottom")  # fmt: skip
+
+
+def _chosen_dbms(trace: Trace, sbm: str) -> list[int]:
+    names = trace.header["sbms"][sbm]["dbms"]
+    picked = {s["dbm"] for s in trace.switches() if s["sbm"] == sbm and s["dbm"]}
+    order = [i for i, n in enumerate(names) if n in picked]
+    best = [max((t["dbms"][sbm]["V"][i] or 0.0 for t in trace.ticks), default=0.0)
+            for i in range(len(names))]  # fmt: skip
+    rest = sorted((i for i in range(len(names)) if i not in order), key=lambda i: -best[i])
+    return [*order, *(i for i in rest if best[i] > 0)][:MAX_CURVES]
+
+
+def plot_values(trace: Trace, out: Path) -> None:
+    sbms = list(trace.header["sbms"])
+    ticks = [t["tick"] for t in trace.ticks]
+    fig, axes = plt.subplots(1 + len(sbms), 1, figsize=(9, 2.4 * (1 + len(sbms))), sharex=True)
+    ax = axes[0]
+    for name in sbms:
+        ax.plot(ticks, [t["sbms"][name]["V"] for t in trace.ticks], lw=1.5, label=name)
+    ax.set_ylabel("V_SBM (eq. 5)")
+    ax.legend(fontsize=7, loc="upper right")
+    _mark_switches(ax, trace, label=True)
+    for ax, name in zip(axes[1:], sbms, strict=True):
+        names = trace.header["sbms"][name]["dbms"]
+        for k, i in enumerate(_chosen_dbms(trace, name)):
+            colour = plt.get_cmap("tab10")(k % 10)
+            ax.plot(ticks, [t["dbms"][name]["V"][i] for t in trace.ticks], color=colour,
+                    lw=1.3, label=f"{names[i]} V")  # fmt: skip
+            ax.plot(ticks, [t["dbms"][name]["V_hat"][i] for t in trace.ticks], color=colour,
+                    lw=1.0, ls="--", label=f"{names[i]} V̂")  # fmt: skip
+        ax.set_ylabel(f"{name}: V, V̂")
+        ax.legend(fontsize=6, loc="upper right", ncol=2)
+        _mark_switches(ax, trace, label=False)
+    axes[-1].set_xlabel("tick")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    fig.suptitle(f"{trace.header['task']}: motivation over time", fontsize=10)
+    save_figure(fig, out)
+
+
+def plot_scene(trace: Trace, out: Path) -> None:
+    scene = trace.header.get("scene") or {}
+    if scene.get("kind") == "arm":
+        _plot_joints(trace, out)
+    else:
+        _plot_arena(trace, scene, out)
+
+
+def _plot_arena(trace: Trace, scene: Mapping[str, Any], out: Path) -> None:
+    fig, ax = plt.subplots(figsize=(6, 6))
+    ticks = trace.ticks
+    _draw_path(ax, trace)
+    if ticks:
+        first, last = ticks[0]["true"], ticks[-1]
+        start = (first["box.x"], first["box.y"]) if "box.x" in first else None
+        state = last["true"] if "robot.x" in last["true"] else {**last["percepts"], **last["true"]}
+        draw_arena(ax, scene, state, start)
+    else:
+        draw_arena(ax, scene, None)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    result = trace.result or {}
+    ok = result.get("success")
+    verdict = "unfinished" if ok is None else "success" if ok else "failure"
+    ax.set_title(f"{trace.header['task']}: {verdict} after {len(ticks)} ticks", fontsize=10)
+    ax.legend(fontsize=7, loc="lower right")
+    save_figure(fig, out)
+
+
+def _draw_path(ax: Any, trace: Trace) -> None:
+    path = trace.path_xy()
+    names: list[str] = []
+    for i, sw in enumerate(trace.switches()):
+        end = trace.switches()[i + 1]["tick"] if i + 1 < len(trace.switches()) else len(path)
+        name = sw["ap"] or "(learner)"
+        label = None if name in names else name
+        if label:
+            names.append(name)
+        xs, ys = zip(*path[sw["tick"] : end + 1], strict=True)
+        ax.plot(xs, ys, "-", lw=2, color=plt.get_cmap("tab10")(names.index(name) % 10),
+                label=label)  # fmt: skip
+    if path:
+        ax.plot(*path[0], "ko", ms=5, label="start")
+
+
+def _plot_joints(trace: Trace, out: Path) -> None:
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    ticks = [t["tick"] for t in trace.ticks]
+    joints = int((trace.header.get("scene") or {}).get("joints", 2))
+    for j in range(joints):
+        ys = [t["true"].get(f"q{j}", t["percepts"].get(f"arm.q{j}")) for t in trace.ticks]
+        ax.plot(ticks, ys, label=f"joint {j}")
+    _mark_switches(ax, trace, label=True)
+    ax.set_xlabel("tick")
+    ax.set_ylabel("normalised joint angle")
+    ax.legend(fontsize=7)
+    ax.grid(True, alpha=0.3)
+    save_figure(fig, out)
