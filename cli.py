@@ -568,13 +568,17 @@ def validate(
     raise typer.Exit(2 if bad else 0)
 
 
+PLUGINS_HELP = "include the installed plug-ins' kinds (the committed file has ethobt's only)"
+
+
 @app.command()
 def schema(
     check: Annotated[bool, typer.Option(help="exit 1 if the committed schema is stale")] = False,
     out: Annotated[Path, typer.Option(help="where to write the JSON Schema")] = SCHEMA_PATH,
+    with_plugins: Annotated[bool, typer.Option(help=PLUGINS_HELP)] = False,
 ) -> None:
     """Write the JSON Schema of the DSL (generated from ethobt/dsl/spec.py)."""
-    text = json.dumps(json_schema(), indent=2) + "\n"
+    text = json.dumps(json_schema(with_plugins), indent=2) + "\n"
     _write_or_check(out, text, check, "schema")
 
 
@@ -582,11 +586,12 @@ def schema(
 def reference(
     check: Annotated[bool, typer.Option(help="exit 1 if the committed reference is stale")] = False,
     out: Annotated[Path, typer.Option(help="where to write it")] = Path("docs/dsl-reference.md"),
+    with_plugins: Annotated[bool, typer.Option(help=PLUGINS_HELP)] = False,
 ) -> None:
     """Write the DSL reference (fields, percepts, starts, functions) from the code."""
     from ethobt.dsl.docgen import reference as generate
 
-    text = generate()
+    text = generate(with_plugins)
     _write_or_check(out, text, check, "reference")
 
 

@@ -37,9 +37,9 @@ from benchmarks import sharding  # noqa: E402
 from benchmarks.stats import mean_ci, mean_text  # noqa: E402
 from ethobt.base.fileio import write_atomic  # noqa: E402
 from ethobt.dsl.loading import LoadedTask, load_task  # noqa: E402
-from ethobt.dsl.spec import PolicyPattern  # noqa: E402
 from ethobt.dsl.world import World  # noqa: E402
 from ethobt.engine.interpreter import Interpreter  # noqa: E402
+from ethobt.engine.kinds.policy import PolicyPattern  # noqa: E402
 from ethobt.engine.observers import RunResult  # noqa: E402
 from ethobt.learning import Protocol, learn_ap, learn_sbm, save  # noqa: E402
 from ethobt.learning.episodes import SequenceExplorer, run_dbm_episode  # noqa: E402

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 import ethobt
-from ethobt.dsl.spec import PolicyPattern
+from ethobt.engine.kinds.policy import PolicyPattern
 from ethobt.sims.kinematic import KinematicWorld
 from tests.conftest import TASKS
 

@@ -12,7 +12,7 @@ from ethobt.dsl import docgen, registry
 from tests.conftest import ROOT, TASKS
 
 TUTORIAL = ROOT / "docs" / "tutorial.md"
-MODELS = [*docgen.EXAMPLES, *(k.model for k in registry.patterns().values())]
+MODELS = [*docgen.examples(), *(k.model for k in registry.patterns().values())]
 
 
 def test_the_committed_reference_is_generated_from_the_code() -> None:
@@ -35,7 +35,7 @@ def test_every_field_has_a_meaning(model: type) -> None:
         assert docgen.meaning(model, field.alias or name), f"{model.__name__}.{name}"
 
 
-@pytest.mark.parametrize("model", list(docgen.EXAMPLES), ids=lambda m: m.__name__)
+@pytest.mark.parametrize("model", list(docgen.examples()), ids=lambda m: m.__name__)
 def test_every_example_is_valid(model: type) -> None:
     model.model_validate(docgen.example_value(model))
 

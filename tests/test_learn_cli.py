@@ -10,7 +10,7 @@ from typer.testing import CliRunner
 
 from cli import app
 from ethobt.dsl.loading import load_task
-from ethobt.dsl.spec import PolicyPattern
+from ethobt.engine.kinds.policy import PolicyPattern
 from tests.conftest import TASKS
 
 

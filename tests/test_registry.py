@@ -7,10 +7,12 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
 from ethobt.dsl import registry
+from ethobt.dsl.spec import LearningSpec
 from ethobt.sims import arena
 from ethobt.sims.backends import ARENA_STARTS, KINEMATIC
 
@@ -91,14 +93,38 @@ def test_a_plugin_world_and_pattern_kind_run_from_yaml(plugin_path: Path, tmp_pa
     assert "success: goal of 'walk' reached after 13 primitives" in done.stdout
 
 
-def test_a_plugin_appears_in_world_help_and_schema(plugin_path: Path, tmp_path: Path) -> None:
+def test_a_plugin_appears_in_world_help_and_in_schema_with_plugins(
+    plugin_path: Path, tmp_path: Path
+) -> None:
     helped = _ethobt(plugin_path, "run", "--help", cwd=tmp_path)
     assert "corridor" in helped.stdout
     out = tmp_path / "schema.json"
-    assert _ethobt(plugin_path, "schema", "--out", str(out), cwd=tmp_path).returncode == 0
+    done = _ethobt(plugin_path, "schema", "--with-plugins", "--out", str(out), cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
     schema = json.loads(out.read_text())
     assert "corridor" in schema["$defs"]["WorldSpec"]["properties"]["backend"]["enum"]
-    assert "TowardPattern" in schema["$defs"]
+    assert "TowardPattern" in schema["$defs"] and "TowardSpec" in schema["$defs"]
+
+
+def test_a_plugin_appears_in_the_reference_with_plugins(plugin_path: Path, tmp_path: Path) -> None:
+    out = tmp_path / "reference.md"
+    done = _ethobt(plugin_path, "reference", "--with-plugins", "--out", str(out), cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    text = out.read_text()
+    assert "### `toward`: step towards a target value of a percept (plug-in)" in text
+    assert "| `ahead` | name | **required** | primitive while the percept is below" in text
+    assert "### `corridor`" in text and "| `corridor.x` | m |" in text
+
+
+def test_the_committed_schema_and_reference_stay_current_with_a_plugin_installed(
+    plugin_path: Path, tmp_path: Path
+) -> None:
+    for command, out in (
+        ("schema", ROOT / "ethobt" / "ethobt.schema.json"),
+        ("reference", ROOT / "docs" / "dsl-reference.md"),
+    ):
+        done = _ethobt(plugin_path, command, "--check", "--out", str(out), cwd=tmp_path)
+        assert done.returncode == 0, done.stderr + done.stdout
 
 
 def test_a_plugin_task_is_validated_against_the_plugin(plugin_path: Path, tmp_path: Path) -> None:
@@ -114,3 +140,59 @@ def test_a_plugin_task_is_validated_against_the_plugin(plugin_path: Path, tmp_pa
     bad.write_text(text.replace("corridor.x, target", "corridor.y, target"))
     done = _ethobt(plugin_path, "validate", str(bad), cwd=tmp_path)
     assert f"{bad}:8:28: " in done.stderr and "did you mean 'corridor.x'" in done.stderr
+
+
+def test_loading_a_task_loads_only_the_kinds_it_uses(tmp_path: Path) -> None:
+    code = (
+        "import sys; from ethobt.dsl import registry; from ethobt.dsl.loading import load_task; "
+        "load_task('tasks/pbig.yaml'); "
+        "print(sorted(registry.PATTERNS.loaded()), sorted(m for m in sys.modules if 'rnnpb' in m))"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True
+    )
+    assert done.stdout.split("] ")[1].strip() == "[]", done.stdout
+    assert "'rnnpb'" not in done.stdout.split("] ")[0]
+
+
+def test_an_unknown_kind_is_named_without_loading_the_others() -> None:
+    from ethobt.dsl.spec import Task
+
+    with pytest.raises(ValueError, match="did you mean 'repeat'"):
+        Task.model_validate(
+            {
+                "ethobt": 1,
+                "name": "t",
+                "action_patterns": {"a": {"repaet": ["MOVE_F"]}},
+                "sbms": {"s": {}},
+            }
+        )
+    assert set(registry.pattern_names()) >= {"repeat", "rules", "policy", "rnnpb"}
+
+
+def test_a_run_loads_each_rnnpb_movement_once(monkeypatch: pytest.MonkeyPatch) -> None:
+    from typer.testing import CliRunner
+
+    from cli import app
+    from ethobt.rnnpb import pattern
+
+    loads: list[Path] = []
+    real = pattern.load_model
+
+    def counted(path: Path) -> Any:
+        loads.append(path)
+        return real(path)
+
+    monkeypatch.setattr(pattern, "load_model", counted)
+    result = CliRunner().invoke(app, ["run", str(ROOT / "tasks" / "arm_reach.yaml"), "--quiet"])
+    assert result.exit_code == 0, result.output
+    assert len(loads) == 2 and len(set(loads)) == 1  # reach_a and reach_b: one load each
+
+
+def test_learning_methods_are_kinds() -> None:
+    from ethobt.learning.tabular import make_learner
+
+    assert list(registry.learner_names(plugins=False)) == ["dyna", "q", "sprl"]
+    assert make_learner("q", ["A"], LearningSpec(), 0).method == "q"
+    with pytest.raises(ValueError, match="unknown method 'sarsa'"):
+        make_learner("sarsa", ["A"], LearningSpec(), 0)

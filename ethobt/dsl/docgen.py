@@ -19,20 +19,14 @@ from pydantic import BaseModel
 from ethobt.dsl import registry, spec
 from ethobt.dsl.expr.library import FUNCTION_TABLE
 
-#: One example per mapping of the DSL, as it would appear in a task file.
+#: One example per mapping of the DSL, as it would appear in a task file (a pattern kind
+#: declares its own: :attr:`ethobt.dsl.registry.PatternKind.examples`).
 EXAMPLES: dict[type[BaseModel], str] = {
     spec.WorldSpec: "world: {name: pbig, backend: kinematic, seed: 0, start: right, "
     "max_steps: 500, params: {motion_noise: 0.02}}",
     spec.PrimitiveSpec: "MOVE_FFL: {forward: 40, turn: 5}",
     spec.ExpressionDrive: "energy_need: {value: 1 - battery.level}",
     spec.DynamicDrive: "hunger: {initial: 0.2, growth: 0.01, min: 0, max: 1}",
-    spec.RuleSpec: '- {if: "box.bearing > 5", do: MOVE_FL}',
-    spec.PolicySpec: 'policy: {state: fig11, table: {"0,1,2,0": MOVE_FFL}, default: TURN_L}',
-    spec.RnnpbSpec: "rnnpb: {model: ../demos/arm2_model.npz, pb: [0.838, 0.894], blend: 0.7}",
-    spec.RepeatPattern: "search: {repeat: [TURN_L]}",
-    spec.RulesPattern: 'steer: {rules: [{if: "box.bearing > 5", do: MOVE_FL}, {do: MOVE_F}]}',
-    spec.PolicyPattern: "learned: {policy: {state: fig11, default: MOVE_F}}",
-    spec.RnnpbPattern: "reach_b: {rnnpb: {model: ../demos/arm2_model.npz, pb: [0.838, 0.894]}}",
     spec.LearnedProvenance: "learned: {reliability: 0.83, episodes: 12, method: sprl}",
     spec.DbmSpec: "- {name: push, pf: lined_up, ap: push, releaser: near, next: null}",
     spec.SbmLearningSpec: "learn: {pfs: [box_far, lined_up], aps: [search, push], "
@@ -45,8 +39,8 @@ EXAMPLES: dict[type[BaseModel], str] = {
 }
 
 
-#: Meanings of fields whose spec has no ``description`` (kept here, not in spec.py, while
-#: spec.py is being hardened elsewhere; a test checks that every field has a meaning).
+#: Meanings of fields of spec.py whose spec has no ``description`` (a pattern kind declares its
+#: own: :attr:`ethobt.dsl.registry.PatternKind.notes`; a test checks that every field has one).
 FIELD_NOTES: dict[str, str] = {
     "Task.$schema": "JSON Schema for editors (the first-line comment does the same)",
     "Task.ethobt": "DSL version",
@@ -68,18 +62,8 @@ FIELD_NOTES: dict[str, str] = {
     "DynamicDrive.initial": "level at the start of a run",
     "DynamicDrive.min": "lowest level",
     "DynamicDrive.max": "highest level",
-    "RuleSpec.if": "condition; the rule applies when it is positive (no `if`: always)",
-    "RuleSpec.do": "the primitive",
-    "PolicySpec.table": "encoded state (`i,j,...` bin indices) -> primitive",
-    "RnnpbSpec.model": "network file (.npz of `ethobt imitate train`), relative to the task",
-    "RnnpbSpec.pb": "parametric bias values in (0, 1), one per PB unit",
-    "RnnpbSpec.demo": "demonstration CSV: its PB is recognised when the task loads (eq. (10))",
-    "RulesPattern.rules": "the rules, first match wins",
-    "PolicyPattern.policy": "the state encoder and table",
-    "RnnpbPattern.rnnpb": "the network and its PB",
     "LearnedProvenance.reliability": "v_LTM of the learned transition (Fig. 8)",
     "LearnedProvenance.episodes": "learning episodes it took",
-    "LearnedProvenance.method": "sprl, q or dyna",
     "DbmSpec.name": "the DBM's name, unique in its SBM",
     "DbmSpec.pf": "its perception filter (V_PF of eq. (1))",
     "DbmSpec.ap": "the action pattern it runs when selected",
@@ -91,7 +75,6 @@ FIELD_NOTES: dict[str, str] = {
     "ExplorationSpec.kind": "softmax or epsilon-greedy",
     "ExplorationSpec.temperature": "softmax temperature",
     "ExplorationSpec.epsilon": "probability of a random action (epsilon-greedy)",
-    "LearningSpec.method": "sprl (Fig. 6), q (Q-learning) or dyna (Dyna-Q)",
     "LearningSpec.alpha": "learning rate",
     "LearningSpec.gamma": "discount",
     "LearningSpec.eta": "rate of the LTM reliability update (Fig. 6)",
@@ -100,16 +83,49 @@ FIELD_NOTES: dict[str, str] = {
 }
 
 
+def _methods(cited: bool) -> str:
+    """``sprl (Fig. 6), q (Q-learning) or dyna (Dyna-Q)``: the learning methods' names."""
+    kinds = registry.learners(plugins=False).values()
+    named = [f"{k.name} ({k.summary})" if cited else k.name for k in kinds]
+    return " or ".join([", ".join(named[:-1]), named[-1]] if len(named) > 1 else named)
+
+
+def notes() -> dict[str, str]:
+    """Every field note: spec.py's, the learning methods', and each pattern kind's."""
+    found = {
+        **FIELD_NOTES,
+        "LearnedProvenance.method": _methods(cited=False),
+        "LearningSpec.method": _methods(cited=True),
+    }
+    for kind in registry.patterns().values():
+        found.update(kind.notes)
+    return found
+
+
+def examples() -> dict[type[BaseModel], str]:
+    """Every example: spec.py's and each pattern kind's."""
+    found = dict(EXAMPLES)
+    for kind in registry.patterns().values():
+        found.update(kind.examples)
+    return found
+
+
+def _example(model: type[BaseModel]) -> str | None:
+    """A model's example; a model narrowed for the schema (spec.schema_models) has its base's."""
+    known = examples()
+    return known.get(model) or known.get(model.__base__)  # type: ignore[arg-type]
+
+
 def meaning(model: type[BaseModel], key: str) -> str:
-    """A field's meaning: its description in the spec, else its note here."""
+    """A field's meaning: its description in the spec, else its note."""
     field = next(f for n, f in model.model_fields.items() if (f.alias or n) == key)
-    return field.description or FIELD_NOTES.get(f"{model.__name__}.{key}", "")
+    return field.description or notes().get(f"{model.__name__}.{key}", "")
 
 
 def example_value(model: type[BaseModel]) -> Any:
     """A model's example as plain data: a list item is taken out of its list, and an entry
     ``name: {...}`` whose key is not a field of the model gives its value."""
-    value = yaml.safe_load(EXAMPLES[model])
+    value = yaml.safe_load(examples()[model])
     if isinstance(value, list):
         value = value[0]
     keys = set(value)
@@ -192,9 +208,10 @@ def model_section(model: type[BaseModel], level: str = "###") -> Iterator[str]:
     yield (model.__doc__ or "").strip().split("\n\n")[0].replace("\n", " ")
     yield ""
     yield from fields_table(model)
-    if model in EXAMPLES:
+    example = _example(model)
+    if example is not None:
         yield ""
-        yield f"Example: `{EXAMPLES[model]}`"
+        yield f"Example: `{example}`"
     yield ""
 
 
@@ -224,8 +241,29 @@ def world_section(kind: registry.WorldKind) -> Iterator[str]:
         yield ""
 
 
-def reference() -> str:
-    """The whole reference, as Markdown."""
+def nested_models(model: type[BaseModel]) -> Iterator[type[BaseModel]]:
+    """The models a model's fields hold, at any depth, in field order (each once)."""
+    seen: set[type[BaseModel]] = set()
+
+    def walk(annotation: Any) -> Iterator[type[BaseModel]]:
+        if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+            if annotation not in seen:
+                seen.add(annotation)
+                yield annotation
+                for field in annotation.model_fields.values():
+                    yield from walk(field.annotation)
+        else:
+            for arg in get_args(annotation):
+                yield from walk(arg)
+
+    for field in model.model_fields.values():
+        yield from walk(field.annotation)
+
+
+def reference(plugins: bool = False) -> str:
+    """The whole reference, as Markdown: ethobt's own kinds (``plugins``: the installed
+    plug-ins' too)."""
+    _, learning = spec.schema_models(plugins)
     lines = [
         "# DSL reference",
         "",
@@ -254,7 +292,7 @@ def reference() -> str:
         spec.DbmSpec,
         spec.SbmLearningSpec,
         spec.LearnedProvenance,
-        spec.LearningSpec,
+        learning,
         spec.ExplorationSpec,
     ):
         lines += model_section(model)
@@ -262,17 +300,19 @@ def reference() -> str:
     lines.append("An action pattern has exactly one kind key, and may have `reduces` (a mapping")
     lines.append("internal state → amount per step: a consummatory pattern).")
     lines.append("")
-    for kind in registry.patterns().values():
+    kinds = registry.patterns(plugins).values()
+    for kind in kinds:
         lines += [f"### `{kind.name}`: {kind.summary}", ""]
         lines += model_section(kind.model, "####")
-    lines += [*model_section(spec.RuleSpec), *model_section(spec.PolicySpec)]
-    lines += model_section(spec.RnnpbSpec)
+    nested = [m for kind in kinds for m in nested_models(kind.model)]
+    for shown in dict.fromkeys(nested):  # a model two kinds share, once
+        lines += model_section(shown)
     lines += ["## World backends", ""]
     lines.append("A perception filter reads only the percepts of the task's world; `validate`")
     lines.append("checks each name (and `--world` another backend). Bearings are degrees,")
     lines.append("positive to the left; distances metres; flags count as 1/0.")
     lines.append("")
-    for world in registry.worlds().values():
+    for world in registry.worlds(plugins).values():
         lines += world_section(world)
     lines += ["## Expressions", ""]
     lines.append("Numbers, `true`/`false`, dotted percept names, `and` (min), `or` (max), `not`,")

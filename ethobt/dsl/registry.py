@@ -1,22 +1,24 @@
-"""One registry of world backends and action-pattern kinds, in the manner of BT.CPP's factory.
+"""One registry of world backends, action-pattern kinds and learning methods, in the manner of
+BT.CPP's factory.
 
-Each kind declares what the rest of ethobt needs to know about it, so that nothing else lists
-the kinds: the validator (:mod:`ethobt.dsl.checks`), the JSON Schema
-(:func:`ethobt.dsl.spec.json_schema`),
-the CLI's ``--world`` help, the DSL reference (:mod:`ethobt.dsl.docgen`) and the action-pattern
-builder all read it.
+Each kind is declared once, so that nothing else lists the kinds: the validator
+(:mod:`ethobt.dsl.checks`), the JSON Schema (:func:`ethobt.dsl.spec.json_schema`), the CLI's
+``--world`` and ``--method`` choices, the DSL reference (:mod:`ethobt.dsl.docgen`) and the
+action-pattern builder all read it.
 
 - A :class:`WorldKind` declares its builder, its percepts (with units), its named starts, its
   parameters (a pydantic model of the builder's keyword arguments) and its joints.
-- A :class:`PatternKind` declares its spec model (the YAML mapping under the kind's key), its
-  builder, the names it references, the expressions it holds and the percepts and joints
-  it needs.
+- A :class:`PatternKind` declares its spec model (the YAML mapping under the kind's key, whose
+  fields declare their ports: :mod:`ethobt.dsl.ports`), its builder, the joints it needs, and
+  an example and notes for the reference.
+- A :class:`LearnerKind` declares a learning method (``learning.method``).
 
-Where kinds come from: the four built-in action-pattern kinds live in :mod:`ethobt.engine.patterns`;
-world backends (the built-in ones of ``sims`` too) and a user's own kinds come through the entry
-point groups ``ethobt.worlds`` and ``ethobt.patterns`` (each entry point names a kind object),
-or through :func:`register_world` / :func:`register_pattern`. ``ethobt`` itself never imports
-a simulator: the ``sims`` package registers its worlds, one way.
+Where kinds come from: the entry point groups ``ethobt.worlds``, ``ethobt.patterns`` and
+``ethobt.learners`` (each entry point names a kind object), for the built-in kinds (one file
+each, e.g. :mod:`ethobt.engine.kinds.repeat`) exactly as for a user's plug-in, or
+:func:`register_world` / :func:`register_pattern` / :func:`register_learner`. Names are known
+without loading anything; a kind loads when it is first asked for (:class:`Kinds`).
+``ethobt`` itself never imports a simulator: the ``sims`` package registers its worlds.
 """
 
 from __future__ import annotations
@@ -27,17 +29,29 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, Generic, Protocol, TypeVar
 
 from pydantic import BaseModel, ConfigDict
 
+from ethobt.dsl import ports
+from ethobt.dsl.ports import Loc, Reference
 from ethobt.dsl.world import Percepts, Primitive, World
 
-#: A path inside a task file: keys and list indices.
-Loc = tuple[str | int, ...]
+__all__ = ["Loc", "Reference"]  # with the kinds below: what a plug-in imports from here
 
 WORLD_GROUP = "ethobt.worlds"
 PATTERN_GROUP = "ethobt.patterns"
+LEARNER_GROUP = "ethobt.learners"
+
+S = TypeVar("S", bound=BaseModel)
+
+
+class _Named(Protocol):
+    @property
+    def name(self) -> str: ...
+
+
+K = TypeVar("K", bound=_Named)
 
 
 #: What an AP asks the world to do: a primitive's name, joint targets (rnnpb), or
@@ -117,16 +131,6 @@ def _names(percepts: tuple[Percept, ...]) -> frozenset[str]:
 
 
 @dataclass(frozen=True)
-class Reference:
-    """A name an action pattern uses: where (relative to the pattern), the name, and what it
-    must be: ``primitive``, ``state encoder``, ``internal state`` or ``action pattern``."""
-
-    loc: Loc
-    name: str
-    what: str
-
-
-@dataclass(frozen=True)
 class BuildContext:
     """What a pattern builder may use: the task's primitives and state encoders, and the
     directory that relative file names in the task are relative to."""
@@ -136,89 +140,202 @@ class BuildContext:
     base_dir: Path
 
 
-def _none(spec: Any) -> Iterable[Any]:
-    return ()
-
-
 def _no_joints(spec: Any, base_dir: Path) -> int | None:
     return None
 
 
 @dataclass(frozen=True)
-class PatternKind:
+class PatternKind(Generic[S]):
     """An action-pattern kind: the YAML key ``name`` holds a mapping validated by ``model``.
 
     ``model`` subclasses :class:`ethobt.dsl.spec.PatternSpec` (which adds ``reduces``) and has a
-    field called ``name``. ``build(ap_name, spec, context)`` returns an object with ``name``,
-    ``reduces``, ``reset()`` and ``step(percepts)`` (:class:`ethobt.engine.patterns.ActionPattern`).
+    field called ``name``; its fields declare their ports (:mod:`ethobt.dsl.ports`), from which
+    ``references`` and ``expressions`` come unless a kind gives its own.
+    ``build(ap_name, spec, context)`` returns an :class:`ActionPattern`.
     """
 
     name: str
     summary: str
-    model: type[BaseModel]
-    build: Callable[[str, Any, BuildContext], ActionPattern]
+    model: type[S]
+    build: Callable[[str, S, BuildContext], ActionPattern]
     #: names it uses (checked against the task's tables)
-    references: Callable[[Any], Iterable[Reference]] = _none
+    references: Callable[[S], Iterable[Reference]] = ports.references
     #: ``(loc, source)`` of every expression it holds (checked against the world's percepts)
-    expressions: Callable[[Any], Iterable[tuple[Loc, str | float | bool]]] = _none
+    expressions: Callable[[S], Iterable[tuple[Loc, str | float | bool]]] = ports.expressions
     #: ``joints(spec, base_dir)``: how many joints it commands, None if it yields primitives
-    joints: Callable[[Any, Path], int | None] = _no_joints
+    joints: Callable[[S, Path], int | None] = _no_joints
+    #: for the DSL reference: a YAML example per model it uses (its own and nested ones)
+    examples: Mapping[type[BaseModel], str] = field(default_factory=dict)
+    #: for the DSL reference: meanings of fields without a description, ``"Model.key"``
+    notes: Mapping[str, str] = field(default_factory=dict)
 
 
-_worlds: dict[str, WorldKind] = {}
-_patterns: dict[str, PatternKind] = {}
-_loaded: set[str] = set()
+@dataclass(frozen=True)
+class LearnerKind:
+    """A learning method (``learning.method``): ``make(actions, spec, seed)`` returns a
+    :class:`ethobt.learning.tabular.Learner` over those actions with the task's
+    :class:`ethobt.dsl.spec.LearningSpec`."""
+
+    name: str
+    #: what it is, for the reference: a citation or the baseline's name
+    summary: str
+    make: Callable[[Sequence[str], Any, int], object]
 
 
-def _add(table: dict[str, Any], kind: Any, what: str) -> None:
-    old = table.get(kind.name)
-    if old is not None and old is not kind:
-        raise RegistryError(f"{what} '{kind.name}' is registered twice")
-    table[kind.name] = kind
+class Kinds(Generic[K]):
+    """The kinds of one entry-point group, by name: the names come from the entry points
+    without loading them, and a kind loads the first time it is asked for. A kind is built
+    in when an entry point of the ``ethobt`` distribution names it."""
+
+    def __init__(self, group: str, what: str, check: Callable[[Any], K]) -> None:
+        self.group, self.what, self._check = group, what, check
+        self._kinds: dict[str, K] = {}
+        self._entries: dict[str, metadata.EntryPoint] | None = None
+
+    def entries(self) -> dict[str, metadata.EntryPoint]:
+        if self._entries is None:
+            self._entries = {e.name: e for e in metadata.entry_points(group=self.group)}
+        return self._entries
+
+    def names(self, plugins: bool = True) -> list[str]:
+        """Every known name (entry points first, in their order), loaded or not."""
+        known = [*self.entries(), *(n for n in self._kinds if n not in self.entries())]
+        return known if plugins else [n for n in known if self.builtin(n)]
+
+    def builtin(self, name: str) -> bool:
+        entry = self.entries().get(name)
+        return entry is not None and entry.dist is not None and entry.dist.name == "ethobt"
+
+    def add(self, kind: Any) -> K:
+        checked = self._check(kind)
+        old = self._kinds.get(checked.name)
+        if old is not None and old is not checked:
+            raise RegistryError(f"{self.what} '{checked.name}' is registered twice")
+        self._kinds[checked.name] = checked
+        return checked
+
+    def get(self, name: str) -> K | None:
+        """The kind called ``name``, loaded now if need be; None if no one declares it."""
+        if name not in self._kinds and name in self.entries():
+            entry = self.entries()[name]
+            try:
+                kind = self.add(entry.load())
+            except (ImportError, AttributeError, RegistryError) as err:
+                raise RegistryError(
+                    f"entry point '{entry.name}' of {self.group} ({entry.value}): {err}"
+                ) from None
+            if kind.name != name:
+                where = f"entry point '{name}' of {self.group} ({entry.value})"
+                raise RegistryError(f"{where} declares '{kind.name}'")
+        return self._kinds.get(name)
+
+    def __getitem__(self, name: str) -> K:
+        found = self.get(name)
+        if found is None:
+            raise RegistryError(unknown(self.what, name, self.names()))
+        return found
+
+    def all(self, plugins: bool = True) -> dict[str, K]:
+        """Every kind, loaded, in the order they registered (``plugins=False``: the built-in
+        ones only)."""
+        wanted = self.names(plugins)
+        for name in wanted:
+            self[name]
+        return {name: kind for name, kind in self._kinds.items() if name in wanted}
+
+    def loaded(self) -> Mapping[str, K]:
+        return self._kinds
 
 
-def register_world(kind: WorldKind) -> WorldKind:
-    """Add a world backend (registering the same object again is harmless)."""
+def _world(kind: Any) -> WorldKind:
     if not isinstance(kind, WorldKind):
         raise RegistryError(f"not a WorldKind: {kind!r}")
-    _add(_worlds, kind, "world backend")
     return kind
 
 
-def register_pattern(kind: PatternKind) -> PatternKind:
-    """Add an action-pattern kind (registering the same object again is harmless)."""
+def _pattern(kind: Any) -> PatternKind[Any]:
     if not isinstance(kind, PatternKind):
         raise RegistryError(f"not a PatternKind: {kind!r}")
     if kind.name not in kind.model.model_fields:
         raise RegistryError(f"pattern kind '{kind.name}': its model has no field '{kind.name}'")
-    _add(_patterns, kind, "action-pattern kind")
     return kind
 
 
-def _load(group: str, register: Callable[[Any], Any]) -> None:
-    if group in _loaded:
-        return
-    _loaded.add(group)
-    for entry in metadata.entry_points(group=group):
-        try:
-            register(entry.load())
-        except (ImportError, AttributeError, RegistryError) as err:
-            _loaded.discard(group)
-            raise RegistryError(
-                f"entry point '{entry.name}' of {group} ({entry.value}): {err}"
-            ) from None
+def _learner(kind: Any) -> LearnerKind:
+    if not isinstance(kind, LearnerKind):
+        raise RegistryError(f"not a LearnerKind: {kind!r}")
+    return kind
 
 
-def worlds() -> Mapping[str, WorldKind]:
-    """Every registered world backend, by name (entry points loaded on first use)."""
-    _load(WORLD_GROUP, register_world)
-    return _worlds
+WORLDS = Kinds(WORLD_GROUP, "world backend", _world)
+PATTERNS = Kinds(PATTERN_GROUP, "action-pattern kind", _pattern)
+LEARNERS = Kinds(LEARNER_GROUP, "learning method", _learner)
 
 
-def patterns() -> Mapping[str, PatternKind]:
-    """Every registered action-pattern kind, by YAML key (built-ins first)."""
-    _load(PATTERN_GROUP, register_pattern)
-    return _patterns
+def register_world(kind: WorldKind) -> WorldKind:
+    """Add a world backend (registering the same object again is harmless)."""
+    return WORLDS.add(kind)
+
+
+def register_pattern(kind: PatternKind[S]) -> PatternKind[S]:
+    """Add an action-pattern kind (registering the same object again is harmless)."""
+    PATTERNS.add(kind)
+    return kind
+
+
+def register_learner(kind: LearnerKind) -> LearnerKind:
+    """Add a learning method (registering the same object again is harmless)."""
+    return LEARNERS.add(kind)
+
+
+def worlds(plugins: bool = True) -> Mapping[str, WorldKind]:
+    """Every world backend, by name, loaded (``plugins=False``: the built-in ones)."""
+    return WORLDS.all(plugins)
+
+
+def world(name: str) -> WorldKind:
+    """The world backend called ``name``; :class:`RegistryError` names the known ones."""
+    return WORLDS[name]
+
+
+def patterns(plugins: bool = True) -> Mapping[str, PatternKind[Any]]:
+    """Every action-pattern kind, by YAML key, loaded (built-ins first)."""
+    return PATTERNS.all(plugins)
+
+
+def pattern(name: str) -> PatternKind[Any]:
+    """The action-pattern kind of YAML key ``name``, loaded now if need be."""
+    return PATTERNS[name]
+
+
+def pattern_names() -> list[str]:
+    """The YAML keys of every action-pattern kind, without loading any."""
+    return PATTERNS.names()
+
+
+def pattern_of(model: type[BaseModel]) -> PatternKind[Any]:
+    """The kind whose model is ``model`` (one made outside the registry loads them all)."""
+    for every in (False, True):
+        kinds = patterns() if every else PATTERNS.loaded()
+        found = next((k for k in kinds.values() if k.model is model), None)
+        if found is not None:
+            return found
+    raise RegistryError(f"no action-pattern kind has the model {model.__name__}")
+
+
+def learners(plugins: bool = True) -> Mapping[str, LearnerKind]:
+    """Every learning method, by name, loaded (``plugins=False``: the built-in ones)."""
+    return LEARNERS.all(plugins)
+
+
+def learner(name: str) -> LearnerKind:
+    """The learning method called ``name``, loaded now if need be."""
+    return LEARNERS[name]
+
+
+def learner_names(plugins: bool = True) -> list[str]:
+    """The names of the learning methods, without loading any."""
+    return LEARNERS.names(plugins)
 
 
 def nearest(name: str, known: Iterable[str]) -> str | None:
@@ -233,11 +350,3 @@ def unknown(what: str, name: str, known: Iterable[str], where: str = "") -> str:
     close = nearest(name, names)
     hint = f"; did you mean '{close}'?" if close else ""
     return f"unknown {what} '{name}'{where} (known: {', '.join(names) or 'none'}{hint})"
-
-
-def world(name: str) -> WorldKind:
-    """The world backend called ``name``; :class:`RegistryError` names the known ones."""
-    found = worlds().get(name)
-    if found is None:
-        raise RegistryError(unknown("world backend", name, worlds()))
-    return found

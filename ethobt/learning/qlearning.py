@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+from ethobt.dsl.registry import LearnerKind
 from ethobt.dsl.spec import LearningSpec
 from ethobt.learning.tabular import Learner, Outcome
 
@@ -55,3 +56,8 @@ class DynaQ(QLearning):
             (str(s), str(a)): (float(r), str(t), bool(done))
             for s, a, r, t, done in data.get("model", [])
         }
+
+
+#: The ``q`` and ``dyna`` learning methods, registered through ``ethobt.learners`` entry points.
+Q = LearnerKind("q", "Q-learning", QLearning)
+DYNA = LearnerKind("dyna", "Dyna-Q", DynaQ)

@@ -25,12 +25,13 @@ from typing import Any, Generic, TypeVar
 from ethobt.base.bounded import finite_json, load_json
 from ethobt.base.errors import PathError
 from ethobt.base.fileio import Transaction, write_atomic
+from ethobt.dsl import registry
 from ethobt.dsl.loading import LoadedTask, load_task
-from ethobt.dsl.spec import LearningSpec, Task
+from ethobt.dsl.spec import Task
 from ethobt.dsl.world import World
 from ethobt.dsl.yamlio.edit import Edit, apply_edits, write_back
 from ethobt.engine.interpreter import Interpreter
-from ethobt.engine.patterns import PolicyAP
+from ethobt.engine.kinds.policy import PolicyAP
 from ethobt.learning.episodes import (
     Episode,
     PolicyTrial,
@@ -40,23 +41,16 @@ from ethobt.learning.episodes import (
 )
 from ethobt.learning.insert import LearnedNode, grow_in_tree
 from ethobt.learning.ltm import GOAL
-from ethobt.learning.qlearning import DynaQ, QLearning
 from ethobt.learning.sprl import Sprl
 from ethobt.learning.states import NO_PF, subgoal
-from ethobt.learning.tabular import Learner
+from ethobt.learning.tabular import Learner, make_learner
 from ethobt.learning.verify import Verification, check_seeds, verify
 from ethobt.learning.writeback import dbm_edits, policy_edit
 
-METHODS: dict[str, type[Learner]] = {"sprl": Sprl, "q": QLearning, "dyna": DynaQ}
+METHODS = tuple(registry.learner_names())  # the registered learning methods, not loaded
 DEFAULT_STARTS = ("left", "right")  # Fig. 12: the two start configurations, alternated
 OnEpisode = Callable[[int, Episode], None]
 Result = TypeVar("Result")
-
-
-def make_learner(method: str, actions: list[str], spec: LearningSpec, seed: int) -> Learner:
-    if method not in METHODS:
-        raise ValueError(f"unknown method '{method}' (known: {', '.join(METHODS)})")
-    return METHODS[method](actions, spec, seed)
 
 
 def ltm_path(task_path: Path) -> Path:

@@ -14,6 +14,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+from ethobt.dsl.registry import LearnerKind
 from ethobt.dsl.spec import LearningSpec
 from ethobt.learning.ltm import GOAL, LongTermMemory, Tuple
 from ethobt.learning.tabular import Learner, Outcome
@@ -62,3 +63,7 @@ class Sprl(Learner):
     def load_json(self, data: dict[str, Any]) -> None:
         super().load_json(data)
         self.ltm = LongTermMemory.from_json(data.get("ltm", {}))
+
+
+#: The ``sprl`` learning method, registered through the ``ethobt.learners`` entry point.
+SPRL = LearnerKind("sprl", "Fig. 6", Sprl)

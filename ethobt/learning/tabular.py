@@ -15,6 +15,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ethobt.dsl import registry
 from ethobt.dsl.spec import ExplorationSpec, LearningSpec
 
 Outcome = Literal["goal", "fail"] | None
@@ -107,3 +108,13 @@ class Learner(ABC):
         self.q.values = {
             str(s): {str(a): float(q) for a, q in row.items()} for s, row in data["q"].items()
         }
+
+
+def make_learner(method: str, actions: Sequence[str], spec: LearningSpec, seed: int) -> Learner:
+    """A fresh learner of the registered learning method ``method`` (``ethobt.learners``)."""
+    if method not in registry.learner_names():
+        raise ValueError(registry.unknown("method", method, registry.learner_names()))
+    made = registry.learner(method).make(actions, spec, seed)
+    if not isinstance(made, Learner):
+        raise registry.RegistryError(f"learning method '{method}' made {made!r}, not a Learner")
+    return made

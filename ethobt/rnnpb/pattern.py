@@ -8,6 +8,7 @@ network's previous output (eq. 11, a = ``blend``) and returns the next joint tar
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -57,9 +58,17 @@ class RnnpbActionPattern:
             if values.shape != (sizes.n_pb,) or not np.all((values > 0) & (values < 1)):
                 raise ValueError(f"pb must be {sizes.n_pb} values in (0, 1), got {list(pb or [])}")
         self.pb = np.asarray(values, dtype=float)
+        self.blend = blend
         self.length = self.model.timing.length
         self._gen = Generator(self.model.params, sizes, self.pb, blend)
         self._started = False
+
+    def again(self) -> RnnpbActionPattern:
+        """The same movement with a generator of its own: no model load, no recognition."""
+        twin = copy.copy(self)
+        twin._gen = Generator(self.model.params, self.model.sizes, self.pb, self.blend)
+        twin._started = False
+        return twin
 
     def reset(self) -> None:
         """Start the movement again; the first step reads the initial posture from the percepts."""

@@ -2,18 +2,20 @@
 
 ``toward: {percept: corridor.x, target: 1.5, ahead: MOVE_F, back: BACK}`` steps towards a
 target value of a percept. Installed, it is found through the ``ethobt.worlds`` and
-``ethobt.patterns`` entry points; nothing in ethobt names it.
+``ethobt.patterns`` entry points; nothing in ethobt names it. The pattern kind is one
+declaration (:data:`TOWARD`) and one entry-point line (``pyproject.toml``).
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
-from typing import Any
+from collections.abc import Mapping
+from typing import Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from ethobt.dsl.registry import BuildContext, PatternKind, Percept, Reference, WorldKind
-from ethobt.dsl.spec import Name, PatternSpec
+from ethobt.dsl.ports import EXPRESSION
+from ethobt.dsl.registry import BuildContext, PatternKind, Percept, WorldKind
+from ethobt.dsl.spec import PatternSpec, PrimitiveName, Strict
 from ethobt.dsl.world import Percepts, Primitive
 
 
@@ -66,15 +68,18 @@ CORRIDOR = WorldKind(
 )
 
 
-class TowardSpec(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-    percept: str
-    target: float
-    ahead: Name
-    back: Name
+class TowardSpec(Strict):
+    """Where to go: a percept, its target value, and the primitive for each way."""
+
+    percept: Annotated[str, EXPRESSION] = Field(description="the percept that is steered")
+    target: float = Field(description="the value to reach")
+    ahead: PrimitiveName = Field(description="primitive while the percept is below the target")
+    back: PrimitiveName = Field(description="primitive once it is not")
 
 
 class TowardPattern(PatternSpec):
+    """``toward``: step towards a target value of a percept."""
+
     toward: TowardSpec
 
 
@@ -94,20 +99,12 @@ def _build(name: str, ap: TowardPattern, ctx: BuildContext) -> TowardAP:
     return TowardAP(name, ap.toward, dict(ap.reduces))
 
 
-def _refs(ap: TowardPattern) -> Iterator[Reference]:
-    yield Reference(("toward", "ahead"), ap.toward.ahead, "primitive")
-    yield Reference(("toward", "back"), ap.toward.back, "primitive")
-
-
-def _expressions(ap: TowardPattern) -> Iterator[tuple[tuple[str, ...], str]]:
-    yield ("toward", "percept"), ap.toward.percept
-
-
+#: One declaration: the model's ports give the references, expressions, schema and reference.
 TOWARD = PatternKind(
     "toward",
     "step towards a target value of a percept (plug-in)",
     TowardPattern,
     _build,
-    _refs,
-    _expressions,
+    examples={TowardPattern: "walk: {toward: {percept: x, target: 9, ahead: MOVE_F, back: BACK}}"},
+    notes={"TowardPattern.toward": "the percept, its target and the two primitives"},
 )
