@@ -40,7 +40,7 @@ from ethobt.base.fileio import locked, write_atomic
 from ethobt.dsl import registry
 from ethobt.dsl.expr.compiler import ExpressionRuntimeError
 from ethobt.dsl.loading import LoadedTask, TaskValidationError, load_task
-from ethobt.dsl.spec import json_schema
+from ethobt.dsl.schema import json_schema
 from ethobt.dsl.world import World
 from ethobt.engine.interpreter import Interpreter, RunStopped
 from ethobt.engine.observers import Observer, RunResult

@@ -10,7 +10,7 @@ from typer.testing import CliRunner
 
 from cli import SCHEMA_PATH, app
 from ethobt import load_task
-from ethobt.dsl.spec import json_schema
+from ethobt.dsl.schema import json_schema
 from tests.conftest import TASKS
 
 TASK_FILES = sorted(TASKS.glob("*.yaml"))

@@ -16,7 +16,7 @@ from typing import Annotated, Any, Literal, Union, get_args, get_origin
 import yaml
 from pydantic import BaseModel
 
-from ethobt.dsl import registry, spec
+from ethobt.dsl import registry, schema, spec
 from ethobt.dsl.expr.library import FUNCTION_TABLE
 
 #: One example per mapping of the DSL, as it would appear in a task file (a pattern kind
@@ -111,7 +111,7 @@ def examples() -> dict[type[BaseModel], str]:
 
 
 def _example(model: type[BaseModel]) -> str | None:
-    """A model's example; a model narrowed for the schema (spec.schema_models) has its base's."""
+    """A model's example; a model narrowed for the schema (schema.schema_models) has its base's."""
     known = examples()
     return known.get(model) or known.get(model.__base__)  # type: ignore[arg-type]
 
@@ -263,7 +263,7 @@ def nested_models(model: type[BaseModel]) -> Iterator[type[BaseModel]]:
 def reference(plugins: bool = False) -> str:
     """The whole reference, as Markdown: ethobt's own kinds (``plugins``: the installed
     plug-ins' too)."""
-    _, learning = spec.schema_models(plugins)
+    _, learning = schema.schema_models(plugins)
     lines = [
         "# DSL reference",
         "",

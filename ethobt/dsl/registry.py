@@ -2,7 +2,7 @@
 BT.CPP's factory.
 
 Each kind is declared once, so that nothing else lists the kinds: the validator
-(:mod:`ethobt.dsl.checks`), the JSON Schema (:func:`ethobt.dsl.spec.json_schema`), the CLI's
+(:mod:`ethobt.dsl.checks`), the JSON Schema (:func:`ethobt.dsl.schema.json_schema`), the CLI's
 ``--world`` and ``--method`` choices, the DSL reference (:mod:`ethobt.dsl.docgen`) and the
 action-pattern builder all read it.
 
@@ -236,12 +236,9 @@ class Kinds(Generic[K]):
         return found
 
     def all(self, plugins: bool = True) -> dict[str, K]:
-        """Every kind, loaded, in the order they registered (``plugins=False``: the built-in
-        ones only)."""
-        wanted = self.names(plugins)
-        for name in wanted:
-            self[name]
-        return {name: kind for name, kind in self._kinds.items() if name in wanted}
+        """Every kind, loaded, in the order of :meth:`names`, which does not depend on what
+        was loaded before (``plugins=False``: the built-in ones only)."""
+        return {name: self[name] for name in self.names(plugins)}
 
     def loaded(self) -> Mapping[str, K]:
         return self._kinds

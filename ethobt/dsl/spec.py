@@ -9,7 +9,7 @@ rule or action pattern uses and the shape of each SBM's DBM in-tree.
 from __future__ import annotations
 
 import functools
-from typing import Annotated, Any, Literal, Union, cast, get_args
+from typing import Annotated, Any, Literal, cast, get_args
 
 from pydantic import (
     AfterValidator,
@@ -23,7 +23,6 @@ from pydantic import (
     Tag,
     ValidationError,
     ValidatorFunctionWrapHandler,
-    create_model,
     field_validator,
     model_validator,
 )
@@ -378,41 +377,3 @@ def dbm_children(sbm: SbmSpec) -> list[int | None]:
         else:
             children.append(i + 1 if i + 1 < len(sbm.dbms) else None)
     return children
-
-
-def _choices(model: type[Strict], key: str, names: list[str]) -> Any:
-    """``model`` with field ``key`` narrowed to ``Literal[names]``: the choices of a schema."""
-    choice: Any = cast(Any, Literal)[tuple(names)]  # a type made at run time, from the registry
-    field: dict[str, Any] = {key: (choice, model.model_fields[key])}
-    return create_model(model.__name__, __base__=model, __doc__=model.__doc__, **field)
-
-
-def schema_models(plugins: bool = False) -> tuple[type[Strict], type[Strict]]:
-    """:class:`WorldSpec` and :class:`LearningSpec` as the schema and reference show them:
-    the backend and method are choices of the registry's kinds (built-in ones only unless
-    ``plugins``)."""
-    world = _choices(WorldSpec, "backend", list(registry.worlds(plugins)))
-    learning = _choices(LearningSpec, "method", registry.learner_names(plugins))
-    return world, learning
-
-
-def json_schema(plugins: bool = False) -> dict[str, Any]:
-    """The JSON Schema of a task file (``ethobt/ethobt.schema.json``), from :class:`Task` and
-    the registry: the world backends, action-pattern kinds and learning methods of ethobt
-    (``plugins``: and of the installed plug-ins)."""
-    world, learning = schema_models(plugins)
-    kinds = tuple(k.model for k in registry.patterns(plugins).values())
-    any_kind: Any = cast(Any, Union)[kinds]  # types made at run time, from the registry
-    task = create_model(
-        "Task",
-        __base__=Task,
-        __doc__=Task.__doc__,
-        world=(world, Field(default_factory=world)),
-        action_patterns=(cast(Any, dict)[Name, any_kind], Field(default_factory=dict)),
-        learning=(learning, learning()),
-    )
-    schema = task.model_json_schema(by_alias=True)
-    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
-    schema["$id"] = "https://ethobt.dev/schemas/ethobt.schema.json"
-    schema["title"] = "ethobt task file"
-    return schema
