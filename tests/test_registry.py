@@ -196,3 +196,49 @@ def test_learning_methods_are_kinds() -> None:
     assert make_learner("q", ["A"], LearningSpec(), 0).method == "q"
     with pytest.raises(ValueError, match="unknown method 'sarsa'"):
         make_learner("sarsa", ["A"], LearningSpec(), 0)
+
+
+def test_a_kinds_ports_give_its_references_and_expressions() -> None:
+    from ethobt.dsl.ports import Reference, expressions, references
+    from ethobt.engine.kinds.policy import PolicyPattern
+    from ethobt.engine.kinds.rules import RulesPattern
+
+    rules = RulesPattern.model_validate(
+        {"rules": [{"if": "box.dist < 0.3", "do": "STAY"}, {"do": "MOVE_F"}]}
+    )
+    assert list(references(rules)) == [
+        Reference(("rules", 0, "do"), "STAY", "primitive"),
+        Reference(("rules", 1, "do"), "MOVE_F", "primitive"),
+    ]
+    assert list(expressions(rules)) == [(("rules", 0, "if"), "box.dist < 0.3")]
+    policy = PolicyPattern.model_validate(
+        {"policy": {"state": "fig11", "table": {"0,1": "TURN_L"}, "default": "MOVE_F"}}
+    )
+    assert [(r.loc, r.what) for r in references(policy)] == [
+        (("policy", "state"), "state encoder"),
+        (("policy", "table", "0,1"), "primitive"),
+        (("policy", "default"), "primitive"),
+    ]
+    assert list(expressions(policy)) == []
+
+
+def test_a_port_names_a_table_of_the_task() -> None:
+    from ethobt.dsl.ports import Port
+
+    with pytest.raises(ValueError, match="unknown port 'primitve'"):
+        Port("primitve")
+
+
+def test_an_entry_point_must_name_its_kind_by_its_own_name(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from importlib import metadata
+
+    from ethobt.engine.kinds.repeat import REPEAT
+
+    kinds = registry.Kinds(registry.PATTERN_GROUP, "action-pattern kind", registry.PATTERNS._check)
+    entry = metadata.EntryPoint("again", "ethobt.engine.kinds.repeat:REPEAT", kinds.group)
+    monkeypatch.setattr(kinds, "_entries", {"again": entry})
+    with pytest.raises(registry.RegistryError, match="declares 'repeat'"):
+        kinds["again"]
+    assert "repeat" not in kinds.loaded() and REPEAT.name == "repeat"

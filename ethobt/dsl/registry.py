@@ -219,14 +219,13 @@ class Kinds(Generic[K]):
         if name not in self._kinds and name in self.entries():
             entry = self.entries()[name]
             try:
-                kind = self.add(entry.load())
+                kind = self._check(entry.load())
+                if kind.name != name:
+                    raise RegistryError(f"it declares '{kind.name}'")
+                self.add(kind)
             except (ImportError, AttributeError, RegistryError) as err:
-                raise RegistryError(
-                    f"entry point '{entry.name}' of {self.group} ({entry.value}): {err}"
-                ) from None
-            if kind.name != name:
                 where = f"entry point '{name}' of {self.group} ({entry.value})"
-                raise RegistryError(f"{where} declares '{kind.name}'")
+                raise RegistryError(f"{where}: {err}") from None
         return self._kinds.get(name)
 
     def __getitem__(self, name: str) -> K:
