@@ -10,7 +10,7 @@ the reference cannot drift from the code).
 from __future__ import annotations
 
 import types
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from typing import Annotated, Any, Literal, Union, get_args, get_origin
 
 import yaml
@@ -90,6 +90,13 @@ def _methods(cited: bool) -> str:
     return " or ".join([", ".join(named[:-1]), named[-1]] if len(named) > 1 else named)
 
 
+def _pattern_kinds() -> Iterable[registry.PatternKind[Any]]:
+    """The built-in pattern kinds, and the plug-ins' that are loaded (``reference(plugins=True)``
+    loads them): a broken plug-in does not stop the built-in reference."""
+    registry.patterns(plugins=False)
+    return registry.PATTERNS.loaded().values()
+
+
 def notes() -> dict[str, str]:
     """Every field note: spec.py's, the learning methods', and each pattern kind's."""
     found = {
@@ -97,7 +104,7 @@ def notes() -> dict[str, str]:
         "LearnedProvenance.method": _methods(cited=False),
         "LearningSpec.method": _methods(cited=True),
     }
-    for kind in registry.patterns().values():
+    for kind in _pattern_kinds():
         found.update(kind.notes)
     return found
 
@@ -105,7 +112,7 @@ def notes() -> dict[str, str]:
 def examples() -> dict[type[BaseModel], str]:
     """Every example: spec.py's and each pattern kind's."""
     found = dict(EXAMPLES)
-    for kind in registry.patterns().values():
+    for kind in _pattern_kinds():
         found.update(kind.examples)
     return found
 
