@@ -189,6 +189,23 @@ def test_a_run_loads_each_rnnpb_movement_once(monkeypatch: pytest.MonkeyPatch) -
     assert len(loads) == 2 and len(set(loads)) == 1  # reach_a and reach_b: one load each
 
 
+def test_an_unknown_learning_method_is_a_positioned_error_naming_the_methods(
+    tmp_path: Path,
+) -> None:
+    from ethobt.dsl.loading import TaskValidationError, load_task
+
+    path = tmp_path / "task.yaml"
+    text = (ROOT / "tasks" / "first_task.yaml").read_text()
+    path.write_text(text + "learning: {method: sprll}\n")
+    with pytest.raises(TaskValidationError) as caught:
+        load_task(path)
+    line = len(path.read_text().splitlines())
+    assert str(caught.value) == (
+        f"{path}:{line}:20: 'method': unknown learning method 'sprll' "
+        "(known: dyna, q, sprl; did you mean 'sprl'?)"
+    )
+
+
 def test_learning_methods_are_kinds() -> None:
     from ethobt.learning.tabular import make_learner
 
