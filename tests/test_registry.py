@@ -239,6 +239,29 @@ def test_a_kinds_ports_give_its_references_and_expressions() -> None:
     assert list(expressions(policy)) == []
 
 
+def test_every_reference_port_names_its_table_of_the_task() -> None:
+    from ethobt.dsl import spec
+    from ethobt.dsl.ports import TABLES, references
+
+    class Everything(spec.Strict):
+        p: spec.PrimitiveName
+        f: spec.FilterName
+        e: spec.EncoderName
+        d: list[spec.DriveName]
+        a: dict[str, spec.PatternName | None]
+
+    model = Everything(p="P", f="F", e="E", d=["D"], a={"x": "A", "y": None})
+    found = [(r.loc, r.name, r.what) for r in references(model)]
+    assert found == [
+        (("p",), "P", "primitive"),
+        (("f",), "F", "perception filter"),
+        (("e",), "E", "state encoder"),
+        (("d", 0), "D", "internal state"),
+        (("a", "x"), "A", "action pattern"),
+    ]
+    assert {what for _, _, what in found} == set(TABLES)
+
+
 def test_a_port_names_a_table_of_the_task() -> None:
     from ethobt.dsl.ports import Port
 
