@@ -13,20 +13,23 @@ The Python API mirrors the CLI::
 
 from __future__ import annotations
 
-import io
-from collections.abc import Mapping
+import importlib
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from ethobt.base.errors import TaskFileError
+from ethobt.base.errors import InvalidInput, TaskFileError
 from ethobt.base.version import __version__
-from ethobt.dsl.loading import LoadedTask, TaskValidationError, load_task
-from ethobt.dsl.spec import Task
-from ethobt.dsl.world import Percepts, World
-from ethobt.engine.interpreter import Interpreter
-from ethobt.engine.observers import RunResult
-from ethobt.engine.values import Evaluation
-from ethobt.views.render import FORMATS, render_dot, render_json, render_mermaid, render_text
+
+if TYPE_CHECKING:
+    from ethobt.dsl.loading import LoadedTask, TaskValidationError, load_task
+    from ethobt.dsl.spec import Task
+    from ethobt.dsl.world import Percepts, World
+    from ethobt.engine.interpreter import Interpreter
+    from ethobt.engine.observers import Observer, RunResult
+    from ethobt.engine.settings import RunSettings
+    from ethobt.engine.values import Evaluation
+    from ethobt.learning import LearnRun
 
 __all__ = [
     "__version__",
@@ -34,6 +37,7 @@ __all__ = [
     "Interpreter",
     "LoadedTask",
     "RunResult",
+    "RunSettings",
     "Task",
     "TaskFileError",
     "TaskValidationError",
@@ -45,6 +49,32 @@ __all__ = [
     "validate",
 ]
 
+#: The API's names, imported on first use (PEP 562), so that ``import ethobt.base`` (and every
+#: ``ethobt`` command) loads only what it uses.
+_LAZY = {
+    "Evaluation": "ethobt.engine.values",
+    "Interpreter": "ethobt.engine.interpreter",
+    "LoadedTask": "ethobt.dsl.loading",
+    "RunResult": "ethobt.engine.observers",
+    "RunSettings": "ethobt.engine.settings",
+    "Task": "ethobt.dsl.spec",
+    "TaskValidationError": "ethobt.dsl.loading",
+    "load_task": "ethobt.dsl.loading",
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'ethobt' has no attribute '{name}'")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_LAZY})
+
 
 _compiled: dict[int, tuple[Task, Interpreter]] = {}
 
@@ -55,6 +85,8 @@ def validate(path: str | Path, backend: str | None = None) -> list[TaskFileError
     ``backend`` checks the task against another world backend than its own; a backend that
     is not registered raises :class:`ethobt.dsl.registry.RegistryError`.
     """
+    from ethobt.dsl.loading import TaskValidationError, load_task
+
     try:
         load_task(path, backend)
     except TaskValidationError as err:
@@ -68,6 +100,8 @@ def evaluate(task: Task, percepts: Percepts, drives: dict[str, float] | None = N
     The compiled interpreter of the last few tasks is kept, so that calling this per tick
     costs what :meth:`Interpreter.evaluate` costs.
     """
+    from ethobt.engine.interpreter import Interpreter
+
     hit = _compiled.get(id(task))
     if hit is None or hit[0] is not task:
         if len(_compiled) >= 8:
@@ -76,9 +110,26 @@ def evaluate(task: Task, percepts: Percepts, drives: dict[str, float] | None = N
     return hit[1].evaluate(percepts, drives)
 
 
-def run(task: Task, world: World, base_dir: Path | None = None, **options: Any) -> RunResult:
-    """Run one episode of ``task`` on ``world`` (see :meth:`Interpreter.run` for options)."""
-    return Interpreter(task, base_dir).run(world, **options)
+def run(
+    task: Task,
+    world: World,
+    base_dir: Path | None = None,
+    *,
+    seed: int | None = None,
+    start: str | None = None,
+    max_steps: int | None = None,
+    settings: RunSettings | None = None,
+    observers: Sequence[Observer] = (),
+) -> RunResult:
+    """Run one episode of ``task`` on ``world``: with ``settings`` (what ``ethobt run``
+    resolves, :meth:`RunSettings.resolve`), else with ``seed``, ``start`` and ``max_steps``
+    (None: the world's own seed and start, the task's ``world.max_steps``)."""
+    from ethobt.engine.interpreter import Interpreter
+    from ethobt.engine.settings import RunSettings
+
+    if settings is None:
+        settings = RunSettings(task.world.backend, seed=seed, start=start, max_steps=max_steps)
+    return settings.run(Interpreter(task, base_dir), world, observers)
 
 
 def render(
@@ -86,10 +137,16 @@ def render(
 ) -> str:
     """What ``ethobt show-tree`` prints: ``text``, ``json``, ``dot`` or ``mermaid``, with the
     values of eqs. (1)-(5) and the selection when ``percepts`` are given."""
+    import io
+
     from rich.console import Console
 
+    from ethobt.dsl.loading import LoadedTask
+    from ethobt.engine.interpreter import Interpreter
+    from ethobt.views.render import FORMATS, render_dot, render_json, render_mermaid, render_text
+
     if format not in FORMATS:
-        raise ValueError(f"unknown format '{format}' (known: {', '.join(FORMATS)})")
+        raise InvalidInput(f"unknown format '{format}' (known: {', '.join(FORMATS)})")
     if isinstance(task, LoadedTask):
         interp = Interpreter(task.task, task.path.parent)
     else:
@@ -112,7 +169,7 @@ def learn(
     write: bool = True,
     force: bool = False,
     **options: Any,
-) -> Any:
+) -> LearnRun:
     """What ``ethobt learn`` does: learn action pattern ``ap`` (Sec. 5.4) or the DBMs of
     ``sbm`` (Sec. 5.5) on ``world`` up to the stopping rule and, with ``write``, write them
     into the task file, unless the whole task would then do worse than the file (``force``
@@ -123,9 +180,10 @@ def learn(
     curve, learner).
     """
     from ethobt import learning
+    from ethobt.dsl.loading import load_task
 
     if (ap is None) == (sbm is None):
-        raise ValueError("give exactly one of ap and sbm")
+        raise InvalidInput("give exactly one of ap and sbm")
     loaded = load_task(path)
     if ap is not None:
         result = learning.learn_ap(loaded, world, ap, **options)

@@ -85,7 +85,7 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path: Path) -> None:
         (["--ap", "fly"], f"{path}: unknown action pattern 'fly'"),
         ([], f"{path}: give exactly one of --ap and --sbm"),
         (["--ap", "push", "--compete"], f"{path}: --compete is for --sbm"),
-        (["--ap", "push", "--method", "sarsa"], f"{path}: unknown method 'sarsa'"),
+        (["--ap", "push", "--method", "sarsa"], "--method: unknown method 'sarsa'"),
         (["--ap", "push", "--start", "moon"], f"{path}: unknown start configuration 'moon'"),
         (["--ap", "push", "--resume"], f"{path}: nothing saved for 'ap:push'"),
         (["--sbm", "pbig"], f"{path}: SBM 'pbig' needs 'goal' and 'learn: {{pfs, aps}}'"),

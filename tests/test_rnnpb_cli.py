@@ -8,7 +8,7 @@ from pathlib import Path
 from typer.testing import CliRunner
 
 from benchmarks import rnnpb_table
-from ethobt.rnnpb.cli import imitate_app
+from ethobt.cli.imitate import imitate_app
 from ethobt.rnnpb.model_io import load_model
 from ethobt.rnnpb.training import Hyper
 

@@ -139,7 +139,7 @@ def test_asking_for_a_kernel_that_was_not_built_is_one_line_and_exit_2(
 ) -> None:
     from typer.testing import CliRunner
 
-    from ethobt.rnnpb.cli import imitate_app
+    from ethobt.cli.imitate import imitate_app
 
     monkeypatch.setattr(kernel, "_library", lambda: None)  # as after a build without a compiler
     res = CliRunner().invoke(imitate_app, ["experiment", "--kernel", "compiled", "--networks", "1"])

@@ -1,8 +1,9 @@
 """Typed, user-facing errors of the ethobt library, and the exit status each one maps to.
 
-Library code raises these; the command line's one error boundary (``cli.py``) prints ``str()``
-of the error as a single line and exits with :attr:`EthobtError.exit_code`. The table of exit
-statuses is ``docs/errors.md``.
+Library code raises these; the command line's one error boundary
+(:mod:`ethobt.cli.boundary`) prints ``str()`` of the error as a single line and exits with
+:attr:`EthobtError.exit_code`. Any other exception reaching it is a bug (:data:`EXIT_BUG`).
+The table of exit statuses is ``docs/errors.md``.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ EXIT_BAD_INPUT = 2  # a task file, option, model or percept file the user must f
 EXIT_OS = 3  # the operating system refused: missing directory, permission, full disk
 EXIT_LOCKED = 4  # another process holds the task file's lock
 EXIT_RESOURCES = 5  # out of memory or recursion depth
+EXIT_BUG = 70  # an exception ethobt did not expect: a bug (EX_SOFTWARE of sysexits.h)
 EXIT_INTERRUPTED = 130  # Ctrl-C (128 + SIGINT)
 
 
@@ -23,6 +25,11 @@ class EthobtError(Exception):
     """Base of every error meant for the user; ``str()`` is one line."""
 
     exit_code = EXIT_BAD_INPUT
+
+
+class InvalidInput(EthobtError, ValueError):
+    """A name, option or value given by the user that ethobt refuses. Also a ``ValueError``,
+    which is what the library raised before its errors were typed."""
 
 
 class TaskFileError(EthobtError):

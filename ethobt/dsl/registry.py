@@ -31,6 +31,7 @@ from typing import Any, Protocol
 
 from pydantic import BaseModel, ConfigDict
 
+from ethobt.base.errors import EthobtError
 from ethobt.dsl.world import Percepts, Primitive, World
 
 #: A path inside a task file: keys and list indices.
@@ -69,7 +70,7 @@ class Encoder(Protocol):
     def encode(self, percepts: Percepts) -> str: ...
 
 
-class RegistryError(ValueError):
+class RegistryError(EthobtError, ValueError):
     """A kind is declared badly, twice, or not at all."""
 
 

@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any, Generic, TypeVar
 
 from ethobt.base.bounded import finite_json, load_json
-from ethobt.base.errors import PathError
+from ethobt.base.errors import InvalidInput, PathError
 from ethobt.base.fileio import Transaction, write_atomic
 from ethobt.dsl.loading import LoadedTask, load_task
 from ethobt.dsl.spec import LearningSpec, Task
@@ -55,7 +55,7 @@ Result = TypeVar("Result")
 
 def make_learner(method: str, actions: list[str], spec: LearningSpec, seed: int) -> Learner:
     if method not in METHODS:
-        raise ValueError(f"unknown method '{method}' (known: {', '.join(METHODS)})")
+        raise InvalidInput(f"unknown method '{method}' (known: {', '.join(METHODS)})")
     return METHODS[method](actions, spec, seed)
 
 
@@ -177,9 +177,9 @@ def _prepare(
     if resume:
         saved = state.get(key)
         if saved is None:
-            raise ValueError(f"nothing saved for '{key}' in {ltm_path(loaded.path)} to resume")
+            raise InvalidInput(f"nothing saved for '{key}' in {ltm_path(loaded.path)} to resume")
         if saved.get("method") != learner.method:
-            raise ValueError(f"the saved learner of '{key}' used --method {saved.get('method')}")
+            raise InvalidInput(f"the saved learner of '{key}' used --method {saved.get('method')}")
         learner.load_json(saved)
     return learner
 
@@ -189,7 +189,7 @@ def _find_dbm(task: Task, ap: str) -> tuple[str, str]:
         for dbm in sbm.dbms:
             if dbm.ap == ap:
                 return sbm_name, dbm.name
-    raise ValueError(f"no DBM runs action pattern '{ap}', so it has no subgoal to learn towards")
+    raise InvalidInput(f"no DBM runs action pattern '{ap}', so it has no subgoal to learn towards")
 
 
 def _encoder(task: Task, ap: str) -> str:
@@ -199,7 +199,7 @@ def _encoder(task: Task, ap: str) -> str:
         return str(policy.state)
     if "fig11" in task.state_encoders or len(task.state_encoders) != 1:
         if "fig11" not in task.state_encoders:
-            raise ValueError(
+            raise InvalidInput(
                 "add a 'state_encoders: fig11:' entry (the Fig. 11 state) to learn APs"
             )
         return "fig11"
@@ -225,7 +225,7 @@ def learn_ap(
     against a wall reaches it, and the push after it fails)."""
     task = loaded.task
     if ap not in task.action_patterns:
-        raise ValueError(
+        raise InvalidInput(
             f"unknown action pattern '{ap}' (known: {', '.join(task.action_patterns)})"
         )
     sbm, dbm = _find_dbm(task, ap)
@@ -310,11 +310,11 @@ def learn_sbm(
     task = loaded.task
     spec = task.sbms.get(sbm)
     if spec is None:
-        raise ValueError(f"unknown SBM '{sbm}' (known: {', '.join(task.sbms)})")
+        raise InvalidInput(f"unknown SBM '{sbm}' (known: {', '.join(task.sbms)})")
     if spec.learn is None or spec.goal is None:
-        raise ValueError(f"SBM '{sbm}' needs 'goal' and 'learn: {{pfs, aps}}' to learn DBMs")
+        raise InvalidInput(f"SBM '{sbm}' needs 'goal' and 'learn: {{pfs, aps}}' to learn DBMs")
     if (method or task.learning.method) != "sprl":
-        raise ValueError("inserting DBMs (Fig. 8) needs the LTM reliabilities of --method sprl")
+        raise InvalidInput("inserting DBMs (Fig. 8) needs the LTM reliabilities of --method sprl")
     setting = task if compete else alone(task, sbm)
     interp = Interpreter(setting, loaded.path.parent)
     key = f"sbm:{sbm}"

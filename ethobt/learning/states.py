@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from ethobt.base.errors import InvalidInput
 from ethobt.dsl.spec import Task, dbm_children
 from ethobt.dsl.world import Percepts
 from ethobt.engine.interpreter import Interpreter
@@ -55,7 +56,7 @@ def subgoal(task: Task, sbm: str, dbm: str) -> list[str]:
     spec = task.sbms[sbm]
     names = [d.name for d in spec.dbms]
     if dbm not in names:
-        raise ValueError(f"SBM '{sbm}' has no DBM '{dbm}' (known: {', '.join(names)})")
+        raise InvalidInput(f"SBM '{sbm}' has no DBM '{dbm}' (known: {', '.join(names)})")
     children = dbm_children(spec)
     out = []
     node = children[names.index(dbm)]

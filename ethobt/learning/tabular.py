@@ -15,6 +15,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ethobt.base.errors import InvalidInput
 from ethobt.dsl.spec import ExplorationSpec, LearningSpec
 
 Outcome = Literal["goal", "fail"] | None
@@ -101,7 +102,7 @@ class Learner(ABC):
     def load_json(self, data: dict[str, Any]) -> None:
         """Continue from a saved state (``--resume``); the actions must be the same."""
         if list(data.get("actions", [])) != list(self.actions):
-            raise ValueError("the saved learner has other actions; start without --resume")
+            raise InvalidInput("the saved learner has other actions; start without --resume")
         self.episodes = int(data.get("episodes", 0))
         self.rng = np.random.default_rng([self.seed, self.episodes])
         self.q.values = {

@@ -13,6 +13,7 @@ from typing import Any
 from ethobt.dsl.world import World
 from ethobt.engine.interpreter import Interpreter, RunStopped
 from ethobt.engine.observers import Observer, RunResult
+from ethobt.engine.settings import RunSettings, ServeOptions
 from ethobt.monitor.live import LiveMonitor, RunControl
 from ethobt.monitor.server import live_app, serve
 from ethobt.traces.trace import TraceSource
@@ -22,22 +23,20 @@ def serve_run(
     interp: Interpreter,
     world: World,
     source: TraceSource,
-    *,
-    port: int,
-    speed: float,
-    paused: bool,
-    run: dict[str, Any],
+    settings: RunSettings,
     observers: Sequence[Observer] = (),
 ) -> RunResult:
-    """Run the task in a worker thread while the monitor page is served; return its result
-    once the run has ended and the server was stopped (Ctrl-C)."""
-    control = RunControl(speed, paused)
+    """Run the task in a worker thread while the monitor page is served (``settings.serve``,
+    or the default port and speed); return its result once the run has ended and the server
+    was stopped (Ctrl-C)."""
+    options = settings.serve or ServeOptions()
+    control = RunControl(options.speed, options.paused)
     monitor = LiveMonitor(source, control, interp.task)
     outcome: dict[str, Any] = {}
 
     def work() -> None:
         try:
-            outcome["result"] = interp.run(world, observers=[*observers, monitor], **run)
+            outcome["result"] = settings.run(interp, world, [*observers, monitor])
         except Exception as err:  # shown on the page, raised again below
             outcome["error"] = err
             monitor.fail(str(err))
@@ -49,7 +48,7 @@ def serve_run(
         worker.start()
         monitor.started.wait(timeout=30)
 
-    serve(live_app(monitor, control), port, on_ready=begin)
+    serve(live_app(monitor, control), options.port, on_ready=begin)
     control.close()
     if worker.is_alive():
         worker.join()

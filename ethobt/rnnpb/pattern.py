@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ethobt.base.errors import InvalidInput
 from ethobt.rnnpb.model_io import ModelFileError, load_demos, load_model
 from ethobt.rnnpb.network import Array
 from ethobt.rnnpb.training import Generator, recognize
@@ -22,7 +23,7 @@ def joint_percepts(percepts: Mapping[str, float | bool], n_io: int) -> Array:
     """The sensed normalised joints ``arm.q0 .. arm.q{n-1}``."""
     missing = [f"arm.q{i}" for i in range(n_io) if f"arm.q{i}" not in percepts]
     if missing:
-        raise ValueError(f"rnnpb action pattern needs percepts {', '.join(missing)}")
+        raise InvalidInput(f"rnnpb action pattern needs percepts {', '.join(missing)}")
     return np.array([float(percepts[f"arm.q{i}"]) for i in range(n_io)])
 
 
@@ -37,25 +38,26 @@ class RnnpbActionPattern:
         blend: float = 0.7,
     ) -> None:
         if (pb is None) == (demo is None):
-            raise ValueError("an rnnpb action pattern needs exactly one of pb or demo")
+            raise InvalidInput("an rnnpb action pattern needs exactly one of pb or demo")
         try:
             self.model = load_model(Path(model))
         except ModelFileError as exc:
-            raise ValueError(str(exc)) from None
+            raise InvalidInput(str(exc)) from None
         sizes = self.model.sizes
         if demo is not None:
             try:
                 _, seqs = load_demos(Path(demo))
             except ModelFileError as exc:
-                raise ValueError(str(exc)) from None
+                raise InvalidInput(str(exc)) from None
             if seqs.shape[2] != sizes.n_io:
-                raise ValueError(f"{demo}: {seqs.shape[2]} joints, the model has {sizes.n_io}")
+                raise InvalidInput(f"{demo}: {seqs.shape[2]} joints, the model has {sizes.n_io}")
             x, _ = recognize(self.model.params, sizes, np.swapaxes(seqs[:1], 0, 1))
             values = x[0, 0]
         else:
             values = np.asarray(pb, dtype=float)
             if values.shape != (sizes.n_pb,) or not np.all((values > 0) & (values < 1)):
-                raise ValueError(f"pb must be {sizes.n_pb} values in (0, 1), got {list(pb or [])}")
+                got = list(pb or [])
+                raise InvalidInput(f"pb must be {sizes.n_pb} values in (0, 1), got {got}")
         self.pb = np.asarray(values, dtype=float)
         self.length = self.model.timing.length
         self._gen = Generator(self.model.params, sizes, self.pb, blend)

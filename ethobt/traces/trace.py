@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from ethobt.base.bounded import MAX_DEPTH, loads, regular_file
+from ethobt.base.errors import EthobtError
 from ethobt.base.version import __version__
 from ethobt.dsl.spec import Task, dbm_children
 from ethobt.engine.evaluation import signal_names
@@ -32,7 +33,7 @@ TRACE_VERSION = 2
 TRUE_PREFIX = "true."
 
 
-class TraceFormatError(ValueError):
+class TraceFormatError(EthobtError, ValueError):
     """A trace file that is not a version-2 ethobt trace; ``str()`` is ``FILE:LINE:COL: why``."""
 
 

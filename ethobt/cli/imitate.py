@@ -1,42 +1,34 @@
 """``ethobt imitate``: train, recognise and generate with an RNNPB, and the paper's experiments.
 
-Thin typer layer over :mod:`ethobt.rnnpb`; the top-level ``cli.py`` mounts it with
-``app.add_typer(imitate_app, name="imitate")``. Bad input ends with one line
-``FILE: message`` on stderr and exit status 2.
+A thin typer layer over :mod:`ethobt.rnnpb`, which each command imports when it runs, so that
+the other commands never load the network. Bad input ends with one line ``FILE: message`` on
+stderr and exit status 2 (:mod:`ethobt.cli.boundary`).
 """
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Annotated, NoReturn
+from typing import TYPE_CHECKING, Annotated
 
-import numpy as np
 import typer
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
 from ethobt.base.bounded import ensure_fits
-from ethobt.rnnpb import kernel as step_kernel
-from ethobt.rnnpb.experiment import ExperimentConfig, run_experiment
-from ethobt.rnnpb.metrics import errors
-from ethobt.rnnpb.model_io import Model, ModelFileError, load_demos, load_model, save_model
-from ethobt.rnnpb.network import Sizes, init_params, init_pb_internal
-from ethobt.rnnpb.plant import NaoLike
-from ethobt.rnnpb.protocol import PROTOCOLS
-from ethobt.rnnpb.references import Timing
-from ethobt.rnnpb.training import OPTIMIZERS, Ensemble, Hyper, generate, recognize
+from ethobt.cli.boundary import Boundary, fail
+from ethobt.cli.choices import Backend, Kernel, Optimizer, Protocol, Robot, parse
+
+if TYPE_CHECKING:
+    from ethobt.rnnpb.model_io import Model
+    from ethobt.rnnpb.network import Sizes
+    from ethobt.rnnpb.training import Hyper
 
 imitate_app = typer.Typer(
-    help="Imitation learning with an RNNPB (Park, Kim & Nagai).", no_args_is_help=True
+    cls=Boundary,
+    help="Imitation learning with an RNNPB (Park, Kim & Nagai).",
+    no_args_is_help=True,
 )
-
-
-def _fail(message: str) -> NoReturn:
-    """One-line error on stderr, exit status 2."""
-    print(message, file=sys.stderr)
-    raise typer.Exit(2)
 
 
 @contextmanager
@@ -48,19 +40,29 @@ def _progress(total: int, what: str) -> Iterator[Progress]:
 
 
 def _hyper(
-    optimizer: str, lr: float | None, k_bp: float | None, teacher: bool, kernel: str
+    optimizer: Optimizer, lr: float | None, k_bp: float | None, teacher: bool, kernel: Kernel
 ) -> Hyper:
-    if optimizer not in OPTIMIZERS:
-        _fail(f"--optimizer: unknown optimizer {optimizer!r}; choose one of {OPTIMIZERS}")
+    from ethobt.rnnpb import kernel as step_kernel
+    from ethobt.rnnpb.training import Hyper
+
     try:
-        step_kernel.check(kernel)
-    except (ValueError, step_kernel.KernelUnavailable) as exc:
-        _fail(f"--kernel: {exc}")
-    base = Hyper.default(optimizer)
+        step_kernel.check(kernel.value)
+    except step_kernel.KernelUnavailable as exc:
+        fail(f"--kernel: {exc}")
+    base = Hyper.default(optimizer.value)
     try:
-        return Hyper(optimizer, lr or base.lr, k_bp or base.k_bp, teacher, kernel)
-    except ValueError as exc:
-        _fail(f"--lr/--k-bp: {exc}")
+        return Hyper(optimizer.value, lr or base.lr, k_bp or base.k_bp, teacher, kernel.value)
+    except ValueError as exc:  # a learning rate that is not a positive finite number
+        fail(f"--lr/--k-bp: {exc}")
+
+
+_OPTIMIZER = "sgd (the paper) or adam."
+_KERNEL = "Step loops: numpy (the reference) or compiled (C, faster)."
+_optimizer = parse(Optimizer, "--optimizer", "optimizer")
+_kernel = parse(Kernel, "--kernel", "kernel")
+_robot = parse(Robot, "--robot", "robot")
+_protocol = parse(Protocol, "--protocol", "protocol")
+_backend = parse(Backend, "--backend", "backend")
 
 
 def rnnpb_bytes(sizes: Sizes, networks: int, sequences: int, steps: int, iterations: int) -> float:
@@ -72,17 +74,16 @@ def rnnpb_bytes(sizes: Sizes, networks: int, sequences: int, steps: int, iterati
 
 
 def _load_model(path: Path) -> Model:
-    try:
-        return load_model(path)
-    except ModelFileError as exc:
-        _fail(str(exc))
+    from ethobt.rnnpb.model_io import load_model
+
+    return load_model(path)
 
 
 def _parse_floats(text: str, option: str) -> list[float]:
     try:
         return [float(v) for v in text.split(",") if v.strip()]
     except ValueError:
-        _fail(f"{option}: expected comma-separated numbers, got {text!r}")
+        fail(f"{option}: expected comma-separated numbers, got {text!r}")
 
 
 @imitate_app.command()
@@ -91,15 +92,15 @@ def train(
     out: Annotated[Path, typer.Option(help="Model file to write (.npz).")] = Path("models/arm.npz"),
     iterations: Annotated[int, typer.Option(min=1)] = 20_000,
     networks: Annotated[int, typer.Option(min=1, help="Train K networks, keep the best.")] = 8,
-    optimizer: Annotated[str, typer.Option(help="sgd (the paper) or adam.")] = "sgd",
+    optimizer: Annotated[
+        Optimizer, typer.Option(help=_OPTIMIZER, parser=_optimizer)
+    ] = Optimizer.sgd,
     lr: Annotated[float | None, typer.Option(help="Learning rate eps for psi.")] = None,
     k_bp: Annotated[float | None, typer.Option(help="Learning rate k_bp for the PBs.")] = None,
     teacher_forcing: Annotated[
         bool, typer.Option(help="Feed the demonstrated joints as input while training.")
     ] = False,
-    kernel: Annotated[
-        str, typer.Option(help="Step loops: numpy (the reference) or compiled (C, faster).")
-    ] = "numpy",
+    kernel: Annotated[Kernel, typer.Option(help=_KERNEL, parser=_kernel)] = Kernel.numpy,
     hidden: Annotated[int, typer.Option(min=1)] = 60,
     context: Annotated[int, typer.Option(min=1)] = 40,
     t_start: Annotated[int, typer.Option(min=1, help="Steps of the waiting phase T_start.")] = 10,
@@ -110,15 +111,19 @@ def train(
     ] = None,
 ) -> None:
     """Train an RNNPB on demonstrated joint trajectories (eqs. 3-9)."""
-    from ethobt.rnnpb.plots import plot_training_loss
+    import numpy as np
 
-    try:
-        names, seqs = load_demos(demos)
-    except ModelFileError as exc:
-        _fail(str(exc))
+    from ethobt.rnnpb.metrics import errors
+    from ethobt.rnnpb.model_io import Model, load_demos, save_model
+    from ethobt.rnnpb.network import Sizes, init_params, init_pb_internal
+    from ethobt.rnnpb.plots import plot_training_loss
+    from ethobt.rnnpb.references import Timing
+    from ethobt.rnnpb.training import Ensemble, generate
+
+    names, seqs = load_demos(demos)
     length = seqs.shape[1]
     if length - t_start - t_trans < 1:
-        _fail(f"{demos}: {length} steps leave no T_end after T_start={t_start}, T_trans={t_trans}")
+        fail(f"{demos}: {length} steps leave no T_end after T_start={t_start}, T_trans={t_trans}")
     timing = Timing(t_start, t_trans, length - t_start - t_trans)
     sizes = Sizes(seqs.shape[2], hidden, context, 2)
     ensure_fits(rnnpb_bytes(sizes, networks, len(names), length, iterations), "training")
@@ -166,13 +171,16 @@ def recognize_cmd(
     iterations: Annotated[int, typer.Option(min=1)] = 300,
 ) -> None:
     """Recognise the PB of a demonstration (eq. 10) and report the regeneration errors."""
+    import numpy as np
+
+    from ethobt.rnnpb.metrics import errors
+    from ethobt.rnnpb.model_io import load_demos
+    from ethobt.rnnpb.training import generate, recognize
+
     m = _load_model(model)
-    try:
-        names, seqs = load_demos(demo)
-    except ModelFileError as exc:
-        _fail(str(exc))
+    names, seqs = load_demos(demo)
     if seqs.shape[2] != m.sizes.n_io:
-        _fail(f"{demo}: {seqs.shape[2]} joints, the model has {m.sizes.n_io}")
+        fail(f"{demo}: {seqs.shape[2]} joints, the model has {m.sizes.n_io}")
     refs = np.swapaxes(seqs, 0, 1)
     pb, _ = recognize(m.params, m.sizes, refs, iterations=iterations)
     gen = generate(m.params, m.sizes, pb, refs[0], refs.shape[0])[:, 0]
@@ -200,13 +208,16 @@ def generate_cmd(
     csv: Annotated[Path | None, typer.Option(help="Write the trajectory as CSV.")] = None,
 ) -> None:
     """Generate a closed-loop trajectory from a static PB (Sec. III-D)."""
+    import numpy as np
+
     from ethobt.rnnpb.model_io import save_demos_csv
     from ethobt.rnnpb.plots import plot_generation
+    from ethobt.rnnpb.training import generate
 
     m = _load_model(model)
     values = _parse_floats(pb, "--pb")
     if len(values) != m.sizes.n_pb or not all(0.0 < v < 1.0 for v in values):
-        _fail(f"--pb: need {m.sizes.n_pb} values in (0, 1), got {pb!r}")
+        fail(f"--pb: need {m.sizes.n_pb} values in (0, 1), got {pb!r}")
     length = steps or m.timing.length
     ensure_fits(rnnpb_bytes(m.sizes, 1, 1, length, 0), f"generating {length} steps")
     x = np.asarray(values)[None, None]
@@ -222,25 +233,28 @@ def generate_cmd(
 def experiment(
     out: Annotated[Path, typer.Option(help="Output folder.")] = Path("results/case1"),
     case: Annotated[int, typer.Option(min=1, max=2)] = 1,
-    robot: Annotated[str, typer.Option(help="arm2 (two-joint) or arm3 (NAO-like).")] = "arm2",
+    robot: Annotated[
+        Robot, typer.Option(help="arm2 (two-joint) or arm3 (NAO-like).", parser=_robot)
+    ] = Robot.arm2,
     networks: Annotated[int, typer.Option(min=1)] = 100,
     iterations: Annotated[int, typer.Option(min=1)] = 200_000,
-    optimizer: Annotated[str, typer.Option(help="sgd (the paper) or adam.")] = "sgd",
+    optimizer: Annotated[
+        Optimizer, typer.Option(help=_OPTIMIZER, parser=_optimizer)
+    ] = Optimizer.sgd,
     lr: Annotated[float | None, typer.Option()] = None,
     k_bp: Annotated[float | None, typer.Option()] = None,
     teacher_forcing: Annotated[
         bool, typer.Option(help="Feed the demonstrated joints as input while training.")
     ] = False,
-    kernel: Annotated[
-        str, typer.Option(help="Step loops: numpy (the reference) or compiled (C, faster).")
-    ] = "numpy",
+    kernel: Annotated[Kernel, typer.Option(help=_KERNEL, parser=_kernel)] = Kernel.numpy,
     protocol: Annotated[
-        str,
+        Protocol,
         typer.Option(
             help="ours (closed-loop training) or paper (teacher forcing, NAO-like arm3 "
-            "demonstrations, arm3 imitation through eq. 11)."
+            "demonstrations, arm3 imitation through eq. 11).",
+            parser=_protocol,
         ),
-    ] = "ours",
+    ] = Protocol.ours,
     seed: int = 0,
     checkpoints: Annotated[str, typer.Option(help="Iterations kept for PB maps.")] = "0,8000",
     eval_every: Annotated[int, typer.Option(min=1)] = 500,
@@ -249,7 +263,9 @@ def experiment(
         int, typer.Option(min=1, help="BPTT steps recognising each PB (eq. 10).")
     ] = 300,
     shard_size: Annotated[int, typer.Option(min=0, help="Networks per shard (0: one).")] = 50,
-    backend: Annotated[str, typer.Option(help="local (processes), ray, or inline.")] = "local",
+    backend: Annotated[
+        Backend, typer.Option(help="local (processes), ray, or inline.", parser=_backend)
+    ] = Backend.local,
     address: Annotated[
         str | None, typer.Option(help="Ray cluster address (default: start Ray here).")
     ] = None,
@@ -262,46 +278,42 @@ def experiment(
     retries: Annotated[int, typer.Option(min=0, help="Reruns of a failed shard.")] = 2,
     nao_lag: Annotated[
         int, typer.Option(min=0, help="Paper protocol, arm3: steps before a target acts.")
-    ] = NaoLike.lag,
+    ] = 1,
     nao_gain: Annotated[
         float, typer.Option(min=0.01, max=1.0, help="... share of the error the servo closes.")
-    ] = NaoLike.gain,
+    ] = 0.6,
     nao_noise: Annotated[
         float, typer.Option(min=0.0, help="... joint-sensor noise (normalised).")
-    ] = NaoLike.noise,
+    ] = 0.004,
 ) -> None:
     """Sec. V of the RNNPB paper: K networks, error curves, success counts, PB maps.
 
     Resumable: shards and their saved states live in OUT/shards; rerun the same command
     after a kill and finished shards are loaded, unfinished ones go on from their state.
     """
+    from ethobt.rnnpb.experiment import ExperimentConfig, run_experiment
+    from ethobt.rnnpb.plant import NaoLike
     from ethobt.rnnpb.report import write_results
-    from ethobt.scale.shards import BACKENDS, ShardError, default_jobs
+    from ethobt.scale.shards import ShardError, default_jobs
 
-    if robot not in ("arm2", "arm3"):
-        _fail(f"--robot: unknown robot {robot!r}; choose arm2 or arm3")
-    if protocol not in PROTOCOLS:
-        _fail(f"--protocol: unknown protocol {protocol!r}; choose one of {PROTOCOLS}")
-    if backend not in BACKENDS:
-        _fail(f"--backend: unknown backend {backend!r}; choose one of {BACKENDS}")
     marks = tuple(int(v) for v in _parse_floats(checkpoints, "--checkpoints"))
     config = ExperimentConfig(
         case=case,
-        robot=robot,
+        robot=robot.value,
         networks=networks,
         iterations=iterations,
         hyper=_hyper(optimizer, lr, k_bp, teacher_forcing, kernel),
         seed=seed,
         checkpoints=marks,
         eval_every=eval_every,
-        protocol=protocol,
+        protocol=protocol.value,
         recognize_iterations=recognize_iterations,
         shard_size=shard_size,
         save_every=save_every,
         nao=NaoLike(nao_lag, nao_gain, nao_noise),
     )
     n_shards = -(-networks // (shard_size or networks))
-    what = f"{config.label} x{networks} ({protocol}, {n_shards} shards on {backend})"
+    what = f"{config.label} x{networks} ({protocol.value}, {n_shards} shards on {backend.value})"
     done: dict[str, float] = {}  # per shard, the fraction of its iterations done
     with _progress(iterations, what) as bar:
         task = bar.task_ids[0]
@@ -313,8 +325,8 @@ def experiment(
         try:
             result = run_experiment(
                 config,
-                backend=backend,
-                jobs=jobs or (1 if backend == "inline" else default_jobs()),
+                backend=backend.value,
+                jobs=jobs or (1 if backend is Backend.inline else default_jobs()),
                 address=address,
                 store=out / "shards",
                 retries=retries,
@@ -322,16 +334,18 @@ def experiment(
                 on_progress=advance,
             )
         except ShardError as exc:
-            _fail(f"{out}: {exc} (rerun the same command to resume)")
+            fail(f"{out}: {exc} (rerun the same command to resume)")
     summary = write_results(result, out, grid, recognize_iterations)
     succ, interval = summary["success"], summary["success_interval_95"]
     assert isinstance(succ, dict) and isinstance(interval, dict)
     low, high = interval["recognized_all_actions"]
-    learned = "learned PBs" if protocol == "ours" else (
-        f"learned PBs after {config.track_iterations} eq. (10) steps"
+    learned = (
+        "learned PBs"
+        if protocol is Protocol.ours
+        else (f"learned PBs after {config.track_iterations} eq. (10) steps")
     )
     print(
-        f"{config.label} ({protocol}): {succ['all_actions']}/{networks} networks with "
+        f"{config.label} ({protocol.value}): {succ['all_actions']}/{networks} networks with "
         f"E_goal < 0.05 on every action from the {learned}, {succ['recognized_all_actions']}"
         f"/{networks} from the recognised PBs (95 % interval {low:.0f}-{high:.0f}; paper: "
         f"{summary['paper_success_all_actions']}/100), {succ['mean_over_actions']}/{networks} "

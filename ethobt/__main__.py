@@ -1,0 +1,5 @@
+"""``python -m ethobt``: the ``ethobt`` command."""
+
+from ethobt.cli import app
+
+app()

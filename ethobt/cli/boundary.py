@@ -1,0 +1,107 @@
+"""The command line's one error boundary (docs/errors.md).
+
+Every command runs inside :meth:`Boundary.invoke`. ethobt's own typed errors
+(:class:`ethobt.base.errors.EthobtError`) become one line on stderr and their documented exit
+status, and so do the conditions of the machine (no memory, an OS refusal). Anything else is a
+bug: a line saying so, the traceback, and :data:`ethobt.base.errors.EXIT_BUG`. Usage errors of
+the option parser and ``typer.Exit`` pass through.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import traceback
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, NoReturn
+
+import typer
+from typer.core import TyperGroup
+
+from ethobt.base import errors as codes
+from ethobt.base.errors import (
+    EthobtError,
+    LimitExceeded,
+    NonFiniteValue,
+    PathError,
+    TaskFileError,
+)
+from ethobt.dsl.loading import TaskValidationError
+
+BUG = "ethobt: internal error (a bug in ethobt or a plug-in; please report it with the traceback)"
+
+
+class CommandError(EthobtError):
+    """What a command refuses (:func:`fail`): a one-line message and its exit status."""
+
+    def __init__(self, message: str, exit_code: int = codes.EXIT_BAD_INPUT) -> None:
+        super().__init__(message)
+        self.exit_code = exit_code
+
+
+#: Errors whose message already says where they come from: :func:`about` leaves them be.
+_PLACED = (CommandError, TaskFileError, PathError, NonFiniteValue, LimitExceeded)
+
+
+def fail(message: str, code: int = codes.EXIT_BAD_INPUT) -> NoReturn:
+    """Stop the command with a one-line error (never a traceback) and exit status ``code``."""
+    raise CommandError(message, code)
+
+
+@contextmanager
+def about(path: Path) -> Iterator[None]:
+    """Prefix the typed errors raised inside with the file they are about (``FILE: ...``),
+    unless they name their place themselves (a positioned task error, a path error)."""
+    try:
+        yield
+    except _PLACED:
+        raise
+    except EthobtError as err:
+        if isinstance(err, TaskValidationError):  # positioned lines already
+            raise
+        raise CommandError(f"{path}: {err}", err.exit_code) from err
+
+
+def say(message: str) -> None:
+    """One line on stderr (newlines inside the message become spaces)."""
+    try:
+        sys.stderr.write(" ".join(message.split("\n")) + "\n")
+        sys.stderr.flush()
+    except (OSError, ValueError):
+        pass
+
+
+class Boundary(TyperGroup):
+    """A command group whose commands all run inside the one error boundary."""
+
+    def invoke(self, ctx: Any) -> Any:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        try:
+            return super().invoke(ctx)
+        except (typer.Exit, typer.Abort, typer.TyperException):
+            raise  # typer's own: an exit status, or a usage error it prints itself
+        except KeyboardInterrupt:
+            code, line = codes.EXIT_INTERRUPTED, "interrupted"
+        except TaskValidationError as err:  # one positioned line per error
+            for each in err.errors:
+                say(str(each))
+            ctx.exit(err.exit_code)
+        except EthobtError as err:
+            code, line = err.exit_code, str(err)
+        except MemoryError:
+            code = codes.EXIT_RESOURCES
+            line = "ethobt: out of memory; try smaller sizes (--steps, --hidden, --networks)"
+        except RecursionError:
+            code, line = codes.EXIT_RESOURCES, "ethobt: input nested too deeply (recursion limit)"
+        except UnicodeDecodeError as err:
+            code, line = codes.EXIT_BAD_INPUT, f"ethobt: text is not valid UTF-8: {err}"
+        except OSError as err:
+            code, line = codes.EXIT_OS, codes.os_error_line(err)
+        except Exception as err:
+            say(f"{BUG}: {type(err).__name__}: {err}")
+            traceback.print_exception(err, file=sys.stderr)
+            ctx.exit(codes.EXIT_BUG)
+        say(line)
+        ctx.exit(code)

@@ -1,0 +1,70 @@
+"""What several commands share: the consoles, loading a task, its world and trace header."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+
+from ethobt.cli.boundary import about, fail
+from ethobt.cli.choices import parse_world, world_names
+from ethobt.dsl import registry
+from ethobt.dsl.loading import LoadedTask, load_task
+from ethobt.dsl.world import World
+from ethobt.engine.interpreter import Interpreter
+from ethobt.engine.settings import RunSettings
+from ethobt.traces.trace import TraceSource
+
+console = Console()
+errors = Console(stderr=True)
+
+#: ``--world``: one of the installed world backends (plug-ins included).
+WORLD_HELP = "world backend: " + " | ".join(world_names())
+WorldOption = Annotated[str | None, typer.Option(help=WORLD_HELP, parser=parse_world())]
+
+
+def load(path: Path, backend: str | None = None) -> LoadedTask:
+    """Load and check a task (against ``backend`` if given, else its own world backend)."""
+    with about(path):
+        return load_task(path, backend)
+    raise AssertionError("unreachable")
+
+
+def check_start(backend: str, start: str | None, what: str, prefix: str) -> None:
+    """Refuse a start that the world backend declares no such start for."""
+    kind = registry.world(backend)
+    if start is not None and kind.starts and start not in kind.starts:
+        where = f" for world '{kind.name}'"
+        fail(f"{prefix}: {registry.unknown(what, start, kind.starts, where)}")
+
+
+def make_world(loaded: LoadedTask, settings: RunSettings) -> World:
+    """Build the task's world as ``settings`` say (ethobt itself never imports a simulator)."""
+    import ethobt.sims
+
+    with about(loaded.path):
+        return ethobt.sims.make_world(
+            settings.backend,
+            primitives=loaded.task.primitive_table(),
+            seed=settings.world_seed,
+            start=settings.world_start,
+            **settings.params,
+        )
+    raise AssertionError("unreachable")
+
+
+def trace_source(loaded: LoadedTask, world: World, settings: RunSettings) -> TraceSource:
+    """What the trace header records beyond the run itself (task file, world, its scene)."""
+    from ethobt.sims.scene import describe
+
+    return TraceSource(
+        loaded.path, settings.backend, dict(settings.params), settings.world_seed, describe(world)
+    )
+
+
+def interpreter(loaded: LoadedTask) -> Interpreter:
+    with about(loaded.path):
+        return Interpreter(loaded.task, loaded.path.parent)
+    raise AssertionError("unreachable")

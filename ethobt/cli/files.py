@@ -1,0 +1,82 @@
+"""``ethobt validate``, ``schema`` and ``reference``: the task files, and the files generated
+from the DSL's declarations."""
+
+from __future__ import annotations
+
+import json
+from importlib import resources
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from ethobt.base.errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
+from ethobt.base.fileio import write_atomic
+from ethobt.cli.boundary import fail
+from ethobt.cli.choices import parse_world
+from ethobt.cli.common import WORLD_HELP, console, errors
+from ethobt.dsl import registry
+from ethobt.dsl.loading import TaskValidationError, load_task
+
+#: The schema ships inside the package (``schemas/ethobt.schema.json`` links to it in a checkout).
+SCHEMA_PATH = Path(str(resources.files("ethobt").joinpath("ethobt.schema.json")))
+
+
+def validate(
+    tasks: Annotated[list[Path], typer.Argument(help="task YAML files")],
+    world: Annotated[
+        str | None,
+        typer.Option(
+            help=f"check against this {WORLD_HELP} (default: the file's)",
+            parser=parse_world(),
+        ),
+    ] = None,
+) -> None:
+    """Check task files, and each against its world; print 'ok' or positioned errors (exit 2)."""
+    bad = False
+    for path in tasks:
+        try:
+            load_task(path, world)
+        except TaskValidationError as err:
+            errors.print(str(err), markup=False, highlight=False, soft_wrap=True)
+            bad = True
+        except registry.RegistryError as err:
+            errors.print(f"{path}: {err}", markup=False, highlight=False, soft_wrap=True)
+            bad = True
+        else:
+            console.print(f"{path}: ok", highlight=False)
+    raise typer.Exit(EXIT_BAD_INPUT if bad else EXIT_OK)
+
+
+def schema(
+    check: Annotated[bool, typer.Option(help="exit 1 if the committed schema is stale")] = False,
+    out: Annotated[Path, typer.Option(help="where to write the JSON Schema")] = SCHEMA_PATH,
+) -> None:
+    """Write the JSON Schema of the DSL (generated from ethobt/dsl/spec.py)."""
+    from ethobt.dsl.spec import json_schema
+
+    text = json.dumps(json_schema(), indent=2) + "\n"
+    _write_or_check(out, text, check, "schema")
+
+
+def reference(
+    check: Annotated[bool, typer.Option(help="exit 1 if the committed reference is stale")] = False,
+    out: Annotated[Path, typer.Option(help="where to write it")] = Path("docs/dsl-reference.md"),
+) -> None:
+    """Write the DSL reference (fields, percepts, starts, functions) from the code."""
+    from ethobt.dsl.docgen import reference as generate
+
+    text = generate()
+    _write_or_check(out, text, check, "reference")
+
+
+def _write_or_check(out: Path, text: str, check: bool, command: str) -> None:
+    """Write a generated file, or (``check``) exit 1 if the committed one differs."""
+    if check:
+        current = out.read_text(encoding="utf-8") if out.exists() else ""
+        if current != text:
+            fail(f"{out} is stale: run 'ethobt {command}' to regenerate it", EXIT_FAILED)
+        console.print(f"{out}: up to date", highlight=False)
+        return
+    write_atomic(out, text)
+    console.print(f"wrote {out}", highlight=False)

@@ -1,0 +1,152 @@
+"""``ethobt run``: one episode of a task on a simulated world, and what the robot did."""
+
+from __future__ import annotations
+
+from contextlib import ExitStack
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.table import Table
+
+from ethobt.base.errors import EXIT_FAILED, EXIT_OK
+from ethobt.cli.boundary import about, fail
+from ethobt.cli.common import (
+    WorldOption,
+    check_start,
+    console,
+    interpreter,
+    load,
+    make_world,
+    trace_source,
+)
+from ethobt.dsl.loading import LoadedTask
+from ethobt.dsl.world import World
+from ethobt.engine.interpreter import Interpreter
+from ethobt.engine.observers import Observer, RunResult
+from ethobt.engine.settings import RunSettings, ServeOptions, TraceOptions
+from ethobt.traces.files import trace_output
+from ethobt.traces.trace import TraceWriter
+
+
+def run(
+    task: Annotated[Path, typer.Argument(help="task YAML file")],
+    world: WorldOption = None,
+    seed: Annotated[int | None, typer.Option(min=0, help="world seed")] = None,
+    start: Annotated[str | None, typer.Option(help="named start configuration")] = None,
+    max_steps: Annotated[
+        int | None, typer.Option(min=1, help="stop after this many primitives")
+    ] = None,
+    trace: Annotated[
+        Path | None, typer.Option(help="write a per-tick JSON Lines trace (*.gz: compressed)")
+    ] = None,
+    trace_part_mb: Annotated[
+        float | None, typer.Option(min=0.001, help="rotate the trace: parts of this many MB")
+    ] = None,
+    trace_keep: Annotated[
+        int | None, typer.Option(min=1, help="with --trace-part-mb: keep the newest N parts")
+    ] = None,
+    plot: Annotated[Path | None, typer.Option(help="save a trajectory PNG")] = None,
+    gui: Annotated[bool, typer.Option(help="open the pybullet window (bullet world)")] = False,
+    snapshots: Annotated[
+        Path | None, typer.Option(help="save arena and camera PNGs here (bullet world)")
+    ] = None,
+    snapshot_every: Annotated[int, typer.Option(help="ticks between snapshots")] = 10,
+    quiet: Annotated[bool, typer.Option(help="print only the verdict line")] = False,
+    serve: Annotated[bool, typer.Option(help="watch the run in a browser (live monitor)")] = False,
+    port: Annotated[int, typer.Option(help="monitor port on 127.0.0.1 (0: any free)")] = 8765,
+    speed: Annotated[float, typer.Option(help="monitor: ticks per second (0: no limit)")] = 20.0,
+    paused: Annotated[bool, typer.Option(help="monitor: start paused")] = False,
+) -> None:
+    """Run a task on a simulated world and print what the robot did."""
+    loaded = load(task, world)
+    backend = world or loaded.task.world.backend
+    check_start(backend, start, "start", "--start")
+    bullet_only: dict[str, object] = {}
+    if gui or snapshots is not None:
+        if backend != "bullet":
+            fail("--gui and --snapshots need the physics world: add --world bullet")
+        bullet_only = {"gui": gui, "snapshots": snapshots, "snapshot_every": snapshot_every}
+    if snapshot_every < 1:
+        fail(f"--snapshot-every must be at least 1, got {snapshot_every}")
+    recorder = None
+    if plot is not None:
+        from ethobt.views.plots import PathRecorder, figure_format
+
+        figure_format(plot)  # a bad extension is refused before the run
+        recorder = PathRecorder()
+    settings = RunSettings.resolve(
+        loaded.task,
+        backend=world,
+        seed=seed,
+        start=start,
+        max_steps=max_steps,
+        params=bullet_only,
+        trace=None if trace is None else TraceOptions(trace, _bytes(trace_part_mb), trace_keep),
+        serve=ServeOptions(port, speed, paused) if serve else None,
+    )
+    the_world = make_world(loaded, settings)
+    try:
+        interp = interpreter(loaded)
+        with about(task):
+            result = _run(loaded, interp, the_world, settings, recorder)
+    finally:
+        the_world.close()
+    if quiet:
+        verdict = "success" if result.success else "failure"
+        console.print(f"{verdict}: {result.message} after {result.steps} primitives")
+    else:
+        print_summary(loaded.task.name, result)
+    if plot is not None:
+        from ethobt.views.plots import plot_trajectory
+
+        assert recorder is not None
+        title = f"{loaded.task.name} ({start or 'default start'})"
+        plot_trajectory(recorder, result, plot, title=title)
+        console.print(f"trajectory plot: {plot}")
+    raise typer.Exit(EXIT_OK if result.success else EXIT_FAILED)
+
+
+def _bytes(megabytes: float | None) -> int | None:
+    return None if megabytes is None else int(megabytes * 1e6)
+
+
+def _run(
+    loaded: LoadedTask,
+    interp: Interpreter,
+    the_world: World,
+    settings: RunSettings,
+    recorder: Observer | None,
+) -> RunResult:
+    """The episode, writing its trace and serving the monitor if the settings ask."""
+    source = trace_source(loaded, the_world, settings)
+    with ExitStack() as stack:
+        observers: list[Observer] = [] if recorder is None else [recorder]
+        if settings.trace is not None:
+            out = settings.trace
+            opened = stack.enter_context(trace_output(out.path, out.part_bytes, out.keep))
+            observers.append(TraceWriter(opened, source))
+        if settings.serve is not None:
+            from ethobt.monitor.session import serve_run
+
+            return serve_run(interp, the_world, source, settings, observers)
+        return settings.run(interp, the_world, observers)
+
+
+def print_summary(task_name: str, result: RunResult) -> None:
+    """The run's timeline (its last segments) and the verdict line."""
+    shown, total = len(result.timeline), result.switches + 1
+    title = f"{task_name}: timeline" + (f" (last {shown} of {total})" if total > shown else "")
+    table = Table(title=title, show_lines=False)
+    for col in ("ticks", "SBM", "DBM", "AP", "mode"):
+        table.add_column(col)
+    for seg in result.timeline:
+        table.add_row(
+            f"{seg.start}-{seg.end - 1}", seg.sbm, seg.dbm or "-", seg.ap or "(learner)", seg.mode
+        )
+    console.print(table)
+    per_ap = ", ".join(f"{ap} {n}" for ap, n in result.primitives_per_ap().items())
+    verdict = "[bold green]success[/]" if result.success else "[bold red]failure[/]"
+    console.print(
+        f"{verdict}: {result.message} after {result.steps} primitives ({per_ap})", soft_wrap=True
+    )

@@ -1,0 +1,73 @@
+"""``ethobt plot`` and ``ethobt replay``: what a trace written by ``ethobt run --trace`` shows."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from ethobt.base.errors import EXIT_FAILED
+from ethobt.cli.boundary import about, fail
+from ethobt.cli.common import console, make_world, trace_source
+from ethobt.dsl.loading import LoadedTask
+from ethobt.dsl.world import World
+from ethobt.engine.settings import RunSettings
+from ethobt.traces.trace import Trace, TraceSource
+
+
+def plot(
+    trace: Annotated[Path, typer.Argument(help="a trace written by 'ethobt run --trace'")],
+    out: Annotated[Path, typer.Option(help="directory for the PNGs")] = Path("plots"),
+) -> None:
+    """PNGs of a trace: V_SBM and V / V̂ over time with the switches, and the arena and path."""
+    from ethobt.traces.trace import read_trace
+    from ethobt.views.trace_plots import plot_trace
+
+    written = plot_trace(read_trace(trace), out)
+    console.print("wrote " + ", ".join(map(str, written)), highlight=False, soft_wrap=True)
+
+
+def replay(
+    trace: Annotated[Path, typer.Argument(help="a trace written by 'ethobt run --trace'")],
+    serve: Annotated[bool, typer.Option(help="serve the monitor page over the trace")] = True,
+    port: Annotated[int, typer.Option(help="monitor port on 127.0.0.1 (0: any free)")] = 8765,
+    check: Annotated[
+        bool, typer.Option(help="run the task again as the header says; exit 1 if it differs")
+    ] = False,
+) -> None:
+    """Step through a recorded trace in the browser monitor (scrubber, jumps to switches)."""
+    from ethobt.traces.trace import read_trace
+
+    recorded = read_trace(trace)
+    if check:
+        _check_replay(trace, recorded)
+    elif serve:
+        from ethobt.monitor.server import serve_replay
+
+        with about(trace):
+            serve_replay(recorded, port=port)
+
+
+def _check_replay(path: Path, recorded: Trace) -> None:
+    """Run the trace's task again (same file, world, parameters, seed, start) and compare."""
+    from ethobt.traces.check import TraceCheckError, first_difference, rerun
+
+    def build(
+        loaded: LoadedTask, backend: str, seed: int | None, params: dict[str, object]
+    ) -> tuple[World, TraceSource]:
+        settings = RunSettings.resolve(loaded.task, backend=backend, seed=seed, params=params)
+        the_world = make_world(loaded, settings)
+        return the_world, trace_source(loaded, the_world, settings)
+
+    with about(path):
+        try:
+            fresh = rerun(recorded, build)
+        except TraceCheckError as err:  # the trace cannot be checked: a failed check
+            fail(str(err), EXIT_FAILED)
+    difference = first_difference(recorded, fresh)
+    if difference is not None:
+        fail(f"{path}: a fresh run differs at {difference}", EXIT_FAILED)
+    console.print(
+        f"{path}: a fresh run gives the same {len(recorded.ticks)} ticks", highlight=False
+    )

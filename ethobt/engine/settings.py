@@ -1,0 +1,99 @@
+"""A run's settings, resolved once from the task and the caller's choices.
+
+The command line (``ethobt run``, ``learn``, ``replay --check``), the Python API
+(:func:`ethobt.run`) and the live monitor (:func:`ethobt.monitor.session.serve_run`) all take
+one :class:`RunSettings`, so a choice such as the world seed is made in one place.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ethobt.dsl import registry
+from ethobt.dsl.spec import Task
+from ethobt.dsl.world import World
+from ethobt.engine.interpreter import Interpreter
+from ethobt.engine.observers import Observer, RunResult
+
+
+@dataclass(frozen=True)
+class TraceOptions:
+    """Where a run's trace goes: a file (``*.gz``: compressed), rotated in parts if asked."""
+
+    path: Path
+    part_bytes: int | None = None
+    keep: int | None = None
+
+
+@dataclass(frozen=True)
+class ServeOptions:
+    """The live monitor: its port on 127.0.0.1 (0: any free), ticks per second, paused."""
+
+    port: int = 8765
+    speed: float = 20.0
+    paused: bool = False
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """Everything one run is built from beyond the task: the world backend with its
+    parameters (the task's ``world.params`` as the backend declares them, so ``lag: 2`` is an
+    int, with the caller's on top) and seed, and the episode's seed, start and step limit."""
+
+    backend: str
+    params: Mapping[str, object] = field(default_factory=dict)
+    #: the seed the world is built with (the caller's, else the task's ``world.seed``)
+    world_seed: int = 0
+    #: the start the world is built with (the task's ``world.start``)
+    world_start: str | None = None
+    #: ``reset`` of the episode: None keeps the world's own seed and start
+    seed: int | None = None
+    start: str | None = None
+    max_steps: int | None = None
+    trace: TraceOptions | None = None
+    serve: ServeOptions | None = None
+
+    @classmethod
+    def resolve(
+        cls,
+        task: Task,
+        *,
+        backend: str | None = None,
+        seed: int | None = None,
+        start: str | None = None,
+        max_steps: int | None = None,
+        params: Mapping[str, object] | None = None,
+        trace: TraceOptions | None = None,
+        serve: ServeOptions | None = None,
+    ) -> RunSettings:
+        """The settings of a run of ``task``; ``None`` means the task's own choice. An unknown
+        backend raises :class:`ethobt.dsl.registry.RegistryError`."""
+        spec = task.world
+        name = backend or spec.backend
+        declared = registry.world(name).params.model_validate(spec.params)
+        given = {k: v for k, v in (params or {}).items() if v is not None}
+        return cls(
+            backend=name,
+            params={**declared.model_dump(exclude_unset=True), **given},
+            world_seed=spec.seed if seed is None else seed,
+            world_start=spec.start,
+            seed=seed,
+            start=start,
+            max_steps=max_steps,
+            trace=trace,
+            serve=serve,
+        )
+
+    def run(
+        self, interp: Interpreter, world: World, observers: Sequence[Observer] = ()
+    ) -> RunResult:
+        """One episode of ``interp`` on ``world`` with these settings."""
+        return interp.run(
+            world,
+            seed=self.seed,
+            start=self.start,
+            max_steps=self.max_steps,
+            observers=observers,
+        )
