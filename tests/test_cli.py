@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
+import typer.main
 from typer.testing import CliRunner
 
 from cli import app
@@ -86,3 +88,60 @@ def test_show_tree_bad_format_and_bad_percepts(tmp_path: Path) -> None:
 def test_validate_all_shipped_tasks() -> None:
     code, out = invoke("validate", *map(str, sorted(TASKS.glob("*.yaml"))))
     assert code == 0 and out.count(": ok") == len(list(TASKS.glob("*.yaml")))
+
+
+def test_the_choices_are_the_librarys() -> None:
+    """The enums mirror constants of modules the commands load only when they run."""
+    from ethobt.cli import choices
+    from ethobt.learning import METHODS
+    from ethobt.rnnpb.kernel import KERNELS
+    from ethobt.rnnpb.plant import NaoLike
+    from ethobt.rnnpb.protocol import PROTOCOLS
+    from ethobt.rnnpb.references import ROBOTS
+    from ethobt.rnnpb.training import OPTIMIZERS
+    from ethobt.scale.shards import BACKENDS
+    from ethobt.views.render import FORMATS
+
+    def values(enum: type[choices.StrEnum]) -> list[str]:
+        return [m.value for m in enum]
+
+    assert values(choices.Method) == list(METHODS)
+    assert values(choices.Format) == [*FORMATS, "svg", "png"]
+    assert values(choices.Kernel) == list(KERNELS)
+    assert values(choices.Optimizer) == list(OPTIMIZERS)
+    assert values(choices.Protocol) == list(PROTOCOLS)
+    assert values(choices.Backend) == list(BACKENDS)
+    assert sorted(values(choices.Robot)) == sorted(ROBOTS)
+    nao = {p.name: p.default for p in _options("imitate", "experiment") if p.name.startswith("nao")}
+    assert nao == {"nao_lag": NaoLike.lag, "nao_gain": NaoLike.gain, "nao_noise": NaoLike.noise}
+
+
+def _options(*command: str) -> list[Any]:
+    """The parameters of a (sub)command, as typer built them."""
+    found: Any = typer.main.get_command(app)
+    for name in command:
+        found = found.commands[name]
+    return list(found.params)
+
+
+def test_help_lists_the_choices_and_a_typo_gets_the_nearest() -> None:
+    code, out = invoke("learn", "--help")
+    assert code == 0 and "<sprl|q|dyna>" in out
+    code, out = invoke("show-tree", PBIG, "--format", "mermiad")
+    assert code == 2
+    assert out.strip() == (
+        "--format: unknown format 'mermiad' (known: dot, json, mermaid, png, svg, text; "
+        "did you mean 'mermaid'?)"
+    )
+
+
+def test_world_choices_are_the_installed_entry_points() -> None:
+    from importlib import metadata
+
+    from ethobt.cli.choices import world_names
+
+    installed = {e.name for e in metadata.entry_points(group="ethobt.worlds")}
+    assert set(world_names()) == installed >= {"kinematic", "bullet", "arm", "arm3"}
+    code, out = invoke("validate", PBIG, "--world", "bulet")
+    assert code == 2 and "--world: unknown world backend 'bulet'" in out
+    assert "did you mean 'bullet'?" in out

@@ -19,7 +19,7 @@ from typer.testing import CliRunner
 import ethobt
 from benchmarks.soak import endless_task_text
 from cli import app
-from ethobt.base.errors import EXIT_INTERRUPTED
+from ethobt.base.errors import EXIT_BAD_INPUT, EXIT_BUG, EXIT_INTERRUPTED
 from ethobt.dsl.loading import load_task
 from ethobt.engine.interpreter import Interpreter
 from ethobt.engine.observers import TIMELINE_LIMIT
@@ -44,6 +44,43 @@ def test_ctrl_c_at_any_moment_exits_130_without_a_traceback(tmp_path: Path, dela
     assert b"Traceback" not in err and b"KeyboardInterrupt" not in err, err
     if child.returncode == EXIT_INTERRUPTED:
         assert err.strip() == b"interrupted"
+
+
+BUGGY = Path(__file__).resolve().parent / "buggy"
+
+
+def _with_buggy_world(tmp_path: Path) -> dict[str, str]:
+    """An environment where the ``buggy`` world (tests/buggy) is installed: the module and its
+    ``ethobt.worlds`` entry point on PYTHONPATH, as pip would leave them."""
+    site = tmp_path / "site"
+    info = site / "ethobt_buggy-0.1.dist-info"
+    info.mkdir(parents=True)
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: ethobt-buggy\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text("[ethobt.worlds]\nbuggy = ethobt_buggy:BUGGY\n")
+    shutil.copy(BUGGY / "ethobt_buggy.py", site)
+    return {**os.environ, "PYTHONPATH": os.pathsep.join((str(site), str(ROOT)))}
+
+
+def test_a_plain_value_error_inside_a_run_is_reported_as_a_bug(tmp_path: Path) -> None:
+    env = _with_buggy_world(tmp_path)
+    cmd = [sys.executable, "-m", "ethobt", "run", str(BUGGY / "buggy.yaml"), "--quiet"]
+    done = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=tmp_path)
+    assert done.returncode == EXIT_BUG != EXIT_BAD_INPUT, done.stderr
+    first, *rest = done.stderr.splitlines()
+    assert first.startswith("ethobt: internal error (a bug in ethobt or a plug-in")
+    assert first.endswith("ValueError: a bug inside act")
+    assert rest[0] == "Traceback (most recent call last):" and "ethobt_buggy.py" in done.stderr
+
+
+def test_a_user_mistake_in_the_same_run_is_positioned_lines_and_exit_2(tmp_path: Path) -> None:
+    env = _with_buggy_world(tmp_path)
+    task = BUGGY / "buggy.yaml"
+    cmd = [sys.executable, "-m", "ethobt", "run", str(task), "--world", "kinematic"]
+    done = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=tmp_path)
+    assert done.returncode == EXIT_BAD_INPUT, done.stderr
+    lines = done.stderr.splitlines()
+    assert lines and all(line.startswith(f"{task}:") for line in lines), lines
+    assert "unknown percept 'buggy.done'" in done.stderr and "Traceback" not in done.stderr
 
 
 def test_an_os_error_is_one_line_with_the_path() -> None:

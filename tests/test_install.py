@@ -22,9 +22,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 pytestmark = pytest.mark.install
 #: What the wheel is built from.
-SOURCES = (
-    "pyproject.toml", "setup.py", "MANIFEST.in", "README.md", "LICENSE", "cli.py", "ethobt", "sims"
-)
+SOURCES = ("pyproject.toml", "setup.py", "MANIFEST.in", "README.md", "LICENSE", "ethobt", "sims")
 
 
 def _clean_env() -> dict[str, str]:
@@ -89,7 +87,11 @@ def test_the_wheel_adds_no_bare_top_level_modules(installed: Path) -> None:
     (record,) = site.glob("ethobt-*.dist-info")
     top = {line.split("/")[0].split(",")[0] for line in (record / "RECORD").read_text().split()}
     shipped = {t for t in top if not t.endswith(".dist-info") and t not in ("..", "__pycache__")}
-    assert shipped == {"cli.py", "ethobt"}  # ".." is bin/ethobt, __pycache__ cli.py's
+    assert shipped == {"ethobt"}  # ".." is bin/ethobt
+    done = subprocess.run(
+        [str(installed / "python"), "-m", "ethobt", "--help"], capture_output=True, text=True
+    )
+    assert done.returncode == 0 and "validate" in done.stdout, done.stderr
 
 
 def test_the_schema_is_installed_and_current(installed: Path, tmp_path: Path) -> None:

@@ -65,9 +65,9 @@ def about(path: Path) -> Iterator[None]:
 
 
 def say(message: str) -> None:
-    """One line on stderr (newlines inside the message become spaces)."""
+    """A message on stderr, as it is (a task's positioned errors: one line each)."""
     try:
-        sys.stderr.write(" ".join(message.split("\n")) + "\n")
+        sys.stderr.write(message + "\n")
         sys.stderr.flush()
     except (OSError, ValueError):
         pass
@@ -100,8 +100,13 @@ class Boundary(TyperGroup):
         except OSError as err:
             code, line = codes.EXIT_OS, codes.os_error_line(err)
         except Exception as err:
-            say(f"{BUG}: {type(err).__name__}: {err}")
+            say(_one_line(f"{BUG}: {type(err).__name__}: {err}"))
             traceback.print_exception(err, file=sys.stderr)
             ctx.exit(codes.EXIT_BUG)
-        say(line)
+        say(_one_line(line))
         ctx.exit(code)
+
+
+def _one_line(message: str) -> str:
+    """The message on one line, whatever it holds (an OS reason, a bug's message)."""
+    return " ".join(message.split("\n"))

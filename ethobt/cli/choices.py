@@ -9,6 +9,7 @@ plug-in's too), read without importing any world module.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Iterable
 from enum import StrEnum
 from importlib import metadata
@@ -93,6 +94,7 @@ def parse(enum: type[E], option: str, what: str) -> Callable[[str], E]:
     return convert
 
 
+@functools.cache
 def world_names() -> tuple[str, ...]:
     """The world backends installed (entry point names; no world module is imported)."""
     return tuple(dict.fromkeys(e.name for e in metadata.entry_points(group=WORLD_GROUP)))

@@ -2,23 +2,41 @@
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.console import Console
 
 from ethobt.cli.boundary import about, fail
 from ethobt.cli.choices import parse_world, world_names
 from ethobt.dsl import registry
 from ethobt.dsl.loading import LoadedTask, load_task
-from ethobt.dsl.world import World
-from ethobt.engine.interpreter import Interpreter
-from ethobt.engine.settings import RunSettings
-from ethobt.traces.trace import TraceSource
 
-console = Console()
-errors = Console(stderr=True)
+if TYPE_CHECKING:
+    from rich.console import Console
+
+    from ethobt.dsl.world import World
+    from ethobt.engine.interpreter import Interpreter
+    from ethobt.engine.settings import RunSettings
+    from ethobt.traces.trace import TraceSource
+
+
+@functools.cache
+def console() -> Console:
+    """The console of a command's output (built on first use: rich loads only then)."""
+    from rich.console import Console
+
+    return Console()
+
+
+@functools.cache
+def errors() -> Console:
+    """The console of progress bars and errors, on stderr."""
+    from rich.console import Console
+
+    return Console(stderr=True)
+
 
 #: ``--world``: one of the installed world backends (plug-ins included).
 WORLD_HELP = "world backend: " + " | ".join(world_names())
@@ -58,6 +76,7 @@ def make_world(loaded: LoadedTask, settings: RunSettings) -> World:
 def trace_source(loaded: LoadedTask, world: World, settings: RunSettings) -> TraceSource:
     """What the trace header records beyond the run itself (task file, world, its scene)."""
     from ethobt.sims.scene import describe
+    from ethobt.traces.trace import TraceSource
 
     return TraceSource(
         loaded.path, settings.backend, dict(settings.params), settings.world_seed, describe(world)
@@ -65,6 +84,8 @@ def trace_source(loaded: LoadedTask, world: World, settings: RunSettings) -> Tra
 
 
 def interpreter(loaded: LoadedTask) -> Interpreter:
+    from ethobt.engine.interpreter import Interpreter
+
     with about(loaded.path):
         return Interpreter(loaded.task, loaded.path.parent)
     raise AssertionError("unreachable")

@@ -4,6 +4,7 @@ from the DSL's declarations."""
 from __future__ import annotations
 
 import json
+import sys
 from importlib import resources
 from pathlib import Path
 from typing import Annotated
@@ -12,9 +13,9 @@ import typer
 
 from ethobt.base.errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
 from ethobt.base.fileio import write_atomic
-from ethobt.cli.boundary import fail
+from ethobt.cli.boundary import fail, say
 from ethobt.cli.choices import parse_world
-from ethobt.cli.common import WORLD_HELP, console, errors
+from ethobt.cli.common import WORLD_HELP, console
 from ethobt.dsl import registry
 from ethobt.dsl.loading import TaskValidationError, load_task
 
@@ -38,13 +39,13 @@ def validate(
         try:
             load_task(path, world)
         except TaskValidationError as err:
-            errors.print(str(err), markup=False, highlight=False, soft_wrap=True)
+            say(str(err))
             bad = True
         except registry.RegistryError as err:
-            errors.print(f"{path}: {err}", markup=False, highlight=False, soft_wrap=True)
+            say(f"{path}: {err}")
             bad = True
         else:
-            console.print(f"{path}: ok", highlight=False)
+            sys.stdout.write(f"{path}: ok\n")
     raise typer.Exit(EXIT_BAD_INPUT if bad else EXIT_OK)
 
 
@@ -76,7 +77,7 @@ def _write_or_check(out: Path, text: str, check: bool, command: str) -> None:
         current = out.read_text(encoding="utf-8") if out.exists() else ""
         if current != text:
             fail(f"{out} is stale: run 'ethobt {command}' to regenerate it", EXIT_FAILED)
-        console.print(f"{out}: up to date", highlight=False)
+        console().print(f"{out}: up to date", highlight=False)
         return
     write_atomic(out, text)
-    console.print(f"wrote {out}", highlight=False)
+    console().print(f"wrote {out}", highlight=False)

@@ -13,13 +13,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
 from ethobt.base.bounded import ensure_fits
 from ethobt.cli.boundary import Boundary, fail
 from ethobt.cli.choices import Backend, Kernel, Optimizer, Protocol, Robot, parse
 
 if TYPE_CHECKING:
+    from rich.progress import Progress
+
     from ethobt.rnnpb.model_io import Model
     from ethobt.rnnpb.network import Sizes
     from ethobt.rnnpb.training import Hyper
@@ -33,6 +34,8 @@ imitate_app = typer.Typer(
 
 @contextmanager
 def _progress(total: int, what: str) -> Iterator[Progress]:
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
     columns = (TextColumn(what), BarColumn(), TextColumn("{task.completed}/{task.total}"))
     with Progress(*columns, TimeRemainingColumn(), transient=True) as bar:
         bar.add_task(what, total=total)

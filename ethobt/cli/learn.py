@@ -9,14 +9,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.table import Table
 
 from ethobt.base.errors import EXIT_FAILED
 from ethobt.base.fileio import locked
 from ethobt.cli.boundary import about, fail
 from ethobt.cli.choices import Method, parse
 from ethobt.cli.common import WorldOption, check_start, console, errors, load, make_world
-from ethobt.engine.settings import RunSettings
 
 if TYPE_CHECKING:
     from ethobt.learning import Comparison, LearnRun
@@ -60,6 +58,7 @@ def learn(
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
     from ethobt import learning
+    from ethobt.engine.settings import RunSettings
     from ethobt.views.plots import figure_format, plot_curves
 
     if (ap is None) == (sbm is None):
@@ -79,7 +78,7 @@ def learn(
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn())
     try:
         with Progress(
-            *columns, console=errors, transient=True, disable=not errors.is_terminal
+            *columns, console=errors(), transient=True, disable=not errors().is_terminal
         ) as bar:
             job = bar.add_task(f"learning {target}", total=budget)
 
@@ -105,8 +104,8 @@ def learn(
         _print_learning(target, result, budget)
         if not result.edits:
             for line in result.why_not:
-                console.print(f"  {line}", soft_wrap=True)
-            console.print(f"{task}: nothing to write. {_LEARN_HINT}", soft_wrap=True)
+                console().print(f"  {line}", soft_wrap=True)
+            console().print(f"{task}: nothing to write. {_LEARN_HINT}", soft_wrap=True)
             raise typer.Exit(EXIT_FAILED)
         with about(task):
             comparison = learning.compare(loaded, result, the_world)
@@ -114,7 +113,7 @@ def learn(
         the_world.close()
     _print_comparison(comparison)
     if comparison.worse and not force:
-        console.print(
+        console().print(
             f"{task}: not written: the learned task reaches its goal in "
             f"{comparison.after.successes}/{comparison.after.runs} runs, the file as it is in "
             f"{comparison.before.successes}/{comparison.before.runs}. {_LEARN_HINT} "
@@ -127,12 +126,12 @@ def learn(
         return
     backup, ltm = learning.save(loaded, result)
     wrote = f"wrote {task} (previous version in {backup})" if backup else f"{task} unchanged"
-    console.print(f"{wrote}; learner state {ltm}", soft_wrap=True)
+    console().print(f"{wrote}; learner state {ltm}", soft_wrap=True)
     if plot is not None:
         plot_curves(
             {result.learner.method: result.curve}, plot, title=f"{loaded.task.name}: {target}"
         )
-        console.print(f"learning curve {plot}", soft_wrap=True)
+        console().print(f"learning curve {plot}", soft_wrap=True)
 
 
 _LEARN_HINT = "Try a larger --episodes budget, another --seed, or --resume to go on learning."
@@ -148,10 +147,12 @@ def _print_learning(target: str, result: LearnRun, budget: int) -> None:
         rule = f"budget of {budget} spent; best check: {result.check}"
     else:
         rule = f"budget of {budget} spent; nothing learned reached the goal"
-    console.print(f"{head}; {rule}", soft_wrap=True)
+    console().print(f"{head}; {rule}", soft_wrap=True)
 
 
 def _print_comparison(comparison: Comparison) -> None:
+    from rich.table import Table
+
     table = Table(title="whole task, every SBM competing: runs reaching the goal")
     for column in ("start", "file as read", "learned"):
         table.add_column(column)
@@ -159,4 +160,4 @@ def _print_comparison(comparison: Comparison) -> None:
         table.add_row(
             before.start, f"{before.successes}/{before.runs}", f"{after.successes}/{after.runs}"
         )
-    console.print(table)
+    console().print(table)

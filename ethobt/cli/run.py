@@ -4,10 +4,9 @@ from __future__ import annotations
 
 from contextlib import ExitStack
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
-from rich.table import Table
 
 from ethobt.base.errors import EXIT_FAILED, EXIT_OK
 from ethobt.cli.boundary import about, fail
@@ -20,13 +19,13 @@ from ethobt.cli.common import (
     make_world,
     trace_source,
 )
-from ethobt.dsl.loading import LoadedTask
-from ethobt.dsl.world import World
-from ethobt.engine.interpreter import Interpreter
-from ethobt.engine.observers import Observer, RunResult
-from ethobt.engine.settings import RunSettings, ServeOptions, TraceOptions
-from ethobt.traces.files import trace_output
-from ethobt.traces.trace import TraceWriter
+
+if TYPE_CHECKING:
+    from ethobt.dsl.loading import LoadedTask
+    from ethobt.dsl.world import World
+    from ethobt.engine.interpreter import Interpreter
+    from ethobt.engine.observers import Observer, RunResult
+    from ethobt.engine.settings import RunSettings
 
 
 def run(
@@ -59,6 +58,8 @@ def run(
     paused: Annotated[bool, typer.Option(help="monitor: start paused")] = False,
 ) -> None:
     """Run a task on a simulated world and print what the robot did."""
+    from ethobt.engine.settings import RunSettings, ServeOptions, TraceOptions
+
     loaded = load(task, world)
     backend = world or loaded.task.world.backend
     check_start(backend, start, "start", "--start")
@@ -94,7 +95,7 @@ def run(
         the_world.close()
     if quiet:
         verdict = "success" if result.success else "failure"
-        console.print(f"{verdict}: {result.message} after {result.steps} primitives")
+        console().print(f"{verdict}: {result.message} after {result.steps} primitives")
     else:
         print_summary(loaded.task.name, result)
     if plot is not None:
@@ -103,7 +104,7 @@ def run(
         assert recorder is not None
         title = f"{loaded.task.name} ({start or 'default start'})"
         plot_trajectory(recorder, result, plot, title=title)
-        console.print(f"trajectory plot: {plot}")
+        console().print(f"trajectory plot: {plot}")
     raise typer.Exit(EXIT_OK if result.success else EXIT_FAILED)
 
 
@@ -119,6 +120,9 @@ def _run(
     recorder: Observer | None,
 ) -> RunResult:
     """The episode, writing its trace and serving the monitor if the settings ask."""
+    from ethobt.traces.files import trace_output
+    from ethobt.traces.trace import TraceWriter
+
     source = trace_source(loaded, the_world, settings)
     with ExitStack() as stack:
         observers: list[Observer] = [] if recorder is None else [recorder]
@@ -137,6 +141,8 @@ def print_summary(task_name: str, result: RunResult) -> None:
     """The run's timeline (its last segments) and the verdict line."""
     shown, total = len(result.timeline), result.switches + 1
     title = f"{task_name}: timeline" + (f" (last {shown} of {total})" if total > shown else "")
+    from rich.table import Table
+
     table = Table(title=title, show_lines=False)
     for col in ("ticks", "SBM", "DBM", "AP", "mode"):
         table.add_column(col)
@@ -144,9 +150,9 @@ def print_summary(task_name: str, result: RunResult) -> None:
         table.add_row(
             f"{seg.start}-{seg.end - 1}", seg.sbm, seg.dbm or "-", seg.ap or "(learner)", seg.mode
         )
-    console.print(table)
+    console().print(table)
     per_ap = ", ".join(f"{ap} {n}" for ap, n in result.primitives_per_ap().items())
     verdict = "[bold green]success[/]" if result.success else "[bold red]failure[/]"
-    console.print(
+    console().print(
         f"{verdict}: {result.message} after {result.steps} primitives ({per_ap})", soft_wrap=True
     )

@@ -49,7 +49,7 @@ def show_tree(
         else:
             write_atomic(out, picture)
     elif format is Format.text:
-        console.print(render_text(interp, ev))
+        console().print(render_text(interp, ev))
     else:
         render = {Format.json: render_json, Format.dot: render_dot, Format.mermaid: render_mermaid}
         sys.stdout.write(render[format](interp, ev) + ("\n" if format is Format.json else ""))

@@ -3,17 +3,18 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from ethobt.base.errors import EXIT_FAILED
 from ethobt.cli.boundary import about, fail
 from ethobt.cli.common import console, make_world, trace_source
-from ethobt.dsl.loading import LoadedTask
-from ethobt.dsl.world import World
-from ethobt.engine.settings import RunSettings
-from ethobt.traces.trace import Trace, TraceSource
+
+if TYPE_CHECKING:
+    from ethobt.dsl.loading import LoadedTask
+    from ethobt.dsl.world import World
+    from ethobt.traces.trace import Trace, TraceSource
 
 
 def plot(
@@ -25,7 +26,7 @@ def plot(
     from ethobt.views.trace_plots import plot_trace
 
     written = plot_trace(read_trace(trace), out)
-    console.print("wrote " + ", ".join(map(str, written)), highlight=False, soft_wrap=True)
+    console().print("wrote " + ", ".join(map(str, written)), highlight=False, soft_wrap=True)
 
 
 def replay(
@@ -51,6 +52,7 @@ def replay(
 
 def _check_replay(path: Path, recorded: Trace) -> None:
     """Run the trace's task again (same file, world, parameters, seed, start) and compare."""
+    from ethobt.engine.settings import RunSettings
     from ethobt.traces.check import TraceCheckError, first_difference, rerun
 
     def build(
@@ -68,6 +70,6 @@ def _check_replay(path: Path, recorded: Trace) -> None:
     difference = first_difference(recorded, fresh)
     if difference is not None:
         fail(f"{path}: a fresh run differs at {difference}", EXIT_FAILED)
-    console.print(
+    console().print(
         f"{path}: a fresh run gives the same {len(recorded.ticks)} ticks", highlight=False
     )
