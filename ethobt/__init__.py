@@ -23,9 +23,10 @@ from ethobt.base.version import __version__
 
 if TYPE_CHECKING:
     from ethobt.dsl.loading import LoadedTask, TaskValidationError, load_task
+    from ethobt.dsl.registry import ActionPattern
     from ethobt.dsl.spec import Task
     from ethobt.dsl.world import Percepts, World
-    from ethobt.engine.interpreter import Interpreter
+    from ethobt.engine.interpreter import Explorer, Interpreter
     from ethobt.engine.observers import Observer, RunResult
     from ethobt.engine.settings import RunSettings
     from ethobt.engine.values import Evaluation
@@ -120,16 +121,27 @@ def run(
     max_steps: int | None = None,
     settings: RunSettings | None = None,
     observers: Sequence[Observer] = (),
+    explorer: Explorer | None = None,
+    patterns: Mapping[str, ActionPattern] | None = None,
+    until: Sequence[str] | None = None,
 ) -> RunResult:
     """Run one episode of ``task`` on ``world``: with ``settings`` (what ``ethobt run``
     resolves, :meth:`RunSettings.resolve`), else with ``seed``, ``start`` and ``max_steps``
-    (None: the world's own seed and start, the task's ``world.max_steps``)."""
+    (None: the world's own seed and start, the task's ``world.max_steps``). ``explorer``,
+    ``patterns`` and ``until`` are a learner's hooks (:meth:`Interpreter.run`)."""
     from ethobt.engine.interpreter import Interpreter
     from ethobt.engine.settings import RunSettings
 
     if settings is None:
         settings = RunSettings(task.world.backend, seed=seed, start=start, max_steps=max_steps)
-    return settings.run(Interpreter(task, base_dir), world, observers)
+    return settings.run(
+        Interpreter(task, base_dir),
+        world,
+        observers,
+        explorer=explorer,
+        patterns=patterns,
+        until=until,
+    )
 
 
 def render(

@@ -12,9 +12,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ethobt.dsl import registry
+from ethobt.dsl.registry import ActionPattern
 from ethobt.dsl.spec import Task
 from ethobt.dsl.world import World
-from ethobt.engine.interpreter import Interpreter
+from ethobt.engine.interpreter import Explorer, Interpreter
 from ethobt.engine.observers import Observer, RunResult
 
 
@@ -87,13 +88,24 @@ class RunSettings:
         )
 
     def run(
-        self, interp: Interpreter, world: World, observers: Sequence[Observer] = ()
+        self,
+        interp: Interpreter,
+        world: World,
+        observers: Sequence[Observer] = (),
+        *,
+        explorer: Explorer | None = None,
+        patterns: Mapping[str, ActionPattern] | None = None,
+        until: Sequence[str] | None = None,
     ) -> RunResult:
-        """One episode of ``interp`` on ``world`` with these settings."""
+        """One episode of ``interp`` on ``world`` with these settings (a learner's hooks as
+        :meth:`Interpreter.run` takes them)."""
         return interp.run(
             world,
             seed=self.seed,
             start=self.start,
             max_steps=self.max_steps,
+            explorer=explorer,
+            patterns=patterns,
+            until=until,
             observers=observers,
         )
