@@ -42,7 +42,14 @@ class CommandError(EthobtError):
 
 
 #: Errors whose message already says where they come from: :func:`about` leaves them be.
-_PLACED = (CommandError, TaskFileError, PathError, NonFiniteValue, LimitExceeded)
+_PLACED = (
+    CommandError,
+    TaskFileError,
+    TaskValidationError,
+    PathError,
+    NonFiniteValue,
+    LimitExceeded,
+)
 
 
 def fail(message: str, code: int = codes.EXIT_BAD_INPUT) -> NoReturn:
@@ -59,8 +66,6 @@ def about(path: Path) -> Iterator[None]:
     except _PLACED:
         raise
     except EthobtError as err:
-        if isinstance(err, TaskValidationError):  # positioned lines already
-            raise
         raise CommandError(f"{path}: {err}", err.exit_code) from err
 
 
