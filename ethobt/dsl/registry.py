@@ -33,6 +33,7 @@ from typing import Any, Generic, Protocol, TypeVar
 
 from pydantic import BaseModel, ConfigDict
 
+from ethobt.base.errors import EthobtError
 from ethobt.dsl import ports
 from ethobt.dsl.ports import Loc, Reference
 from ethobt.dsl.world import Percepts, Primitive, World
@@ -83,7 +84,7 @@ class Encoder(Protocol):
     def encode(self, percepts: Percepts) -> str: ...
 
 
-class RegistryError(ValueError):
+class RegistryError(EthobtError, ValueError):
     """A kind is declared badly, twice, or not at all."""
 
 

@@ -15,6 +15,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ethobt.base.errors import InvalidInput
 from ethobt.dsl import registry
 from ethobt.dsl.spec import ExplorationSpec, LearningSpec
 
@@ -102,7 +103,7 @@ class Learner(ABC):
     def load_json(self, data: dict[str, Any]) -> None:
         """Continue from a saved state (``--resume``); the actions must be the same."""
         if list(data.get("actions", [])) != list(self.actions):
-            raise ValueError("the saved learner has other actions; start without --resume")
+            raise InvalidInput("the saved learner has other actions; start without --resume")
         self.episodes = int(data.get("episodes", 0))
         self.rng = np.random.default_rng([self.seed, self.episodes])
         self.q.values = {
@@ -113,7 +114,7 @@ class Learner(ABC):
 def make_learner(method: str, actions: Sequence[str], spec: LearningSpec, seed: int) -> Learner:
     """A fresh learner of the registered learning method ``method`` (``ethobt.learners``)."""
     if method not in registry.learner_names():
-        raise ValueError(registry.unknown("method", method, registry.learner_names()))
+        raise InvalidInput(registry.unknown("method", method, registry.learner_names()))
     made = registry.learner(method).make(actions, spec, seed)
     if not isinstance(made, Learner):
         raise registry.RegistryError(f"learning method '{method}' made {made!r}, not a Learner")
