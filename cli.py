@@ -134,8 +134,8 @@ def check_start(loaded: LoadedTask, backend: str | None, start: str | None) -> N
 
 
 def make_world(loaded: LoadedTask, backend: str | None, seed: int | None, **extra: object) -> World:
-    """Build the task's world (ethobt itself never imports a simulator). ``world.params`` go
-    through the backend's declared model (checked by load), so ``lag: 2`` arrives as an int."""
+    """Build the task's world (ethobt itself never imports a simulator) from the parameters
+    that load validated, once, against the backend's declared model (``lag: 2`` an int)."""
     spec = loaded.task.world
     with user_errors(loaded.path):
         return ethobt.sims.make_world(
@@ -143,19 +143,15 @@ def make_world(loaded: LoadedTask, backend: str | None, seed: int | None, **extr
             primitives=loaded.task.primitive_table(),
             seed=spec.seed if seed is None else seed,
             start=spec.start,
-            **_world_params(loaded, backend, extra),
+            params=loaded.world_params,
+            **{k: v for k, v in extra.items() if v is not None},
         )
     raise AssertionError("unreachable")
 
 
-def _world_params(
-    loaded: LoadedTask, backend: str | None, extra: dict[str, object]
-) -> dict[str, object]:
-    """The task's ``world.params`` as the backend declares them (``lag: 2`` an int), and
-    the command line's on top."""
-    spec = loaded.task.world
-    declared = registry.world(backend or spec.backend).params.model_validate(spec.params)
-    given = declared.model_dump(exclude_unset=True)
+def _world_params(loaded: LoadedTask, extra: dict[str, object]) -> dict[str, object]:
+    """The task's ``world.params`` as given (validated by load), and the command line's on top."""
+    given = loaded.world_params.model_dump(exclude_unset=True)
     return {**given, **{k: v for k, v in extra.items() if v is not None}}
 
 
@@ -167,15 +163,14 @@ def trace_source(
     extra: dict[str, object],
 ) -> TraceSource:
     """What the trace header records beyond the run itself (task file, world, its scene)."""
-    from ethobt.sims.scene import describe
-
     spec = loaded.task.world
+    kind = registry.world(backend or spec.backend)
     return TraceSource(
         loaded.path,
-        backend or spec.backend,
-        _world_params(loaded, backend, extra),
+        kind.name,
+        _world_params(loaded, extra),
         spec.seed if seed is None else seed,
-        describe(the_world),
+        None if kind.scene is None else kind.scene(the_world),
     )
 
 

@@ -9,6 +9,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+from pydantic import BaseModel
+
 from ethobt.dsl import registry
 from ethobt.dsl.world import Primitive, World
 from ethobt.sims.backends import BUILTIN_WORLDS
@@ -23,7 +25,20 @@ def make_world(
     primitives: Mapping[str, Primitive],
     seed: int = 0,
     start: str | None = None,
-    **params: Any,
+    params: BaseModel | None = None,
+    **fields: Any,
 ) -> World:
-    """Build a registered world by backend name (a plug-in's too)."""
-    return registry.world(backend).build(primitives, seed=seed, start=start, **params)
+    """Build a registered world by backend name (a plug-in's too).
+
+    ``params`` is the backend's parameter model as a loaded task validated it
+    (:attr:`ethobt.dsl.loading.LoadedTask.world_params`); ``fields`` that the model declares
+    are validated into it (over ``params``), once; the other ``fields`` (a window, snapshots)
+    go to the builder as they are.
+    """
+    kind = registry.world(backend)
+    declared = {k: v for k, v in fields.items() if k in kind.params.model_fields}
+    extra = {k: v for k, v in fields.items() if k not in declared}
+    if params is None or declared:
+        given = {} if params is None else params.model_dump(exclude_unset=True)
+        params = kind.params.model_validate({**given, **declared})
+    return kind.build(primitives, seed=seed, start=start, params=params, **extra)

@@ -10,7 +10,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from ethobt.dsl.world import Primitive
+from ethobt.dsl.registry import Percept
+from ethobt.dsl.world import Primitive, Terminal
 
 HALF_SIZE = 1.0  # the arena spans [-1, 1] x [-1, 1]
 ROBOT_RADIUS = 0.12  # about 0.25 m across
@@ -51,3 +52,26 @@ STARTS: Mapping[str, StartConfiguration] = {
     "docked": StartConfiguration(robot=(*DOCK_CENTRE, 0.0), box=(-0.2, -0.05)),
 }
 DEFAULT_START = "left"
+
+#: What the arena worlds report (the same names and units in both, docs/dsl.md).
+ARENA_PERCEPTS = (
+    Percept("box.seen", "flag", "the box is in the camera's view"),
+    Percept("box.bearing", "deg", "direction of the box, positive to the left"),
+    Percept("box.dist", "m", "distance to the box (from memory when out of view)"),
+    Percept("goal.seen", "flag", "the goal zone is in view"),
+    Percept("goal.bearing", "deg", "direction of the goal zone, positive to the left"),
+    Percept("goal.dist", "m", "distance to the goal zone"),
+    Percept("box_in_goal", "flag", "the box's centre is inside the goal zone"),
+    Percept("dock.seen", "flag", "the charging dock is in view"),
+    Percept("dock.bearing", "deg", "direction of the dock, positive to the left"),
+    Percept("dock.dist", "m", "distance to the dock"),
+    Percept("docked", "flag", "the robot stands on the dock (and charges)"),
+    Percept("battery.level", "0-1", "battery charge, 1 = full"),
+    Percept("robot.x", "m", "the robot's position (odometry), x right"),
+    Percept("robot.y", "m", "the robot's position (odometry), y up"),
+    Percept("robot.heading", "deg", "the robot's heading, counter-clockwise from +x"),
+    Percept("out_of_arena", "flag", "the robot left the arena (the run ends)"),
+)
+
+#: Leaving the arena ends an episode, as a failure.
+TERMINALS = (Terminal("out_of_arena", False, "out_of_arena", "the robot left the arena"),)

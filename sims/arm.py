@@ -26,6 +26,7 @@ import numpy as np
 
 from ethobt.base.arm_geometry import ARM2, ARM3, ArmGeometry, forward_kinematics
 from ethobt.dsl.world import Percepts, Primitive
+from ethobt.sims.params import Arm3Params, ArmParams, resolve
 
 URDF = "arm3.urdf"  # a package resource, see :func:`ethobt.sims.resources.urdf_path`
 GOALS = ("A", "B")
@@ -44,7 +45,6 @@ class _ArmWorld(ABC):
         sensor_noise: float,
     ) -> None:
         self.primitives: Mapping[str, Primitive] = dict(primitives or {})
-        self.starts: tuple[str, ...] = tuple(GOALS)  # every named start
         self.goal_tolerance = goal_tolerance
         self.sensor_noise = sensor_noise
         self._rng = np.random.default_rng(seed)
@@ -110,14 +110,14 @@ class VirtualArmWorld(_ArmWorld):
         primitives: Mapping[str, Primitive] | None = None,
         seed: int = 0,
         start: str | None = None,
-        gain: float = 1.0,
-        sensor_noise: float = 0.0,
-        goal_tolerance: float = 0.05,
+        params: ArmParams | None = None,
+        **fields: Any,
     ) -> None:
-        super().__init__(primitives, seed, goal_tolerance, sensor_noise)
-        if not 0.0 < gain <= 1.0:
-            raise ValueError(f"gain must be in (0, 1], got {gain}")
-        self.gain = gain
+        """``params``: validated parameters; else ``fields`` (``gain=``, ...) validated by
+        :class:`ethobt.sims.params.ArmParams`."""
+        p = resolve(ArmParams, params, fields)
+        super().__init__(primitives, seed, p.goal_tolerance, p.sensor_noise)
+        self.gain = p.gain
         self.q = np.asarray(self.robot.init, dtype=float)
         self.reset(seed, start)
 
@@ -165,16 +165,17 @@ class BulletArm3World(_ArmWorld):
         primitives: Mapping[str, Primitive] | None = None,
         seed: int = 0,
         start: str | None = None,
-        lag: int = 1,
-        sensor_noise: float = 0.005,
-        max_velocity: float = 3.0,
-        goal_tolerance: float = 0.05,
+        params: Arm3Params | None = None,
+        **fields: Any,
     ) -> None:
+        """``params``: validated parameters; else ``fields`` (``lag=``, ...) validated by
+        :class:`ethobt.sims.params.Arm3Params`."""
         from ethobt.sims import quiet_pybullet
         from ethobt.sims.quiet_pybullet import pb
         from ethobt.sims.resources import urdf_path
 
-        super().__init__(primitives, seed, goal_tolerance, sensor_noise)
+        p = resolve(Arm3Params, params, fields)
+        super().__init__(primitives, seed, p.goal_tolerance, p.sensor_noise)
         self._pb = pb
         self._client = int(quiet_pybullet.quietly(pb.connect, pb.DIRECT))
         pb.setGravity(0, 0, -9.81, physicsClientId=self._client)
@@ -183,8 +184,8 @@ class BulletArm3World(_ArmWorld):
         info = [pb.getJointInfo(self._body, j, physicsClientId=self._client) for j in self._joints]
         self._lower = np.array([i[8] for i in info])
         self._upper = np.array([i[9] for i in info])
-        self.lag = lag
-        self.max_velocity = max_velocity
+        self.lag = p.lag
+        self.max_velocity = p.max_velocity
         self._pending: deque[np.ndarray] = deque()
         self.reset(seed, start)
 

@@ -10,31 +10,12 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field
-
 from ethobt.dsl.registry import Percept, WorldKind
 from ethobt.dsl.world import Primitive, World
 from ethobt.sims import arena
-
-#: What the arena worlds report (the same names and units in both, docs/dsl.md).
-ARENA_PERCEPTS = (
-    Percept("box.seen", "flag", "the box is in the camera's view"),
-    Percept("box.bearing", "deg", "direction of the box, positive to the left"),
-    Percept("box.dist", "m", "distance to the box (from memory when out of view)"),
-    Percept("goal.seen", "flag", "the goal zone is in view"),
-    Percept("goal.bearing", "deg", "direction of the goal zone, positive to the left"),
-    Percept("goal.dist", "m", "distance to the goal zone"),
-    Percept("box_in_goal", "flag", "the box's centre is inside the goal zone"),
-    Percept("dock.seen", "flag", "the charging dock is in view"),
-    Percept("dock.bearing", "deg", "direction of the dock, positive to the left"),
-    Percept("dock.dist", "m", "distance to the dock"),
-    Percept("docked", "flag", "the robot stands on the dock (and charges)"),
-    Percept("battery.level", "0-1", "battery charge, 1 = full"),
-    Percept("robot.x", "m", "the robot's position (odometry), x right"),
-    Percept("robot.y", "m", "the robot's position (odometry), y up"),
-    Percept("robot.heading", "deg", "the robot's heading, counter-clockwise from +x"),
-    Percept("out_of_arena", "flag", "the robot left the arena (the run ends)"),
-)
+from ethobt.sims.arena import ARENA_PERCEPTS, TERMINALS
+from ethobt.sims.params import ArenaParams, Arm3Params, ArmParams, BulletParams
+from ethobt.sims.scene import describe
 
 ARENA_STARTS = {
     "left": "Fig. 12 (a): the box ahead-left of the robot, the goal beyond",
@@ -51,46 +32,6 @@ ARENA_GEOMETRY = {
     "dock": f"centre {arena.DOCK_CENTRE} m, radius {arena.DOCK_RADIUS:g} m",
     "camera": f"±{arena.CAMERA_HALF_FOV:g} deg field of view, {arena.CAMERA_RANGE:g} m range",
 }
-
-
-class _Params(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-
-
-class ArenaParams(_Params):
-    """Keyword arguments of both arena worlds."""
-
-    motion_noise: float = Field(0.0, ge=0.0, description="std of motion noise, fraction of a step")
-    sensor_noise: float = Field(0.0, ge=0.0, description="sensor noise (bullet: pixel noise / 255)")
-    battery_drain: float = Field(0.004, ge=0.0, description="battery used by a half-step at rest")
-    charge_rate: float = Field(0.05, ge=0.0, description="charge gained per step on the dock")
-    half_fov: float = Field(arena.CAMERA_HALF_FOV, gt=0.0, le=180.0, description="deg")
-    camera_range: float = Field(arena.CAMERA_RANGE, gt=0.0, description="m")
-
-
-class BulletParams(ArenaParams):
-    """The physics arena's extra keyword arguments."""
-
-    camera: bool = Field(True, description="segment rendered frames (false: geometric sensing)")
-    pan: float = Field(0.0, description="camera pan, deg")
-    pan_scan: float = Field(0.0, ge=0.0, description="amplitude of a triangle-wave pan scan, deg")
-
-
-class ArmParams(_Params):
-    """The two-joint arm's keyword arguments."""
-
-    gain: float = Field(1.0, gt=0.0, le=1.0, description="fraction of the way to a target")
-    sensor_noise: float = Field(0.0, ge=0.0, description="std of sensed joints (normalised)")
-    goal_tolerance: float = Field(0.05, gt=0.0, description="posture distance of at_goal_*")
-
-
-class Arm3Params(_Params):
-    """The pybullet three-joint arm's keyword arguments."""
-
-    lag: int = Field(1, ge=0, description="control steps before a target reaches the motors")
-    sensor_noise: float = Field(0.005, ge=0.0, description="std of sensed joints (normalised)")
-    max_velocity: float = Field(3.0, gt=0.0, description="motor speed limit, rad/s")
-    goal_tolerance: float = Field(0.05, gt=0.0, description="posture distance of at_goal_*")
 
 
 def _arm_percepts(joints: int, hand: bool) -> tuple[Percept, ...]:
@@ -142,6 +83,8 @@ KINEMATIC = WorldKind(
     arena.DEFAULT_START,
     ArenaParams,
     geometry=ARENA_GEOMETRY,
+    terminals=TERMINALS,
+    scene=describe,
 )
 #: The physics arena's Bayes filter also says how sure it is of each estimate.
 BULLET_PERCEPTS = ARENA_PERCEPTS + tuple(
@@ -158,6 +101,8 @@ BULLET = WorldKind(
     arena.DEFAULT_START,
     BulletParams,
     geometry=ARENA_GEOMETRY,
+    terminals=TERMINALS,
+    scene=describe,
 )
 ARM = WorldKind(
     "arm",
@@ -168,6 +113,7 @@ ARM = WorldKind(
     None,
     ArmParams,
     joints=2,
+    scene=describe,
 )
 ARM3 = WorldKind(
     "arm3",
@@ -178,5 +124,6 @@ ARM3 = WorldKind(
     None,
     Arm3Params,
     joints=3,
+    scene=describe,
 )
 BUILTIN_WORLDS = (KINEMATIC, BULLET, ARM, ARM3)

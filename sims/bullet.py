@@ -16,6 +16,7 @@ import os
 import sys
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -23,6 +24,7 @@ import numpy.typing as npt
 from ethobt.base.fileio import open_atomic
 from ethobt.dsl.world import TABLE2_PRIMITIVES, PerceptLayout, Percepts, PerceptVector, Primitive
 from ethobt.sims import arena, quiet_pybullet
+from ethobt.sims.params import BulletParams, resolve
 from ethobt.sims.perception import (
     OBJECT_RGBA,
     AreaCalibration,
@@ -71,33 +73,29 @@ class BulletWorld:
         primitives: Mapping[str, Primitive] = TABLE2_PRIMITIVES,
         seed: int = 0,
         start: str | None = None,
-        motion_noise: float = 0.0,
-        sensor_noise: float = 0.0,
-        battery_drain: float = 0.004,
-        charge_rate: float = 0.05,
-        half_fov: float = arena.CAMERA_HALF_FOV,
-        camera_range: float = arena.CAMERA_RANGE,
-        camera: bool = True,
+        params: BulletParams | None = None,
         gui: bool = False,
         snapshots: Path | None = None,
         snapshot_every: int = 10,
-        pan: float = 0.0,
-        pan_scan: float = 0.0,
         calibration: Mapping[str, AreaCalibration] | None = None,
+        **fields: Any,
     ) -> None:
+        """``params``: a loaded task's validated parameters; else ``fields`` (``pan=``, ...)
+        validated by :class:`ethobt.sims.params.BulletParams`. The rest only show the run
+        (window, snapshots) or replace the colour calibration."""
+        p = resolve(BulletParams, params, fields)
         self.primitives: Mapping[str, Primitive] = dict(primitives)
-        self.starts: tuple[str, ...] = tuple(arena.STARTS)  # every named start
-        self.motion_noise = motion_noise
-        self.sensor_noise = sensor_noise  # std of Gaussian pixel noise, as a fraction of 255
-        self.camera_range = camera_range
-        self.battery_drain = battery_drain
-        self.charge_rate = charge_rate
-        self.use_camera = camera
+        self.motion_noise = p.motion_noise
+        self.sensor_noise = p.sensor_noise  # std of Gaussian pixel noise, as a fraction of 255
+        self.camera_range = p.camera_range
+        self.battery_drain = p.battery_drain
+        self.charge_rate = p.charge_rate
+        self.use_camera = p.camera
         self.snapshots = Path(snapshots) if snapshots is not None else None
         self.snapshot_every = snapshot_every
-        self.pan_centre = pan
-        self.pan_scan = pan_scan  # amplitude (deg) of a triangle-wave scan around ``pan``
-        self.camera = CameraModel(half_fov=half_fov)
+        self.pan_centre = p.pan
+        self.pan_scan = p.pan_scan  # amplitude (deg) of a triangle-wave scan around ``pan``
+        self.camera = CameraModel(half_fov=p.half_fov)
         self.calibration = calibration if calibration is not None else load_calibration()
         self.sensors = LogicalSensors()
         if gui and sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):

@@ -13,11 +13,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
 from ethobt.dsl.world import (
-    PERCEPT_NAMES,
     TABLE2_PRIMITIVES,
     UNKNOWN_DISTANCE,
     PerceptLayout,
@@ -27,11 +27,13 @@ from ethobt.dsl.world import (
     wrap_degrees,
 )
 from ethobt.sims import arena
+from ethobt.sims.arena import ARENA_PERCEPTS
+from ethobt.sims.params import ArenaParams, resolve
 
-#: The slots of this world's percept vectors: the common names, then the ground truth.
+#: The slots of this world's percept vectors: the arena's percepts, then the ground truth.
 LAYOUT = PerceptLayout(
-    (*PERCEPT_NAMES, "true.robot.x", "true.robot.y", "true.robot.heading", "true.box.x",
-     "true.box.y")
+    (*(p.name for p in ARENA_PERCEPTS), "true.robot.x", "true.robot.y", "true.robot.heading",
+     "true.box.x", "true.box.y")
 )  # fmt: skip
 
 
@@ -49,21 +51,19 @@ class KinematicWorld:
         primitives: Mapping[str, Primitive] = TABLE2_PRIMITIVES,
         seed: int = 0,
         start: str | None = None,
-        motion_noise: float = 0.0,
-        sensor_noise: float = 0.0,
-        battery_drain: float = 0.004,
-        charge_rate: float = 0.05,
-        half_fov: float = arena.CAMERA_HALF_FOV,
-        camera_range: float = arena.CAMERA_RANGE,
+        params: ArenaParams | None = None,
+        **fields: Any,
     ):
+        """``params``: a loaded task's validated parameters; else ``fields`` (``motion_noise=``,
+        ...) are validated by :class:`ethobt.sims.params.ArenaParams`, their one definition."""
+        p = resolve(ArenaParams, params, fields)
         self.primitives: Mapping[str, Primitive] = dict(primitives)
-        self.starts: tuple[str, ...] = tuple(arena.STARTS)  # every named start
-        self.motion_noise = motion_noise
-        self.sensor_noise = sensor_noise
-        self.battery_drain = battery_drain
-        self.charge_rate = charge_rate
-        self.half_fov = half_fov
-        self.camera_range = camera_range
+        self.motion_noise = p.motion_noise
+        self.sensor_noise = p.sensor_noise
+        self.battery_drain = p.battery_drain
+        self.charge_rate = p.charge_rate
+        self.half_fov = p.half_fov
+        self.camera_range = p.camera_range
         self._seed = seed
         self._start = start or arena.DEFAULT_START
         self.reset(seed, start)

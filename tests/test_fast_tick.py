@@ -17,7 +17,7 @@ import pytest
 from ethobt import Interpreter
 from ethobt.dsl.expr.compiler import ExpressionRuntimeError, MissingPerceptError, compile_expression
 from ethobt.dsl.spec import Task
-from ethobt.dsl.world import PERCEPT_NAMES, PerceptLayout, PerceptVector
+from ethobt.dsl.world import PerceptLayout, PerceptVector
 from ethobt.engine.motivation import (
     DbmGraph,
     _forest_values,
@@ -151,9 +151,10 @@ def test_graded_pfs_leave_the_preorder_pass_for_the_exact_loops() -> None:
 
 
 def test_the_kinematic_world_hands_over_a_vector_with_every_common_percept() -> None:
+    from ethobt.sims.arena import ARENA_PERCEPTS
     from ethobt.sims.kinematic import LAYOUT, KinematicWorld
 
     percepts = KinematicWorld().reset(start="right")
     assert isinstance(percepts, PerceptVector) and percepts.layout is LAYOUT
-    assert set(PERCEPT_NAMES) <= set(percepts)
+    assert {p.name for p in ARENA_PERCEPTS} <= set(percepts)
     assert isinstance(percepts["box.seen"], bool) and isinstance(percepts["robot.x"], float)

@@ -21,7 +21,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from pydantic import ValidationError
+from pydantic import BaseModel, ValidationError
 
 from ethobt.dsl import registry
 from ethobt.dsl.registry import Loc, WorldKind
@@ -199,23 +199,38 @@ def check_joints(task: Task, world: WorldKind, base_dir: Path) -> list[Problem]:
     return problems
 
 
-def check_params(task: Task, world: WorldKind) -> list[Problem]:
-    """``world.params`` against the backend's declared keyword arguments."""
+#: pydantic's range errors as the DSL words them: ``must be >= 0, got -0.1``
+_RANGES = {
+    "greater_than_equal": ">=",
+    "greater_than": ">",
+    "less_than_equal": "<=",
+    "less_than": "<",
+}
+_BOUNDS = {">=": "ge", ">": "gt", "<=": "le", "<": "lt"}
+
+
+def check_params(task: Task, world: WorldKind) -> tuple[BaseModel | None, list[Problem]]:
+    """``world.params`` against the backend's declared keyword arguments (their one
+    definition: names, types, defaults, ranges): the validated model, or the problems."""
     try:
-        world.params.model_validate(task.world.params)
+        return world.params.model_validate(task.world.params), []
     except ValidationError as error:
         problems: list[Problem] = []
         allowed = world.params.model_fields
         for err in error.errors():
             key = str(err["loc"][0]) if err["loc"] else ""
             loc: Loc = ("world", "params", key) if key else ("world", "params")
+            op = _RANGES.get(err["type"])
             if err["type"] == "extra_forbidden":
                 where = f" for world '{world.name}'"
                 problems.append((loc, registry.unknown("world parameter", key, allowed, where), 0))
+            elif op is not None:
+                bound = float((err.get("ctx") or {})[_BOUNDS[op]])
+                message = f"world parameter '{key}' must be {op} {bound:g}, got {err['input']}"
+                problems.append((loc, message, 0))
             else:
                 problems.append((loc, f"world parameter '{key}': {err['msg']}", 0))
-        return problems
-    return []
+        return None, problems
 
 
 def check_starts(task: Task, world: WorldKind) -> list[Problem]:
@@ -233,11 +248,16 @@ def check_starts(task: Task, world: WorldKind) -> list[Problem]:
     return [(loc, registry.unknown("start", s, world.starts, where), 0) for loc, s in unknown]
 
 
-def check_world(task: Task, world: WorldKind, base_dir: Path) -> list[Problem]:
-    """Everything :mod:`ethobt.dsl.checks` knows about ``task`` on ``world``."""
-    return [
-        *check_params(task, world),
+def check_world(
+    task: Task, world: WorldKind, base_dir: Path
+) -> tuple[BaseModel | None, list[Problem]]:
+    """Everything :mod:`ethobt.dsl.checks` knows about ``task`` on ``world``, and the task's
+    world parameters as the backend's validated model (None when there are problems): the
+    one validation of a run's parameters."""
+    params, problems = check_params(task, world)
+    problems += [
         *check_starts(task, world),
         *check_percepts(task, world),
         *check_joints(task, world, base_dir),
     ]
+    return (params if not problems else None), problems

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from pydantic import ValidationError
+from pydantic import BaseModel, ValidationError
 
 from ethobt.base.errors import EthobtError, TaskFileError
 from ethobt.dsl import registry
@@ -34,6 +34,8 @@ class LoadedTask:
 
     task: Task
     document: YamlDocument
+    #: ``world.params`` as the backend's model, validated once (defaults filled in)
+    world_params: BaseModel
 
     @property
     def path(self) -> Path:
@@ -103,7 +105,10 @@ def load_task(path: str | Path, backend: str | None = None) -> LoadedTask:
     if refs:
         raise TaskValidationError([doc.error(loc, msg) for loc, msg in refs])
     kind = registry.world(backend or task.world.backend)
-    problems = check_world(task, kind, doc.path.parent)
-    if problems:
+    params, problems = check_world(task, kind, doc.path.parent)
+    if params is None:
         raise TaskValidationError([doc.error(loc, msg, offset=at) for loc, msg, at in problems])
-    return LoadedTask(task, doc)
+    if kind.name != task.world.backend:  # the run is on ``backend``: the task says so too
+        world = task.world.model_copy(update={"backend": kind.name})
+        task = task.model_copy(update={"world": world})
+    return LoadedTask(task, doc, params)

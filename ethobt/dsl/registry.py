@@ -7,7 +7,9 @@ the CLI's ``--world`` help, the DSL reference (:mod:`ethobt.dsl.docgen`) and the
 builder all read it.
 
 - A :class:`WorldKind` declares its builder, its percepts (with units), its named starts, its
-  parameters (a pydantic model of the builder's keyword arguments) and its joints.
+  parameters (a pydantic model of the builder's keyword arguments, ranges included), its
+  joints, the percepts that end an episode (:class:`ethobt.dsl.world.Terminal`) and how to
+  describe its scene for drawing. The core reads only this declaration.
 - A :class:`PatternKind` declares its spec model (the YAML mapping under the kind's key), its
   builder, the names it references, the expressions it holds and the percepts and joints
   it needs.
@@ -31,7 +33,7 @@ from typing import Any, Protocol
 
 from pydantic import BaseModel, ConfigDict
 
-from ethobt.dsl.world import Percepts, Primitive, World
+from ethobt.dsl.world import Percepts, Primitive, Terminal, World
 
 #: A path inside a task file: keys and list indices.
 Loc = tuple[str | int, ...]
@@ -94,18 +96,24 @@ class WorldKind:
 
     name: str
     summary: str
-    #: ``build(primitives=..., seed=..., start=..., **params) -> World``
+    #: ``build(primitives, seed=..., start=..., params=<validated params model>, **extra)``
+    #: ``-> World``; ``extra`` holds what only shows a run (a window, snapshot files)
     build: Callable[..., World]
     percepts: tuple[Percept, ...]
     #: named start configurations -> what they are; ``reset(start=None)`` uses ``default_start``
     starts: Mapping[str, str] = field(default_factory=dict)
     default_start: str | None = None
-    #: the keyword arguments a task's ``world.params`` may pass (fields, types, defaults)
+    #: the keyword arguments a task's ``world.params`` may pass (fields, types, defaults and
+    #: ranges, as ``Field(ge=..., gt=...)``): their one definition, validated once per run
     params: type[BaseModel] = NoParams
     #: joints commanded by ``act_joints`` (0: the world takes primitives only)
     joints: int = 0
     #: facts for the DSL reference (e.g. arena geometry): quantity -> value with unit
     geometry: Mapping[str, str] = field(default_factory=dict)
+    #: flag percepts that end an episode when true (gymnasium's ``terminated``)
+    terminals: tuple[Terminal, ...] = ()
+    #: ``scene(world)``: the static geometry to draw, as plain JSON data (trace header ``scene``)
+    scene: Callable[[World], Mapping[str, Any] | None] | None = None
 
     def percept_names(self) -> frozenset[str]:
         return _names(self.percepts)
@@ -181,6 +189,11 @@ def register_world(kind: WorldKind) -> WorldKind:
     """Add a world backend (registering the same object again is harmless)."""
     if not isinstance(kind, WorldKind):
         raise RegistryError(f"not a WorldKind: {kind!r}")
+    undeclared = [t.percept for t in kind.terminals if t.percept not in kind.percept_names()]
+    if undeclared:
+        raise RegistryError(
+            f"world backend '{kind.name}': terminal percept '{undeclared[0]}' is not declared"
+        )
     _add(_worlds, kind, "world backend")
     return kind
 

@@ -32,7 +32,7 @@ from pydantic_core.core_schema import ErrorType
 
 from ethobt.dsl import registry
 from ethobt.dsl.expr.compiler import ExpressionError, compile_expression
-from ethobt.dsl.finite import check_param, finite_number
+from ethobt.dsl.finite import finite_number
 from ethobt.dsl.world import TABLE2_PRIMITIVES, Primitive
 
 
@@ -124,15 +124,10 @@ class WorldSpec(Strict):
     start: Name | None = None
     max_steps: int = Field(500, ge=1, le=1_000_000)
     params: dict[Name, Annotated[float | bool | str, BeforeValidator(finite_number)]] = Field(
-        default_factory=dict, description="backend keyword arguments, e.g. motion_noise"
+        default_factory=dict,
+        description="the backend's keyword arguments; their names, types and ranges are the "
+        "backend's declaration (ethobt.dsl.registry.WorldKind.params), checked against it",
     )
-
-    @field_validator("params")
-    @classmethod
-    def _ranges(cls, params: dict[str, float | bool | str]) -> dict[str, float | bool | str]:
-        for name, value in params.items():
-            check_param(name, value)
-        return params
 
 
 class PrimitiveSpec(Strict):

@@ -1,8 +1,10 @@
-"""The World protocol the interpreter drives.
+"""The World protocol the interpreter drives, and what a world kind declares about episodes.
 
 ethobt never imports a simulator: a user drives a real robot by writing one class
-that satisfies :class:`World`. Which percepts a world reports (names, units) its backend
-declares in :mod:`ethobt.dsl.registry` (the built-in ones: ``sims/backends.py``). A world hands
+that satisfies :class:`World`. Everything else about a world (its percepts with units, named
+starts, parameters with ranges, terminal conditions, scene) its kind declares in
+:mod:`ethobt.dsl.registry` (the built-in ones: ``sims/backends.py``); the core reads only that
+declaration and never names a percept, start or parameter of its own. A world hands
 over its percepts as a plain mapping, or, on the fast path, as a :class:`PerceptVector`:
 numbers in the fixed slots of a :class:`PerceptLayout`, which the compiled task binds to once
 (docs/performance.md).
@@ -19,28 +21,6 @@ import numpy as np
 
 #: A flat mapping of dotted percept names to numbers or flags.
 Percepts = Mapping[str, float | bool]
-
-#: Percept names that every backend reports (docs/dsl.md). Bearings are degrees,
-#: positive to the left; distances are metres. ``true.*`` ground truth may be
-#: added for tests and plots but is never read by perception filters.
-PERCEPT_NAMES: tuple[str, ...] = (
-    "box.seen",
-    "box.bearing",
-    "box.dist",
-    "goal.seen",
-    "goal.bearing",
-    "goal.dist",
-    "box_in_goal",
-    "dock.seen",
-    "dock.bearing",
-    "dock.dist",
-    "docked",
-    "battery.level",
-    "robot.x",
-    "robot.y",
-    "robot.heading",
-    "out_of_arena",
-)
 
 
 class PerceptLayout:
@@ -158,14 +138,40 @@ TABLE2_PRIMITIVES: Mapping[str, Primitive] = {
 }
 
 
+@dataclass(frozen=True)
+class Terminal:
+    """A flag percept that ends an episode when it is true (gymnasium's ``terminated``).
+
+    A world kind lists its terminals (:class:`ethobt.dsl.registry.WorldKind`); the run then
+    ends with ``success``, ``reason`` and ``message`` as given. A terminal SBM's goal ends a run
+    the same way (with success, reason ``goal``); the step limit truncates it instead
+    (gymnasium's ``truncated``: reason ``max_steps``, the episode could have gone on).
+    """
+
+    percept: str
+    success: bool
+    reason: str
+    message: str
+
+
 @runtime_checkable
 class World(Protocol):
-    """What the interpreter needs from a robot, simulated or real."""
+    """What the interpreter needs from a robot, simulated or real.
+
+    Seeding: ``reset(seed=s, start=n)`` draws every random number of the episode (start pose,
+    motion and sensor noise) from ``s`` alone, so the same seed and start give the same
+    percepts, bit for bit, on every reset and every machine with the same libraries.
+    ``seed=None`` goes on with the seed given last (at construction, else 0); ``start=None``
+    takes the kind's ``default_start`` or one the world draws from its seed.
+
+    Ending: the world only reports percepts. Its kind's :class:`Terminal` percepts end an
+    episode (``terminated``); the interpreter's step limit truncates it (``truncated``).
+    """
 
     primitives: Mapping[str, Primitive]
 
     def reset(self, seed: int | None = None, start: str | None = None) -> Percepts:
-        """Start an episode (optionally from a named start configuration)."""
+        """Start an episode from seed ``seed`` (optionally at a named start configuration)."""
         ...
 
     def act(self, primitive: str) -> Percepts:

@@ -15,10 +15,11 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 from ethobt.base.errors import EthobtError
+from ethobt.dsl import registry
 from ethobt.dsl.expr.compiler import Expression, compile_expression
 from ethobt.dsl.registry import Action, ActionPattern
 from ethobt.dsl.spec import DynamicDrive, Task
-from ethobt.dsl.world import JointWorld, Percepts, World
+from ethobt.dsl.world import JointWorld, Percepts, Terminal, World
 from ethobt.engine.evaluation import Evaluator
 from ethobt.engine.nan import nan_error
 from ethobt.engine.observers import Mode, Observer, RunInfo, RunResult, Segment, TickRecord
@@ -99,12 +100,15 @@ class Interpreter:
         patterns: Mapping[str, ActionPattern] | None = None,
         until: Sequence[str] | None = None,
         observers: Sequence[Observer] = (),
+        terminals: Sequence[Terminal] | None = None,
     ) -> RunResult:
-        """Run one episode until a terminal SBM's goal, ``max_steps`` or ``out_of_arena``.
+        """Run one episode until a terminal SBM's goal or a world's terminal percept
+        (``terminated``), or ``max_steps`` (``truncated``).
 
         This is the one tick loop of ethobt: runs, learning episodes and benchmarks all go
-        through it. ``observers`` watch every tick (:mod:`ethobt.engine.observers`). A learner
-        hooks in
+        through it. ``terminals`` are the percepts that end the episode, by default those the
+        task's world backend declares (:attr:`ethobt.dsl.registry.WorldKind.terminals`).
+        ``observers`` watch every tick (:mod:`ethobt.engine.observers`). A learner hooks in
         as ``explorer`` (the explore branch of Fig. 5; it may return None for an SBM it does not
         learn, which then explores with its own ``explore`` AP) or by replacing action patterns
         (``patterns``, by name). ``until`` names PFs or releasers whose activity ends the run
@@ -113,6 +117,7 @@ class Interpreter:
         limit = self.task.world.max_steps if max_steps is None else max_steps
         aps = self.patterns if patterns is None else {**self.patterns, **patterns}
         stop_at = None if until is None else [self.signal_index[n] for n in until]
+        ends = registry.world(self.task.world.backend).terminals if terminals is None else terminals
         info = RunInfo(self.task, world, seed, start, limit)
         for observer in observers:
             observer.start(info)
@@ -127,15 +132,17 @@ class Interpreter:
                 names = list(self.signal_index)
                 raise nan_error(tick, percepts, levels, ev, names, [s.name for s in self.sbms])
             sbm = self.sbms[ev.sbm]
-            if percepts.get("out_of_arena", False):
-                result.reason, result.message = "out_of_arena", "the robot left the arena"
+            end = next((t for t in ends if percepts.get(t.percept, False)), None)
+            if end is not None:
+                result.success, result.reason, result.message = end.success, end.reason, end.message
+                result.terminated = True
                 break
             if stop_at is None and sbm.terminal and self.goal_reached(ev):
-                result.success, result.reason = True, "goal"
+                result.success, result.reason, result.terminated = True, "goal", True
                 result.message = f"goal of '{sbm.name}' reached"
                 break
             if stop_at is not None and any(ev.signal(i) > 0.0 for i in stop_at):
-                result.success, result.reason = True, "goal"
+                result.success, result.reason, result.terminated = True, "goal", True
                 result.message = f"{' or '.join(until or ())} reached"
                 break
             if tick == limit:

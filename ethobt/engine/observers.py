@@ -106,9 +106,12 @@ class RunResult:
     """What a run did, in bounded memory: primitives per AP, switches, the recent timeline."""
 
     success: bool
-    reason: str  # goal | max_steps | out_of_arena | stopped
+    reason: str  # goal | max_steps | stopped | a world terminal's reason (WorldKind.terminals)
     steps: int
     message: str = ""
+    #: ended by a goal or a world's terminal percept (gymnasium's ``terminated``); a run that
+    #: hit ``max_steps`` is truncated instead (reason ``max_steps``)
+    terminated: bool = False
     timeline: deque[Segment] = field(default_factory=_recent)  # the last TIMELINE_LIMIT
     counts: dict[str, int] = field(default_factory=dict)  # primitives per AP ("(explore)")
     switches: int = 0  # changes of the active SBM/DBM/AP/mode

@@ -6,17 +6,9 @@ from ethobt.learning.episodes import Episode
 from ethobt.learning.insert import LearnedNode, grow_in_tree
 from ethobt.learning.ltm import GOAL, LongTermMemory
 from ethobt.learning.qlearning import DynaQ, QLearning
-from ethobt.learning.runner import (
-    METHODS,
-    Comparison,
-    LearnRun,
-    Protocol,
-    compare,
-    learn_ap,
-    learn_sbm,
-    ltm_path,
-    save,
-)
+from ethobt.learning.results import Comparison, LearnRun, compare
+from ethobt.learning.runner import METHODS, Protocol, learn_ap, learn_sbm
+from ethobt.learning.saved import ltm_path, save
 from ethobt.learning.sprl import Sprl
 
 __all__ = [

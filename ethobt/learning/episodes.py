@@ -5,8 +5,9 @@ its place: the task runs as written, and whenever its DBM is selected the learne
 primitive. A DBM sequence (Sec. 5.5) is learned by a :class:`SequenceExplorer` on the explore
 branch of Fig. 5: while the SBM has no active DBM, the learner picks the action pattern to run.
 Both watch the loop as observers, so they see every tick, an interruption (another AP or SBM
-takes over) and the end of the episode: its goal (success), leaving the arena or the time bound
-(failure; SPRL then leaves its model untouched).
+takes over) and the end of the episode: its goal (success), a terminal percept of the world
+(failure: ``terminated``) or the time bound (``truncated``; SPRL then leaves its model
+untouched).
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from ethobt.learning.tabular import Learner, Outcome
 @dataclass
 class Episode:
     success: bool
-    reason: str  # goal | out_of_arena | max_steps | stopped | no_trial
+    reason: str  # goal | max_steps | stopped | no_trial | a world terminal's reason
     steps: int  # primitives chosen by the learner (AP) or action patterns it ran (DBM sequence)
     primitives: int  # every primitive of the episode
     seconds: float
@@ -37,7 +38,7 @@ class Episode:
 def _outcome(result: RunResult) -> Outcome:
     if result.success:
         return "goal"
-    return "fail" if result.reason == "out_of_arena" else None
+    return "fail" if result.terminated else None
 
 
 @dataclass

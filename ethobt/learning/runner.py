@@ -9,26 +9,21 @@ table, or the Fig. 8 in-tree) differs from the last one checked, that result is 
 from every start of the world over ``learning.check_seeds`` world seeds; learning stops as soon
 as it reaches its goal in all of those runs. If the budget runs out first, the best result
 checked is kept (docs/learning.md, "Stopping rule"). The learner's state (Q table, LTM, Dyna
-model) is kept in ``TASK.ltm.json`` beside the task, so that ``--resume`` continues.
+model) is kept in ``TASK.ltm.json`` beside the task (:mod:`ethobt.learning.saved`), so that
+``--resume`` continues; what a run yields, and how it compares with the file, is
+:mod:`ethobt.learning.results`.
 """
 
 from __future__ import annotations
 
-import difflib
-import json
-import tempfile
 from collections.abc import Callable, Hashable, Sequence
-from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any, Generic, TypeVar
+from dataclasses import dataclass
+from typing import Generic, TypeVar
 
-from ethobt.base.bounded import finite_json, load_json
-from ethobt.base.errors import PathError
-from ethobt.base.fileio import Transaction, write_atomic
-from ethobt.dsl.loading import LoadedTask, load_task
+from ethobt.dsl.loading import LoadedTask
 from ethobt.dsl.spec import LearningSpec, Task
 from ethobt.dsl.world import World
-from ethobt.dsl.yamlio.edit import Edit, apply_edits, write_back
+from ethobt.dsl.yamlio.edit import Edit, apply_edits
 from ethobt.engine.interpreter import Interpreter
 from ethobt.engine.patterns import PolicyAP
 from ethobt.learning.episodes import (
@@ -41,14 +36,15 @@ from ethobt.learning.episodes import (
 from ethobt.learning.insert import LearnedNode, grow_in_tree
 from ethobt.learning.ltm import GOAL
 from ethobt.learning.qlearning import DynaQ, QLearning
+from ethobt.learning.results import LearnRun, load_text
+from ethobt.learning.saved import ltm_path, read_state
 from ethobt.learning.sprl import Sprl
 from ethobt.learning.states import NO_PF, subgoal
 from ethobt.learning.tabular import Learner
-from ethobt.learning.verify import Verification, check_seeds, verify
+from ethobt.learning.verify import Verification, check_seeds, verify, world_starts
 from ethobt.learning.writeback import dbm_edits, policy_edit
 
 METHODS: dict[str, type[Learner]] = {"sprl": Sprl, "q": QLearning, "dyna": DynaQ}
-DEFAULT_STARTS = ("left", "right")  # Fig. 12: the two start configurations, alternated
 OnEpisode = Callable[[int, Episode], None]
 Result = TypeVar("Result")
 
@@ -57,47 +53,6 @@ def make_learner(method: str, actions: list[str], spec: LearningSpec, seed: int)
     if method not in METHODS:
         raise ValueError(f"unknown method '{method}' (known: {', '.join(METHODS)})")
     return METHODS[method](actions, spec, seed)
-
-
-def ltm_path(task_path: Path) -> Path:
-    """Where a task's learner state is saved: ``pbig_learn.yaml`` -> ``pbig_learn.ltm.json``."""
-    return task_path.with_name(task_path.stem + ".ltm.json")
-
-
-@dataclass
-class LearnRun:
-    """The outcome of one ``learn`` call: episodes, learner, the check, the text it would write."""
-
-    key: str  # "ap:<name>" or "sbm:<name>"
-    learner: Learner
-    episodes: list[Episode]
-    edits: list[Edit]
-    new_text: str
-    nodes: list[LearnedNode] = field(default_factory=list)
-    check: Verification | None = None  # the stopping rule's check of what is written
-    verified: bool = False  # the stopping rule was met
-    why_not: list[str] = field(default_factory=list)  # what is still missing, in words
-    written: bool = False  # set by whoever saved it
-
-    @property
-    def curve(self) -> list[int]:
-        return [e.steps for e in self.episodes]
-
-    def diff(self, loaded: LoadedTask) -> str:
-        name = str(loaded.path)
-        return "".join(
-            difflib.unified_diff(
-                loaded.document.text.splitlines(keepends=True),
-                self.new_text.splitlines(keepends=True),
-                fromfile=name,
-                tofile=name,
-            )
-        )
-
-
-def world_starts(world: World) -> list[str]:
-    """The named starts a world declares (``world.starts``), else the two of Fig. 12."""
-    return list(getattr(world, "starts", None) or DEFAULT_STARTS)
 
 
 @dataclass(frozen=True)
@@ -173,7 +128,7 @@ def _prepare(
 ) -> Learner:
     spec = loaded.task.learning
     learner = make_learner(method or spec.method, actions, spec, seed)
-    state = _read_state(ltm_path(loaded.path))  # a broken LTM file is refused before learning
+    state = read_state(ltm_path(loaded.path))  # a broken LTM file is refused before learning
     if resume:
         saved = state.get(key)
         if saved is None:
@@ -237,7 +192,7 @@ def learn_ap(
     goal = [interp.signal_index[name] for name in subgoal(task, sbm, dbm)]
     reduces = dict(task.action_patterns[ap].reduces)
     trial = PolicyTrial(ap, learner, encoder, goal, task.learning.hold, reduces)
-    starts = [start] if start else world_starts(world)
+    starts = [start] if start else world_starts(task)
     limit = task.learning.max_steps
 
     def check(table: dict[str, str]) -> Verification:
@@ -322,7 +277,7 @@ def learn_sbm(
     assert isinstance(learner, Sprl)
     goal, limit = spec.goal, task.learning.max_steps
     explorer = SequenceExplorer(interp, learner, sbm, spec.learn.pfs, task.learning.ap_max_steps)
-    starts = [start] if start else world_starts(world)
+    starts = [start] if start else world_starts(task)
     trained = [start] if start else (list(spec.learn.starts) or starts)
 
     def nodes() -> list[LearnedNode]:
@@ -380,65 +335,3 @@ def _unlearned_states(learner: Sprl, found: list[LearnedNode], threshold: float)
             f"{a} -> {t}, has v_LTM {v:.2f}; a DBM needs more than {threshold})"
         )
     return out
-
-
-def load_text(loaded: LoadedTask, text: str) -> Task:
-    """The task ``text`` (an edited version of ``loaded``) describes, validated."""
-    with tempfile.TemporaryDirectory() as folder:
-        path = Path(folder) / loaded.path.name
-        write_atomic(path, text)
-        return load_task(path).task
-
-
-@dataclass(frozen=True)
-class Comparison:
-    """The whole task, every SBM competing, as read (before) and as it would be written."""
-
-    before: Verification
-    after: Verification
-
-    @property
-    def worse(self) -> bool:
-        return self.after.successes < self.before.successes
-
-
-def compare(loaded: LoadedTask, run: LearnRun, world: World) -> Comparison:
-    """Greedy runs of the whole task before and after the edits, from every start and seed."""
-    seeds = check_seeds(loaded.task.learning.check_seeds)
-    starts = world_starts(world)
-    base = loaded.path.parent
-    before = verify(Interpreter(loaded.task, base), world, starts, seeds)
-    after = verify(Interpreter(load_text(loaded, run.new_text), base), world, starts, seeds)
-    return Comparison(before, after)
-
-
-def _read_state(path: Path) -> dict[str, Any]:
-    if not path.exists():
-        return {}
-    try:
-        data = load_json(path, what="LTM file")
-    except PathError as err:
-        raise PathError(path, f"cannot read the saved LTM: {err.message}") from None
-    learners = data.get("learners") if isinstance(data, dict) else None
-    if not isinstance(learners, dict):
-        raise PathError(path, "is not an ethobt LTM file")
-    return learners
-
-
-def save(loaded: LoadedTask, run: LearnRun) -> tuple[Path | None, Path]:
-    """Write the learned nodes into the task file (``.bak`` kept) and the LTM beside it, as one
-    transaction: after a crash both are old or both are new
-    (:class:`ethobt.base.fileio.Transaction`).
-
-    Returns (the backup, or None when the text did not change; the LTM file).
-    """
-    path = ltm_path(loaded.path)
-    learners = _read_state(path)
-    learners[run.key] = run.learner.to_json()
-    state = {"ethobt_ltm": 1, "task": loaded.task.name, "learners": learners}
-    with Transaction() as tx:
-        backup = None
-        if run.new_text != loaded.document.text:
-            backup = write_back(loaded.document, run.new_text, tx)
-        tx.stage(path, json.dumps(finite_json(state), indent=1, sort_keys=True) + "\n")
-    return backup, path

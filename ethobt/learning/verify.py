@@ -11,7 +11,9 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
+from ethobt.dsl import registry
 from ethobt.dsl.registry import ActionPattern
+from ethobt.dsl.spec import Task
 from ethobt.dsl.world import World
 from ethobt.engine.interpreter import Interpreter
 
@@ -21,6 +23,15 @@ CHECK_SEED_BASE = 1_000_000
 
 def check_seeds(count: int) -> list[int]:
     return [CHECK_SEED_BASE + k for k in range(count)]
+
+
+def world_starts(task: Task) -> list[str]:
+    """Every named start the task's world backend declares, in its order (learning episodes
+    take them in turn; checks run from each)."""
+    kind = registry.world(task.world.backend)
+    if not kind.starts:
+        raise ValueError(f"world backend '{kind.name}' declares no named starts: give --start")
+    return list(kind.starts)
 
 
 @dataclass(frozen=True)

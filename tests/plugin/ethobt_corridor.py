@@ -55,7 +55,7 @@ class CorridorParams(BaseModel):
 CORRIDOR = WorldKind(
     "corridor",
     "a robot on a line (plug-in)",
-    lambda primitives, **kw: CorridorWorld(primitives, **kw),
+    lambda primitives, params, **kw: CorridorWorld(primitives, **dict(params), **kw),
     (
         Percept("corridor.x", "m", "position along the corridor"),
         Percept("at_end", "flag", "the far end is reached"),
