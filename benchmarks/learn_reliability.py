@@ -36,6 +36,7 @@ sys.path.insert(0, str(ROOT))
 import ethobt.sims  # noqa: E402
 from benchmarks import sharding  # noqa: E402
 from benchmarks.stats import mean_text, rate_text  # noqa: E402
+from ethobt.dsl import registry  # noqa: E402
 from ethobt.dsl.loading import LoadedTask, load_task  # noqa: E402
 from ethobt.dsl.world import World  # noqa: E402
 from ethobt.engine.interpreter import Interpreter  # noqa: E402
@@ -63,7 +64,7 @@ def copy_task(name: str, folder: Path) -> Path:
 def runs_from_every_start(path: Path, seeds: tuple[int, ...]) -> tuple[int, int]:
     loaded = load_task(path)
     w = world(loaded, 0)
-    starts = list(w.starts)  # type: ignore[attr-defined]
+    starts = list(registry.world(loaded.task.world.backend).starts)
     interp = Interpreter(loaded.task, path.parent)
     ok = sum(interp.run(w, seed=s, start=st).success for st in starts for s in seeds)
     return ok, len(starts) * len(seeds)

@@ -32,13 +32,13 @@ def make_world(
 
     ``params`` is the backend's parameter model as a loaded task validated it
     (:attr:`ethobt.dsl.loading.LoadedTask.world_params`); ``fields`` that the model declares
-    are validated into it (over ``params``), once; the other ``fields`` (a window, snapshots)
-    go to the builder as they are.
+    are validated into it (over ``params``), once, as is a model of another backend; the other
+    ``fields`` (a window, snapshots) go to the builder as they are.
     """
     kind = registry.world(backend)
     declared = {k: v for k, v in fields.items() if k in kind.params.model_fields}
     extra = {k: v for k, v in fields.items() if k not in declared}
-    if params is None or declared:
+    if params is None or declared or not isinstance(params, kind.params):
         given = {} if params is None else params.model_dump(exclude_unset=True)
         params = kind.params.model_validate({**given, **declared})
     return kind.build(primitives, seed=seed, start=start, params=params, **extra)

@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 import ethobt.sims
+from ethobt.dsl import registry
 from ethobt.dsl.loading import LoadedTask, load_task
 from ethobt.dsl.world import World
 from ethobt.engine.interpreter import Interpreter
@@ -34,10 +35,10 @@ def world_of(loaded: LoadedTask, backend: str | None = None) -> World:
 
 
 def run_from_every_start(loaded: LoadedTask, backend: str | None = None) -> dict[str, str]:
-    """start -> "success" or why not; every start the world declares."""
+    """start -> "success" or why not; every start the world's kind declares."""
     world = world_of(loaded, backend)
     try:
-        starts = list(world.starts)  # type: ignore[attr-defined]
+        starts = list(registry.world(backend or loaded.task.world.backend).starts)
         assert starts, "the world declares no starts"
         interp = Interpreter(loaded.task, loaded.path.parent)
         out = {}
