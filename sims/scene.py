@@ -1,7 +1,11 @@
 """Static geometry of a world for drawing it (monitor, plots): plain JSON data.
 
-Recorded in the trace header (``scene``), so that a trace is drawn without importing a
-simulator; the moving parts (robot, box, joints) come from each tick's ``true`` state.
+The built-in world kinds' ``scene`` (:attr:`ethobt.dsl.registry.WorldKind.scene`). Recorded in
+the trace header (``scene``), so that a trace is drawn without importing a simulator; the
+moving parts (the robot, each body, joints) come from each tick's ``true`` state. A plane
+scene names what to draw, so the drawing code knows no arena: square ``walls`` at
+``half_size``, disc ``zones`` (name, centre, radius, colour) and square ``bodies`` (name, half
+side, colour) whose centre is the true state's ``NAME.x`` and ``NAME.y``.
 """
 
 from __future__ import annotations
@@ -12,7 +16,8 @@ from ethobt.sims import arena
 
 
 def describe(world: object) -> dict[str, Any] | None:
-    """The arena (walls, goal, dock, sizes, camera) or the arm (links, joints); None if unknown."""
+    """The arena (walls, zones, bodies, sizes, camera) or the arm (links, joints); None if
+    unknown."""
     from ethobt.base.arm_geometry import JOINT_RANGE_DEG, LINKS, ArmGeometry
 
     robot = getattr(world, "robot", None)
@@ -32,11 +37,17 @@ def describe(world: object) -> dict[str, Any] | None:
         return {
             "kind": "arena",
             "half_size": arena.HALF_SIZE,
-            "goal": {"x": arena.GOAL_CENTRE[0], "y": arena.GOAL_CENTRE[1], "r": arena.GOAL_RADIUS},
-            "dock": {"x": arena.DOCK_CENTRE[0], "y": arena.DOCK_CENTRE[1], "r": arena.DOCK_RADIUS},
+            "zones": [
+                _zone("goal", arena.GOAL_CENTRE, arena.GOAL_RADIUS, "#74c0fc"),
+                _zone("dock", arena.DOCK_CENTRE, arena.DOCK_RADIUS, "#ffd43b"),
+            ],
+            "bodies": [{"name": "box", "half": arena.BOX_HALF, "colour": "#c0392b"}],
             "robot_radius": arena.ROBOT_RADIUS,
-            "box_half": arena.BOX_HALF,
             "half_fov": float(half_fov),
             "camera_range": float(camera_range),
         }
     return None
+
+
+def _zone(name: str, centre: tuple[float, float], radius: float, colour: str) -> dict[str, Any]:
+    return {"name": name, "x": centre[0], "y": centre[1], "r": radius, "colour": colour}

@@ -44,7 +44,7 @@ def test_header_names_task_file_hash_world_seed_and_structure(tmp_path: Path) ->
     assert (h["start"], h["max_steps"]) == ("right", 5)
     assert h["sbms"]["pbig"]["dbms"] == ["search", "move_to_box", "turn", "push"]
     assert h["sbms"]["pbig"]["next"] == ["move_to_box", "turn", "push", None]
-    assert h["scene"]["kind"] == "arena" and h["scene"]["goal"]["r"] > 0
+    assert h["scene"]["kind"] == "arena" and h["scene"]["zones"][0]["name"] == "goal"
     assert "box_far" in h["signals"]
 
 

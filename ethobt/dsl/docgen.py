@@ -24,13 +24,13 @@ EXAMPLES: dict[type[BaseModel], str] = {
     spec.WorldSpec: "world: {name: pbig, backend: kinematic, seed: 0, start: right, "
     "max_steps: 500, params: {motion_noise: 0.02}}",
     spec.PrimitiveSpec: "MOVE_FFL: {forward: 40, turn: 5}",
-    spec.ExpressionDrive: "energy_need: {value: 1 - battery.level}",
+    spec.ExpressionDrive: "energy_need: {value: 1 - energy.level}",
     spec.DynamicDrive: "hunger: {initial: 0.2, growth: 0.01, min: 0, max: 1}",
-    spec.RuleSpec: '- {if: "box.bearing > 5", do: MOVE_FL}',
+    spec.RuleSpec: '- {if: "target.bearing > 5", do: MOVE_FL}',
     spec.PolicySpec: 'policy: {state: fig11, table: {"0,1,2,0": MOVE_FFL}, default: TURN_L}',
     spec.RnnpbSpec: "rnnpb: {model: ../demos/arm2_model.npz, pb: [0.838, 0.894], blend: 0.7}",
     spec.RepeatPattern: "search: {repeat: [TURN_L]}",
-    spec.RulesPattern: 'steer: {rules: [{if: "box.bearing > 5", do: MOVE_FL}, {do: MOVE_F}]}',
+    spec.RulesPattern: 'steer: {rules: [{if: "target.bearing > 5", do: MOVE_FL}, {do: MOVE_F}]}',
     spec.PolicyPattern: "learned: {policy: {state: fig11, default: MOVE_F}}",
     spec.RnnpbPattern: "reach_b: {rnnpb: {model: ../demos/arm2_model.npz, pb: [0.838, 0.894]}}",
     spec.LearnedProvenance: "learned: {reliability: 0.83, episodes: 12, method: sprl}",
@@ -39,7 +39,7 @@ EXAMPLES: dict[type[BaseModel], str] = {
     "starts: [left, right]}",
     spec.SbmSpec: "pbig: {drives: [task_urge], perception: [], effect_gain: 0.1, "
     "goal: box_in_goal, explore: search, dbms: [{name: push, pf: lined_up, ap: push}]}",
-    spec.StateFeature: "- {name: box_dist, value: box.dist, bins: [0.3, 0.8]}",
+    spec.StateFeature: "- {name: target_dist, value: target.dist, bins: [0.3, 0.8]}",
     spec.ExplorationSpec: "exploration: {kind: softmax, temperature: 0.1}",
     spec.LearningSpec: "learning: {method: sprl, alpha: 0.8, gamma: 0.8, episodes: 10}",
 }
@@ -219,6 +219,11 @@ def world_section(kind: registry.WorldKind) -> Iterator[str]:
     yield ""
     yield from fields_table(kind.params)
     yield ""
+    if kind.terminals:
+        ends = [f"`{t.percept}` ({'success' if t.success else 'failure'}, reason `{t.reason}`)"
+                for t in kind.terminals]  # fmt: skip
+        yield "An episode ends when true: " + "; ".join(ends) + "."
+        yield ""
     if kind.geometry:
         yield "Geometry: " + "; ".join(f"{k} {v}" for k, v in kind.geometry.items()) + "."
         yield ""

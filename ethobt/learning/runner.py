@@ -260,7 +260,7 @@ def learn_sbm(
     stopping rule: the learned DBMs reach the SBM's goal from every start and seed.
 
     With ``compete`` the task's other SBMs compete during the episodes and the checks, as in
-    Sec. 5.5 (the charging SBM takes over when the battery runs low); else ``sbm`` runs alone.
+    Sec. 5.5 (another SBM takes over when its drive wins); else ``sbm`` runs alone.
     """
     task = loaded.task
     spec = task.sbms.get(sbm)

@@ -44,8 +44,8 @@ class TraceSource:
     backend: str | None = None
     params: Mapping[str, Any] = field(default_factory=dict)
     world_seed: int | None = None
-    #: static geometry for drawing (``ethobt.sims.scene.describe``): arena walls, goal, dock;
-    #: or the arm
+    #: static geometry for drawing (the world kind's ``scene``): walls, zones and bodies of a
+    #: plane, or the links of an arm
     scene: Mapping[str, Any] | None = None
 
 

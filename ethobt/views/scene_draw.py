@@ -1,6 +1,7 @@
-"""Drawing a world's scene (``ethobt.sims.scene.describe``) on matplotlib axes: used by
-``ethobt plot``
-and by the gymnasium environments' ``render``. Imports no pyplot, so it never picks a backend.
+"""Drawing a world's scene (its kind's ``scene``, e.g. ``ethobt.sims.scene.describe``) on
+matplotlib axes: used by ``ethobt plot`` and by the gymnasium environments' ``render``. The
+scene names its walls, zones and bodies, so nothing here knows a world. Imports no pyplot, so
+it never picks a backend.
 """
 
 from __future__ import annotations
@@ -12,28 +13,36 @@ from typing import Any
 from matplotlib.patches import Circle, Rectangle, Wedge
 
 
+def body_position(body: Mapping[str, Any], state: Mapping[str, Any]) -> tuple[float, float] | None:
+    """Where a scene's body is in a true state (``NAME.x``, ``NAME.y``), if the state has it."""
+    x, y = f"{body['name']}.x", f"{body['name']}.y"
+    return (float(state[x]), float(state[y])) if x in state and y in state else None
+
+
 def draw_arena(
     ax: Any,
     scene: Mapping[str, Any],
     state: Mapping[str, Any] | None,
-    box_start: tuple[float, float] | None = None,
+    first: Mapping[str, Any] | None = None,
 ) -> None:
-    """Walls, goal, dock, the box (and where it started) and the robot with its camera's field
-    of view; ``state`` holds ``robot.x/y/heading`` and ``box.x/y`` (the true state)."""
+    """Walls, zones, bodies (and where they were in ``first``) and the robot with its camera's
+    field of view; ``state`` holds ``robot.x/y/heading`` and each body's ``NAME.x/y``."""
     half = float(scene.get("half_size", 1.0))
     ax.add_patch(Rectangle((-half, -half), 2 * half, 2 * half, fill=False, lw=3, ec="#343a40"))
-    for key, colour in (("goal", "#74c0fc"), ("dock", "#ffd43b")):
-        if key in scene:
-            g = scene[key]
-            ax.add_patch(Circle((g["x"], g["y"]), g["r"], fc=colour, alpha=0.5, label=key))
-    b = float(scene.get("box_half", 0.075))
-    boxes = [(box_start, 0.3, "box (start)")] if box_start is not None else []
-    if state is not None and "box.x" in state:
-        boxes.append(((state["box.x"], state["box.y"]), 0.9, "box"))
-    for (x, y), alpha, label in boxes:
-        ax.add_patch(
-            Rectangle((x - b, y - b), 2 * b, 2 * b, fc="#c0392b", alpha=alpha, label=label)
-        )
+    for zone in scene.get("zones", ()):
+        centre = (zone["x"], zone["y"])
+        ax.add_patch(Circle(centre, zone["r"], fc=zone["colour"], alpha=0.5, label=zone["name"]))
+    for body in scene.get("bodies", ()):
+        b, name = float(body["half"]), body["name"]
+        places = [(first, 0.3, f"{name} (start)"), (state, 0.9, name)]
+        for where, alpha, label in places:
+            xy = None if where is None else body_position(body, where)
+            if xy is not None:
+                x, y = xy
+                ax.add_patch(
+                    Rectangle((x - b, y - b), 2 * b, 2 * b, fc=body["colour"], alpha=alpha,
+                              label=label)  # fmt: skip
+                )
     if state is not None and "robot.x" in state:
         _draw_robot(ax, state, scene)
     ax.set_xlim(-half - 0.05, half + 0.05)

@@ -2,9 +2,9 @@
 
 ``values.png``: V_SBM of every SBM (eq. (5)) and, per SBM, V (eq. (1), solid) and V̂ (eq. (2),
 dashed) of its DBMs over the ticks, with every switch of the selection marked.
-``arena.png``: walls, goal zone, dock, the box at start and end, the robot's path coloured by
-the running AP and its last pose with the camera's field of view (or, for an arm world, the
-joint angles over time). The geometry is the header's ``scene``.
+``arena.png``: the scene's walls and zones, its bodies at start and end, the robot's path
+coloured by the running AP and its last pose with the camera's field of view (or, for an arm
+world, the joint angles over time). The geometry is the header's ``scene``.
 """
 
 from __future__ import annotations
@@ -94,9 +94,8 @@ def _plot_arena(trace: Trace, scene: Mapping[str, Any], out: Path) -> None:
     _draw_path(ax, trace)
     if ticks:
         first, last = ticks[0]["true"], ticks[-1]
-        start = (first["box.x"], first["box.y"]) if "box.x" in first else None
         state = last["true"] if "robot.x" in last["true"] else {**last["percepts"], **last["true"]}
-        draw_arena(ax, scene, state, start)
+        draw_arena(ax, scene, state, first)
     else:
         draw_arena(ax, scene, None)
     ax.set_xlabel("x (m)")

@@ -5,7 +5,7 @@ with :func:`ast.parse`, every node is checked against a whitelist, and the tree 
 into nested closures; user text is never passed to ``eval``/``exec``/``compile``.
 
 Allowed: numeric and boolean literals (``true``/``false`` as well as ``True``/``False``),
-dotted percept names (``box.dist``: the whole dotted string is the percept key),
+dotted percept names (``target.dist``: the whole dotted string is the percept key),
 ``and or not``, comparisons (chains too), ``+ - * /``, unary ``+ -``, ``x if c else y`` and
 the functions of :data:`ethobt.dsl.expr.library.FUNCTION_TABLE` (``abs min max clip ramp bell step
 wrap sqrt hypot atan2 sin cos sign``; angles in degrees).
@@ -296,7 +296,7 @@ class _Compiler:
                 inner = inner.value
             raise self.fail(
                 f"attribute access on {_describe(inner)} is not allowed (percept names are "
-                "dotted names like box.dist)",
+                "dotted names like target.dist)",
                 node,
             )
         if any(part.startswith("__") for part in name.split(".")):

@@ -376,9 +376,9 @@ function drawScene() {
   const h = sc.half_size, k = (W - 20) / (2 * h);
   const X = (x) => 10 + (x + h) * k, Y = (y) => H - 10 - (y + h) * k;
   g.strokeStyle = "#343a40"; g.lineWidth = 4; g.strokeRect(X(-h), Y(h), 2 * h * k, 2 * h * k);
-  for (const [key, col] of [["goal", "#74c0fc88"], ["dock", "#ffd43b99"]]) {
-    const o = sc[key]; g.fillStyle = col; g.beginPath(); g.arc(X(o.x), Y(o.y), o.r * k, 0, 2 * Math.PI); g.fill();
-    g.fillStyle = "#495057"; g.font = "11px system-ui"; g.fillText(key, X(o.x) - 10, Y(o.y) + 4);
+  for (const o of sc.zones || []) {  // the scene names its zones: nothing here knows a world
+    g.fillStyle = o.colour + "88"; g.beginPath(); g.arc(X(o.x), Y(o.y), o.r * k, 0, 2 * Math.PI); g.fill();
+    g.fillStyle = "#495057"; g.font = "11px system-ui"; g.fillText(o.name, X(o.x) - 10, Y(o.y) + 4);
   }
   const upto = S.cur ? S.cur.tick + 1 : S.path.length, pts = S.path.slice(0, upto);
   if (pts.length) {
@@ -388,8 +388,9 @@ function drawScene() {
   }
   if (!S.cur) return;
   const tr = S.cur.true, pc = S.cur.percepts, src = "robot.x" in tr ? tr : pc;
-  if ("box.x" in tr) {
-    const b = sc.box_half * k; g.fillStyle = "#c0392b"; g.fillRect(X(tr["box.x"]) - b, Y(tr["box.y"]) - b, 2 * b, 2 * b);
+  for (const o of sc.bodies || []) {  // a body's centre is the true state's NAME.x, NAME.y
+    const x = tr[o.name + ".x"], y = tr[o.name + ".y"], b = o.half * k;
+    if (x !== undefined && y !== undefined) { g.fillStyle = o.colour; g.fillRect(X(x) - b, Y(y) - b, 2 * b, 2 * b); }
   }
   const rx = X(src["robot.x"]), ry = Y(src["robot.y"]), hd = src["robot.heading"] * Math.PI / 180;
   const fov = sc.half_fov * Math.PI / 180, reach = Math.min(sc.camera_range, 0.8) * k;
