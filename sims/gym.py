@@ -2,7 +2,9 @@
 
 ``import ethobt.sims.gym`` registers ``ethobt/PBIG-kinematic-v0`` and ``ethobt/PBIG-bullet-v0``.
 Actions are the ten primitives of Table 2 (``Discrete(10)``); the observation is the
-Fig. 11 state encoding (``MultiDiscrete``); the continuous percepts are in ``info``.
+Fig. 11 state encoding of ``tasks/pbig_learn.yaml`` (``MultiDiscrete``, the same bins the
+learner uses); the continuous percepts are in ``info``. An episode terminates on the goal or
+on a terminal percept of the world kind (:attr:`ethobt.dsl.registry.WorldKind.terminals`).
 """
 
 from __future__ import annotations
@@ -10,6 +12,7 @@ from __future__ import annotations
 import math
 import os
 import sys
+from pathlib import Path
 from typing import Any, SupportsFloat
 
 import gymnasium
@@ -17,52 +20,39 @@ import numpy as np
 import numpy.typing as npt
 from gymnasium import spaces
 
+from ethobt.dsl import registry
+from ethobt.dsl.loading import load_task
 from ethobt.dsl.world import TABLE2_PRIMITIVES, Percepts
-from ethobt.sims import arena
+from ethobt.engine.patterns import StateEncoder
 
 #: Action index -> primitive name, in Table 2's order.
 ACTIONS: tuple[str, ...] = tuple(TABLE2_PRIMITIVES)
 
-#: Number of bins of each Fig. 11 feature (alpha, beta, gamma, delta).
-FIG11_SHAPE = (3, 4, 5, 3)
-ALIGN_THRESHOLD = 10.0  # deg: alpha's "threshold", the same as beta's first bin
-BEARING_CENTRE = 5.0  # deg: gamma's "box straight ahead"
-CLOSE, NEAR = 0.3, 0.6  # m: delta's bin edges (0.3 = the tasks' "box close")
+#: The task file whose ``state_encoders: fig11`` is the observation: the one Fig. 11 encoding
+#: (its γ and δ bins are docs/learning.md's), which the learner and the environments share.
+FIG11_TASK = Path(__file__).resolve().parents[1] / "tasks" / "pbig_learn.yaml"
 #: Primitives per episode before it is truncated (the registered specs' ``max_episode_steps``).
 MAX_EPISODE_STEPS = 300
 
 
-def fig11_state(percepts: Percepts) -> tuple[int, int, int, int]:
-    """Fig. 11 of the ASM paper: state = <alpha, beta, gamma, delta>.
-
-    With d = box.bearing - goal.bearing (wrapped into [-180, 180)):
-    alpha = 0 if |d| < 10 deg, 1 if the box is left of the goal (d > 0), else 2;
-    beta = 0, 1, 2 for |d| < 10, 70, 120 deg and 3 beyond (the paper stops at 120);
-    gamma, the box's bearing b: 0 for |b| <= 5, 1 for 5 < b <= 30, 2 for -30 <= b < -5,
-    3 for b > 30 and 4 for b < -30 (the camera's half field of view is 30 deg);
-    delta, which the paper also calls "according to the angle of a box", is taken as
-    the box distance: 0 up to 0.3 m, 1 up to 0.6 m, 2 beyond (or never seen).
-    """
-    b = float(percepts["box.bearing"])
-    d = (b - float(percepts["goal.bearing"]) + 180.0) % 360.0 - 180.0
-    alpha = 0 if abs(d) < ALIGN_THRESHOLD else 1 if d > 0 else 2
-    beta = sum(1 for edge in (ALIGN_THRESHOLD, 70.0, 120.0) if abs(d) >= edge)
-    if abs(b) <= BEARING_CENTRE:
-        gamma = 0
-    elif abs(b) <= arena.CAMERA_HALF_FOV:
-        gamma = 1 if b > 0 else 2
-    else:
-        gamma = 3 if b > 0 else 4
-    dist = float(percepts["box.dist"])
-    delta = 0 if dist <= CLOSE else 1 if dist <= NEAR else 2
-    return alpha, beta, gamma, delta
+def fig11_encoder(task: str | Path = FIG11_TASK) -> StateEncoder:
+    """Fig. 11 of the ASM paper, state = <alpha, beta, gamma, delta>, as ``task`` declares it
+    (``state_encoders: fig11``); a feature's index is the number of bin edges its value reaches."""
+    path = Path(task)
+    if not path.is_file():
+        raise ValueError(f"no task file {path} to read the Fig. 11 encoding from: pass task=")
+    features = load_task(path).task.state_encoders.get("fig11")
+    if features is None:
+        raise ValueError(f"{path} declares no 'state_encoders: fig11'")
+    return StateEncoder("fig11", features)
 
 
 class PBIGEnv(gymnasium.Env[npt.NDArray[np.int64], np.int64]):
     """Push the box into the goal: reward 1 on ``box_in_goal``; overruns end the episode.
 
     ``start`` names a start of ``ethobt.sims.arena.STARTS``; ``None`` draws ``left`` or ``right``
-    from the reset seed. Episodes are truncated after ``max_steps`` primitives.
+    from the reset seed. Episodes are truncated after ``max_steps`` primitives. ``task`` is the
+    task file whose ``state_encoders: fig11`` is the observation (:func:`fig11_encoder`).
 
     ``render_mode="rgb_array"``: :meth:`render` returns the arena (walls, goal, dock, box,
     robot with its camera's field of view, the path so far) as an RGB array, drawn from the
@@ -79,6 +69,7 @@ class PBIGEnv(gymnasium.Env[npt.NDArray[np.int64], np.int64]):
         start: str | None = None,
         max_steps: int = MAX_EPISODE_STEPS,
         render_mode: str | None = None,
+        task: str | Path = FIG11_TASK,
         **world_params: Any,
     ) -> None:
         from ethobt.sims import make_world
@@ -95,12 +86,14 @@ class PBIGEnv(gymnasium.Env[npt.NDArray[np.int64], np.int64]):
         if self._gui:
             world_params = {"gui": True, **world_params}
         self.world = make_world(backend, primitives=TABLE2_PRIMITIVES, **world_params)
+        self.terminals = registry.world(backend).terminals
         self.scene = describe(self.world) or {}
+        self.encoder = fig11_encoder(task)
         self._percepts: Percepts = {}
         self._path: list[tuple[float, float]] = []
         self._window: Any = None
         self.action_space = spaces.Discrete(len(ACTIONS))
-        self.observation_space = spaces.MultiDiscrete(list(FIG11_SHAPE))
+        self.observation_space = spaces.MultiDiscrete(list(self.encoder.shape))
         self._steps = 0
 
     def _observe(self, percepts: Percepts) -> tuple[npt.NDArray[np.int64], dict[str, Any]]:
@@ -111,7 +104,7 @@ class PBIGEnv(gymnasium.Env[npt.NDArray[np.int64], np.int64]):
         if self.render_mode == "human":
             self.render()
         info: dict[str, Any] = {k: v for k, v in percepts.items() if math.isfinite(float(v))}
-        return np.array(fig11_state(percepts), dtype=np.int64), info
+        return np.array(self.encoder.indices(percepts), dtype=np.int64), info
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -131,7 +124,7 @@ class PBIGEnv(gymnasium.Env[npt.NDArray[np.int64], np.int64]):
         percepts = self.world.act(ACTIONS[int(action)])
         self._steps += 1
         goal = bool(percepts["box_in_goal"])
-        terminated = goal or bool(percepts["out_of_arena"])
+        terminated = goal or any(bool(percepts[t.percept]) for t in self.terminals)
         truncated = not terminated and self._steps >= self.max_steps
         obs, info = self._observe(percepts)
         return obs, 1.0 if goal else 0.0, terminated, truncated, info

@@ -14,7 +14,7 @@ from ethobt.dsl.loading import load_task
 from ethobt.engine.interpreter import Interpreter
 from ethobt.engine.observers import EachTick
 from ethobt.sims import make_world
-from ethobt.sims.gym import ACTIONS, fig11_state
+from ethobt.sims.gym import ACTIONS, fig11_encoder
 from tests.conftest import TASKS
 
 BACKENDS = ["kinematic", "bullet"]
@@ -25,13 +25,30 @@ def percepts(box_bearing: float, goal_bearing: float, box_dist: float) -> dict[s
 
 
 def test_fig11_state_bins() -> None:
-    assert fig11_state(percepts(0.0, 3.0, 0.2)) == (0, 0, 0, 0)  # lined up, box close ahead
-    assert fig11_state(percepts(20.0, -30.0, 0.5)) == (1, 1, 1, 1)  # box 50 deg left of goal
-    assert fig11_state(percepts(-25.0, 70.0, 0.8)) == (2, 2, 2, 2)  # box 95 deg right
-    assert fig11_state(percepts(80.0, -60.0, 0.3)) == (1, 3, 3, 0)  # 140 deg apart
-    assert fig11_state(percepts(-40.0, 0.0, 10.0)) == (2, 1, 4, 2)  # never-seen distance
+    """The bins of ``tasks/pbig_learn.yaml`` (gamma: [-30, -10, -3, 3, 10, 30], delta: [0.3, 0.5,
+    0.8]): the environments observe the same Fig. 11 state the learner does."""
+    fig11 = fig11_encoder().indices
+    assert fig11(percepts(0.0, 3.0, 0.2)) == (0, 0, 3, 0)  # lined up, box close ahead
+    assert fig11(percepts(20.0, -30.0, 0.5)) == (1, 1, 5, 2)  # box 50 deg left of goal
+    assert fig11(percepts(-25.0, 70.0, 0.8)) == (2, 2, 1, 3)  # box 95 deg right
+    assert fig11(percepts(80.0, -60.0, 0.3)) == (1, 3, 6, 1)  # 140 deg apart
+    assert fig11(percepts(-40.0, 0.0, 10.0)) == (2, 1, 0, 3)  # never-seen distance
     # the difference is wrapped: 170 and -170 deg are 20 deg apart
-    assert fig11_state(percepts(170.0, -170.0, 0.5))[:2] == (2, 1)
+    assert fig11(percepts(170.0, -170.0, 0.5))[:2] == (2, 1)
+
+
+def test_the_env_and_the_task_file_share_one_fig11_encoding() -> None:
+    env = ethobt.sims.gym.PBIGEnv("kinematic", start="right")
+    try:
+        loaded = load_task(TASKS / "pbig_learn.yaml")
+        task_fig11 = Interpreter(loaded.task, loaded.path.parent).encoders["fig11"]
+        assert env.observation_space == gymnasium.spaces.MultiDiscrete(list(task_fig11.shape))
+        obs, info = env.reset(seed=0)
+        for action in (4, 4, 0, 0, 1):
+            assert tuple(obs.tolist()) == task_fig11.indices(info)
+            obs, _, _, _, info = env.step(np.int64(action))
+    finally:
+        env.close()
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -39,7 +56,7 @@ def test_env_passes_the_gymnasium_checker(backend: str) -> None:
     env = gymnasium.make(f"ethobt/PBIG-{backend}-v0")
     try:
         assert env.action_space == gymnasium.spaces.Discrete(10)
-        assert env.observation_space == gymnasium.spaces.MultiDiscrete([3, 4, 5, 3])
+        assert env.observation_space == gymnasium.spaces.MultiDiscrete([3, 4, 7, 4])
         with warnings.catch_warnings():
             warnings.simplefilter("error")  # the checker's warnings count as failures
             check_env(env.unwrapped)
