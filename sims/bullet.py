@@ -6,7 +6,8 @@ Table 2 primitive becomes wheel velocity commands run until the wheel encoders h
 turned through the angles the wheel geometry asks for; what the robot really does is
 what physics gives (slip, contact with the box). Percepts come from the camera image
 through ``ethobt.sims.perception`` (HSV blobs -> Bayes-filter logical sensors); the robot's
-own pose is dead-reckoned from the wheel encoders. Ground truth is under ``true.*``.
+own pose is dead-reckoned from the wheel encoders. Ground truth is under ``true.*``. The
+bodies and the geometry they share are built by :mod:`ethobt.sims.bullet_scene`.
 """
 
 from __future__ import annotations
@@ -24,9 +25,20 @@ import numpy.typing as npt
 from ethobt.base.fileio import open_atomic
 from ethobt.dsl.world import TABLE2_PRIMITIVES, PerceptLayout, Percepts, PerceptVector, Primitive
 from ethobt.sims import arena, quiet_pybullet
+from ethobt.sims.bullet_scene import (
+    BOX_HEIGHT,
+    BUMPER_FRONT,
+    CAMERA_HEIGHT,
+    CAMERA_TILT,
+    MAST_X,
+    TIME_STEP,
+    WHEEL_RADIUS,
+    WHEEL_TRACK,
+    build_scene,
+    quat,
+)
 from ethobt.sims.params import BulletParams, resolve
 from ethobt.sims.perception import (
-    OBJECT_RGBA,
     AreaCalibration,
     CameraModel,
     Detection,
@@ -37,32 +49,12 @@ from ethobt.sims.perception import (
     wrap_deg,
 )
 from ethobt.sims.quiet_pybullet import pb
-from ethobt.sims.resources import urdf_path
 
-#: The robot model, a package resource (see :func:`ethobt.sims.resources.urdf_path`).
-URDF = "robot.urdf"
-WHEEL_RADIUS = 0.035
-WHEEL_TRACK = 0.2
-BUMPER_FRONT = 0.125  # bumper face, metres ahead of the axle
-MAST_X = -0.04  # camera mast, metres ahead of the axle (so: behind it)
-CAMERA_HEIGHT = 0.25
-CAMERA_TILT = 25.0  # degrees down
-BOX_HEIGHT = 0.1
-BOX_MASS = 0.2  # kg: light enough to push
-BOX_FRICTION = 0.4  # times the floor's 1.0: the box stops when no longer pushed
-BUMPER_FRICTION = 0.2  # a smooth plastic face: the box slides along it
-TIME_STEP = 1.0 / 120.0
-SOLVER_ITERATIONS = 20  # fewer than pybullet's 50: enough for a handful of contacts
 WHEEL_SPEED = 6.0  # rad/s, about 0.21 m/s at the rim
 WHEEL_ACCEL = 60.0  # rad/s^2: no wheel slip at start and stop
 MOTOR_FORCE = 2.0  # N m
 MAX_STEPS = 120  # per primitive: one simulated second at most
 PAN_PERIOD = 36  # primitives per pan scan (when scanning)
-
-
-def _quat(heading_deg: float) -> tuple[float, float, float, float]:
-    q = pb.getQuaternionFromEuler((0.0, 0.0, math.radians(heading_deg)))
-    return (q[0], q[1], q[2], q[3])
 
 
 class BulletWorld:
@@ -110,68 +102,6 @@ class BulletWorld:
         self._seed, self._start = seed, start
         self.reset(seed, start)
 
-    # -- scene -------------------------------------------------------------------------
-
-    def _build(self) -> None:
-        c = self.client
-        quiet_pybullet.quietly(pb.resetSimulation, physicsClientId=c)
-        pb.setGravity(0, 0, -9.81, physicsClientId=c)
-        pb.setPhysicsEngineParameter(fixedTimeStep=TIME_STEP, numSolverIterations=SOLVER_ITERATIONS,
-                                     physicsClientId=c)  # fmt: skip
-        plane = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=c)
-        floor_vis = pb.createVisualShape(
-            pb.GEOM_BOX, halfExtents=(2.5, 2.5, 0.001), rgbaColor=(0.85, 0.85, 0.82, 1),
-            visualFramePosition=(0, 0, -0.001), physicsClientId=c,
-        )  # fmt: skip
-        self.floor = pb.createMultiBody(0, plane, floor_vis, physicsClientId=c)
-        pb.changeDynamics(self.floor, -1, lateralFriction=1.0, physicsClientId=c)
-        h = arena.HALF_SIZE
-        for pos, ext in (
-            ((0, h, 0), (h + 0.02, 0.02, 0.001)),
-            ((0, -h, 0), (h + 0.02, 0.02, 0.001)),
-            ((h, 0, 0), (0.02, h + 0.02, 0.001)),
-            ((-h, 0, 0), (0.02, h + 0.02, 0.001)),
-        ):
-            self._marker(pb.GEOM_BOX, (0.1, 0.1, 0.1, 1), pos, halfExtents=ext)
-        self._marker(pb.GEOM_CYLINDER, OBJECT_RGBA["goal"], (*arena.GOAL_CENTRE, 0.001),
-                     radius=arena.GOAL_RADIUS, length=0.002)  # fmt: skip
-        self._marker(pb.GEOM_CYLINDER, OBJECT_RGBA["dock"], (*arena.DOCK_CENTRE, 0.001),
-                     radius=arena.DOCK_RADIUS, length=0.002)  # fmt: skip
-        half = arena.BOX_HALF
-        self.box = pb.createMultiBody(
-            BOX_MASS,
-            pb.createCollisionShape(pb.GEOM_BOX, halfExtents=(half, half, BOX_HEIGHT / 2),
-                                    physicsClientId=c),
-            pb.createVisualShape(pb.GEOM_BOX, halfExtents=(half, half, BOX_HEIGHT / 2),
-                                 rgbaColor=OBJECT_RGBA["box"], physicsClientId=c),
-            physicsClientId=c,
-        )  # fmt: skip
-        pb.changeDynamics(self.box, -1, lateralFriction=BOX_FRICTION, physicsClientId=c)
-        self.robot = pb.loadURDF(urdf_path(URDF), (0, 0, WHEEL_RADIUS), physicsClientId=c)
-        joints = {
-            pb.getJointInfo(self.robot, j, physicsClientId=c)[1].decode(): j
-            for j in range(pb.getNumJoints(self.robot, physicsClientId=c))
-        }
-        self.wheels = (joints["left_wheel_joint"], joints["right_wheel_joint"])
-        self.pan_joint, self.tilt_joint = joints["pan_joint"], joints["tilt_joint"]
-        self.camera_link = joints["tilt_joint"]  # a joint's index is its child link's index
-        info = pb.getDynamicsInfo(self.robot, -1, physicsClientId=c)
-        self._inertial = (info[3], info[4])  # the base's centre of mass in its URDF frame
-        for w in self.wheels:  # rubber tyres
-            pb.changeDynamics(self.robot, w, lateralFriction=1.0, physicsClientId=c)
-        pb.changeDynamics(self.robot, joints["bumper_joint"], lateralFriction=BUMPER_FRICTION,
-                          physicsClientId=c)  # fmt: skip
-        for name in ("rear_caster_joint", "front_skid_joint"):
-            pb.changeDynamics(self.robot, joints[name], lateralFriction=0.0,
-                              rollingFriction=0.0, physicsClientId=c)  # fmt: skip
-
-    def _marker(
-        self, shape: int, rgba: tuple[float, ...], pos: tuple[float, ...], **kw: object
-    ) -> None:
-        """A visual-only floor marking (no collision): arena edge, goal zone, dock."""
-        vis = pb.createVisualShape(shape, rgbaColor=rgba, physicsClientId=self.client, **kw)
-        pb.createMultiBody(0, -1, vis, basePosition=pos, physicsClientId=self.client)
-
     # -- World protocol ----------------------------------------------------------------
 
     def reset(self, seed: int | None = None, start: str | None = None) -> Percepts:
@@ -184,7 +114,7 @@ class BulletWorld:
             known = ", ".join(arena.STARTS)
             raise ValueError(f"unknown start configuration '{name}' (known: {known})")
         cfg = arena.STARTS[name]
-        self._build()  # a fresh simulation: no contact caches carried between episodes
+        self._build()
         self.ticks = 0
         self.place(cfg.robot, cfg.box)
         self.battery = cfg.battery
@@ -192,13 +122,20 @@ class BulletWorld:
         self._settle(20)
         return self._perceive()
 
+    def _build(self) -> None:
+        """A fresh simulation of the arena (:func:`ethobt.sims.bullet_scene.build_scene`)."""
+        b = build_scene(self.client)
+        self.floor, self.box, self.robot, self.wheels = b.floor, b.box, b.robot, b.wheels
+        self.pan_joint, self.tilt_joint, self.camera_link = b.pan_joint, b.tilt_joint, b.camera_link
+        self._inertial = b.inertial
+
     def place(self, robot: Pose, box: tuple[float, float], box_yaw: float = 0.0) -> None:
         """Set up a scene (episode start, calibration): robot and box at rest, camera aimed.
 
         The odometry restarts at the true pose: the robot knows where it starts.
         """
         c = self.client
-        com = pb.multiplyTransforms((robot[0], robot[1], WHEEL_RADIUS), _quat(robot[2]),
+        com = pb.multiplyTransforms((robot[0], robot[1], WHEEL_RADIUS), quat(robot[2]),
                                     *self._inertial)  # fmt: skip
         pb.resetBasePositionAndOrientation(self.robot, *com, physicsClientId=c)
         pb.resetBaseVelocity(self.robot, (0, 0, 0), (0, 0, 0), physicsClientId=c)
@@ -208,7 +145,7 @@ class BulletWorld:
                            physicsClientId=c)  # fmt: skip
         pb.resetJointState(self.robot, self.pan_joint, math.radians(self._pan_target()),
                            physicsClientId=c)  # fmt: skip
-        pb.resetBasePositionAndOrientation(self.box, (*box, BOX_HEIGHT / 2), _quat(box_yaw),
+        pb.resetBasePositionAndOrientation(self.box, (*box, BOX_HEIGHT / 2), quat(box_yaw),
                                            physicsClientId=c)  # fmt: skip
         pb.resetBaseVelocity(self.box, (0, 0, 0), (0, 0, 0), physicsClientId=c)
         self.odometry = robot

@@ -16,7 +16,8 @@ import numpy as np
 
 from ethobt.base.fileio import write_atomic
 from ethobt.sims import arena
-from ethobt.sims.bullet import MAST_X, BulletWorld
+from ethobt.sims.bullet import BulletWorld
+from ethobt.sims.bullet_scene import MAST_X
 from ethobt.sims.perception import CALIBRATION_PATH, AreaCalibration, Detection, detect, wrap_deg
 
 CALIBRATION_RANGES: Mapping[str, tuple[float, float]] = {
