@@ -41,15 +41,26 @@ class StartConfiguration:
     robot: tuple[float, float, float]  # x, y, heading (deg)
     box: tuple[float, float]
     battery: float = 1.0
+    meaning: str = ""  # what it is, for the world kind's declaration and the reference
 
 
 #: Fig. 12: (a) the box ahead-left of the robot, (b) ahead-right; the goal beyond.
 STARTS: Mapping[str, StartConfiguration] = {
-    "left": StartConfiguration(robot=(0.1, -0.75, 90.0), box=(-0.2, -0.05)),
-    "right": StartConfiguration(robot=(-0.1, -0.75, 90.0), box=(0.2, -0.05)),
-    "low_battery": StartConfiguration(robot=(0.1, -0.75, 90.0), box=(-0.2, -0.05), battery=0.3),
-    # On the charging dock, facing +x: neither box nor goal in view (as after recharging).
-    "docked": StartConfiguration(robot=(*DOCK_CENTRE, 0.0), box=(-0.2, -0.05)),
+    "left": StartConfiguration(
+        (0.1, -0.75, 90.0), (-0.2, -0.05),
+        meaning="Fig. 12 (a): the box ahead-left of the robot, the goal beyond",
+    ),
+    "right": StartConfiguration(
+        (-0.1, -0.75, 90.0), (0.2, -0.05), meaning="Fig. 12 (b): the box ahead-right of the robot"
+    ),
+    "low_battery": StartConfiguration(
+        (0.1, -0.75, 90.0), (-0.2, -0.05), battery=0.3, meaning="as 'left', battery at 0.3"
+    ),
+    # As after recharging.
+    "docked": StartConfiguration(
+        (*DOCK_CENTRE, 0.0), (-0.2, -0.05),
+        meaning="on the charging dock facing +x, neither box nor goal in view",
+    ),
 }
 DEFAULT_START = "left"
 

@@ -17,12 +17,7 @@ from ethobt.sims.arena import ARENA_PERCEPTS, TERMINALS
 from ethobt.sims.params import ArenaParams, Arm3Params, ArmParams, BulletParams
 from ethobt.sims.scene import describe
 
-ARENA_STARTS = {
-    "left": "Fig. 12 (a): the box ahead-left of the robot, the goal beyond",
-    "right": "Fig. 12 (b): the box ahead-right of the robot",
-    "low_battery": "as 'left', battery at 0.3",
-    "docked": "on the charging dock facing +x, neither box nor goal in view",
-}
+ARENA_STARTS = {name: start.meaning for name, start in arena.STARTS.items()}
 
 ARENA_GEOMETRY = {
     "arena": f"{2 * arena.HALF_SIZE:g} m x {2 * arena.HALF_SIZE:g} m, centred on the origin",
