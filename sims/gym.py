@@ -73,7 +73,6 @@ class PBIGEnv(gymnasium.Env[npt.NDArray[np.int64], np.int64]):
         **world_params: Any,
     ) -> None:
         from ethobt.sims import make_world
-        from ethobt.sims.scene import describe
 
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             known = ", ".join(self.metadata["render_modes"])
@@ -86,8 +85,9 @@ class PBIGEnv(gymnasium.Env[npt.NDArray[np.int64], np.int64]):
         if self._gui:
             world_params = {"gui": True, **world_params}
         self.world = make_world(backend, primitives=TABLE2_PRIMITIVES, **world_params)
-        self.terminals = registry.world(backend).terminals
-        self.scene = describe(self.world) or {}
+        kind = registry.world(backend)
+        self.terminals = kind.terminals
+        self.scene = (None if kind.scene is None else kind.scene(self.world)) or {}
         self.encoder = fig11_encoder(task)
         self._percepts: Percepts = {}
         self._path: list[tuple[float, float]] = []
