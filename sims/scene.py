@@ -3,9 +3,10 @@
 The built-in world kinds' ``scene`` (:attr:`ethobt.dsl.registry.WorldKind.scene`). Recorded in
 the trace header (``scene``), so that a trace is drawn without importing a simulator; the
 moving parts (the robot, each body, joints) come from each tick's ``true`` state. A plane
-scene names what to draw, so the drawing code knows no arena: square ``walls`` at
-``half_size``, disc ``zones`` (name, centre, radius, colour) and square ``bodies`` (name, half
-side, colour) whose centre is the true state's ``NAME.x`` and ``NAME.y``.
+scene names what to draw, so the drawing code knows no arena: square walls at ``half_size``,
+disc ``zones`` (name, centre, radius, colour), square ``bodies`` (name, half side, colour)
+whose centre is the true state's ``NAME.x`` and ``NAME.y``, and the robot's ``pose``
+percepts (x, y, heading).
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ def describe(world: object) -> dict[str, Any] | None:
                 _zone("dock", arena.DOCK_CENTRE, arena.DOCK_RADIUS, "#ffd43b"),
             ],
             "bodies": [{"name": "box", "half": arena.BOX_HALF, "colour": "#c0392b"}],
+            "pose": ["robot.x", "robot.y", "robot.heading"],
             "robot_radius": arena.ROBOT_RADIUS,
             "half_fov": float(half_fov),
             "camera_range": float(camera_range),

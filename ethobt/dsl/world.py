@@ -105,6 +105,30 @@ class PerceptVector(Mapping[str, float | bool]):
         return f"PerceptVector({dict(self)!r})"
 
 
+#: The percepts of a robot's pose that a world's scene names (``pose``): x, y (metres) and
+#: heading (degrees), so that plots and the monitor draw a path without knowing the world.
+PoseKeys = tuple[str, str, str]
+
+
+def scene_pose(scene: Mapping[str, object] | None) -> PoseKeys | None:
+    """The pose percepts a scene names (``pose: [x, y, heading]``), None if it names none."""
+    pose = (scene or {}).get("pose")
+    if not isinstance(pose, list | tuple) or len(pose) != 3:
+        return None
+    return str(pose[0]), str(pose[1]), str(pose[2])
+
+
+def pose_xy(values: Mapping[str, object], pose: PoseKeys | None) -> tuple[float, float]:
+    """(x, y) of the pose in ``values``; (0, 0) where they are not reported."""
+    if pose is None:
+        return 0.0, 0.0
+    return _number(values.get(pose[0])), _number(values.get(pose[1]))
+
+
+def _number(value: object) -> float:
+    return float(value) if isinstance(value, int | float) and value else 0.0
+
+
 #: Distance reported for an object that has never been seen (metres): "far away".
 UNKNOWN_DISTANCE = 10.0
 

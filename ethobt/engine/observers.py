@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal, Protocol
 
 from ethobt.dsl.registry import Action
-from ethobt.dsl.world import Percepts
+from ethobt.dsl.world import Percepts, World
 
 if TYPE_CHECKING:
     from ethobt.dsl.spec import Task
@@ -29,7 +29,7 @@ class RunInfo:
     """What a run starts from: enough to replay it against a fresh run."""
 
     task: Task
-    world: object
+    world: World
     seed: int | None
     start: str | None
     max_steps: int

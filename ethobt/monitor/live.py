@@ -14,6 +14,7 @@ import time
 from typing import Any
 
 from ethobt.dsl.spec import Task
+from ethobt.dsl.world import pose_xy, scene_pose
 from ethobt.engine.observers import RunInfo, RunResult, TickRecord
 from ethobt.traces.trace import SELECTION_KEYS, TraceEncoder, TraceSource, dumps
 
@@ -75,6 +76,7 @@ class LiveMonitor:
     def __init__(self, source: TraceSource, control: RunControl, task: Task | None = None) -> None:
         """``task``: build the trace encoder now, before the run (else on the first request)."""
         self.source = source
+        self._pose = scene_pose(source.scene)  # the pose percepts the world's scene names
         self.control = control
         self.info: RunInfo | None = None
         self.record: TickRecord | None = None
@@ -114,11 +116,9 @@ class LiveMonitor:
             self.switches.append(
                 {"tick": record.tick, **dict(zip(SELECTION_KEYS, key, strict=True))}
             )
-        p = record.percepts
-        self.path.append(
-            (float(p.get("true.robot.x", p.get("robot.x", 0.0))),
-             float(p.get("true.robot.y", p.get("robot.y", 0.0))))
-        )  # fmt: skip
+        p, pose = record.percepts, self._pose
+        true = None if pose is None else (f"true.{pose[0]}", f"true.{pose[1]}", pose[2])
+        self.path.append(pose_xy(p, true if true and true[0] in p else pose))
         self.record = record
         self.control.wait_turn()
 

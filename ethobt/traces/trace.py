@@ -24,6 +24,7 @@ from typing import IO, Any
 from ethobt.base.bounded import MAX_DEPTH, loads, regular_file
 from ethobt.base.version import __version__
 from ethobt.dsl.spec import Task, dbm_children
+from ethobt.dsl.world import pose_xy, scene_pose
 from ethobt.engine.evaluation import signal_names
 from ethobt.engine.motivation import DbmGraph
 from ethobt.engine.observers import RunInfo, RunResult, TickRecord
@@ -297,8 +298,10 @@ class Trace:
         return switches(self.ticks)
 
     def path_xy(self) -> list[tuple[float, float]]:
-        """The robot's path: true positions where the world reported them, else its estimate."""
-        return [robot_xy(t) for t in self.ticks]
+        """The robot's path (the pose its scene names): true positions where the world reported
+        them, else its estimate."""
+        pose = scene_pose(self.header.get("scene"))
+        return [robot_xy(t, pose) for t in self.ticks]
 
 
 SELECTION_KEYS = ("sbm", "dbm", "ap", "mode")
@@ -316,9 +319,9 @@ def switches(ticks: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
-def robot_xy(tick: Mapping[str, Any]) -> tuple[float, float]:
-    src = tick["true"] if "robot.x" in tick["true"] else tick["percepts"]
-    return float(src.get("robot.x") or 0.0), float(src.get("robot.y") or 0.0)
+def robot_xy(tick: Mapping[str, Any], pose: tuple[str, str, str] | None) -> tuple[float, float]:
+    src = tick["true"] if pose is not None and pose[0] in tick["true"] else tick["percepts"]
+    return pose_xy(src, pose)
 
 
 def dbm_rows(header: Mapping[str, Any], tick: Mapping[str, Any], sbm: str) -> dict[str, Any]:

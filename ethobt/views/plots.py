@@ -19,6 +19,8 @@ from ethobt.base.errors import PathError  # noqa: E402
 from ethobt.base.fileio import (
     open_atomic,  # noqa: E402
 )
+from ethobt.dsl import registry  # noqa: E402
+from ethobt.dsl.world import PoseKeys, pose_xy, scene_pose  # noqa: E402
 from ethobt.engine.observers import (  # noqa: E402
     RunInfo,
     RunResult,  # noqa: E402
@@ -32,19 +34,20 @@ class PathRecorder:
 
     def __init__(self) -> None:
         self.path: list[tuple[float, float]] = []
+        self.pose: PoseKeys | None = None  # the pose percepts the world's scene names
         self.aps: list[str] = []  # the AP (or "(learner)") of each step from path[i]
 
     def start(self, info: RunInfo) -> None:
         self.path, self.aps = [], []
+        kind = registry.world(info.task.world.backend)
+        self.pose = scene_pose(None if kind.scene is None else kind.scene(info.world))
 
     def tick(self, record: TickRecord) -> None:
-        p = record.percepts
-        self.path.append((float(p.get("robot.x", 0.0)), float(p.get("robot.y", 0.0))))
+        self.path.append(pose_xy(record.percepts, self.pose))
         self.aps.append(record.ap or "(learner)")
 
     def end(self, result: RunResult) -> None:
-        f = result.final
-        self.path.append((float(f.get("robot.x", 0.0)), float(f.get("robot.y", 0.0))))
+        self.path.append(pose_xy(result.final, self.pose))
 
     def segments(self) -> list[tuple[str, int, int]]:
         """(AP, first step, last step + 1) of every stretch of one AP."""

@@ -12,6 +12,8 @@ from typing import Any
 
 from matplotlib.patches import Circle, Rectangle, Wedge
 
+from ethobt.dsl.world import scene_pose
+
 
 def body_position(body: Mapping[str, Any], state: Mapping[str, Any]) -> tuple[float, float] | None:
     """Where a scene's body is in a true state (``NAME.x``, ``NAME.y``), if the state has it."""
@@ -26,7 +28,7 @@ def draw_arena(
     first: Mapping[str, Any] | None = None,
 ) -> None:
     """Walls, zones, bodies (and where they were in ``first``) and the robot with its camera's
-    field of view; ``state`` holds ``robot.x/y/heading`` and each body's ``NAME.x/y``."""
+    field of view; ``state`` holds the pose the scene names and each body's ``NAME.x/y``."""
     half = float(scene.get("half_size", 1.0))
     ax.add_patch(Rectangle((-half, -half), 2 * half, 2 * half, fill=False, lw=3, ec="#343a40"))
     for zone in scene.get("zones", ()):
@@ -43,15 +45,16 @@ def draw_arena(
                     Rectangle((x - b, y - b), 2 * b, 2 * b, fc=body["colour"], alpha=alpha,
                               label=label)  # fmt: skip
                 )
-    if state is not None and "robot.x" in state:
-        _draw_robot(ax, state, scene)
+    pose = scene_pose(scene)
+    if state is not None and pose is not None and pose[0] in state:
+        _draw_robot(ax, [float(state[k]) for k in pose], scene)
     ax.set_xlim(-half - 0.05, half + 0.05)
     ax.set_ylim(-half - 0.05, half + 0.05)
     ax.set_aspect("equal")
 
 
-def _draw_robot(ax: Any, state: Mapping[str, Any], scene: Mapping[str, Any]) -> None:
-    x, y, heading = state["robot.x"], state["robot.y"], state["robot.heading"]
+def _draw_robot(ax: Any, pose: list[float], scene: Mapping[str, Any]) -> None:
+    x, y, heading = pose
     fov, reach = float(scene.get("half_fov", 30.0)), min(float(scene.get("camera_range", 1)), 0.6)
     ax.add_patch(Wedge((x, y), reach, heading - fov, heading + fov, fc="#fab005", alpha=0.2))
     r = float(scene.get("robot_radius", 0.12))

@@ -15,6 +15,7 @@ from typing import Any
 
 import matplotlib.pyplot as plt
 
+from ethobt.dsl.world import scene_pose
 from ethobt.traces.trace import Trace
 from ethobt.views.plots import save_figure
 from ethobt.views.scene_draw import draw_arena
@@ -94,7 +95,9 @@ def _plot_arena(trace: Trace, scene: Mapping[str, Any], out: Path) -> None:
     _draw_path(ax, trace)
     if ticks:
         first, last = ticks[0]["true"], ticks[-1]
-        state = last["true"] if "robot.x" in last["true"] else {**last["percepts"], **last["true"]}
+        pose = scene_pose(scene)
+        known = pose is not None and pose[0] in last["true"]
+        state = last["true"] if known else {**last["percepts"], **last["true"]}
         draw_arena(ax, scene, state, first)
     else:
         draw_arena(ax, scene, None)

@@ -387,12 +387,13 @@ function drawScene() {
     g.stroke();
   }
   if (!S.cur) return;
-  const tr = S.cur.true, pc = S.cur.percepts, src = "robot.x" in tr ? tr : pc;
+  const tr = S.cur.true, pc = S.cur.percepts, [px, py, ph] = sc.pose || [], src = px in tr ? tr : pc;
   for (const o of sc.bodies || []) {  // a body's centre is the true state's NAME.x, NAME.y
     const x = tr[o.name + ".x"], y = tr[o.name + ".y"], b = o.half * k;
     if (x !== undefined && y !== undefined) { g.fillStyle = o.colour; g.fillRect(X(x) - b, Y(y) - b, 2 * b, 2 * b); }
   }
-  const rx = X(src["robot.x"]), ry = Y(src["robot.y"]), hd = src["robot.heading"] * Math.PI / 180;
+  if (!sc.pose || !(px in src)) return;  // the scene names no robot pose
+  const rx = X(src[px]), ry = Y(src[py]), hd = src[ph] * Math.PI / 180;
   const fov = sc.half_fov * Math.PI / 180, reach = Math.min(sc.camera_range, 0.8) * k;
   g.save(); g.beginPath(); g.rect(X(-h), Y(h), 2 * h * k, 2 * h * k); g.clip();
   g.fillStyle = "#fab00533"; g.beginPath(); g.moveTo(rx, ry); g.arc(rx, ry, reach, -hd - fov, -hd + fov); g.closePath(); g.fill();
