@@ -37,12 +37,12 @@ def rerun(recorded: Trace, build: WorldFactory) -> Trace:
     h = recorded.header
     if not h.get("task_file"):
         raise TraceCheckError(f"{recorded.path}: the trace does not name its task file")
-    loaded = load_task(Path(h["task_file"]))
+    w = h["world"]
+    loaded = load_task(Path(h["task_file"]), w["backend"])  # the run's world, its declaration
     if file_sha256(loaded.path) != h["task_sha256"]:
         raise TraceCheckError(
             f"{recorded.path}: {loaded.path} changed since the trace was recorded (sha256)"
         )
-    w = h["world"]
     params = {k: v for k, v in w["params"].items() if k not in DISPLAY_ONLY}
     world, source = build(loaded, w["backend"], w["seed"], params)
     out = io.StringIO()
