@@ -10,7 +10,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from ethobt.dsl.world import Primitive
+from ethobt.dsl.registry import Percept
+from ethobt.dsl.world import Primitive, Terminal
 
 HALF_SIZE = 1.0  # the arena spans [-1, 1] x [-1, 1]
 ROBOT_RADIUS = 0.12  # about 0.25 m across
@@ -40,14 +41,48 @@ class StartConfiguration:
     robot: tuple[float, float, float]  # x, y, heading (deg)
     box: tuple[float, float]
     battery: float = 1.0
+    meaning: str = ""  # what it is, for the world kind's declaration and the reference
 
 
 #: Fig. 12: (a) the box ahead-left of the robot, (b) ahead-right; the goal beyond.
 STARTS: Mapping[str, StartConfiguration] = {
-    "left": StartConfiguration(robot=(0.1, -0.75, 90.0), box=(-0.2, -0.05)),
-    "right": StartConfiguration(robot=(-0.1, -0.75, 90.0), box=(0.2, -0.05)),
-    "low_battery": StartConfiguration(robot=(0.1, -0.75, 90.0), box=(-0.2, -0.05), battery=0.3),
-    # On the charging dock, facing +x: neither box nor goal in view (as after recharging).
-    "docked": StartConfiguration(robot=(*DOCK_CENTRE, 0.0), box=(-0.2, -0.05)),
+    "left": StartConfiguration(
+        (0.1, -0.75, 90.0), (-0.2, -0.05),
+        meaning="Fig. 12 (a): the box ahead-left of the robot, the goal beyond",
+    ),
+    "right": StartConfiguration(
+        (-0.1, -0.75, 90.0), (0.2, -0.05), meaning="Fig. 12 (b): the box ahead-right of the robot"
+    ),
+    "low_battery": StartConfiguration(
+        (0.1, -0.75, 90.0), (-0.2, -0.05), battery=0.3, meaning="as 'left', battery at 0.3"
+    ),
+    # As after recharging.
+    "docked": StartConfiguration(
+        (*DOCK_CENTRE, 0.0), (-0.2, -0.05),
+        meaning="on the charging dock facing +x, neither box nor goal in view",
+    ),
 }
 DEFAULT_START = "left"
+
+#: What the arena worlds report (the same names and units in both, docs/dsl.md).
+ARENA_PERCEPTS = (
+    Percept("box.seen", "flag", "the box is in the camera's view"),
+    Percept("box.bearing", "deg", "direction of the box, positive to the left"),
+    Percept("box.dist", "m", "distance to the box (from memory when out of view)"),
+    Percept("goal.seen", "flag", "the goal zone is in view"),
+    Percept("goal.bearing", "deg", "direction of the goal zone, positive to the left"),
+    Percept("goal.dist", "m", "distance to the goal zone"),
+    Percept("box_in_goal", "flag", "the box's centre is inside the goal zone"),
+    Percept("dock.seen", "flag", "the charging dock is in view"),
+    Percept("dock.bearing", "deg", "direction of the dock, positive to the left"),
+    Percept("dock.dist", "m", "distance to the dock"),
+    Percept("docked", "flag", "the robot stands on the dock (and charges)"),
+    Percept("battery.level", "0-1", "battery charge, 1 = full"),
+    Percept("robot.x", "m", "the robot's position (odometry), x right"),
+    Percept("robot.y", "m", "the robot's position (odometry), y up"),
+    Percept("robot.heading", "deg", "the robot's heading, counter-clockwise from +x"),
+    Percept("out_of_arena", "flag", "the robot left the arena (the run ends)"),
+)
+
+#: Leaving the arena ends an episode, as a failure.
+TERMINALS = (Terminal("out_of_arena", False, "out_of_arena", "the robot left the arena"),)

@@ -68,19 +68,20 @@ def make_world(loaded: LoadedTask, settings: RunSettings) -> World:
             primitives=loaded.task.primitive_table(),
             seed=settings.world_seed,
             start=settings.world_start,
-            **settings.params,
+            params=settings.world_params,
+            **settings.extra,
         )
     raise AssertionError("unreachable")
 
 
 def trace_source(loaded: LoadedTask, world: World, settings: RunSettings) -> TraceSource:
     """What the trace header records beyond the run itself (task file, world, its scene)."""
-    from ethobt.sims.scene import describe
     from ethobt.traces.trace import TraceSource
 
-    return TraceSource(
-        loaded.path, settings.backend, dict(settings.params), settings.world_seed, describe(world)
-    )
+    kind = registry.world(settings.backend)
+    scene = None if kind.scene is None else kind.scene(world)
+    params = dict(settings.params)
+    return TraceSource(loaded.path, settings.backend, params, settings.world_seed, scene)
 
 
 def interpreter(loaded: LoadedTask) -> Interpreter:

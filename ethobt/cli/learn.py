@@ -73,7 +73,9 @@ def learn(
     if plot is not None:
         figure_format(plot)  # a bad extension is refused before learning
     loaded = load(task, world)
-    settings = RunSettings.resolve(loaded.task, backend=world, seed=seed, start=start)
+    settings = RunSettings.resolve(
+        loaded.task, backend=world, seed=seed, start=start, validated=loaded.world_params
+    )
     check_start(settings.backend, start, "start configuration", str(task))
     the_world = make_world(loaded, settings)
     budget = episodes or loaded.task.learning.episodes

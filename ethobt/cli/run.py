@@ -83,6 +83,7 @@ def run(
         start=start,
         max_steps=max_steps,
         params=bullet_only,
+        validated=loaded.world_params,
         trace=None if trace is None else TraceOptions(trace, _bytes(trace_part_mb), trace_keep),
         serve=ServeOptions(port, speed, paused) if serve else None,
     )

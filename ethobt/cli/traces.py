@@ -58,7 +58,9 @@ def _check_replay(path: Path, recorded: Trace) -> None:
     def build(
         loaded: LoadedTask, backend: str, seed: int | None, params: dict[str, object]
     ) -> tuple[World, TraceSource]:
-        settings = RunSettings.resolve(loaded.task, backend=backend, seed=seed, params=params)
+        settings = RunSettings.resolve(
+            loaded.task, backend=backend, seed=seed, params=params, validated=loaded.world_params
+        )
         the_world = make_world(loaded, settings)
         return the_world, trace_source(loaded, the_world, settings)
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal, Protocol
 
 from ethobt.dsl.registry import Action
-from ethobt.dsl.world import Percepts
+from ethobt.dsl.world import Percepts, World
 
 if TYPE_CHECKING:
     from ethobt.dsl.spec import Task
@@ -29,7 +29,7 @@ class RunInfo:
     """What a run starts from: enough to replay it against a fresh run."""
 
     task: Task
-    world: object
+    world: World
     seed: int | None
     start: str | None
     max_steps: int
@@ -106,9 +106,12 @@ class RunResult:
     """What a run did, in bounded memory: primitives per AP, switches, the recent timeline."""
 
     success: bool
-    reason: str  # goal | max_steps | out_of_arena | stopped
+    reason: str  # goal | max_steps | stopped | a world terminal's reason (WorldKind.terminals)
     steps: int
     message: str = ""
+    #: ended by a goal or a world's terminal percept (gymnasium's ``terminated``); a run that
+    #: hit ``max_steps`` is truncated instead (reason ``max_steps``)
+    terminated: bool = False
     timeline: deque[Segment] = field(default_factory=_recent)  # the last TIMELINE_LIMIT
     counts: dict[str, int] = field(default_factory=dict)  # primitives per AP ("(explore)")
     switches: int = 0  # changes of the active SBM/DBM/AP/mode

@@ -11,6 +11,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from pydantic import BaseModel
+
 from ethobt.dsl import registry
 from ethobt.dsl.registry import ActionPattern
 from ethobt.dsl.spec import Task
@@ -44,7 +46,12 @@ class RunSettings:
     int, with the caller's on top) and seed, and the episode's seed, start and step limit."""
 
     backend: str
+    #: what the trace header records: the task's ``world.params`` as given, the caller's on top
     params: Mapping[str, object] = field(default_factory=dict)
+    #: the backend's parameter model, validated once (by load, or by :meth:`resolve`)
+    world_params: BaseModel | None = None
+    #: the caller's parameters (e.g. bullet's window), validated by the world's builder
+    extra: Mapping[str, object] = field(default_factory=dict)
     #: the seed the world is built with (the caller's, else the task's ``world.seed``)
     world_seed: int = 0
     #: the start the world is built with (the task's ``world.start``)
@@ -66,18 +73,26 @@ class RunSettings:
         start: str | None = None,
         max_steps: int | None = None,
         params: Mapping[str, object] | None = None,
+        validated: BaseModel | None = None,
         trace: TraceOptions | None = None,
         serve: ServeOptions | None = None,
     ) -> RunSettings:
-        """The settings of a run of ``task``; ``None`` means the task's own choice. An unknown
-        backend raises :class:`ethobt.dsl.registry.RegistryError`."""
+        """The settings of a run of ``task``; ``None`` means the task's own choice. ``validated``
+        is the task's ``world.params`` as a load validated them (so they are not validated
+        again); an unknown backend raises :class:`ethobt.dsl.registry.RegistryError`."""
         spec = task.world
         name = backend or spec.backend
-        declared = registry.world(name).params.model_validate(spec.params)
+        model = registry.world(name).params
+        if isinstance(validated, model):
+            declared: BaseModel = validated
+        else:
+            declared = model.model_validate(spec.params)
         given = {k: v for k, v in (params or {}).items() if v is not None}
         return cls(
             backend=name,
             params={**declared.model_dump(exclude_unset=True), **given},
+            world_params=declared,
+            extra=given,
             world_seed=spec.seed if seed is None else seed,
             world_start=spec.start,
             seed=seed,

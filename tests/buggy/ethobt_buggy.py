@@ -33,6 +33,6 @@ class BuggyWorld:
 BUGGY = WorldKind(
     "buggy",
     "a world whose act raises ValueError (test plug-in)",
-    lambda primitives, **kw: BuggyWorld(primitives, **kw),
+    lambda primitives, params, **kw: BuggyWorld(primitives, **kw),
     (Percept("buggy.done", "flag", "never true"),),
 )

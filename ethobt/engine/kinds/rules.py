@@ -55,8 +55,8 @@ RULES = PatternKind(
     RulesPattern,
     _build,
     examples={
-        RulesPattern: 'steer: {rules: [{if: "box.bearing > 5", do: MOVE_FL}, {do: MOVE_F}]}',
-        RuleSpec: '- {if: "box.bearing > 5", do: MOVE_FL}',
+        RulesPattern: 'steer: {rules: [{if: "target.bearing > 5", do: MOVE_FL}, {do: MOVE_F}]}',
+        RuleSpec: '- {if: "target.bearing > 5", do: MOVE_FL}',
     },
     notes={
         "RulesPattern.rules": "the rules, first match wins",
