@@ -47,7 +47,8 @@ from ethobt.engine.observers import Observer, RunResult
 from ethobt.engine.patterns import PatternNotAvailable
 from ethobt.rnnpb.cli import imitate_app
 from ethobt.traces.files import trace_output
-from ethobt.traces.trace import Trace, TraceSource, TraceWriter
+from ethobt.traces.reader import Trace
+from ethobt.traces.writer import TraceSource, TraceWriter
 from ethobt.views.render import FORMATS, render_dot, render_json, render_mermaid, render_text
 
 if TYPE_CHECKING:
@@ -447,7 +448,8 @@ def show_tree(
     out: Annotated[Path | None, typer.Option(help="write here (svg/png) instead of stdout")] = None,
 ) -> None:
     """Show the SBM/DBM structure, and with --at the values and the selection."""
-    from ethobt.traces.trace import TraceFormatError, state_at
+    from ethobt.traces.reader import state_at
+    from ethobt.traces.records import TraceFormatError
 
     if format not in (*FORMATS, "svg", "png"):
         fail(f"unknown format '{format}' (known: {', '.join(FORMATS)}, svg, png)")
@@ -485,7 +487,8 @@ def plot(
     out: Annotated[Path, typer.Option(help="directory for the PNGs")] = Path("plots"),
 ) -> None:
     """PNGs of a trace: V_SBM and V / V̂ over time with the switches, and the arena and path."""
-    from ethobt.traces.trace import TraceFormatError, read_trace
+    from ethobt.traces.reader import read_trace
+    from ethobt.traces.records import TraceFormatError
     from ethobt.views.trace_plots import plot_trace
 
     try:
@@ -505,7 +508,8 @@ def replay(
     ] = False,
 ) -> None:
     """Step through a recorded trace in the browser monitor (scrubber, jumps to switches)."""
-    from ethobt.traces.trace import TraceFormatError, read_trace
+    from ethobt.traces.reader import read_trace
+    from ethobt.traces.records import TraceFormatError
 
     try:
         recorded = read_trace(trace)

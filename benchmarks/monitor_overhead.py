@@ -40,7 +40,7 @@ from ethobt.engine.observers import EachTick, TickRecord  # noqa: E402
 from ethobt.monitor.live import LiveMonitor, RunControl  # noqa: E402
 from ethobt.monitor.server import bind, live_app, serve  # noqa: E402
 from ethobt.sims.kinematic import KinematicWorld  # noqa: E402
-from ethobt.traces.trace import TraceEncoder, TraceSource, dumps  # noqa: E402
+from ethobt.traces.writer import TraceEncoder, TraceSource, dumps  # noqa: E402
 
 CLIENT = """
 import sys, urllib.request

@@ -23,7 +23,7 @@ from ethobt.base.errors import EXIT_INTERRUPTED
 from ethobt.dsl.loading import load_task
 from ethobt.engine.interpreter import Interpreter
 from ethobt.engine.observers import TIMELINE_LIMIT
-from ethobt.traces.trace import TRACE_VERSION
+from ethobt.traces.records import TRACE_VERSION
 from ethobt.views.render import render_dot, render_mermaid
 from tests.conftest import ROOT, TASKS, make_task
 

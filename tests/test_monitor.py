@@ -15,7 +15,7 @@ import pytest
 from ethobt import Interpreter, load_task
 from ethobt.monitor.live import LiveMonitor, RunControl, Snapshotter
 from ethobt.sims.kinematic import KinematicWorld
-from ethobt.traces.trace import TraceSource
+from ethobt.traces.writer import TraceSource
 from ethobt.views.layout import selected_path, tree_positions
 from tests.conftest import ROOT, TASKS, served
 

@@ -14,7 +14,7 @@ from typing import Any
 
 import pytest
 
-from ethobt.traces.trace import read_trace
+from ethobt.traces.reader import read_trace
 from tests.conftest import TASKS, served
 
 CHROMIUM = os.environ.get("ETHOBT_CHROMIUM") or next(

@@ -13,14 +13,10 @@ from ethobt import load_task, run
 from ethobt.dsl.world import TABLE2_PRIMITIVES
 from ethobt.sims.kinematic import KinematicWorld
 from ethobt.sims.scene import describe
-from ethobt.traces.trace import (
-    TRACE_VERSION,
-    TraceFormatError,
-    TraceSource,
-    TraceWriter,
-    dbm_rows,
-    read_trace,
-)
+from ethobt.traces.query import dbm_rows
+from ethobt.traces.reader import TraceFormatError, read_trace
+from ethobt.traces.records import TRACE_VERSION
+from ethobt.traces.writer import TraceSource, TraceWriter
 from tests.conftest import TASKS, make_task
 
 
@@ -124,7 +120,7 @@ def test_switches_list_every_change_of_selection(tmp_path: Path) -> None:
 
 
 def test_non_finite_numbers_become_null() -> None:
-    from ethobt.traces.trace import dumps
+    from ethobt.traces.writer import dumps
 
     assert json.loads(dumps({"a": float("inf"), "b": [1.0, float("nan")]})) == {
         "a": None,

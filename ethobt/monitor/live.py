@@ -15,7 +15,8 @@ from typing import Any
 
 from ethobt.dsl.spec import Task
 from ethobt.engine.observers import RunInfo, RunResult, TickRecord
-from ethobt.traces.trace import SELECTION_KEYS, TraceEncoder, TraceSource, dumps
+from ethobt.traces.records import SELECTION_KEYS, RunOutcome, TraceHeader
+from ethobt.traces.writer import TraceEncoder, TraceSource, dumps
 
 
 class RunControl:
@@ -80,10 +81,10 @@ class LiveMonitor:
         self.record: TickRecord | None = None
         self.switches: list[dict[str, Any]] = []
         self.path: list[tuple[float, float]] = []
-        self.result: dict[str, Any] | None = None
+        self.result: RunOutcome | None = None
         self._last: tuple[Any, ...] | None = None
         self._encoder: TraceEncoder | None = None if task is None else TraceEncoder(task)
-        self._header: dict[str, Any] | None = None
+        self._header: TraceHeader | None = None
         self._lock = threading.Lock()
         self.started = threading.Event()
 
@@ -104,7 +105,7 @@ class LiveMonitor:
             return self._encoder
 
     @property
-    def header(self) -> dict[str, Any] | None:
+    def header(self) -> TraceHeader | None:
         return self._header if self.encoder is not None else None
 
     def tick(self, record: TickRecord) -> None:

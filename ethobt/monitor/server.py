@@ -16,31 +16,56 @@ import signal
 import socket
 import sys
 import threading
-from collections.abc import AsyncIterator, Callable, Iterator
+from collections.abc import AsyncIterator, Callable, Iterator, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Literal, NotRequired, TypedDict
 
 import uvicorn
 from starlette.applications import Starlette
 from starlette.requests import Request
 from starlette.responses import FileResponse, JSONResponse, Response, StreamingResponse
-from starlette.routing import Mount, Route
+from starlette.routing import BaseRoute, Mount, Route
 from starlette.staticfiles import StaticFiles
 
 from ethobt.monitor.live import LiveMonitor, RunControl, Snapshotter
-from ethobt.traces.trace import Trace, TraceFormatError, dumps
-from ethobt.views.layout import layout_json, relayout, structure_layout
+from ethobt.traces.reader import Trace
+from ethobt.traces.records import RunOutcome, TraceFormatError, TraceHeader
+from ethobt.traces.writer import dumps
+from ethobt.views.layout import LayoutJson, layout_json, relayout, structure_layout
 
 STATIC = Path(__file__).resolve().parent / "static"
 #: How often an event stream looks for a new tick (seconds).
 POLL = 0.1
 
 
-def _json(data: Any) -> Response:
+class Status(TypedDict):
+    """A live run's state for the page: paused, speed, the latest tick, and how it ended."""
+
+    paused: bool
+    speed: float
+    tick: int | None
+    finished: bool
+    result: RunOutcome | None
+
+
+class Described(TypedDict):
+    """``/api/info``: the trace header, every SBM's layout, the switches and path so far."""
+
+    mode: Literal["live", "replay"]
+    header: TraceHeader
+    layout: list[LayoutJson]
+    ticks: NotRequired[int]  # replay
+    switches: Sequence[Mapping[str, object]]
+    path: list[tuple[float, float]]
+    result: NotRequired[RunOutcome | None]  # replay
+    status: NotRequired[Status]  # live
+
+
+def _json(data: object) -> Response:
     return Response(dumps(data), media_type="application/json")
 
 
-def _base_routes(info: Callable[[], dict[str, Any] | None]) -> list[Any]:
+def _base_routes(info: Callable[[], Described | None]) -> list[BaseRoute]:
     """The page, its files, ``/api/info`` and ``POST /api/layout`` (one SBM laid out again
     with some nodes collapsed: ``{"sbm": name, "collapsed": [index, ...]}``)."""
 
@@ -77,21 +102,22 @@ def _base_routes(info: Callable[[], dict[str, Any] | None]) -> list[Any]:
     ]
 
 
-def _described(header: dict[str, Any], mode: str, **extra: Any) -> dict[str, Any]:
-    return {"mode": mode, "header": header,
-            "layout": layout_json(structure_layout(header["sbms"])), **extra}  # fmt: skip
+def _layout(header: TraceHeader) -> list[LayoutJson]:
+    return layout_json(structure_layout(header["sbms"]))
 
 
 def live_app(monitor: LiveMonitor, control: RunControl) -> Starlette:
     """The application over a running task."""
-    cache: dict[str, Any] = {}
+    cache: dict[str, list[LayoutJson]] = {}
 
-    def info() -> dict[str, Any] | None:
-        if monitor.header is None:
+    def info() -> Described | None:
+        header = monitor.header
+        if header is None:
             return None
         if "layout" not in cache:
-            cache.update(_described(monitor.header, "live"))
-        return {**cache, "switches": list(monitor.switches), "path": list(monitor.path),
+            cache["layout"] = _layout(header)
+        return {"mode": "live", "header": header, "layout": cache["layout"],
+                "switches": list(monitor.switches), "path": list(monitor.path),
                 "status": _status(monitor, control)}  # fmt: skip
 
     async def events(request: Request) -> StreamingResponse:
@@ -130,7 +156,7 @@ def live_app(monitor: LiveMonitor, control: RunControl) -> Starlette:
     return Starlette(routes=routes)
 
 
-def _status(monitor: LiveMonitor, control: RunControl) -> dict[str, Any]:
+def _status(monitor: LiveMonitor, control: RunControl) -> Status:
     record = monitor.record
     return {"paused": control.paused, "speed": control.speed,
             "tick": None if record is None else record.tick,
@@ -139,9 +165,10 @@ def _status(monitor: LiveMonitor, control: RunControl) -> dict[str, Any]:
 
 def replay_app(trace: Trace) -> Starlette:
     """The application over a recorded trace."""
-    described = _described(trace.header, "replay", ticks=len(trace.ticks),
-                           switches=trace.switches(), path=trace.path_xy(),
-                           result=trace.result)  # fmt: skip
+    described: Described = {"mode": "replay", "header": trace.header,
+                            "layout": _layout(trace.header), "ticks": len(trace.ticks),
+                            "switches": trace.switches(), "path": trace.path_xy(),
+                            "result": trace.result}  # fmt: skip
 
     async def tick(request: Request) -> Response:
         try:

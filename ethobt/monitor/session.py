@@ -15,7 +15,7 @@ from ethobt.engine.interpreter import Interpreter, RunStopped
 from ethobt.engine.observers import Observer, RunResult
 from ethobt.monitor.live import LiveMonitor, RunControl
 from ethobt.monitor.server import live_app, serve
-from ethobt.traces.trace import TraceSource
+from ethobt.traces.writer import TraceSource
 
 
 def serve_run(

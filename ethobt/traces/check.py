@@ -13,14 +13,9 @@ from pathlib import Path
 from ethobt.dsl.loading import LoadedTask, load_task
 from ethobt.dsl.world import World
 from ethobt.engine.interpreter import Interpreter
-from ethobt.traces.trace import (
-    TICK_KEYS,
-    Trace,
-    TraceSource,
-    TraceWriter,
-    file_sha256,
-    read_trace_text,
-)
+from ethobt.traces.reader import Trace, read_trace_text
+from ethobt.traces.records import TICK_KEYS
+from ethobt.traces.writer import TraceSource, TraceWriter, file_sha256
 
 #: (task, backend, world seed, world parameters) -> the world and what the header records
 WorldFactory = Callable[[LoadedTask, str, int | None, dict[str, object]], tuple[World, TraceSource]]
@@ -35,9 +30,10 @@ class TraceCheckError(ValueError):
 def rerun(recorded: Trace, build: WorldFactory) -> Trace:
     """The trace of a fresh run of the recorded task, world, seed and start."""
     h = recorded.header
-    if not h.get("task_file"):
+    task_file = h.get("task_file")
+    if not task_file:
         raise TraceCheckError(f"{recorded.path}: the trace does not name its task file")
-    loaded = load_task(Path(h["task_file"]))
+    loaded = load_task(Path(task_file))
     if file_sha256(loaded.path) != h["task_sha256"]:
         raise TraceCheckError(
             f"{recorded.path}: {loaded.path} changed since the trace was recorded (sha256)"

@@ -1,6 +1,6 @@
 """Where a trace goes on disk: atomically (a file appears, complete, when it is finished;
 :mod:`ethobt.base.fileio`), gzip-compressed for a name ending in ``.gz``, and rotated into
-complete parts for a robot that runs for days. The format itself is :mod:`ethobt.traces.trace`."""
+complete parts for a robot that runs for days. The format itself is :mod:`ethobt.traces.records`."""
 
 from __future__ import annotations
 

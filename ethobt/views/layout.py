@@ -1,11 +1,12 @@
 """Where to draw each DBM: a tidy layout of each SBM's in-tree, computed once in Python.
 
-The DBMs of an SBM form an in-tree rooted at its goal leaf (DESIGN: every node has one path to
-the goal), so it lays out as a tree without any graph-layout search: column = links from the
-first behaviour's end, i.e. ``max depth - depth`` (the goal on the right, as in ``show-tree
---format dot``), row = consecutive rows for nodes without parents in depth-first order from the
-goal, and every other node centred on its parents. O(nodes), iterative (a 4,000-DBM chain is
-4,000 deep). The monitor, ``show-tree --format svg/png`` and the plots all use it.
+The DBMs of an SBM form an in-tree rooted at its goal leaf (docs/dsl.md, "DBM order": every
+node has one path to the goal), so it lays out as a tree without any graph-layout search:
+column = links from the first behaviour's end, i.e. ``max depth - depth`` (the goal on the
+right, as in ``show-tree --format dot``), row = consecutive rows for nodes without parents in
+depth-first order from the goal, and every other node centred on its parents. O(nodes),
+iterative (a 4,000-DBM chain is 4,000 deep). The monitor, ``show-tree --format svg/png``
+and the plots all use it.
 """
 
 from __future__ import annotations
@@ -13,10 +14,28 @@ from __future__ import annotations
 import math
 from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TypedDict
 
 from ethobt.dsl.spec import Task
 from ethobt.engine.motivation import DbmGraph
+from ethobt.traces.records import SbmStructure
+
+
+class Placement(TypedDict):
+    """Column and row of each node, in declaration order, and the extent of the drawing."""
+
+    x: list[float]
+    y: list[float]
+    columns: int
+    rows: int
+
+
+class LayoutJson(Placement):
+    """One SBM's layout as the monitor's page reads it."""
+
+    name: str
+    dbms: list[str]
+    child: list[int]
 
 
 @dataclass(frozen=True)
@@ -67,7 +86,7 @@ def tree_positions(
     return [v - left for v in x], y
 
 
-def structure_layout(structure: Mapping[str, Mapping[str, Any]]) -> list[SbmLayout]:
+def structure_layout(structure: Mapping[str, SbmStructure]) -> list[SbmLayout]:
     """Every SBM's layout from a trace header's ``sbms`` (DBM names and ``next`` names)."""
     out = []
     for name, sbm in structure.items():
@@ -94,7 +113,7 @@ def _extent(values: Sequence[float]) -> int:
 
 def task_layout(task: Task) -> list[SbmLayout]:
     """Every SBM's layout, in declaration order (each SBM's rows start at 0)."""
-    from ethobt.traces.trace import structure
+    from ethobt.traces.writer import structure
 
     return structure_layout(structure(task))
 
@@ -109,14 +128,14 @@ def selected_path(child: Sequence[int], start: int | None) -> list[int]:
     return path
 
 
-def relayout(sbm: Mapping[str, Any], collapsed: Collection[int]) -> dict[str, Any]:
+def relayout(sbm: SbmStructure, collapsed: Collection[int]) -> Placement:
     """One SBM (a trace header's entry) laid out with some nodes collapsed, for the page."""
     where = {n: i for i, n in enumerate(sbm["dbms"])}
     x, y = tree_positions([None if c is None else where[c] for c in sbm["next"]], collapsed)
     return {"x": x, "y": y, "columns": _extent(x), "rows": _extent(y)}
 
 
-def layout_json(layouts: Sequence[SbmLayout]) -> list[dict[str, Any]]:
+def layout_json(layouts: Sequence[SbmLayout]) -> list[LayoutJson]:
     """The layouts as the monitor's page reads them."""
     return [
         {

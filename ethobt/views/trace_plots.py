@@ -9,15 +9,16 @@ joint angles over time). The geometry is the header's ``scene``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
 
 import matplotlib.pyplot as plt
+from matplotlib.axes import Axes
 
-from ethobt.traces.trace import Trace
+from ethobt.traces.reader import Trace
 from ethobt.views.plots import save_figure
-from ethobt.views.scene_draw import draw_arena
+from ethobt.views.scene_draw import draw_arena, number
 
 #: Most DBM curves per SBM panel: the ever-selected ones first, then the largest V.
 MAX_CURVES = 8
@@ -32,7 +33,7 @@ def plot_trace(trace: Trace, out_dir: Path) -> list[Path]:
     return written
 
 
-def _mark_switches(ax: Any, trace: Trace, label: bool) -> None:
+def _mark_switches(ax: Axes, trace: Trace, label: bool) -> None:
     for sw in trace.switches()[1:]:
         ax.axvline(sw["tick"], color="#adb5bd", lw=0.8, ls=":")
     if label:
@@ -88,28 +89,27 @@ def plot_scene(trace: Trace, out: Path) -> None:
         _plot_arena(trace, scene, out)
 
 
-def _plot_arena(trace: Trace, scene: Mapping[str, Any], out: Path) -> None:
+def _plot_arena(trace: Trace, scene: Mapping[str, object], out: Path) -> None:
     fig, ax = plt.subplots(figsize=(6, 6))
     ticks = trace.ticks
     _draw_path(ax, trace)
     if ticks:
         first, last = ticks[0]["true"], ticks[-1]
-        start = (first["box.x"], first["box.y"]) if "box.x" in first else None
+        start = (float(first["box.x"]), float(first["box.y"])) if "box.x" in first else None
         state = last["true"] if "robot.x" in last["true"] else {**last["percepts"], **last["true"]}
         draw_arena(ax, scene, state, start)
     else:
         draw_arena(ax, scene, None)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    result = trace.result or {}
-    ok = result.get("success")
+    ok = None if trace.result is None else trace.result["success"]
     verdict = "unfinished" if ok is None else "success" if ok else "failure"
     ax.set_title(f"{trace.header['task']}: {verdict} after {len(ticks)} ticks", fontsize=10)
     ax.legend(fontsize=7, loc="lower right")
     save_figure(fig, out)
 
 
-def _draw_path(ax: Any, trace: Trace) -> None:
+def _draw_path(ax: Axes, trace: Trace) -> None:
     path = trace.path_xy()
     names: list[str] = []
     for i, sw in enumerate(trace.switches()):
@@ -128,9 +128,9 @@ def _draw_path(ax: Any, trace: Trace) -> None:
 def _plot_joints(trace: Trace, out: Path) -> None:
     fig, ax = plt.subplots(figsize=(7, 3.5))
     ticks = [t["tick"] for t in trace.ticks]
-    joints = int((trace.header.get("scene") or {}).get("joints", 2))
-    for j in range(joints):
-        ys = [t["true"].get(f"q{j}", t["percepts"].get(f"arm.q{j}")) for t in trace.ticks]
+    joints = number(trace.header.get("scene") or {}, "joints", 2)
+    for j in range(int(joints)):
+        ys = [t["true"].get(f"q{j}", t["percepts"].get(f"arm.q{j}", math.nan)) for t in trace.ticks]
         ax.plot(ticks, ys, label=f"joint {j}")
     _mark_switches(ax, trace, label=True)
     ax.set_xlabel("tick")
