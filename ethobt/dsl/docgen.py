@@ -45,8 +45,7 @@ EXAMPLES: dict[type[BaseModel], str] = {
 }
 
 
-#: Meanings of fields whose spec has no ``description`` (kept here, not in spec.py, while
-#: spec.py is being hardened elsewhere; a test checks that every field has a meaning).
+#: Meanings of fields whose spec has no ``description`` (a test checks that every field has one).
 FIELD_NOTES: dict[str, str] = {
     "Task.$schema": "JSON Schema for editors (the first-line comment does the same)",
     "Task.ethobt": "DSL version",

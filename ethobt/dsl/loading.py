@@ -1,6 +1,6 @@
 """Load a task file: YAML with positions -> pydantic model -> reference checks.
 
-Every problem becomes a :class:`~ethobt.dsl.yamlio.document.TaskFileError` that names the file,
+Every problem becomes a :class:`~ethobt.base.errors.TaskFileError` that names the file,
 line and column of the key or value at fault.
 """
 

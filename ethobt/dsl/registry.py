@@ -150,7 +150,7 @@ class PatternKind:
 
     ``model`` subclasses :class:`ethobt.dsl.spec.PatternSpec` (which adds ``reduces``) and has a
     field called ``name``. ``build(ap_name, spec, context)`` returns an object with ``name``,
-    ``reduces``, ``reset()`` and ``step(percepts)`` (:class:`ethobt.engine.patterns.ActionPattern`).
+    ``reduces``, ``reset()`` and ``step(percepts)`` (:class:`ethobt.dsl.registry.ActionPattern`).
     """
 
     name: str

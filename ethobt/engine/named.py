@@ -1,4 +1,4 @@
-"""Reading an :class:`~ethobt.engine.evaluation.Evaluation` by name instead of by index.
+"""Reading an :class:`~ethobt.engine.values.Evaluation` by name instead of by index.
 
 ``ev.sbms["pbig"].dbms["push"].value`` is V of eq. (1), ``.passed`` V̂ of eq. (2),
 ``ev.sbms["pbig"].value`` V_SBM of eq. (5), ``ev.selected.dbm == "push"`` the selection of

@@ -1,6 +1,6 @@
 """show-tree: the SBM/DBM structure as rich text, JSON, Graphviz DOT or Mermaid.
 
-With an :class:`~ethobt.engine.interpreter.Evaluation`, every SBM shows its eq. (5)
+With an :class:`~ethobt.engine.values.Evaluation`, every SBM shows its eq. (5)
 value and every DBM its V (eq. (1)) and V̂ (eq. (2)); the selection of eq. (4)
 is marked.
 """
