@@ -2,8 +2,7 @@
 1-based line and column (the positions every error message of :mod:`ethobt.dsl.loading` carries).
 
 :mod:`ethobt.dsl.yamlio.reader` reads and composes the file; :mod:`ethobt.dsl.yamlio.edit`
-writes back
-into it.
+writes back into it.
 """
 
 from __future__ import annotations
@@ -12,7 +11,7 @@ import math
 import re
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TypeAlias, TypeGuard
 
 import yaml
 
@@ -26,8 +25,12 @@ CORE_TAGS = frozenset(
     f"{CORE_TAG_PREFIX}{name}" for name in ("str", "int", "float", "bool", "null", "map", "seq")
 )
 LINE_BREAK = re.compile("\r\n|[\n\r\x85\u2028\u2029]")  # the breaks ruamel counts lines by
-Loc = Sequence[str | int]
-Node = Any  # a PyYAML node (ScalarNode, SequenceNode or MappingNode)
+Node = yaml.Node  # a ScalarNode, SequenceNode or MappingNode
+#: a YAML scalar as plain data, and a whole document as plain data (what pydantic reads)
+Scalar: TypeAlias = str | int | float | bool | None
+Plain: TypeAlias = Scalar | list["Plain"] | dict[Scalar, "Plain"]
+#: a path into the document: mapping keys and sequence indices (a pydantic error's ``loc``)
+Loc = Sequence[Scalar]
 MERGE_TAG = f"{CORE_TAG_PREFIX}merge"
 #: The tag of an unquoted date: composed by the fast path, refused as a value by ``plain()``.
 IMPLICIT_TIMESTAMP_TAG = "ethobt:implicit-timestamp"
@@ -38,7 +41,7 @@ class UnusualYaml(Exception):
     key, a non-core explicit tag, a scalar its tag cannot read, nesting beyond MAX_DEPTH."""
 
 
-def is_container(node: Any) -> bool:
+def is_container(node: object) -> TypeGuard[yaml.CollectionNode]:
     return isinstance(node, yaml.MappingNode | yaml.SequenceNode)
 
 
@@ -51,11 +54,11 @@ class YamlDocument:
         self.root = root
         self.digest = digest
         self.bom = bom
-        self._items: dict[int, dict[Any, tuple[Node, Node, bool]]] = {}
+        self._items: dict[int, dict[Scalar, tuple[Node, Node, bool]]] = {}
         self._merging: set[int] = set()  # mappings whose merge keys are being followed
 
     # --- plain data ------------------------------------------------------------------------
-    def plain(self, *, max_alias_nodes: int = MAX_ALIAS_NODES) -> Any:
+    def plain(self, *, max_alias_nodes: int = MAX_ALIAS_NODES) -> Plain:
         """Deep copy of the document as builtin dict/list/str/int/float/bool/None (for pydantic).
 
         Aliases are expanded; the nodes produced by re-expanding already-visited containers are
@@ -70,8 +73,8 @@ class YamlDocument:
         expanded = 0
 
         def convert(
-            node: Node, loc: tuple[str | int, ...], alias: tuple[str | int, ...] | None
-        ) -> Any:
+            node: Node, loc: tuple[Scalar, ...], alias: tuple[Scalar, ...] | None
+        ) -> Plain:
             nonlocal expanded
             if len(loc) > MAX_DEPTH:
                 if alias is None and id(node) not in seen:
@@ -96,7 +99,7 @@ class YamlDocument:
             if not container:
                 return self._scalar(node, loc)
             on_path.add(id(node))
-            out: Any
+            out: Plain
             if isinstance(node, yaml.MappingNode):
                 out = {
                     key: convert(value, (*loc, key), alias)
@@ -109,12 +112,12 @@ class YamlDocument:
 
         return convert(self.root, (), None)
 
-    def _mapping(self, node: Node, loc: Loc = ()) -> dict[Any, tuple[Node, Node, bool]]:
+    def _mapping(self, node: Node, loc: Loc = ()) -> dict[Scalar, tuple[Node, Node, bool]]:
         """key -> (key node, value node, merged?) with ``<<`` merges expanded (own keys first)."""
         cached = self._items.get(id(node))
         if cached is not None:
             return cached
-        own: dict[Any, tuple[Node, Node, bool]] = {}
+        own: dict[Scalar, tuple[Node, Node, bool]] = {}
         merges: list[Node] = []
         for key_node, value_node in node.value:
             if key_node.tag == MERGE_TAG:
@@ -140,14 +143,14 @@ class YamlDocument:
         self._items[id(node)] = own
         return own
 
-    def _key(self, node: Node, loc: Loc) -> Any:
+    def _key(self, node: Node, loc: Loc) -> Scalar:
         if not isinstance(node, yaml.ScalarNode):
             kind = "CommentedKeySeq" if is_sequence(node) else "CommentedKeyMap"
             raise self._at(node, f"mapping keys must be plain scalars, not {kind}")
         return self._scalar(node, loc, key=True)
 
-    def _scalar(self, node: Node, loc: Loc, *, key: bool = False) -> Any:
-        tag, value = node.tag, node.value
+    def _scalar(self, node: Node, loc: Loc, *, key: bool = False) -> Scalar:
+        tag, value = node.tag, str(node.value)
         try:
             if tag == f"{CORE_TAG_PREFIX}str":
                 return value
@@ -165,7 +168,7 @@ class YamlDocument:
                 return parse_float(value)
         except (KeyError, ValueError):
             raise UnusualYaml from None
-        if tag != IMPLICIT_TIMESTAMP_TAG:
+        if tag != IMPLICIT_TIMESTAMP_TAG or not isinstance(node, yaml.ScalarNode):
             raise UnusualYaml  # an explicit non-core tag
         stamp = yaml.SafeLoader("").construct_yaml_timestamp(node)
         message = f"unquoted date or time {stamp.isoformat()}: quote it to use it as text"
@@ -217,12 +220,14 @@ class YamlDocument:
             pos = _start(node) or pos
         return pos[0] + 1, pos[1] + 1
 
-    def _child(self, node: Node, part: str | int) -> tuple[Node, tuple[int, int], tuple[int, int]]:
+    def _child(
+        self, node: Node, part: Scalar
+    ) -> tuple[Node, tuple[int, int], tuple[int, int]] | None:
         """(child, 0-based value position, 0-based key position) of ``node[part]``, or None."""
         if isinstance(node, yaml.MappingNode):
             hit = self._mapping(node).get(part)
             if hit is None:
-                return None  # type: ignore[return-value]
+                return None
             key_node, value_node, merged = hit
             if merged:  # merged (<<) keys are positioned at the mapping that merges them
                 fallback = _start(node) or (0, 0)
@@ -230,10 +235,10 @@ class YamlDocument:
             return value_node, _mark(value_node), _mark(key_node)
         if is_sequence(node) and isinstance(part, int) and not isinstance(part, bool):
             if not -len(node.value) <= part < len(node.value):
-                return None  # type: ignore[return-value]
+                return None
             item = node.value[part]
             return item, _mark(item), _mark(item)
-        return None  # type: ignore[return-value]
+        return None
 
     def error(self, loc: Loc, message: str, *, key: bool = False, offset: int = 0) -> TaskFileError:
         """Positioned error at ``loc``; ``offset`` is a character offset inside the scalar.
@@ -258,7 +263,7 @@ class YamlDocument:
         return shift if shift < len(rest) else 0
 
 
-def is_sequence(node: Any) -> bool:
+def is_sequence(node: object) -> TypeGuard[yaml.SequenceNode]:
     return isinstance(node, yaml.SequenceNode)
 
 

@@ -15,7 +15,6 @@ import io
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import yaml
 from ruamel.yaml import YAML
@@ -35,12 +34,12 @@ class Edit:
     """
 
     loc: tuple[str | int, ...]
-    value: Any
+    value: object
     flow: bool = False
     before: bool = False
 
 
-def render(value: Any, indent: int = 0, *, flow: bool = False) -> str:
+def render(value: object, indent: int = 0, *, flow: bool = False) -> str:
     """``value`` as YAML by ruamel.yaml; lines after the first are indented by ``indent``."""
     if isinstance(value, list) and value and not flow:
         return ("\n" + " " * indent).join(f"- {render(v, indent + 2, flow=True)}" for v in value)
@@ -54,7 +53,7 @@ def render(value: Any, indent: int = 0, *, flow: bool = False) -> str:
     return ("\n" + " " * indent).join(text.split("\n"))
 
 
-def _is_block(value: Any, flow: bool) -> bool:
+def _is_block(value: object, flow: bool) -> bool:
     return isinstance(value, dict | list) and bool(value) and not flow
 
 
@@ -81,8 +80,10 @@ def _splice(doc: YamlDocument, edit: Edit) -> tuple[int, int, str]:
         seq = doc.node_at(edit.loc)
         if seq is None or not is_sequence(seq) or seq.flow_style or not seq.value:
             raise ValueError(f"'{where}' is not a non-empty block list")
+        if not isinstance(edit.value, list):
+            raise ValueError(f"'{where}': only a list is inserted before a list's first item")
         col, start = seq.start_mark.column, int(seq.start_mark.index)
-        return start, start, render(list(edit.value), col) + "\n" + " " * col
+        return start, start, render(edit.value, col) + "\n" + " " * col
     if isinstance(edit.loc[-1], int):  # replace one item of a list
         item = doc.node_at(edit.loc)
         if item is None:

@@ -17,7 +17,7 @@ import re
 import warnings
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any, NoReturn, Protocol
 
 import yaml
 from ruamel.yaml import YAML
@@ -42,6 +42,13 @@ from ethobt.dsl.yamlio.document import (
 )
 
 MAX_BYTES = 1_000_000
+
+
+class _Mark(Protocol):
+    """Where a YAML error is (PyYAML's and ruamel's marks alike): 0-based line and column."""
+
+    line: int
+    column: int
 
 
 class _CoreTagComposer(Composer):
@@ -90,7 +97,7 @@ class _FastLoader(CParser, yaml.resolver.BaseResolver):
         CParser.__init__(self, stream)
         yaml.resolver.BaseResolver.__init__(self)
 
-    def resolve(self, kind: type, value: Any, implicit: tuple[bool, bool]) -> str:
+    def resolve(self, kind: type, value: str, implicit: tuple[bool, bool]) -> str:
         if kind is yaml.ScalarNode:
             return _resolve_plain(value) if implicit[0] else f"{CORE_TAG_PREFIX}str"
         return f"{CORE_TAG_PREFIX}seq" if kind is yaml.SequenceNode else f"{CORE_TAG_PREFIX}map"
@@ -134,7 +141,7 @@ def _hint(problem: str) -> str:
     return f"; hint: {found}" if found else ""
 
 
-def _ruamel_parse(path: Path, text: str) -> Any:
+def _ruamel_parse(path: Path, text: str) -> object:
     """The ruamel round-trip tree of ``text``; every YAML problem becomes a TaskFileError."""
     yaml_rt = YAML(typ="rt", pure=True)
     yaml_rt.Composer = _CoreTagComposer
@@ -181,7 +188,7 @@ def _compose(path: Path, text: str) -> Node | None:
     raise AssertionError("unreachable")
 
 
-def _reported_by_ruamel(path: Path, text: str, mark: Any, message: str) -> NoReturn:
+def _reported_by_ruamel(path: Path, text: str, mark: _Mark | None, message: str) -> NoReturn:
     """Raise the positioned error ruamel gives for ``text`` (or ``message`` if it has none)."""
     _ruamel_parse(path, text)
     line, col = (mark.line + 1, mark.column + 1) if mark is not None else (1, 1)
