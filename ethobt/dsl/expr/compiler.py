@@ -35,7 +35,6 @@ from __future__ import annotations
 import ast
 import math
 import operator
-import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -60,6 +59,7 @@ from ethobt.dsl.expr.library import (
     pairwise,
     simple_form,
 )
+from ethobt.dsl.expr.source import Located, SourceText
 from ethobt.dsl.world import Percepts
 
 #: Longest accepted source text (characters) and deepest accepted syntax tree.
@@ -157,9 +157,9 @@ def _describe(node: ast.AST) -> str:
     return CONSTRUCTS.get(type(node), type(node).__name__)
 
 
-def _finite(value: object, offset: int) -> float:
+def _finite(value: float, offset: int) -> float:
     try:
-        number = float(value)  # type: ignore[arg-type]
+        number = float(value)
     except OverflowError:
         raise ExpressionError("number is too large", offset) from None
     if not math.isfinite(number):
@@ -170,18 +170,13 @@ def _finite(value: object, offset: int) -> float:
 # ---------------------------------------------------------------------------- compiler
 
 
-class _Compiler:
+class _Compiler(SourceText):
     """One compilation: walks the checked AST and builds closures, collecting names."""
 
     def __init__(self, source: str, slots: Mapping[str, int] | None = None) -> None:
-        self.source = source
+        super().__init__(source)
         self.slots = slots  # percepts read by slot (Expression.bind), else by name
         self.names: set[str] = set()
-        self.lines: list[tuple[int, str]] = []
-        pos = 0
-        for line in re.split(r"(?<=\r\n)|(?<=\r)(?!\n)|(?<=\n)", source):
-            self.lines.append((pos, line))
-            pos += len(line)
 
     def compile(self) -> Expression:
         if len(self.source) > MAX_SOURCE_LENGTH:
@@ -209,33 +204,10 @@ class _Compiler:
             fn = comparison_closure(self.key(simple[0]), simple[1], simple[2])
         return Expression(self.source, frozenset(self.names), fn, constant, simple)
 
-    def absolute(self, lineno: int, col: int, utf8: bool = False) -> int:
-        """0-based offset in the source of a parser position (line 1 has the added '(')."""
-        if lineno > len(self.lines):  # the added closing line
-            return len(self.source)
-        start, line = self.lines[lineno - 1]
-        if lineno == 1:
-            line = "(" + line
-        if utf8:  # ast columns count UTF-8 bytes
-            col = len(line.encode()[:col].decode(errors="ignore"))
-        return start + max(min(col, len(line)) - (lineno == 1), 0)
-
-    def offset(self, node: ast.AST) -> int:
-        return self.absolute(node.lineno, node.col_offset, utf8=True)  # type: ignore[attr-defined]
-
-    def end(self, node: ast.AST) -> int:
-        return self.absolute(node.end_lineno, node.end_col_offset, utf8=True)  # type: ignore[attr-defined]
-
-    def op_offset(self, left: ast.AST, right: ast.AST, op: ast.AST, fallback: ast.AST) -> int:
-        """Offset of an operator token between two operands (ast does not record it)."""
-        lo, hi = self.end(left), self.offset(right)
-        found = self.source.find(OPERATOR_TEXT[type(op)], lo, hi)
-        return found if found >= 0 else self.offset(fallback)
-
-    def fail(self, message: str, node: ast.AST) -> ExpressionError:
+    def fail(self, message: str, node: Located) -> ExpressionError:
         return ExpressionError(message, self.offset(node))
 
-    def fold(self, fn: Fn, node: ast.AST) -> tuple[Fn, float | None]:
+    def fold(self, fn: Fn, node: ast.expr) -> tuple[Fn, float | None]:
         """Evaluate a subtree that reads no percepts once, at compile time."""
         try:
             value = _finite(fn(_NO_PERCEPTS), self.offset(node))
