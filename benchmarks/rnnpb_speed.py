@@ -47,7 +47,6 @@ from ethobt.rnnpb import training
 from ethobt.rnnpb.kernel import KERNELS
 from ethobt.rnnpb.network import (
     Sizes,
-    Workspace,
     _step_sums,
     backward,
     forward,
@@ -57,6 +56,7 @@ from ethobt.rnnpb.network import (
 )
 from ethobt.rnnpb.references import references
 from ethobt.rnnpb.training import Ensemble, Hyper
+from ethobt.rnnpb.workspace import Workspace
 
 FULL_NETWORKS = 100
 FULL_ITERATIONS = 200_000

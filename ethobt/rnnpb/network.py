@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import DTypeLike, NDArray
 
 from ethobt.rnnpb import kernel as step_kernel
+from ethobt.rnnpb.workspace import Workspace, buffer, chunks
 
 Array = NDArray[np.floating]
 
@@ -160,39 +161,6 @@ def initial_state(y0: Array, k: int, n_seq: int, sizes: Sizes, dtype: DTypeLike)
     return s0
 
 
-class Workspace:
-    """Reusable big buffers of the training loop: an ensemble keeps its (L, K, S, ...)
-    trajectories here instead of allocating them every iteration."""
-
-    def __init__(self) -> None:
-        self._buffers: dict[str, Array] = {}
-
-    def get(self, name: str, shape: tuple[int, ...], dtype: DTypeLike) -> Array:
-        """An uninitialised array of this shape, the same one on every call."""
-        buf = self._buffers.get(name)
-        if buf is None or buf.shape != shape or buf.dtype != np.dtype(dtype):
-            buf = np.empty(shape, dtype=dtype)
-            self._buffers[name] = buf
-        return buf
-
-
-def _buffer(work: Workspace | None, name: str, shape: tuple[int, ...], dtype: DTypeLike) -> Array:
-    return np.empty(shape, dtype=dtype) if work is None else work.get(name, shape, dtype)
-
-
-#: The step loops run over chunks of networks whose weights fit this many bytes, so that a
-#: chunk's weights stay in the 2 MiB L2 cache of this machine's cores (measured: the K = 100
-#: forward step loop takes 5.5 ms in two chunks of 50, 8.5 ms in one).
-CHUNK_BYTES = 1 << 20
-
-
-def _chunks(k: int, bytes_per_network: int) -> list[slice]:
-    """Near-equal slices of the K axis with at most about CHUNK_BYTES of weights each."""
-    n = min(k, max(1, -(-k * bytes_per_network // CHUNK_BYTES)))
-    bounds = [round(i * k / n) for i in range(n + 1)]
-    return [slice(lo, hi) for lo, hi in zip(bounds[:-1], bounds[1:], strict=True)]
-
-
 def _split_w21(w21: Array, sizes: Sizes) -> tuple[Array, Array]:
     """W21 split into the recurrent columns ``[y; c]`` (K, H, n_out) and the PB columns."""
     io, pb = sizes.n_io, sizes.n_pb
@@ -205,12 +173,13 @@ def _to_tanh(s: Array) -> Array:
 
 
 def _kernel_chunks(kernel: str, k: int, params: Params) -> list[slice]:
-    """The numpy loops run in cache-sized chunks of networks (:func:`_chunks`); the
-    compiled kernel takes all K at once (it keeps one network's weights in cache)."""
+    """The numpy loops run in cache-sized chunks of networks
+    (:func:`~ethobt.rnnpb.workspace.chunks`); the compiled kernel takes all K at once (it keeps
+    one network's weights in cache)."""
     step_kernel.check(kernel)
     if kernel == "compiled":
         return [slice(0, k)]
-    return _chunks(k, int(params.w21[0].nbytes + params.w32[0].nbytes))
+    return chunks(k, int(params.w21[0].nbytes + params.w32[0].nbytes))
 
 
 def forward(
@@ -238,14 +207,14 @@ def forward(
     dtype = params.w21.dtype
     io, n_out, quarter = sizes.n_io, sizes.n_out, dtype.type(0.25)
     x = x.astype(dtype, copy=False)
-    t_out = _buffer(work, "t_out", (length, k, n_seq, n_out), dtype)
-    t_hid = _buffer(work, "t_hid", (length - 1, k, n_seq, sizes.n_hidden), dtype)
+    t_out = buffer(work, "t_out", (length, k, n_seq, n_out), dtype)
+    t_hid = buffer(work, "t_hid", (length - 1, k, n_seq, sizes.n_hidden), dtype)
     full = start.ndim == 3 and start.shape[-1] == n_out and sizes.n_context > 0
     t_out[0] = _to_tanh(start if full else initial_state(start, k, n_seq, sizes, dtype))
     t_in = t_out[:-1]
     demo = None
     if teacher is not None:
-        t_in = _buffer(work, "t_in", (length - 1, k, n_seq, n_out), dtype)
+        t_in = buffer(work, "t_in", (length - 1, k, n_seq, n_out), dtype)
         demo = _to_tanh(np.asarray(teacher, dtype))
 
     def chunk(c: slice) -> None:
@@ -292,7 +261,7 @@ def _step_sums(a: Array, b: Array, work: Workspace | None, name: str) -> Array:
     and b (L-1, K, S, n): S batched matmuls over the steps, read in place (no transposing
     copy; each product is small enough for OpenBLAS to run it on the calling thread)."""
     k, n_seq = a.shape[1:3]
-    per_seq = _buffer(work, name, (k, n_seq, a.shape[-1], b.shape[-1]), a.dtype)
+    per_seq = buffer(work, name, (k, n_seq, a.shape[-1], b.shape[-1]), a.dtype)
     np.matmul(np.moveaxis(a, 0, 2).swapaxes(-1, -2), np.moveaxis(b, 0, 2), out=per_seq)
     summed: Array = per_seq.sum(axis=1)
     return summed
@@ -321,8 +290,8 @@ def backward(
     length, k, n_seq, _ = t_out.shape
     dtype = params.w21.dtype
     quarter = dtype.type(0.25)
-    d_out = _buffer(work, "d_out", t_in.shape, dtype)  # -delta_out/ctx of eqs. (5)-(6)
-    d_hid = _buffer(work, "d_hid", t_hid.shape, dtype)  # -delta_hid of eqs. (7)-(8)
+    d_out = buffer(work, "d_out", t_in.shape, dtype)  # -delta_out/ctx of eqs. (5)-(6)
+    d_hid = buffer(work, "d_hid", t_hid.shape, dtype)  # -delta_hid of eqs. (7)-(8)
     g = Params(*(np.empty_like(a) for a in params.arrays()))
     g_u = np.empty_like(x)
     loss = np.empty(k, dtype=dtype)

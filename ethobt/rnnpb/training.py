@@ -23,7 +23,6 @@ from ethobt.rnnpb.network import (
     Gradients,
     Params,
     Sizes,
-    Workspace,
     backward,
     forward,
     initial_state,
@@ -32,6 +31,7 @@ from ethobt.rnnpb.network import (
     loss_and_gradients,
     sigmoid,
 )
+from ethobt.rnnpb.workspace import Workspace
 
 OPTIMIZERS = ("sgd", "adam")
 
