@@ -89,9 +89,10 @@ def _constant(name: str) -> float:
     raise ValueError(f"{name} is not a number JSON allows")
 
 
-def _depth(value: Any, limit: int) -> int:
+def _depth(value: object, limit: int) -> int:
     """Nesting depth of parsed JSON, stopping as soon as it passes ``limit``."""
-    stack, deepest = [(value, 1)], 0
+    stack: list[tuple[object, int]] = [(value, 1)]
+    deepest = 0
     while stack:
         item, depth = stack.pop()
         if depth > limit:
@@ -104,10 +105,12 @@ def _depth(value: Any, limit: int) -> int:
     return deepest
 
 
-def loads(text: str, max_depth: int = MAX_DEPTH) -> Any:
+def loads(text: str, max_depth: int = MAX_DEPTH) -> object:
     """``json.loads`` with the limits; raises what json does (JSONDecodeError with its
     position), ValueError (a limit) or RecursionError."""
-    value = json.loads(text, parse_int=_int, parse_float=_float, parse_constant=_constant)
+    value: object = json.loads(
+        text, parse_int=_int, parse_float=_float, parse_constant=_constant
+    )
     if _depth(value, max_depth) > max_depth:
         raise ValueError(f"JSON nested deeper than {max_depth} levels")
     return value
@@ -138,7 +141,7 @@ def load_json(path: Path | str, max_bytes: int = MAX_JSON_BYTES, what: str = "JS
     return parse_json(text, path)
 
 
-def finite_json(value: Any) -> Any:
+def finite_json(value: object) -> object:
     """``value`` with every non-finite float replaced by None, so that ``json.dumps`` gives
     valid JSON (JSON has no NaN or Infinity)."""
     if isinstance(value, float):

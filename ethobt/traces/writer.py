@@ -9,13 +9,13 @@ from __future__ import annotations
 import datetime
 import hashlib
 import json
-import math
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, SupportsFloat
 
+from ethobt.base.bounded import finite_json
 from ethobt.base.version import __version__
 from ethobt.dsl.registry import Action
 from ethobt.dsl.spec import Task, dbm_children
@@ -70,7 +70,7 @@ def dumps(data: object) -> str:
     try:
         return json.dumps(data, allow_nan=False, default=_plain)
     except ValueError:
-        return json.dumps(_finite(data), allow_nan=False, default=_plain)
+        return json.dumps(finite_json(data), allow_nan=False, default=_plain)
 
 
 def _plain(value: object) -> str | float:
@@ -79,16 +79,6 @@ def _plain(value: object) -> str | float:
     if isinstance(value, SupportsFloat):  # numpy scalars
         return float(value)
     raise TypeError(f"{type(value).__name__} is not JSON serializable")
-
-
-def _finite(value: object) -> object:
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, Mapping):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_finite(v) for v in value]
-    return value
 
 
 def structure(task: Task) -> dict[str, SbmStructure]:

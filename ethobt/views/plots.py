@@ -6,7 +6,6 @@ import io
 from collections.abc import Mapping, Sequence
 from functools import cache
 from pathlib import Path
-from typing import Any
 
 import matplotlib
 
@@ -133,11 +132,15 @@ def save_figure(fig: Figure, out: Path, dpi: int = 120) -> None:
     with open_atomic(out) as fh:
         fig.savefig(fh, dpi=dpi, format=kind)
     plt.close(fig)
-def figure_bytes(fig: Figure, fmt: str = "png", dpi: int = 120, **options: Any) -> bytes:
+
+
+def figure_bytes(
+    fig: Figure, fmt: str = "png", dpi: int = 120, bbox_inches: str | None = None
+) -> bytes:
     """The figure rendered in memory (then closed), ready for
-    :func:`ethobt.base.fileio.write_atomic`."""
+    :func:`ethobt.base.fileio.write_atomic`; ``bbox_inches="tight"`` crops it to its content."""
     buffer = io.BytesIO()
-    fig.savefig(buffer, format=fmt, dpi=dpi, **options)
+    fig.savefig(buffer, format=fmt, dpi=dpi, bbox_inches=bbox_inches)
     plt.close(fig)
     return buffer.getvalue()
 

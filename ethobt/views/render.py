@@ -8,7 +8,7 @@ is marked.
 from __future__ import annotations
 
 import json
-from typing import Any
+from typing import NotRequired, TypedDict
 
 from rich.tree import Tree
 
@@ -20,16 +20,55 @@ from ethobt.engine.values import Evaluation
 FORMATS = ("text", "json", "dot", "mermaid")
 
 
-def tree_data(interp: Interpreter, ev: Evaluation | None = None) -> dict[str, Any]:
+class DbmData(TypedDict):
+    """One DBM: its PF, releaser, AP and child; with an evaluation, V and V̂ (eqs. (1)-(2))."""
+
+    pf: str
+    releaser: str
+    ap: str
+    next: str | None
+    learned: NotRequired[dict[str, object]]
+    value: NotRequired[float]
+    passed: NotRequired[float]
+
+
+class SbmData(TypedDict):
+    """One SBM: its drives, perception, goal, explore AP and DBMs; with an evaluation, eq. (5)."""
+
+    drives: list[str]
+    perception: list[str]
+    goal: str | None
+    explore: str | None
+    dbms: dict[str, DbmData]
+    value: NotRequired[float]
+
+
+class SelectedData(TypedDict):
+    """The selection of eq. (4)."""
+
+    sbm: str
+    dbm: str | None
+    ap: str | None
+
+
+class TreeData(TypedDict):
+    """``ethobt show-tree --format json``."""
+
+    task: str
+    sbms: dict[str, SbmData]
+    selected: NotRequired[SelectedData]
+
+
+def tree_data(interp: Interpreter, ev: Evaluation | None = None) -> TreeData:
     """The stable JSON contract of ``ethobt show-tree --format json``."""
     task = interp.task
-    sbms: dict[str, Any] = {}
+    sbms: dict[str, SbmData] = {}
     for i, (name, sbm) in enumerate(task.sbms.items()):
         children = dbm_children(sbm)
-        dbms: dict[str, Any] = {}
+        dbms: dict[str, DbmData] = {}
         for j, d in enumerate(sbm.dbms):
             child = children[j]
-            entry: dict[str, Any] = {
+            entry: DbmData = {
                 "pf": d.pf,
                 "releaser": d.releaser_name,
                 "ap": d.ap,
@@ -41,7 +80,7 @@ def tree_data(interp: Interpreter, ev: Evaluation | None = None) -> dict[str, An
                 entry["value"] = ev.dbm_values[i][j]
                 entry["passed"] = ev.dbm_passed[i][j]
             dbms[d.name] = entry
-        info: dict[str, Any] = {
+        info: SbmData = {
             "drives": list(sbm.drives),
             "perception": list(sbm.perception),
             "goal": sbm.goal,
@@ -51,7 +90,7 @@ def tree_data(interp: Interpreter, ev: Evaluation | None = None) -> dict[str, An
         if ev is not None:
             info["value"] = ev.sbm_values[i]
         sbms[name] = info
-    out: dict[str, Any] = {"task": task.name, "sbms": sbms}
+    out: TreeData = {"task": task.name, "sbms": sbms}
     if ev is not None:
         chosen = interp.sbms[ev.sbm]
         out["selected"] = {
@@ -74,10 +113,11 @@ def _fmt(x: float) -> str:
 def render_text(interp: Interpreter, ev: Evaluation | None = None) -> Tree:
     """A rich tree: task -> SBMs -> DBMs, listed from the first behaviour to the goal."""
     data = tree_data(interp, ev)
-    selected = data.get("selected", {})
+    selected = data.get("selected")
     root = Tree(f"[bold]{data['task']}[/bold]")
     for name, sbm in data["sbms"].items():
-        mark = " [green]◀ selected[/green]" if selected.get("sbm") == name else ""
+        here = selected is not None and selected["sbm"] == name
+        mark = " [green]◀ selected[/green]" if here else ""
         value = f"  V_SBM={_fmt(sbm['value'])}" if "value" in sbm else ""
         label = f"[bold cyan]SBM {name}[/bold cyan]{value}{mark}"
         node = root.add(label)
@@ -86,7 +126,7 @@ def render_text(interp: Interpreter, ev: Evaluation | None = None) -> Tree:
             node.add(f"explore: {sbm['explore']}")
         for dname, d in sbm["dbms"].items():
             vals = f"  V={_fmt(d['value'])} V̂={_fmt(d['passed'])}" if "value" in d else ""
-            chosen = selected.get("sbm") == name and selected.get("dbm") == dname
+            chosen = here and selected is not None and selected["dbm"] == dname
             arrow = f" → {d['next']}" if d["next"] else " (goal leaf)"
             rel = "" if d["releaser"] == d["pf"] else f" releaser={d['releaser']}"
             learned = ""
@@ -101,7 +141,7 @@ def render_text(interp: Interpreter, ev: Evaluation | None = None) -> Tree:
     return root
 
 
-def _node_ids(data: dict[str, Any]) -> dict[tuple[str, str], str]:
+def _node_ids(data: TreeData) -> dict[tuple[str, str], str]:
     """A unique identifier for every DBM, by position (``s0_d1``): names joined with ``_``
     would merge SBM ``a``'s DBM ``b_c`` with SBM ``a_b``'s DBM ``c``."""
     return {

@@ -1,14 +1,11 @@
 """``show-tree --format svg|png``: the SBM/DBM trees drawn with matplotlib (no system graphviz).
 
 Nodes sit where :mod:`ethobt.views.layout` puts them; with values (``--at``) each node shows
-V and V̂,
-a lit PF (STEP = 1) is filled green, and the selected DBM and its path to the goal (eq. (4))
-are drawn thick in orange.
+V and V̂, a lit PF (STEP = 1) is filled green, and the selected DBM and its path to the goal
+(eq. (4)) are drawn thick in orange.
 """
 
 from __future__ import annotations
-
-from typing import Any
 
 import matplotlib
 
@@ -17,6 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.patches import FancyBboxPatch  # noqa: E402
 
 from ethobt.engine.interpreter import Interpreter  # noqa: E402
+from ethobt.engine.values import Evaluation  # noqa: E402
 from ethobt.views.layout import selected_path, task_layout  # noqa: E402
 from ethobt.views.plots import figure_bytes  # noqa: E402
 from ethobt.views.render import tree_data  # noqa: E402
@@ -27,11 +25,11 @@ IDLE = "#f1f3f5"
 BOX_W, BOX_H = 0.8, 0.6
 
 
-def render_figure(interp: Interpreter, ev: Any = None, fmt: str = "svg") -> bytes:
+def render_figure(interp: Interpreter, ev: Evaluation | None = None, fmt: str = "svg") -> bytes:
     """The picture as SVG or PNG bytes."""
     data = tree_data(interp, ev)
     layouts = task_layout(interp.task)
-    selected = data.get("selected", {})
+    selected = data.get("selected")
     lit = {}
     if ev is not None:
         sig = ev.signals
@@ -44,7 +42,7 @@ def render_figure(interp: Interpreter, ev: Any = None, fmt: str = "svg") -> byte
     for layout in layouts:
         info = data["sbms"][layout.name]
         value = f"   V_SBM = {info['value']:.3g}" if "value" in info else ""
-        chosen = selected.get("sbm") == layout.name
+        chosen = selected is not None and selected["sbm"] == layout.name
         ax.text(
             -0.5,
             top - 0.05,
@@ -54,7 +52,8 @@ def render_figure(interp: Interpreter, ev: Any = None, fmt: str = "svg") -> byte
             color=SELECTED if chosen else "black",
             va="bottom",
         )
-        start = layout.names.index(selected["dbm"]) if chosen and selected.get("dbm") else None
+        dbm = selected["dbm"] if selected is not None and chosen else None
+        start = None if dbm is None else layout.names.index(dbm)
         path = set(selected_path(layout.child, start))
         for i, name in enumerate(layout.names):
             x, y = layout.x[i], top + 0.5 + layout.y[i]
