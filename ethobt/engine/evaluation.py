@@ -318,7 +318,7 @@ class _Bound:
         self._raw = _picker(layout.slots(keys))
         self._small = len(layout) <= 4 * len(keys)  # read from a list, else from the array
 
-    def raw(self, vector: PerceptVector) -> tuple[Any, ...]:
+    def raw(self, vector: PerceptVector) -> tuple[float, ...]:
         """The values of the simple signals' percepts (``raw`` of :mod:`ethobt.engine.unrolled`)."""
         if vector._list is not None or self._small:
             return self._raw(vector.as_list())

@@ -22,6 +22,8 @@ import operator
 from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
+from ethobt.dsl.expr.compiler import Expression
+from ethobt.dsl.expr.library import Fn
 from ethobt.engine.motivation import select_dbm, select_sbm
 
 if TYPE_CHECKING:
@@ -32,8 +34,9 @@ if TYPE_CHECKING:
 UNROLL_MAX = 320
 
 #: ``(simple percept values, percepts for the closures, drive levels, the closures of
-#: :func:`closure_signals`) -> Evaluation``
-Unrolled = Callable[[Sequence[Any], Any, Mapping[str, float], Sequence[Any]], "Evaluation"]
+#: :func:`closure_signals`) -> Evaluation``; the percepts (a mapping, or a vector's list that
+#: bound closures read by slot) are only passed on to the closures
+Unrolled = Callable[[Sequence[float], object, Mapping[str, float], Sequence[Fn]], "Evaluation"]
 
 _OPS = {"<", "<=", ">", ">=", "==", "!="}
 
@@ -43,9 +46,9 @@ class _Source:
 
     def __init__(self) -> None:
         self.lines: list[str] = []
-        self.namespace: dict[str, Any] = {}
+        self.namespace: dict[str, Any] = {}  # the generated function's globals, for exec
 
-    def bind(self, prefix: str, value: Any) -> str:
+    def bind(self, prefix: str, value: object) -> str:
         name = f"_{prefix}{len(self.namespace)}"
         self.namespace[name] = value
         return name
@@ -61,7 +64,7 @@ class _Source:
         self.lines.append("    " + line)
 
 
-def simple_keys(signals: Sequence[Any]) -> tuple[str, ...]:
+def simple_keys(signals: Sequence[Expression]) -> tuple[str, ...]:
     """The distinct percepts read by the simple signals, in first-use order: the
     ``raw`` argument of the unrolled function holds their values in this order."""
     keys: dict[str, None] = {}
@@ -71,19 +74,19 @@ def simple_keys(signals: Sequence[Any]) -> tuple[str, ...]:
     return tuple(keys)
 
 
-def closure_signals(signals: Sequence[Any]) -> list[int]:
+def closure_signals(signals: Sequence[Expression]) -> list[int]:
     """The signals the unrolled function runs as closures (``fns``), in order."""
     return [k for k, e in enumerate(signals) if e.constant is None and _inline(e) is None]
 
 
-def _inline(e: Any) -> tuple[str, str | None, float] | None:
+def _inline(e: Expression) -> tuple[str, str | None, float] | None:
     """The ``(percept, op, number)`` of a signal written out inline, else None."""
     simple = e.simple
     return simple if simple is not None and (simple[1] is None or simple[1] in _OPS) else None
 
 
 def unroll(
-    signals: Sequence[Any],
+    signals: Sequence[Expression],
     sbms: Sequence[CompiledSbm],
     evaluation: type[Evaluation],
     names: object = None,
@@ -139,7 +142,7 @@ def unroll(
     return unrolled
 
 
-def _signal(src: _Source, k: int, e: Any, raw: Mapping[str, str]) -> str:
+def _signal(src: _Source, k: int, e: Expression, raw: Mapping[str, str]) -> str:
     """Signal k's value: a constant, ``percept OP number`` inline, else its closure (as
     ``Expression.__call__`` does it: ``float`` of the closure's value)."""
     if e.constant is not None:

@@ -35,9 +35,8 @@ from __future__ import annotations
 import ast
 import math
 import operator
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
 
 from ethobt.base.errors import EthobtError
 from ethobt.dsl.expr.library import (
@@ -49,6 +48,7 @@ from ethobt.dsl.expr.library import (
     OPERATOR_SHOWN,
     OPERATOR_TEXT,
     YAML_CONSTANTS,
+    Comparison,
     Fn,
     Simple,
     chain,
@@ -318,7 +318,7 @@ class _Compiler(SourceText):
         return self.fold(fn, node) if ca is not None and cb is not None else (fn, None)
 
     def compare(self, node: ast.Compare, depth: int) -> tuple[Fn, float | None]:
-        ops: list[Callable[[Any, Any], bool]] = []
+        ops: list[Comparison] = []
         left: ast.expr = node.left
         for op, right in zip(node.ops, node.comparators, strict=True):
             found = COMPARISONS.get(type(op))

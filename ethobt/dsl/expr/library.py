@@ -15,8 +15,12 @@ from typing import Any
 
 from ethobt.dsl.world import Percepts, wrap_degrees
 
-#: A compiled (sub)expression: percepts -> value.
-Fn = Callable[[Percepts], Any]
+#: A compiled (sub)expression: percepts -> value (a percept's own value for a bare percept,
+#: which may be a bool: it counts as 1/0).
+Fn = Callable[[Percepts], float]
+#: A binary operator or function of the language, and a comparison.
+Binary = Callable[[float, float], float]
+Comparison = Callable[[float, float], bool]
 #: ``(percept, operator, number)`` of an expression ``percept OP number``; operator None for a
 #: bare percept. See :attr:`ethobt.dsl.expr.compiler.Expression.simple`.
 Simple = tuple[str, str | None, float]
@@ -68,7 +72,7 @@ def _sign(x: float) -> float:
 
 #: name -> (implementation, minimum arity, maximum arity or None for "any", what it gives).
 #: Angles are degrees, as bearings and headings are.
-FUNCTION_TABLE: dict[str, tuple[Callable[..., Any], int, int | None, str]] = {
+FUNCTION_TABLE: dict[str, tuple[Callable[..., float], int, int | None, str]] = {
     "abs": (abs, 1, 1, "abs(x): |x|"),
     "atan2": (_atan2, 2, 2, "atan2(y, x): direction of (x, y) in degrees, in (-180, 180]"),
     "bell": (_bell, 3, 3, "bell(x, centre, width): exp(-((x - centre) / width)^2)"),
@@ -84,18 +88,18 @@ FUNCTION_TABLE: dict[str, tuple[Callable[..., Any], int, int | None, str]] = {
     "step": (_step, 1, 1, "step(x): 1 if x > 0 else 0 (eq. (3) of the ASM paper)"),
     "wrap": (wrap_degrees, 1, 1, "wrap(a): an angle in degrees wrapped into (-180, 180]"),
 }
-FUNCTIONS: dict[str, tuple[Callable[..., Any], int, int | None]] = {
+FUNCTIONS: dict[str, tuple[Callable[..., float], int, int | None]] = {
     name: (impl, lo, hi) for name, (impl, lo, hi, _) in FUNCTION_TABLE.items()
 }
 ALLOWED_FUNCTIONS = ", ".join(sorted(FUNCTIONS))
 
-BINARY_OPERATORS: dict[type[ast.operator], Callable[[Any, Any], Any]] = {
+BINARY_OPERATORS: dict[type[ast.operator], Binary] = {
     ast.Add: operator.add,
     ast.Sub: operator.sub,
     ast.Mult: operator.mul,
     ast.Div: operator.truediv,
 }
-COMPARISONS: dict[type[ast.cmpop], Callable[[Any, Any], bool]] = {
+COMPARISONS: dict[type[ast.cmpop], Comparison] = {
     ast.Lt: operator.lt,
     ast.LtE: operator.le,
     ast.Gt: operator.gt,
@@ -205,7 +209,7 @@ def comparison_closure(name: str | int, op: str | None, value: float) -> Fn:
 
 
 def fuzzy_and(a: Fn, b: Fn) -> Fn:
-    def fn(p: Percepts) -> Any:
+    def fn(p: Percepts) -> float:
         x, y = a(p), b(p)
         return x if x <= y else y
 
@@ -213,18 +217,18 @@ def fuzzy_and(a: Fn, b: Fn) -> Fn:
 
 
 def fuzzy_or(a: Fn, b: Fn) -> Fn:
-    def fn(p: Percepts) -> Any:
+    def fn(p: Percepts) -> float:
         x, y = a(p), b(p)
         return x if x >= y else y
 
     return fn
 
 
-def pairwise(impl: Callable[[Any, Any], Any], a: Fn, b: Fn) -> Fn:
+def pairwise(impl: Binary, a: Fn, b: Fn) -> Fn:
     return lambda p: impl(a(p), b(p))
 
 
-def chain(fns: list[Fn], ops: list[Callable[[Any, Any], bool]]) -> Fn:
+def chain(fns: list[Fn], ops: list[Comparison]) -> Fn:
     """A chained comparison ``a < b < c``: every operand is evaluated once, left to right."""
     pairs = list(zip(ops, fns[1:], strict=True))
     first = fns[0]

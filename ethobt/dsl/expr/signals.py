@@ -11,14 +11,13 @@ from __future__ import annotations
 
 import operator
 from collections.abc import Callable, Iterable, Sequence
-from typing import Any
 
 import numpy as np
 
 from ethobt.dsl.expr.compiler import Expression, MissingPerceptError
 from ethobt.dsl.world import PerceptLayout, Percepts, PerceptVector
 
-_UFUNCS: dict[str, Callable[[Any, Any], Any]] = {
+_UFUNCS: dict[str, np.ufunc] = {
     "<": np.less,
     "<=": np.less_equal,
     ">": np.greater,
@@ -26,6 +25,10 @@ _UFUNCS: dict[str, Callable[[Any, Any], Any]] = {
     "==": np.equal,
     "!=": np.not_equal,
 }
+
+
+#: a slice of all rows or columns, or an index array
+_Index = slice | np.ndarray
 
 
 class ExpressionBatch:
@@ -51,10 +54,11 @@ class ExpressionBatch:
         keys = [form[0] for _, form in simple]
         self._keys = tuple(keys)
         self._count = len(keys)
-        self._gather: Callable[[Percepts], Any] | None = (
+        self._gather: Callable[[Percepts], tuple[float, ...]] | None = (
             operator.itemgetter(*keys) if len(keys) > 1 else None
         )
-        self._groups: list[tuple[Any, Any, Callable[[Any, Any], Any] | None, Any]] = []
+        #: (rows of the output, columns of the gathered percepts, comparison or None, limits)
+        self._groups: list[tuple[_Index, _Index, np.ufunc | None, np.ndarray]] = []
         by_op: dict[str | None, list[int]] = {}
         for k, (_, form) in enumerate(simple):
             by_op.setdefault(form[1], []).append(k)
