@@ -59,7 +59,7 @@ class Evaluation:
         self._signals = signals
         self.sbm_values = sbm_values
         self._v, self._vh = dbm_values, dbm_passed
-        self._lists = False
+        self._lists: tuple[list[list[float]], list[list[float]]] | None = None
         self.sbm = sbm
         self.dbm = dbm
 
@@ -83,11 +83,13 @@ class Evaluation:
         return float(self._signals[index])
 
     def _as_lists(self) -> tuple[list[list[float]], list[list[float]]]:
-        if not self._lists:
-            self._v = [x.tolist() if isinstance(x, np.ndarray) else x for x in self._v]
-            self._vh = [x.tolist() if isinstance(x, np.ndarray) else x for x in self._vh]
-            self._lists = True
-        return self._v, self._vh  # type: ignore[return-value]
+        lists = self._lists
+        if lists is None:
+            lists = self._lists = (
+                [x.tolist() if isinstance(x, np.ndarray) else x for x in self._v],
+                [x.tolist() if isinstance(x, np.ndarray) else x for x in self._vh],
+            )
+        return lists
 
     def _named(self) -> Names:
         if self._names is None:

@@ -20,7 +20,6 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -156,8 +155,12 @@ def evaluate(
     return err.e_goal, err.e_shape
 
 
+#: a network kept at an iteration for the PB-space analysis: its parameters and PBs
+Kept = tuple[Params, Array]
+
+
 def _save_state(
-    path: Path, ens: Ensemble, curves: dict[str, list[Array]], kept: dict[int, Any]
+    path: Path, ens: Ensemble, curves: dict[str, list[Array]], kept: dict[int, Kept]
 ) -> None:
     """Everything a shard needs to go on bitwise as if never stopped, written atomically."""
     arrays: dict[str, np.ndarray] = {f"p{i}": a for i, a in enumerate(ens.params.arrays())}
@@ -176,7 +179,7 @@ def _save_state(
     write_atomic(path, buffer.getvalue())
 
 
-def _load_state(path: Path, ens: Ensemble) -> tuple[dict[str, list[Array]], dict[int, Any]]:
+def _load_state(path: Path, ens: Ensemble) -> tuple[dict[str, list[Array]], dict[int, Kept]]:
     """Restore a saved shard into ``ens``; returns its curves and kept networks."""
     with np.load(path) as z:
         for a, i in zip(ens.params.arrays(), range(4), strict=True):
@@ -221,7 +224,7 @@ def _train(spec: ShardSpec, progress: Callable[[int], None] | None) -> ShardResu
     path = None if spec.state is None else Path(spec.state) / f"{spec.key}.state.npz"
     track = config.track_iterations if config.protocol == "paper" else 0
     curves: dict[str, list[Array]] = {"it": [], "goal": [], "shape": []}
-    kept: dict[int, tuple[Params, Array]] = {}
+    kept: dict[int, Kept] = {}
     start = time.perf_counter()
 
     def record(it: int) -> None:
@@ -283,7 +286,9 @@ class ExperimentResult:
             "recognized_all_actions": int(successful(self.imitation.e_goal).sum()),
         }
 
-    def developmental_order(self, threshold: float = ORDER_THRESHOLD) -> dict[str, Any]:
+    def developmental_order(
+        self, threshold: float = ORDER_THRESHOLD
+    ) -> dict[str, float | int | None]:
         """Goal before means with one threshold for both (see metrics.developmental_order)."""
         return developmental_order(self.e_goal, self.e_shape, self.iterations, threshold)
 
