@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -15,9 +16,23 @@ from ethobt.sims.kinematic import KinematicWorld
 from ethobt.sims.scene import describe
 from ethobt.traces.query import dbm_rows
 from ethobt.traces.reader import TraceFormatError, read_trace
-from ethobt.traces.records import TRACE_VERSION
+from ethobt.traces.records import (
+    DBM_COLUMNS,
+    TICK_KEYS,
+    TRACE_VERSION,
+    DbmColumns,
+    ResultLine,
+    RunOutcome,
+    SbmStructure,
+    SbmTerms,
+    Selection,
+    Switch,
+    TickLine,
+    TraceHeader,
+    WorldRecord,
+)
 from ethobt.traces.writer import TraceSource, TraceWriter
-from tests.conftest import TASKS, make_task
+from tests.conftest import ROOT, TASKS, make_task
 
 
 def _trace(task_file: Path, tmp_path: Path, **run_args: object) -> Path:
@@ -162,3 +177,34 @@ def test_arm_runs_record_joint_targets_and_true_joint_angles() -> None:
     action = tick["selected"]["action"]
     assert isinstance(action, list) and len(action) == 2 and all(0 <= a <= 1 for a in action)
     assert set(tick["true"]) == {"q0", "q1"}
+
+
+def _shape(record: type) -> set[str]:
+    return set(record.__annotations__)
+
+
+def test_every_line_has_exactly_the_keys_its_typed_dict_declares(tmp_path: Path) -> None:
+    trace = read_trace(_trace(TASKS / "pbig_charging.yaml", tmp_path, max_steps=3))
+    h, tick = trace.header, trace.ticks[0]
+    assert set(h) == _shape(TraceHeader) and set(h["world"]) == _shape(WorldRecord)
+    assert all(set(s) == _shape(SbmStructure) for s in h["sbms"].values())
+    assert set(tick) == _shape(TickLine) == set(TICK_KEYS)
+    assert all(set(s) == _shape(SbmTerms) for s in tick["sbms"].values())
+    assert all(set(d) == _shape(DbmColumns) == set(DBM_COLUMNS) for d in tick["dbms"].values())
+    assert set(tick["selected"]) == _shape(Selection)
+    assert trace.result is not None and set(trace.result) == _shape(RunOutcome)
+    assert all(set(s) == _shape(Switch) for s in trace.switches())
+
+
+def _documented_lines() -> list[dict[str, object]]:
+    text = (ROOT / "docs" / "trace-format.md").read_text(encoding="utf-8")
+    return [json.loads(block) for block in re.findall(r"```json\n(.*?)```", text, re.S)]
+
+
+def test_the_format_doc_shows_every_key_of_the_header_tick_and_result_lines() -> None:
+    header, tick, result = _documented_lines()
+    assert set(header) == _shape(TraceHeader)
+    assert set(tick) == _shape(TickLine)
+    selected = tick["selected"]
+    assert isinstance(selected, dict) and set(selected) == _shape(Selection)
+    assert set(result) == _shape(ResultLine)
