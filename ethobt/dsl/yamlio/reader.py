@@ -17,12 +17,13 @@ import re
 import warnings
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, NoReturn, Protocol
+from typing import NoReturn, Protocol
 
 import yaml
 from ruamel.yaml import YAML
 from ruamel.yaml.composer import Composer, MaxDepthExceededError
 from ruamel.yaml.error import MarkedYAMLError, YAMLError
+from ruamel.yaml.nodes import Node as RuamelNode
 from ruamel.yaml.reader import ReaderError
 from ruamel.yaml.resolver import VersionedResolver
 from yaml.cyaml import CParser  # type: ignore[attr-defined]
@@ -54,7 +55,7 @@ class _Mark(Protocol):
 class _CoreTagComposer(Composer):
     """Composer that refuses explicit tags outside the YAML core schema, at the tag itself."""
 
-    def compose_node(self, parent: Any, index: Any) -> Any:
+    def compose_node(self, parent: RuamelNode | None, index: object) -> RuamelNode:
         event = self.parser.peek_event()
         tag = getattr(event, "ctag", None)
         if tag is not None and str(tag) != "!" and str(tag) not in CORE_TAGS:
@@ -64,7 +65,8 @@ class _CoreTagComposer(Composer):
                 "!!null !!map !!seq)",
                 problem_mark=event.start_mark,
             )
-        return super().compose_node(parent, index)
+        node: RuamelNode = super().compose_node(parent, index)
+        return node
 
 
 #: ruamel.yaml's YAML 1.2 implicit resolvers: first character -> [(tag, regex)] (compiled
