@@ -11,7 +11,9 @@ A file path (``ethobt/engine/patterns.py``, ``docs/x.md``, ``tasks/x.yaml``, a M
 dotted name (``ethobt.engine.interpreter.Interpreter``) cited in a doc, or in a docstring or
 comment of ``ethobt/``, ``sims/`` or ``cli.py``, must exist: a module that imports, an
 attribute that resolves, an entry-point group of ``pyproject.toml`` (``ethobt.worlds``), a file
-or folder in the repository. Gymnasium ids (``ethobt/PBIG-kinematic-v0``) are not paths.
+or folder in the repository. Gymnasium ids (``ethobt/PBIG-kinematic-v0``) are not paths. A short
+cross-reference in a docstring (``:class:`Evaluation```, ``:mod:`.records```) must resolve
+from its module as Sphinx would resolve it.
 """
 
 from __future__ import annotations
@@ -48,6 +50,8 @@ GYM_ID = re.compile(r"-v\d+$")
 BRACES = re.compile(r"{([\w,]+)}")
 DOTTED = re.compile(r"(?<![\w./-])ethobt(?:\.\w+)+")
 LINK = re.compile(r"\]\(([^)\s#]+)(?:#[^)]*)?\)")
+#: a Sphinx cross-reference in a docstring: :class:`Name`, :meth:`~.module.Class.method`
+ROLE = re.compile(r":(?:mod|class|func|meth|attr|data|exc):`~?([\w.]+)`")
 #: suffixes that make a dotted match a file name (``ethobt.schema.json``), not a Python name
 FILE_SUFFIXES = (".json", ".py", ".md", ".yaml", ".npz", ".dev")
 
@@ -169,6 +173,41 @@ def _exists(cited: str) -> bool:
     return all(any(ROOT.glob(a)) if "*" in a else (ROOT / a).exists() for a in alternatives)
 
 
+def _module_name(path: Path) -> str | None:
+    """The dotted name a source file imports as (``sims/x.py`` as ``ethobt.sims.x``)."""
+    parts = path.relative_to(ROOT).with_suffix("").parts
+    if parts[0] == "sims":
+        parts = ("ethobt", *parts)
+    elif parts[0] != "ethobt":
+        return None  # cli.py
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _attribute_chain(obj: object, names: list[str]) -> bool:
+    for attr in names:
+        if not hasattr(obj, attr):
+            return False
+        obj = getattr(obj, attr)
+    return True
+
+
+def _role_resolves(target: str, module_name: str) -> bool:
+    """A short cross-reference resolves as Sphinx reads it: ``.x`` from the module's package
+    (``.records`` in ``ethobt/traces/__init__.py``), else a name of the module, of one of its
+    classes (``:meth:`reset``` in a class's docstring), or an importable dotted name."""
+    module = importlib.import_module(module_name)
+    if target.startswith("."):
+        package = module_name if hasattr(module, "__path__") else module_name.rpartition(".")[0]
+        return _resolves(package + target)
+    first, *rest = target.split(".")
+    if hasattr(module, first):
+        return _attribute_chain(getattr(module, first), rest)
+    classes = [v for v in vars(module).values() if isinstance(v, type)]
+    if any(_attribute_chain(c, [first, *rest]) for c in classes):
+        return True
+    return _resolves(target)
+
+
 def _cited() -> Iterator[tuple[str, str, bool]]:
     """(where, what, exists) for every path and dotted name the texts cite."""
     for path, first, text in _texts():
@@ -183,6 +222,13 @@ def _cited() -> Iterator[tuple[str, str, bool]]:
                 continue
             where = f"{path.relative_to(ROOT)}:{first + text.count(chr(10), 0, match.start())}"
             yield where, name, _resolves(name)
+        module_name = _module_name(path) if path.suffix == ".py" else None
+        if module_name is not None:
+            for match in ROLE.finditer(text):
+                if match.group(1).startswith("ethobt."):
+                    continue  # checked as a dotted name above
+                where = f"{path.relative_to(ROOT)}:{first + text.count(chr(10), 0, match.start())}"
+                yield where, match.group(0), _role_resolves(match.group(1), module_name)
         if path.suffix == ".md":
             for match in LINK.finditer(text):
                 target = match.group(1)
@@ -203,6 +249,10 @@ def test_the_citation_check_sees_a_missing_file_and_a_missing_name() -> None:
     assert not _resolves("ethobt.traces.reader.no_such_function")
     assert _resolves("ethobt.base.errors.TaskFileError") and _resolves("ethobt.load_task")
     assert not _resolves("ethobt.dsl.yamlio.document.TaskFileError")  # imported there only
+    assert _role_resolves(".records", "ethobt.traces")
+    assert _role_resolves("Evaluation.signals", "ethobt.engine.values")
+    assert not _role_resolves(".trace", "ethobt.traces")
+    assert not _role_resolves("NoSuchClass", "ethobt.engine.values")
     assert [m.group(0) for m in PATH.finditer("see `docs/nothing.md`, and tasks/a.yaml.")] == [
         "docs/nothing.md",
         "tasks/a.yaml",

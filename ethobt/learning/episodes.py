@@ -49,7 +49,8 @@ class _Pending:
 
 @dataclass
 class PolicyTrial:
-    """An AP whose every primitive the learner picks (an :class:`ActionPattern` and observer).
+    """An AP whose every primitive the learner picks (an observer, and an action pattern:
+    :class:`~ethobt.dsl.registry.ActionPattern`).
 
     A chosen primitive is kept while the state stays the same, at most ``hold`` times; then
     the transition (s, a, s') goes to the learner. When another AP takes over, the transition

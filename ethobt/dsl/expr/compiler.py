@@ -134,7 +134,8 @@ class Expression:
     @property
     def simple(self) -> Simple | None:
         """``(percept, op, number)`` if the expression is ``percept OP number`` (or a bare
-        percept, op None), the shape :class:`ExpressionBatch` vectorises; else None."""
+        percept, op None), the shape :class:`~ethobt.dsl.expr.signals.ExpressionBatch`
+        vectorises; else None."""
         return self._simple
 
 
