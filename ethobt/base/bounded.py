@@ -13,7 +13,6 @@ import math
 import os
 import stat
 from pathlib import Path
-from typing import Any
 
 from ethobt.base.errors import EXIT_OS, LimitExceeded, PathError
 
@@ -116,10 +115,12 @@ def loads(text: str, max_depth: int = MAX_DEPTH) -> object:
     return value
 
 
-def parse_json(text: str, where: Path | str, max_depth: int = MAX_DEPTH) -> Any:
+def parse_json(text: str, where: Path | str, max_depth: int = MAX_DEPTH) -> object:
     """``json.loads`` with the limits; every problem is a PathError naming ``where``."""
     try:
-        value = json.loads(text, parse_int=_int, parse_float=_float, parse_constant=_constant)
+        value: object = json.loads(
+            text, parse_int=_int, parse_float=_float, parse_constant=_constant
+        )
     except json.JSONDecodeError as err:
         raise PathError(where, f"line {err.lineno} column {err.colno}: {err.msg}") from None
     except ValueError as err:
@@ -131,8 +132,10 @@ def parse_json(text: str, where: Path | str, max_depth: int = MAX_DEPTH) -> Any:
     return value
 
 
-def load_json(path: Path | str, max_bytes: int = MAX_JSON_BYTES, what: str = "JSON file") -> Any:
-    """Read and parse a JSON file within the limits (UTF-8 only)."""
+def load_json(
+    path: Path | str, max_bytes: int = MAX_JSON_BYTES, what: str = "JSON file"
+) -> object:
+    """Read and parse a JSON file within the limits (UTF-8 only); the caller checks its shape."""
     raw = read_bytes(path, max_bytes, what)
     try:
         text = raw.decode("utf-8")
