@@ -27,6 +27,7 @@ from starlette.responses import FileResponse, JSONResponse, Response, StreamingR
 from starlette.routing import BaseRoute, Mount, Route
 from starlette.staticfiles import StaticFiles
 
+from ethobt.base.errors import EthobtError
 from ethobt.monitor.live import LiveMonitor, RunControl, Snapshotter
 from ethobt.traces.reader import Trace
 from ethobt.traces.records import RunOutcome, TraceFormatError, TraceHeader
@@ -180,7 +181,7 @@ def replay_app(trace: Trace) -> Starlette:
     return Starlette(routes=routes)
 
 
-class MonitorError(ValueError):
+class MonitorError(EthobtError, ValueError):
     """The monitor cannot be served: the ``--port`` is taken or not allowed (bad input)."""
 
 

@@ -10,6 +10,7 @@ import io
 from collections.abc import Callable
 from pathlib import Path
 
+from ethobt.base.errors import EthobtError
 from ethobt.dsl.loading import LoadedTask, load_task
 from ethobt.dsl.world import World
 from ethobt.engine.interpreter import Interpreter
@@ -23,7 +24,7 @@ WorldFactory = Callable[[LoadedTask, str, int | None, dict[str, object]], tuple[
 DISPLAY_ONLY = ("gui", "snapshots")
 
 
-class TraceCheckError(ValueError):
+class TraceCheckError(EthobtError, ValueError):
     """The trace cannot be checked (no task file, or the file changed); says why."""
 
 

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from typing import Literal, TypedDict
 
+from ethobt.base.errors import EthobtError
+
 TRACE_VERSION = 2
 
 Reason = Literal["argmax", "tie"]
@@ -25,7 +27,7 @@ DbmColumn = Literal["V", "V_hat", "STEP", "released"]
 DBM_COLUMNS: tuple[DbmColumn, ...] = ("V", "V_hat", "STEP", "released")
 
 
-class TraceFormatError(ValueError):
+class TraceFormatError(EthobtError, ValueError):
     """A trace file that is not a version-2 ethobt trace; ``str()`` is ``FILE:LINE:COL: why``."""
 
 

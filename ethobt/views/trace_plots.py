@@ -18,7 +18,7 @@ from matplotlib.axes import Axes
 
 from ethobt.traces.reader import Trace
 from ethobt.views.plots import save_figure
-from ethobt.views.scene_draw import draw_arena, number
+from ethobt.views.scene_draw import draw_arena
 
 #: Most DBM curves per SBM panel: the ever-selected ones first, then the largest V.
 MAX_CURVES = 8
@@ -95,7 +95,7 @@ def _plot_arena(trace: Trace, scene: Mapping[str, object], out: Path) -> None:
     _draw_path(ax, trace)
     if ticks:
         first, last = ticks[0]["true"], ticks[-1]
-        start = (float(first["box.x"]), float(first["box.y"])) if "box.x" in first else None
+        start = (first["box.x"], first["box.y"]) if "box.x" in first else None
         state = last["true"] if "robot.x" in last["true"] else {**last["percepts"], **last["true"]}
         draw_arena(ax, scene, state, start)
     else:
@@ -128,8 +128,8 @@ def _draw_path(ax: Axes, trace: Trace) -> None:
 def _plot_joints(trace: Trace, out: Path) -> None:
     fig, ax = plt.subplots(figsize=(7, 3.5))
     ticks = [t["tick"] for t in trace.ticks]
-    joints = number(trace.header.get("scene") or {}, "joints", 2)
-    for j in range(int(joints)):
+    joints = (trace.header.get("scene") or {}).get("joints")
+    for j in range(joints if isinstance(joints, int) else 2):
         ys = [t["true"].get(f"q{j}", t["percepts"].get(f"arm.q{j}", math.nan)) for t in trace.ticks]
         ax.plot(ticks, ys, label=f"joint {j}")
     _mark_switches(ax, trace, label=True)

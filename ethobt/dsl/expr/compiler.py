@@ -69,7 +69,7 @@ MAX_DEPTH = 50
 _NO_PERCEPTS: Percepts = {}
 
 
-class ExpressionError(ValueError):
+class ExpressionError(EthobtError, ValueError):
     """A compile-time error: the expression is not in the safe subset or not valid syntax."""
 
     def __init__(self, message: str, offset: int) -> None:
