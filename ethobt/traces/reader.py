@@ -157,9 +157,8 @@ def state_at(at: str, tick: int | None = None) -> tuple[Percepts, dict[str, floa
             trace = read_trace(path)
             if not trace.ticks:
                 raise TraceFormatError(f"{path}:1:1: the trace has no ticks")
-            line = trace.tick(len(trace.ticks) - 1 if tick is None else tick)
-            return line["percepts"], line["drives"]
-        if len(lines) > 1:
+            data = dict(trace.tick(len(trace.ticks) - 1 if tick is None else tick))
+        elif len(lines) > 1:
             data = parse_line("".join(lines), where)
     percepts = data.get("percepts")
     if isinstance(percepts, dict):  # one trace line
