@@ -13,7 +13,6 @@ import math
 import os
 import stat
 from pathlib import Path
-from typing import Any
 
 from ethobt.base.errors import EXIT_OS, LimitExceeded, PathError
 
@@ -89,9 +88,10 @@ def _constant(name: str) -> float:
     raise ValueError(f"{name} is not a number JSON allows")
 
 
-def _depth(value: Any, limit: int) -> int:
+def _depth(value: object, limit: int) -> int:
     """Nesting depth of parsed JSON, stopping as soon as it passes ``limit``."""
-    stack, deepest = [(value, 1)], 0
+    stack: list[tuple[object, int]] = [(value, 1)]
+    deepest = 0
     while stack:
         item, depth = stack.pop()
         if depth > limit:
@@ -104,19 +104,23 @@ def _depth(value: Any, limit: int) -> int:
     return deepest
 
 
-def loads(text: str, max_depth: int = MAX_DEPTH) -> Any:
+def loads(text: str, max_depth: int = MAX_DEPTH) -> object:
     """``json.loads`` with the limits; raises what json does (JSONDecodeError with its
     position), ValueError (a limit) or RecursionError."""
-    value = json.loads(text, parse_int=_int, parse_float=_float, parse_constant=_constant)
+    value: object = json.loads(
+        text, parse_int=_int, parse_float=_float, parse_constant=_constant
+    )
     if _depth(value, max_depth) > max_depth:
         raise ValueError(f"JSON nested deeper than {max_depth} levels")
     return value
 
 
-def parse_json(text: str, where: Path | str, max_depth: int = MAX_DEPTH) -> Any:
+def parse_json(text: str, where: Path | str, max_depth: int = MAX_DEPTH) -> object:
     """``json.loads`` with the limits; every problem is a PathError naming ``where``."""
     try:
-        value = json.loads(text, parse_int=_int, parse_float=_float, parse_constant=_constant)
+        value: object = json.loads(
+            text, parse_int=_int, parse_float=_float, parse_constant=_constant
+        )
     except json.JSONDecodeError as err:
         raise PathError(where, f"line {err.lineno} column {err.colno}: {err.msg}") from None
     except ValueError as err:
@@ -128,8 +132,10 @@ def parse_json(text: str, where: Path | str, max_depth: int = MAX_DEPTH) -> Any:
     return value
 
 
-def load_json(path: Path | str, max_bytes: int = MAX_JSON_BYTES, what: str = "JSON file") -> Any:
-    """Read and parse a JSON file within the limits (UTF-8 only)."""
+def load_json(
+    path: Path | str, max_bytes: int = MAX_JSON_BYTES, what: str = "JSON file"
+) -> object:
+    """Read and parse a JSON file within the limits (UTF-8 only); the caller checks its shape."""
     raw = read_bytes(path, max_bytes, what)
     try:
         text = raw.decode("utf-8")
@@ -138,7 +144,7 @@ def load_json(path: Path | str, max_bytes: int = MAX_JSON_BYTES, what: str = "JS
     return parse_json(text, path)
 
 
-def finite_json(value: Any) -> Any:
+def finite_json(value: object) -> object:
     """``value`` with every non-finite float replaced by None, so that ``json.dumps`` gives
     valid JSON (JSON has no NaN or Infinity)."""
     if isinstance(value, float):

@@ -19,7 +19,7 @@ if TYPE_CHECKING:
     from ethobt.dsl.world import World
     from ethobt.engine.interpreter import Interpreter
     from ethobt.engine.settings import RunSettings
-    from ethobt.traces.trace import TraceSource
+    from ethobt.traces.writer import TraceSource
 
 
 @functools.cache
@@ -76,7 +76,7 @@ def make_world(loaded: LoadedTask, settings: RunSettings) -> World:
 
 def trace_source(loaded: LoadedTask, world: World, settings: RunSettings) -> TraceSource:
     """What the trace header records beyond the run itself (task file, world, its scene)."""
-    from ethobt.traces.trace import TraceSource
+    from ethobt.traces.writer import TraceSource
 
     kind = registry.world(settings.backend)
     scene = None if kind.scene is None else kind.scene(world)

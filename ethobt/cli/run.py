@@ -122,7 +122,7 @@ def _run(
 ) -> RunResult:
     """The episode, writing its trace and serving the monitor if the settings ask."""
     from ethobt.traces.files import trace_output
-    from ethobt.traces.trace import TraceWriter
+    from ethobt.traces.writer import TraceWriter
 
     source = trace_source(loaded, the_world, settings)
     with ExitStack() as stack:

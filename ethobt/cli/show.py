@@ -27,7 +27,7 @@ def show_tree(
     out: Annotated[Path | None, typer.Option(help="write here (svg/png) instead of stdout")] = None,
 ) -> None:
     """Show the SBM/DBM structure, and with --at the values and the selection."""
-    from ethobt.traces.trace import state_at
+    from ethobt.traces.reader import state_at
     from ethobt.views.render import render_dot, render_json, render_mermaid, render_text
 
     if format is Format.png and out is None:

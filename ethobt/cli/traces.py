@@ -14,7 +14,8 @@ from ethobt.cli.common import console, make_world, trace_source
 if TYPE_CHECKING:
     from ethobt.dsl.loading import LoadedTask
     from ethobt.dsl.world import World
-    from ethobt.traces.trace import Trace, TraceSource
+    from ethobt.traces.reader import Trace
+    from ethobt.traces.writer import TraceSource
 
 
 def plot(
@@ -22,7 +23,7 @@ def plot(
     out: Annotated[Path, typer.Option(help="directory for the PNGs")] = Path("plots"),
 ) -> None:
     """PNGs of a trace: V_SBM and V / V̂ over time with the switches, and the arena and path."""
-    from ethobt.traces.trace import read_trace
+    from ethobt.traces.reader import read_trace
     from ethobt.views.trace_plots import plot_trace
 
     written = plot_trace(read_trace(trace), out)
@@ -38,7 +39,7 @@ def replay(
     ] = False,
 ) -> None:
     """Step through a recorded trace in the browser monitor (scrubber, jumps to switches)."""
-    from ethobt.traces.trace import read_trace
+    from ethobt.traces.reader import read_trace
 
     recorded = read_trace(trace)
     if check:

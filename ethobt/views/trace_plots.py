@@ -9,14 +9,15 @@ world, the joint angles over time). The geometry is the header's ``scene``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
 
 import matplotlib.pyplot as plt
+from matplotlib.axes import Axes
 
 from ethobt.dsl.world import scene_pose
-from ethobt.traces.trace import Trace
+from ethobt.traces.reader import Trace
 from ethobt.views.plots import save_figure
 from ethobt.views.scene_draw import draw_arena
 
@@ -33,7 +34,7 @@ def plot_trace(trace: Trace, out_dir: Path) -> list[Path]:
     return written
 
 
-def _mark_switches(ax: Any, trace: Trace, label: bool) -> None:
+def _mark_switches(ax: Axes, trace: Trace, label: bool) -> None:
     for sw in trace.switches()[1:]:
         ax.axvline(sw["tick"], color="#adb5bd", lw=0.8, ls=":")
     if label:
@@ -89,7 +90,7 @@ def plot_scene(trace: Trace, out: Path) -> None:
         _plot_arena(trace, scene, out)
 
 
-def _plot_arena(trace: Trace, scene: Mapping[str, Any], out: Path) -> None:
+def _plot_arena(trace: Trace, scene: Mapping[str, object], out: Path) -> None:
     fig, ax = plt.subplots(figsize=(6, 6))
     ticks = trace.ticks
     _draw_path(ax, trace)
@@ -103,15 +104,14 @@ def _plot_arena(trace: Trace, scene: Mapping[str, Any], out: Path) -> None:
         draw_arena(ax, scene, None)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    result = trace.result or {}
-    ok = result.get("success")
+    ok = None if trace.result is None else trace.result["success"]
     verdict = "unfinished" if ok is None else "success" if ok else "failure"
     ax.set_title(f"{trace.header['task']}: {verdict} after {len(ticks)} ticks", fontsize=10)
     ax.legend(fontsize=7, loc="lower right")
     save_figure(fig, out)
 
 
-def _draw_path(ax: Any, trace: Trace) -> None:
+def _draw_path(ax: Axes, trace: Trace) -> None:
     path = trace.path_xy()
     names: list[str] = []
     for i, sw in enumerate(trace.switches()):
@@ -130,9 +130,9 @@ def _draw_path(ax: Any, trace: Trace) -> None:
 def _plot_joints(trace: Trace, out: Path) -> None:
     fig, ax = plt.subplots(figsize=(7, 3.5))
     ticks = [t["tick"] for t in trace.ticks]
-    joints = int((trace.header.get("scene") or {}).get("joints", 2))
-    for j in range(joints):
-        ys = [t["true"].get(f"q{j}", t["percepts"].get(f"arm.q{j}")) for t in trace.ticks]
+    joints = (trace.header.get("scene") or {}).get("joints")
+    for j in range(joints if isinstance(joints, int) else 2):
+        ys = [t["true"].get(f"q{j}", t["percepts"].get(f"arm.q{j}", math.nan)) for t in trace.ticks]
         ax.plot(ticks, ys, label=f"joint {j}")
     _mark_switches(ax, trace, label=True)
     ax.set_xlabel("tick")

@@ -17,12 +17,13 @@ import re
 import warnings
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import NoReturn, Protocol
 
 import yaml
 from ruamel.yaml import YAML
 from ruamel.yaml.composer import Composer, MaxDepthExceededError
 from ruamel.yaml.error import MarkedYAMLError, YAMLError
+from ruamel.yaml.nodes import Node as RuamelNode
 from ruamel.yaml.reader import ReaderError
 from ruamel.yaml.resolver import VersionedResolver
 from yaml.cyaml import CParser  # type: ignore[attr-defined]
@@ -44,10 +45,17 @@ from ethobt.dsl.yamlio.document import (
 MAX_BYTES = 1_000_000
 
 
+class _Mark(Protocol):
+    """Where a YAML error is (PyYAML's and ruamel's marks alike): 0-based line and column."""
+
+    line: int
+    column: int
+
+
 class _CoreTagComposer(Composer):
     """Composer that refuses explicit tags outside the YAML core schema, at the tag itself."""
 
-    def compose_node(self, parent: Any, index: Any) -> Any:
+    def compose_node(self, parent: RuamelNode | None, index: object) -> RuamelNode:
         event = self.parser.peek_event()
         tag = getattr(event, "ctag", None)
         if tag is not None and str(tag) != "!" and str(tag) not in CORE_TAGS:
@@ -57,7 +65,8 @@ class _CoreTagComposer(Composer):
                 "!!null !!map !!seq)",
                 problem_mark=event.start_mark,
             )
-        return super().compose_node(parent, index)
+        node: RuamelNode = super().compose_node(parent, index)
+        return node
 
 
 #: ruamel.yaml's YAML 1.2 implicit resolvers: first character -> [(tag, regex)] (compiled
@@ -90,7 +99,7 @@ class _FastLoader(CParser, yaml.resolver.BaseResolver):
         CParser.__init__(self, stream)
         yaml.resolver.BaseResolver.__init__(self)
 
-    def resolve(self, kind: type, value: Any, implicit: tuple[bool, bool]) -> str:
+    def resolve(self, kind: type, value: str, implicit: tuple[bool, bool]) -> str:
         if kind is yaml.ScalarNode:
             return _resolve_plain(value) if implicit[0] else f"{CORE_TAG_PREFIX}str"
         return f"{CORE_TAG_PREFIX}seq" if kind is yaml.SequenceNode else f"{CORE_TAG_PREFIX}map"
@@ -134,7 +143,7 @@ def _hint(problem: str) -> str:
     return f"; hint: {found}" if found else ""
 
 
-def _ruamel_parse(path: Path, text: str) -> Any:
+def _ruamel_parse(path: Path, text: str) -> object:
     """The ruamel round-trip tree of ``text``; every YAML problem becomes a TaskFileError."""
     yaml_rt = YAML(typ="rt", pure=True)
     yaml_rt.Composer = _CoreTagComposer
@@ -181,7 +190,7 @@ def _compose(path: Path, text: str) -> Node | None:
     raise AssertionError("unreachable")
 
 
-def _reported_by_ruamel(path: Path, text: str, mark: Any, message: str) -> NoReturn:
+def _reported_by_ruamel(path: Path, text: str, mark: _Mark | None, message: str) -> NoReturn:
     """Raise the positioned error ruamel gives for ``text`` (or ``message`` if it has none)."""
     _ruamel_parse(path, text)
     line, col = (mark.line + 1, mark.column + 1) if mark is not None else (1, 1)
