@@ -9,7 +9,7 @@ saved as plain JSON (never pickle) so that learning can resume.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TypedDict
 
 import networkx as nx
 
@@ -17,6 +17,13 @@ import networkx as nx
 GOAL = "GOAL"
 
 Tuple = tuple[str, str, str]
+
+
+class LtmState(TypedDict, total=False):
+    """A long-term memory as saved: states in first-seen order, rows ``[s, a, s', v, count]``."""
+
+    states: list[str]
+    tuples: list[list[str | float]]
 
 
 class LongTermMemory:
@@ -95,12 +102,12 @@ class LongTermMemory:
             target = 1.0 if (s, a, t) in on_path else 0.0
             edge["v"] += eta * (target - edge["v"])
 
-    def to_json(self) -> dict[str, Any]:
+    def to_json(self) -> LtmState:
         """States (their order breaks ties between equally short paths) and tuples."""
         return {"states": list(self.graph), "tuples": [list(row) for row in self.tuples()]}
 
     @classmethod
-    def from_json(cls, data: dict[str, Any]) -> LongTermMemory:
+    def from_json(cls, data: LtmState) -> LongTermMemory:
         ltm = cls()
         ltm.graph.add_nodes_from(str(s) for s in data.get("states", []))
         for s, a, t, v, n in data.get("tuples", []):

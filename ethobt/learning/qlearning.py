@@ -11,11 +11,10 @@ failed episodes too (that is what the reward-driven update is for).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
 from ethobt.dsl.registry import LearnerKind
 from ethobt.dsl.spec import LearningSpec
-from ethobt.learning.tabular import Learner, Outcome
+from ethobt.learning.tabular import Learner, LearnerState, Outcome
 
 
 class QLearning(Learner):
@@ -46,11 +45,13 @@ class DynaQ(QLearning):
             reward, ps_next, terminal = self.model[ps, pa]
             self._update(ps, pa, reward, ps_next, terminal)
 
-    def to_json(self) -> dict[str, Any]:
-        model = [[s, a, r, t, done] for (s, a), (r, t, done) in self.model.items()]
+    def to_json(self) -> LearnerState:
+        model: list[list[str | float | bool]] = [
+            [s, a, r, t, done] for (s, a), (r, t, done) in self.model.items()
+        ]
         return {**super().to_json(), "model": model}
 
-    def load_json(self, data: dict[str, Any]) -> None:
+    def load_json(self, data: LearnerState) -> None:
         super().load_json(data)
         self.model = {
             (str(s), str(a)): (float(r), str(t), bool(done))

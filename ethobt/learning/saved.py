@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any
 
 from ethobt.base.bounded import finite_json, load_json
 from ethobt.base.errors import PathError
@@ -16,6 +15,7 @@ from ethobt.base.fileio import Transaction
 from ethobt.dsl.loading import LoadedTask
 from ethobt.dsl.yamlio.edit import write_back
 from ethobt.learning.results import LearnRun
+from ethobt.learning.tabular import LearnerState
 
 
 def ltm_path(task_path: Path) -> Path:
@@ -23,7 +23,7 @@ def ltm_path(task_path: Path) -> Path:
     return task_path.with_name(task_path.stem + ".ltm.json")
 
 
-def read_state(path: Path) -> dict[str, Any]:
+def read_state(path: Path) -> dict[str, LearnerState]:
     """The saved learners by key (``ap:NAME``, ``sbm:NAME``); a broken file is refused."""
     if not path.exists():
         return {}

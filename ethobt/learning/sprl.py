@@ -12,12 +12,11 @@ the goal are found (Fig. 7) and every (s, a) on them gets ``Q = η(1 − Q) + Q`
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
 from ethobt.dsl.registry import LearnerKind
 from ethobt.dsl.spec import LearningSpec
 from ethobt.learning.ltm import GOAL, LongTermMemory, Tuple
-from ethobt.learning.tabular import Learner, Outcome
+from ethobt.learning.tabular import Learner, LearnerState, Outcome
 
 
 class Sprl(Learner):
@@ -57,10 +56,10 @@ class Sprl(Learner):
         self.ltm.reinforce(tuples, eta)
         return tuples
 
-    def to_json(self) -> dict[str, Any]:
+    def to_json(self) -> LearnerState:
         return {**super().to_json(), "ltm": self.ltm.to_json()}
 
-    def load_json(self, data: dict[str, Any]) -> None:
+    def load_json(self, data: LearnerState) -> None:
         super().load_json(data)
         self.ltm = LongTermMemory.from_json(data.get("ltm", {}))
 

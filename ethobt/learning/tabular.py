@@ -11,15 +11,29 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from typing import Any, Literal
+from typing import Literal, NotRequired, TypedDict
 
 import numpy as np
 
 from ethobt.base.errors import InvalidInput
 from ethobt.dsl import registry
 from ethobt.dsl.spec import ExplorationSpec, LearningSpec
+from ethobt.learning.ltm import LtmState
 
 Outcome = Literal["goal", "fail"] | None
+
+
+class LearnerState(TypedDict):
+    """A learner's saved state (one entry of ``learners`` in ``TASK.ltm.json``)."""
+
+    method: str
+    episodes: int
+    actions: list[str]
+    q: dict[str, dict[str, float]]
+    #: Dyna-Q's model: rows ``[s, a, reward, s', terminal]``
+    model: NotRequired[list[list[str | float | bool]]]
+    #: SPRL's long-term memory (Sec. 5.4)
+    ltm: NotRequired[LtmState]
 
 
 class QTable:
@@ -92,7 +106,7 @@ class Learner(ABC):
     def end_episode(self, success: bool) -> None:
         self.episodes += 1
 
-    def to_json(self) -> dict[str, Any]:
+    def to_json(self) -> LearnerState:
         return {
             "method": self.method,
             "episodes": self.episodes,
@@ -100,7 +114,7 @@ class Learner(ABC):
             "q": self.q.values,
         }
 
-    def load_json(self, data: dict[str, Any]) -> None:
+    def load_json(self, data: LearnerState) -> None:
         """Continue from a saved state (``--resume``); the actions must be the same."""
         if list(data.get("actions", [])) != list(self.actions):
             raise InvalidInput("the saved learner has other actions; start without --resume")

@@ -9,8 +9,6 @@ child (the item after it) changes.
 
 from __future__ import annotations
 
-from typing import Any
-
 from ethobt.dsl.spec import Task
 from ethobt.dsl.yamlio.edit import Edit
 from ethobt.learning.insert import LearnedNode
@@ -18,7 +16,7 @@ from ethobt.learning.ltm import GOAL
 from ethobt.learning.states import pf_for_state
 
 
-def learned_policy(encoder: str, table: dict[str, str]) -> dict[str, Any]:
+def learned_policy(encoder: str, table: dict[str, str]) -> dict[str, object]:
     """A ``policy`` AP body; states no trial visited take the nearest learned state's action."""
     return {"policy": {"state": encoder, "unseen": "nearest", "table": dict(table)}}
 
@@ -37,7 +35,7 @@ def dbm_edits(
     taken = {d.name for d in spec.dbms}
     new_pfs: dict[str, str] = {}
     names: dict[str, str] = {}
-    rows: list[tuple[int | None, dict[str, Any]]] = []
+    rows: list[tuple[int | None, dict[str, object]]] = []
     for node in nodes:
         pf, expression = pf_for_state(task, node.state)
         if expression is not None:
@@ -53,7 +51,7 @@ def dbm_edits(
             taken.add(name)
         names[node.state] = name
         learned = {"reliability": round(node.reliability, 3), "episodes": episodes}
-        row = {
+        row: dict[str, object] = {
             "name": name,
             "pf": pf,
             "ap": node.action,
