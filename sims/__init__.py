@@ -7,7 +7,6 @@ Importing ``sims`` registers its four backends (:mod:`ethobt.sims.backends`) in
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
 
 from pydantic import BaseModel
 
@@ -26,7 +25,7 @@ def make_world(
     seed: int = 0,
     start: str | None = None,
     params: BaseModel | None = None,
-    **fields: Any,
+    **fields: object,
 ) -> World:
     """Build a registered world by backend name (a plug-in's too).
 

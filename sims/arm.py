@@ -19,7 +19,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Protocol
 
 import matplotlib.axes
 import numpy as np
@@ -30,6 +30,18 @@ from ethobt.sims.params import Arm3Params, ArmParams, resolve
 
 URDF = "arm3.urdf"  # a package resource, see :func:`ethobt.sims.resources.urdf_path`
 GOALS = ("A", "B")
+
+
+class Movement(Protocol):
+    """What :func:`run_movement` executes: an rnnpb movement
+    (``ethobt.rnnpb.pattern.RnnpbActionPattern``; a plug-in imports no other)."""
+
+    @property
+    def finished(self) -> bool: ...
+
+    def reset(self) -> None: ...
+
+    def step(self, percepts: Percepts) -> np.ndarray: ...
 
 
 class _ArmWorld(ABC):
@@ -111,7 +123,7 @@ class VirtualArmWorld(_ArmWorld):
         seed: int = 0,
         start: str | None = None,
         params: ArmParams | None = None,
-        **fields: Any,
+        **fields: object,
     ) -> None:
         """``params``: validated parameters; else ``fields`` (``gain=``, ...) validated by
         :class:`ethobt.sims.params.ArmParams`."""
@@ -166,7 +178,7 @@ class BulletArm3World(_ArmWorld):
         seed: int = 0,
         start: str | None = None,
         params: Arm3Params | None = None,
-        **fields: Any,
+        **fields: object,
     ) -> None:
         """``params``: validated parameters; else ``fields`` (``lag=``, ...) validated by
         :class:`ethobt.sims.params.Arm3Params`."""
@@ -238,7 +250,7 @@ class BulletArm3World(_ArmWorld):
 
 
 def run_movement(
-    world: VirtualArmWorld | BulletArm3World, pattern: Any, start: str | None = None
+    world: VirtualArmWorld | BulletArm3World, pattern: Movement, start: str | None = None
 ) -> np.ndarray:
     """Execute an ``RnnpbActionPattern`` on an arm from its initial posture (eq. (11) in the
     loop) and return the true joint trajectory (L, n_joints), comparable with a reference."""

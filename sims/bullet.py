@@ -17,7 +17,6 @@ import os
 import sys
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -70,7 +69,7 @@ class BulletWorld:
         snapshots: Path | None = None,
         snapshot_every: int = 10,
         calibration: Mapping[str, AreaCalibration] | None = None,
-        **fields: Any,
+        **fields: object,
     ) -> None:
         """``params``: a loaded task's validated parameters; else ``fields`` (``pan=``, ...)
         validated by :class:`ethobt.sims.params.BulletParams`. The rest only show the run

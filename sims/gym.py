@@ -13,7 +13,7 @@ import math
 import os
 import sys
 from pathlib import Path
-from typing import Any, SupportsFloat
+from typing import TYPE_CHECKING, Any, SupportsFloat
 
 import gymnasium
 import numpy as np
@@ -24,6 +24,9 @@ from ethobt.dsl import registry
 from ethobt.dsl.loading import load_task
 from ethobt.dsl.world import TABLE2_PRIMITIVES, Percepts
 from ethobt.engine.patterns import StateEncoder
+
+if TYPE_CHECKING:
+    from matplotlib.image import AxesImage
 
 #: Action index -> primitive name, in Table 2's order.
 ACTIONS: tuple[str, ...] = tuple(TABLE2_PRIMITIVES)
@@ -91,24 +94,24 @@ class PBIGEnv(gymnasium.Env[npt.NDArray[np.int64], np.int64]):
         self.encoder = fig11_encoder(task)
         self._percepts: Percepts = {}
         self._path: list[tuple[float, float]] = []
-        self._window: Any = None
+        self._window: AxesImage | None = None
         self.action_space = spaces.Discrete(len(ACTIONS))
         self.observation_space = spaces.MultiDiscrete(list(self.encoder.shape))
         self._steps = 0
 
-    def _observe(self, percepts: Percepts) -> tuple[npt.NDArray[np.int64], dict[str, Any]]:
+    def _observe(self, percepts: Percepts) -> tuple[npt.NDArray[np.int64], dict[str, float]]:
         self._percepts = percepts
         self._path.append(
             (float(percepts.get("true.robot.x", 0.0)), float(percepts.get("true.robot.y", 0.0)))
         )
         if self.render_mode == "human":
             self.render()
-        info: dict[str, Any] = {k: v for k, v in percepts.items() if math.isfinite(float(v))}
+        info: dict[str, float] = {k: v for k, v in percepts.items() if math.isfinite(float(v))}
         return np.array(self.encoder.indices(percepts), dtype=np.int64), info
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[npt.NDArray[np.int64], dict[str, Any]]:
+    ) -> tuple[npt.NDArray[np.int64], dict[str, float]]:
         super().reset(seed=seed)
         start = (options or {}).get("start", self.start)
         if start is None:
@@ -120,7 +123,7 @@ class PBIGEnv(gymnasium.Env[npt.NDArray[np.int64], np.int64]):
 
     def step(
         self, action: np.int64
-    ) -> tuple[npt.NDArray[np.int64], SupportsFloat, bool, bool, dict[str, Any]]:
+    ) -> tuple[npt.NDArray[np.int64], SupportsFloat, bool, bool, dict[str, float]]:
         percepts = self.world.act(ACTIONS[int(action)])
         self._steps += 1
         goal = bool(percepts["box_in_goal"])
@@ -177,7 +180,7 @@ class PBIGEnv(gymnasium.Env[npt.NDArray[np.int64], np.int64]):
         if self._window is not None:
             import matplotlib.pyplot as plt
 
-            plt.close(self._window.figure)
+            plt.close(self._window.get_figure(root=True))
             self._window = None
         self.world.close()
 

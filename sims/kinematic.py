@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import Any
 
 import numpy as np
 
@@ -52,7 +51,7 @@ class KinematicWorld:
         seed: int = 0,
         start: str | None = None,
         params: ArenaParams | None = None,
-        **fields: Any,
+        **fields: object,
     ):
         """``params``: a loaded task's validated parameters; else ``fields`` (``motion_noise=``,
         ...) are validated by :class:`ethobt.sims.params.ArenaParams`, their one definition."""

@@ -8,7 +8,7 @@ a world made directly in Python validates its keyword arguments here, once.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any, TypeVar
+from typing import TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -57,7 +57,7 @@ class Arm3Params(_Params):
     goal_tolerance: float = Field(0.05, gt=0.0, description="posture distance of at_goal_*")
 
 
-def resolve(model: type[Params], params: Params | None, fields: Mapping[str, Any]) -> Params:
+def resolve(model: type[Params], params: Params | None, fields: Mapping[str, object]) -> Params:
     """A world's parameters: the validated model it was given (a loaded task's), or its keyword
     arguments validated here (a world made in Python), never both."""
     if params is None:

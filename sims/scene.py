@@ -11,12 +11,10 @@ percepts (x, y, heading).
 
 from __future__ import annotations
 
-from typing import Any
-
 from ethobt.sims import arena
 
 
-def describe(world: object) -> dict[str, Any] | None:
+def describe(world: object) -> dict[str, object] | None:
     """The arena (walls, zones, bodies, sizes, camera) or the arm (links, joints); None if
     unknown."""
     from ethobt.base.arm_geometry import JOINT_RANGE_DEG, LINKS, ArmGeometry
@@ -51,5 +49,5 @@ def describe(world: object) -> dict[str, Any] | None:
     return None
 
 
-def _zone(name: str, centre: tuple[float, float], radius: float, colour: str) -> dict[str, Any]:
+def _zone(name: str, centre: tuple[float, float], radius: float, colour: str) -> dict[str, object]:
     return {"name": name, "x": centre[0], "y": centre[1], "r": radius, "colour": colour}

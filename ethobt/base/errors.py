@@ -2,7 +2,7 @@
 
 Library code raises these; the command line's one error boundary
 (:mod:`ethobt.cli.boundary`) prints ``str()`` of the error as a single line and exits with
-:attr:`EthobtError.exit_code`. Any other exception reaching it is a bug (:data:`EXIT_BUG`).
+:attr:`EthobtError.exit_code`. Every other exception reaching it is a bug (:data:`EXIT_BUG`).
 The table of exit statuses is ``docs/errors.md``.
 """
 

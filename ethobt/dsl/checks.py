@@ -17,9 +17,8 @@ So ``run`` on a file that passed ``validate`` fails only on what the world does 
 from __future__ import annotations
 
 import re
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
-from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
@@ -27,6 +26,8 @@ from ethobt.dsl import registry
 from ethobt.dsl.registry import Loc, WorldKind
 from ethobt.dsl.spec import SbmSpec, Task, dbm_children, expression_names, pattern_kind
 
+#: ``need(name, table, what, loc)``: report ``name`` at ``loc`` unless ``table`` has it.
+_Need = Callable[[str | None, Mapping[str, object], str, Loc], None]
 #: One problem: where, what, and the character offset inside the scalar at ``loc``.
 Problem = tuple[Loc, str, int]
 
@@ -35,13 +36,13 @@ def check_references(task: Task) -> list[tuple[Loc, str]]:
     """Every name used must exist; each SBM's ``next`` links must form an in-tree."""
     errors: list[tuple[Loc, str]] = []
 
-    def need(name: str | None, table: dict[str, Any], what: str, loc: Loc) -> None:
+    def need(name: str | None, table: Mapping[str, object], what: str, loc: Loc) -> None:
         if name is not None and name not in table:
             errors.append((loc, registry.unknown(what, name, table)))
 
     for name in set(task.perception) & set(task.releasers):
         errors.append((("releasers", name), f"'{name}' is both a perception filter and a releaser"))
-    tables: dict[str, dict[str, Any]] = {
+    tables: dict[str, Mapping[str, object]] = {
         "primitive": task.primitives,
         "state encoder": task.state_encoders,
         "internal state": task.internal_states,
@@ -73,7 +74,7 @@ def check_references(task: Task) -> list[tuple[Loc, str]]:
 
 
 def _check_dbms(
-    task: Task, sbm: SbmSpec, base: Loc, need: Any, signals: dict[str, Any]
+    task: Task, sbm: SbmSpec, base: Loc, need: _Need, signals: Mapping[str, object]
 ) -> list[tuple[Loc, str]]:
     errors: list[tuple[Loc, str]] = []
     names: dict[str, int] = {}

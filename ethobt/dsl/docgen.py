@@ -15,6 +15,7 @@ from typing import Annotated, Any, Literal, Union, get_args, get_origin
 
 import yaml
 from pydantic import BaseModel
+from pydantic.fields import FieldInfo
 
 from ethobt.dsl import registry, schema, spec
 from ethobt.dsl.expr.library import FUNCTION_TABLE
@@ -140,7 +141,7 @@ def example_value(model: type[BaseModel]) -> Any:
     return value[keys.pop()] if len(keys) == 1 and not keys & fields else value
 
 
-def type_name(annotation: Any) -> str:
+def type_name(annotation: object) -> str:
     """A reader's name for a field type: ``list of name``, ``mapping name -> number``..."""
     origin, args = get_origin(annotation), get_args(annotation)
     if origin is Annotated:
@@ -162,15 +163,15 @@ def type_name(annotation: Any) -> str:
         return f"mapping {type_name(args[0])} → {type_name(args[1])}"
     if isinstance(annotation, type) and issubclass(annotation, BaseModel):
         return f"[{annotation.__name__}](#{annotation.__name__.lower()})"
-    simple = {bool: "boolean", int: "integer", float: "number", str: "string"}
+    simple: dict[object, str] = {bool: "boolean", int: "integer", float: "number", str: "string"}
     return simple.get(annotation, str(annotation))
 
 
-def _default(field: Any) -> str:
+def _default(field: FieldInfo) -> str:
     if field.is_required():
         return "**required**"
     if field.default_factory is not None:
-        made = field.default_factory()
+        made = field.get_default(call_default_factory=True)
         if field.default_factory is spec._table2:
             return "Table 2"
         return "its defaults" if isinstance(made, BaseModel) else f"`{made!r}`"
@@ -179,7 +180,7 @@ def _default(field: Any) -> str:
     return "null" if field.default is None else f"`{field.default!r}`"
 
 
-def field_type(field: Any) -> str:
+def field_type(field: FieldInfo) -> str:
     """The type of a field; pydantic keeps a top-level Annotated's extras in ``metadata``."""
     extras = repr(field.metadata)
     if "_check_expression" in extras:
@@ -193,7 +194,7 @@ def field_type(field: Any) -> str:
 _BOUNDS = (("ge", "≥"), ("gt", ">"), ("le", "≤"), ("lt", "<"), ("min_length", "length ≥"))
 
 
-def _bounds(metadata: list[Any]) -> str:
+def _bounds(metadata: list[object]) -> str:
     shown = [
         f"{sign} {getattr(m, attr)}" for m in metadata for attr, sign in _BOUNDS if hasattr(m, attr)
     ]
@@ -257,7 +258,7 @@ def nested_models(model: type[BaseModel]) -> Iterator[type[BaseModel]]:
     """The models a model's fields hold, at any depth, in field order (each once)."""
     seen: set[type[BaseModel]] = set()
 
-    def walk(annotation: Any) -> Iterator[type[BaseModel]]:
+    def walk(annotation: object) -> Iterator[type[BaseModel]]:
         if isinstance(annotation, type) and issubclass(annotation, BaseModel):
             if annotation not in seen:
                 seen.add(annotation)

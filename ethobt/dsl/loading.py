@@ -8,9 +8,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from pydantic import BaseModel, ValidationError
+from pydantic_core import ErrorDetails
 
 from ethobt.base.errors import EthobtError, TaskFileError
 from ethobt.dsl import registry
@@ -46,7 +46,7 @@ class LoadedTask:
 _SELF_EXPLAINED = {"unknown_key", "pattern_kind", "world_backend", "dsl_version", "expression"}
 
 
-def _message(err: Any) -> str:
+def _message(err: ErrorDetails) -> str:
     kind = err["type"]
     if kind == "extra_forbidden":
         return f"unknown key '{err['loc'][-1]}'"
@@ -60,7 +60,7 @@ def _message(err: Any) -> str:
     return f"'{field}': {msg}"
 
 
-def _loc(err: Any) -> tuple[tuple[str | int, ...], bool]:
+def _loc(err: ErrorDetails) -> tuple[tuple[str | int, ...], bool]:
     """Where to point for a pydantic error: the offending key itself for unknown keys,
     the enclosing mapping for missing ones (yamlio skips union-member labels)."""
     loc = tuple(err["loc"])

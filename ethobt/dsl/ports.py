@@ -49,7 +49,7 @@ class Reference:
     what: str
 
 
-def _port(metadata: Iterable[Any]) -> Port | None:
+def _port(metadata: Iterable[object]) -> Port | None:
     return next((m for m in metadata if isinstance(m, Port)), None)
 
 
@@ -67,7 +67,7 @@ def ports(model: BaseModel, loc: Loc = ()) -> Iterator[tuple[Port, Loc, Any]]:
             yield from _walk(field.annotation, value, here)
 
 
-def _walk(annotation: Any, value: Any, loc: Loc) -> Iterator[tuple[Port, Loc, Any]]:
+def _walk(annotation: object, value: Any, loc: Loc) -> Iterator[tuple[Port, Loc, Any]]:
     if value is None:
         return
     if isinstance(value, BaseModel):

@@ -128,7 +128,7 @@ class WorldKind:
     #: flag percepts that end an episode when true (gymnasium's ``terminated``)
     terminals: tuple[Terminal, ...] = ()
     #: ``scene(world)``: the static geometry to draw, as plain JSON data (trace header ``scene``)
-    scene: Callable[[World], Mapping[str, Any] | None] | None = None
+    scene: Callable[[World], Mapping[str, object] | None] | None = None
 
     def percept_names(self) -> frozenset[str]:
         return _names(self.percepts)
@@ -149,7 +149,7 @@ class BuildContext:
     base_dir: Path
 
 
-def _no_joints(spec: Any, base_dir: Path) -> int | None:
+def _no_joints(spec: object, base_dir: Path) -> int | None:
     return None
 
 
@@ -196,7 +196,7 @@ class Kinds(Generic[K]):
     without loading them, and a kind loads the first time it is asked for. A kind is built
     in when an entry point of the ``ethobt`` distribution names it."""
 
-    def __init__(self, group: str, what: str, check: Callable[[Any], K]) -> None:
+    def __init__(self, group: str, what: str, check: Callable[[object], K]) -> None:
         self.group, self.what, self._check = group, what, check
         self._kinds: dict[str, K] = {}
         self._entries: dict[str, metadata.EntryPoint] | None = None
@@ -215,7 +215,7 @@ class Kinds(Generic[K]):
         entry = self.entries().get(name)
         return entry is not None and entry.dist is not None and entry.dist.name == "ethobt"
 
-    def add(self, kind: Any) -> K:
+    def add(self, kind: object) -> K:
         checked = self._check(kind)
         old = self._kinds.get(checked.name)
         if old is not None and old is not checked:
@@ -252,7 +252,7 @@ class Kinds(Generic[K]):
         return self._kinds
 
 
-def _world(kind: Any) -> WorldKind:
+def _world(kind: object) -> WorldKind:
     if not isinstance(kind, WorldKind):
         raise RegistryError(f"not a WorldKind: {kind!r}")
     undeclared = [t.percept for t in kind.terminals if t.percept not in kind.percept_names()]
@@ -263,7 +263,7 @@ def _world(kind: Any) -> WorldKind:
     return kind
 
 
-def _pattern(kind: Any) -> PatternKind[Any]:
+def _pattern(kind: object) -> PatternKind[Any]:
     if not isinstance(kind, PatternKind):
         raise RegistryError(f"not a PatternKind: {kind!r}")
     if kind.name not in kind.model.model_fields:
@@ -271,7 +271,7 @@ def _pattern(kind: Any) -> PatternKind[Any]:
     return kind
 
 
-def _learner(kind: Any) -> LearnerKind:
+def _learner(kind: object) -> LearnerKind:
     if not isinstance(kind, LearnerKind):
         raise RegistryError(f"not a LearnerKind: {kind!r}")
     return kind

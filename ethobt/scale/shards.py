@@ -34,6 +34,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import partial
 from multiprocessing.connection import Connection, wait
+from multiprocessing.process import BaseProcess
 from pathlib import Path
 from typing import Any, Generic, TypeVar
 
@@ -97,7 +98,7 @@ def load_result(store: Path, key: str) -> Any | None:
     return record["result"] if record.get("key") == key else None
 
 
-def save_result(store: Path, key: str, result: Any) -> None:
+def save_result(store: Path, key: str, result: object) -> None:
     """Store shard ``key``'s result atomically (a kill leaves the old file or none)."""
     write_atomic(_result_path(store, key), pickle.dumps({"key": key, "result": result}))
 
@@ -201,7 +202,7 @@ class _Running(Generic[S]):
     spec: S
     tries: int
     conn: Connection
-    process: Any
+    process: BaseProcess
     answered: bool = False
     error: str | None = None
 

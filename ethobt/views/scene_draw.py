@@ -10,6 +10,7 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+from matplotlib.axes import Axes
 from matplotlib.patches import Circle, Rectangle, Wedge
 
 from ethobt.dsl.world import scene_pose
@@ -22,7 +23,7 @@ def body_position(body: Mapping[str, Any], state: Mapping[str, Any]) -> tuple[fl
 
 
 def draw_arena(
-    ax: Any,
+    ax: Axes,
     scene: Mapping[str, Any],
     state: Mapping[str, Any] | None,
     first: Mapping[str, Any] | None = None,
@@ -53,7 +54,7 @@ def draw_arena(
     ax.set_aspect("equal")
 
 
-def _draw_robot(ax: Any, pose: list[float], scene: Mapping[str, Any]) -> None:
+def _draw_robot(ax: Axes, pose: list[float], scene: Mapping[str, Any]) -> None:
     x, y, heading = pose
     fov, reach = float(scene.get("half_fov", 30.0)), min(float(scene.get("camera_range", 1)), 0.6)
     ax.add_patch(Wedge((x, y), reach, heading - fov, heading + fov, fc="#fab005", alpha=0.2))
