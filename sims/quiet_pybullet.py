@@ -13,10 +13,14 @@ import importlib
 import os
 import sys
 from collections.abc import Callable
-from typing import Any
+from types import ModuleType
+from typing import ParamSpec, TypeVar
+
+P = ParamSpec("P")
+R = TypeVar("R")
 
 
-def quietly(call: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
+def quietly(call: Callable[P, R], *args: P.args, **kwargs: P.kwargs) -> R:
     """``call(*args, **kwargs)`` with the C library's standard output and error discarded."""
     sys.stdout.flush()
     sys.stderr.flush()
@@ -36,4 +40,4 @@ def quietly(call: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
 
 
 #: pybullet itself, imported quietly (the banner may come at import time too).
-pb: Any = quietly(importlib.import_module, "pybullet")
+pb: ModuleType = quietly(importlib.import_module, "pybullet")

@@ -13,7 +13,7 @@ from ethobt.dsl import registry
 from ethobt.dsl.spec import LearningSpec, Name, Strict, Task, WorldSpec
 
 
-def _choices(model: type[Strict], key: str, names: list[str]) -> Any:
+def _choices(model: type[Strict], key: str, names: list[str]) -> type[Strict]:
     """``model`` with field ``key`` narrowed to ``Literal[names]``: the choices of a schema."""
     choice: Any = cast(Any, Literal)[tuple(names)]  # a type made at run time, from the registry
     field: dict[str, Any] = {key: (choice, model.model_fields[key])}
@@ -29,7 +29,7 @@ def schema_models(plugins: bool = False) -> tuple[type[Strict], type[Strict]]:
     return world, learning
 
 
-def json_schema(plugins: bool = False) -> dict[str, Any]:
+def json_schema(plugins: bool = False) -> dict[str, object]:
     """The JSON Schema of a task file (``ethobt/ethobt.schema.json``), from :class:`Task` and
     the registry: the world backends, action-pattern kinds and learning methods of ethobt
     (``plugins``: and of the installed plug-ins)."""

@@ -189,7 +189,7 @@ class PatternSpec(Strict):
     )
 
 
-def _pattern(value: Any) -> PatternSpec:
+def _pattern(value: object) -> PatternSpec:
     """Validate an action pattern with the model of its kind, looked up in the registry."""
     if isinstance(value, PatternSpec):
         return value
@@ -342,7 +342,7 @@ class Task(Strict):
 
     @field_validator("ethobt", mode="before")
     @classmethod
-    def _supported(cls, version: Any) -> Any:
+    def _supported(cls, version: object) -> object:
         if version not in DSL_VERSIONS or isinstance(version, bool):
             supported = ", ".join(map(str, DSL_VERSIONS))
             raise PydanticCustomError(

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import threading
 import time
-from typing import Any
 
 from ethobt.dsl.spec import Task
 from ethobt.dsl.world import pose_xy, scene_pose
@@ -81,10 +80,10 @@ class LiveMonitor:
         self.control = control
         self.info: RunInfo | None = None
         self.record: TickRecord | None = None
-        self.switches: list[dict[str, Any]] = []
+        self.switches: list[dict[str, object]] = []
         self.path: list[tuple[float, float]] = []
         self.result: RunOutcome | None = None
-        self._last: tuple[Any, ...] | None = None
+        self._last: tuple[str | None, ...] | None = None
         self._encoder: TraceEncoder | None = None if task is None else TraceEncoder(task)
         self._header: TraceHeader | None = None
         self._lock = threading.Lock()
