@@ -130,7 +130,7 @@ def meaning(model: type[BaseModel], key: str) -> str:
     return field.description or notes().get(f"{model.__name__}.{key}", "")
 
 
-def example_value(model: type[BaseModel]) -> Any:
+def example_value(model: type[BaseModel]) -> object:
     """A model's example as plain data: a list item is taken out of its list, and an entry
     ``name: {...}`` whose key is not a field of the model gives its value."""
     value = yaml.safe_load(examples()[model])

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Sequence
-from typing import Any
 
 from ethobt.dsl.world import World
 from ethobt.engine.interpreter import Interpreter, RunStopped
@@ -32,13 +31,14 @@ def serve_run(
     options = settings.serve or ServeOptions()
     control = RunControl(options.speed, options.paused)
     monitor = LiveMonitor(source, control, interp.task)
-    outcome: dict[str, Any] = {}
+    outcome: dict[str, RunResult] = {}
+    failure: dict[str, Exception] = {}
 
     def work() -> None:
         try:
             outcome["result"] = settings.run(interp, world, [*observers, monitor])
         except Exception as err:  # shown on the page, raised again below
-            outcome["error"] = err
+            failure["error"] = err
             monitor.fail(str(err))
             monitor.started.set()
 
@@ -52,9 +52,8 @@ def serve_run(
     control.close()
     if worker.is_alive():
         worker.join()
-    if "error" in outcome:
-        raise outcome["error"]
+    if "error" in failure:
+        raise failure["error"]
     if "result" not in outcome:
         raise RunStopped("the monitor was stopped before the run began")
-    result: RunResult = outcome["result"]
-    return result
+    return outcome["result"]
