@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from typing import Literal, NotRequired, TypedDict
+from typing import Literal, TypedDict
 
 import numpy as np
 
@@ -23,17 +23,21 @@ from ethobt.learning.ltm import LtmState
 Outcome = Literal["goal", "fail"] | None
 
 
-class LearnerState(TypedDict):
-    """A learner's saved state (one entry of ``learners`` in ``TASK.ltm.json``)."""
-
+class _TableState(TypedDict):
     method: str
     episodes: int
     actions: list[str]
     q: dict[str, dict[str, float]]
+
+
+class LearnerState(_TableState, total=False):
+    """A learner's saved state (one entry of ``learners`` in ``TASK.ltm.json``): the Q table
+    every method saves, and what one method adds."""
+
     #: Dyna-Q's model: rows ``[s, a, reward, s', terminal]``
-    model: NotRequired[list[list[str | float | bool]]]
+    model: list[list[str | float | bool]]
     #: SPRL's long-term memory (Sec. 5.4)
-    ltm: NotRequired[LtmState]
+    ltm: LtmState
 
 
 class QTable:
