@@ -11,15 +11,33 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from typing import Any, Literal
+from typing import Literal, TypedDict
 
 import numpy as np
 
 from ethobt.base.errors import InvalidInput
 from ethobt.dsl import registry
 from ethobt.dsl.spec import ExplorationSpec, LearningSpec
+from ethobt.learning.ltm import LtmState
 
 Outcome = Literal["goal", "fail"] | None
+
+
+class _TableState(TypedDict):
+    method: str
+    episodes: int
+    actions: list[str]
+    q: dict[str, dict[str, float]]
+
+
+class LearnerState(_TableState, total=False):
+    """A learner's saved state (one entry of ``learners`` in ``TASK.ltm.json``): the Q table
+    every method saves, and what one method adds."""
+
+    #: Dyna-Q's model: rows ``[s, a, reward, s', terminal]``
+    model: list[list[str | float | bool]]
+    #: SPRL's long-term memory (Sec. 5.4)
+    ltm: LtmState
 
 
 class QTable:
@@ -92,7 +110,7 @@ class Learner(ABC):
     def end_episode(self, success: bool) -> None:
         self.episodes += 1
 
-    def to_json(self) -> dict[str, Any]:
+    def to_json(self) -> LearnerState:
         return {
             "method": self.method,
             "episodes": self.episodes,
@@ -100,7 +118,7 @@ class Learner(ABC):
             "q": self.q.values,
         }
 
-    def load_json(self, data: dict[str, Any]) -> None:
+    def load_json(self, data: LearnerState) -> None:
         """Continue from a saved state (``--resume``); the actions must be the same."""
         if list(data.get("actions", [])) != list(self.actions):
             raise InvalidInput("the saved learner has other actions; start without --resume")
