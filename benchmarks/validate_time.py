@@ -3,7 +3,8 @@
     python benchmarks/validate_time.py [--runs 7] [--ethobt PATH/TO/bin/ethobt]
 
 Runs the two commands side by side, alternating, ``--runs`` times each, and prints each pair,
-the medians and their ratio (docs/performance.md). ``--ethobt`` measures another install (an
+the medians, their ratio, and MET or MISSED against the target of issue 21: a ratio of at most
+``TARGET`` (docs/performance.md). ``--ethobt`` measures another install (an
 older checkout's venv); its ``python`` beside it runs the baseline.
 """
 
@@ -19,6 +20,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 BASE = "import numpy, pydantic, yaml, ruamel.yaml"
+#: the most ``ethobt validate`` may take, as a multiple of the base imports
+TARGET = 1.6
 
 
 def wall(cmd: list[str]) -> float:
@@ -41,6 +44,8 @@ def main() -> None:
         print(f"validate {validate:.3f} s   base imports {base:.3f} s")
     v, b = (statistics.median(column) for column in zip(*pairs, strict=True))
     print(f"median: validate {v:.3f} s, base imports {b:.3f} s, ratio {v / b:.2f}")
+    verdict = "MET" if v / b <= TARGET else "MISSED"
+    print(f"{verdict} validate <= {TARGET}x the base imports: ratio {v / b:.2f}")
 
 
 if __name__ == "__main__":

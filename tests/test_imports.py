@@ -12,7 +12,10 @@ import pytest
 
 from tests.conftest import ROOT, TASKS
 
-HEAVY = ("ethobt.rnnpb", "ethobt.scale", "torch", "ray", "matplotlib", "starlette", "uvicorn")
+HEAVY = (
+    *("ethobt.rnnpb", "ethobt.scale", "torch", "ray", "matplotlib", "starlette", "uvicorn"),
+    *("networkx", "gymnasium", "pybullet"),
+)
 
 _LOADED = """
 import json, sys
@@ -49,6 +52,13 @@ COMMANDS = [
 def test_validate_and_run_load_no_heavy_module(args: tuple[str, ...]) -> None:
     modules = loaded_by(*args)
     assert _of(HEAVY, modules) == set()
+
+
+def test_validate_builds_no_other_command_and_loads_no_rich() -> None:
+    modules = loaded_by("validate", str(TASKS / "pbig.yaml"))
+    others = ("run", "learn", "show", "traces", "imitate")
+    assert _of(tuple(f"ethobt.cli.{name}" for name in others), modules) == set()
+    assert _of(("rich",), modules) == set()
 
 
 def test_importing_ethobt_loads_only_its_base() -> None:
