@@ -3,8 +3,9 @@ gets one line naming the option, the known values and the nearest one.
 
 The values mirror constants of modules that the commands import only when they run (the RNNPB
 kernels, optimisers, protocols, shard backends); ``tests/test_cli.py`` pins that they agree.
-World backends and learning methods are open: their names come from the ``ethobt.worlds`` and
-``ethobt.learners`` entry points (a plug-in's too), read without importing any of them.
+World backends, learning methods and observers are open: their names come from the
+``ethobt.worlds``, ``ethobt.learners`` and ``ethobt.observers`` entry points (a plug-in's too),
+read without importing any of them.
 """
 
 from __future__ import annotations
@@ -110,3 +111,20 @@ def parse_world(option: str = "--world") -> Callable[[str], str]:
 def parse_method(option: str = "--method") -> Callable[[str], str]:
     """The parser of ``--method``: one of the installed learning methods (``ethobt.learners``)."""
     return parse_name(option, "method", registry.learner_names)
+
+
+def observer_names() -> tuple[str, ...]:
+    """The observer kinds installed (``ethobt.observers`` entry points; none is imported)."""
+    return tuple(registry.OBSERVERS.names())
+
+
+def parse_observer(option: str = "--observe") -> Callable[[str], str]:
+    """The parser of ``--observe NAME[=ARG]``: ``NAME`` is one of the installed observers."""
+
+    def convert(value: str) -> str:
+        name, known = value.partition("=")[0], observer_names()
+        if name not in known:
+            raise UnknownChoice(option, "observer", name, known)
+        return value
+
+    return convert

@@ -9,7 +9,9 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 
 from ethobt.base.errors import EXIT_FAILED, EXIT_OK
+from ethobt.cli import observers
 from ethobt.cli.boundary import about, fail
+from ethobt.cli.choices import observer_names, parse_observer
 from ethobt.cli.common import (
     WorldOption,
     check_start,
@@ -24,8 +26,11 @@ if TYPE_CHECKING:
     from ethobt.dsl.loading import LoadedTask
     from ethobt.dsl.world import World
     from ethobt.engine.interpreter import Interpreter
-    from ethobt.engine.observers import Observer, RunResult
+    from ethobt.engine.observers import RunResult
     from ethobt.engine.settings import RunSettings
+
+#: ``--observe``: one of the installed observer kinds (plug-ins included), repeatable.
+OBSERVE_HELP = "attach an observer, NAME[=ARG]; NAME: " + " | ".join(observer_names())
 
 
 def run(
@@ -56,6 +61,10 @@ def run(
     port: Annotated[int, typer.Option(help="monitor port on 127.0.0.1 (0: any free)")] = 8765,
     speed: Annotated[float, typer.Option(help="monitor: ticks per second (0: no limit)")] = 20.0,
     paused: Annotated[bool, typer.Option(help="monitor: start paused")] = False,
+    observe: Annotated[
+        list[str] | None,
+        typer.Option(help=OBSERVE_HELP, metavar="NAME[=ARG]", parser=parse_observer()),
+    ] = None,
 ) -> None:
     """Run a task on a simulated world and print what the robot did."""
     from ethobt.engine.settings import RunSettings, ServeOptions, TraceOptions
@@ -70,12 +79,7 @@ def run(
         bullet_only = {"gui": gui, "snapshots": snapshots, "snapshot_every": snapshot_every}
     if snapshot_every < 1:
         fail(f"--snapshot-every must be at least 1, got {snapshot_every}")
-    recorder = None
-    if plot is not None:
-        from ethobt.views.plots import PathRecorder, figure_format
-
-        figure_format(plot)  # a bad extension is refused before the run
-        recorder = PathRecorder()
+    chosen = observers.chosen({"--trace": trace, "--plot": plot}, observe or ())
     settings = RunSettings.resolve(
         loaded.task,
         backend=world,
@@ -88,24 +92,18 @@ def run(
         serve=ServeOptions(port, speed, paused) if serve else None,
     )
     the_world = make_world(loaded, settings)
-    try:
-        interp = interpreter(loaded)
-        with about(task):
-            result = _run(loaded, interp, the_world, settings, recorder)
-    finally:
-        the_world.close()
-    if quiet:
-        verdict = "success" if result.success else "failure"
-        console().print(f"{verdict}: {result.message} after {result.steps} primitives")
-    else:
-        print_summary(loaded.task.name, result)
-    if plot is not None:
-        from ethobt.views.plots import plot_trajectory
-
-        assert recorder is not None
-        title = f"{loaded.task.name} ({start or 'default start'})"
-        plot_trajectory(recorder, result, plot, title=title)
-        console().print(f"trajectory plot: {plot}")
+    with ExitStack() as stack:  # the observers finish their output (file, plot) at its end
+        try:
+            interp = interpreter(loaded)
+            with about(task):
+                result = _run(loaded, interp, the_world, settings, stack, chosen)
+        finally:
+            the_world.close()
+        if quiet:
+            verdict = "success" if result.success else "failure"
+            console().print(f"{verdict}: {result.message} after {result.steps} primitives")
+        else:
+            print_summary(loaded.task.name, result)
     raise typer.Exit(EXIT_OK if result.success else EXIT_FAILED)
 
 
@@ -118,24 +116,20 @@ def _run(
     interp: Interpreter,
     the_world: World,
     settings: RunSettings,
-    recorder: Observer | None,
+    stack: ExitStack,
+    chosen: observers.Chosen,
 ) -> RunResult:
-    """The episode, writing its trace and serving the monitor if the settings ask."""
-    from ethobt.traces.files import trace_output
-    from ethobt.traces.writer import TraceWriter
+    """The episode with the chosen observers, serving the monitor if the settings ask."""
+    from ethobt.traces.observing import ObserverContext
 
     source = trace_source(loaded, the_world, settings)
-    with ExitStack() as stack:
-        observers: list[Observer] = [] if recorder is None else [recorder]
-        if settings.trace is not None:
-            out = settings.trace
-            opened = stack.enter_context(trace_output(out.path, out.part_bytes, out.keep))
-            observers.append(TraceWriter(opened, source))
-        if settings.serve is not None:
-            from ethobt.monitor.session import serve_run
+    context = ObserverContext(loaded.task, settings, source, console().print)
+    watching = observers.opened(stack, chosen, context)
+    if settings.serve is not None:
+        from ethobt.monitor.session import serve_run
 
-            return serve_run(interp, the_world, source, settings, observers)
-        return settings.run(interp, the_world, observers)
+        return serve_run(interp, the_world, source, settings, watching)
+    return settings.run(interp, the_world, watching)
 
 
 def print_summary(task_name: str, result: RunResult) -> None:

@@ -14,11 +14,14 @@ action-pattern builder all read it.
   fields declare their ports: :mod:`ethobt.dsl.ports`), its builder, the joints it needs, and
   an example and notes for the reference.
 - A :class:`LearnerKind` declares a learning method (``learning.method``).
+- An :class:`ObserverKind` declares an observer of the tick loop that ``ethobt run`` attaches
+  (``--observe NAME[=ARG]``, or the option it declares, e.g. ``--trace``).
 
-Where kinds come from: the entry point groups ``ethobt.worlds``, ``ethobt.patterns`` and
-``ethobt.learners`` (each entry point names a kind object), for the built-in kinds (one file
-each, e.g. :mod:`ethobt.engine.kinds.repeat`) exactly as for a user's plug-in, or
-:func:`register_world` / :func:`register_pattern` / :func:`register_learner`. Names are known
+Where kinds come from: the entry point groups ``ethobt.worlds``, ``ethobt.patterns``,
+``ethobt.learners`` and ``ethobt.observers`` (each entry point names a kind object), for the
+built-in kinds (one file each, e.g. :mod:`ethobt.engine.kinds.repeat`) exactly as for a user's
+plug-in, or :func:`register_world` / :func:`register_pattern` / :func:`register_learner` /
+:func:`register_observer`. Names are known
 without loading anything; a kind loads when it is first asked for (:class:`Kinds`).
 ``ethobt`` itself never imports a simulator: the ``sims`` package registers its worlds.
 """
@@ -28,6 +31,7 @@ from __future__ import annotations
 import difflib
 import functools
 from collections.abc import Callable, Iterable, Mapping, Sequence
+from contextlib import AbstractContextManager
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
@@ -45,6 +49,7 @@ __all__ = ["Loc", "Reference"]  # with the kinds below: what a plug-in imports f
 WORLD_GROUP = "ethobt.worlds"
 PATTERN_GROUP = "ethobt.patterns"
 LEARNER_GROUP = "ethobt.learners"
+OBSERVER_GROUP = "ethobt.observers"
 
 S = TypeVar("S", bound=BaseModel)
 
@@ -191,6 +196,31 @@ class LearnerKind:
     make: Callable[[Sequence[str], Any, int], object]
 
 
+def _any_arg(arg: str | None) -> None:
+    pass
+
+
+@dataclass(frozen=True)
+class ObserverKind:
+    """An observer of the tick loop (:class:`ethobt.engine.observers.Observer`) that ``ethobt
+    run`` attaches when ``--observe NAME[=ARG]`` (or the kind's own ``option``) is given.
+
+    ``open(context, arg)`` is a context manager: it yields the observer before the run and
+    finishes its output (closes a file, draws a figure) after the run's summary; ``context`` is
+    an :class:`ethobt.traces.observing.ObserverContext`, ``arg`` the text after ``=`` (None if
+    absent)."""
+
+    name: str
+    summary: str
+    open: Callable[[Any, str | None], AbstractContextManager[object]]
+    #: what ``ARG`` is (for ``--help`` and the reference); "" when it takes none
+    arg: str = ""
+    #: the run's own option that gives ``ARG`` too (``--trace PATH``), None: ``--observe`` only
+    option: str | None = None
+    #: refuses a bad ``ARG`` with an :class:`ethobt.base.errors.EthobtError` before the run
+    check: Callable[[str | None], None] = _any_arg
+
+
 class Kinds(Generic[K]):
     """The kinds of one entry-point group, by name: the names come from the entry points
     without loading them, and a kind loads the first time it is asked for. A kind is built
@@ -277,9 +307,16 @@ def _learner(kind: Any) -> LearnerKind:
     return kind
 
 
+def _observer(kind: Any) -> ObserverKind:
+    if not isinstance(kind, ObserverKind):
+        raise RegistryError(f"not an ObserverKind: {kind!r}")
+    return kind
+
+
 WORLDS = Kinds(WORLD_GROUP, "world backend", _world)
 PATTERNS = Kinds(PATTERN_GROUP, "action-pattern kind", _pattern)
 LEARNERS = Kinds(LEARNER_GROUP, "learning method", _learner)
+OBSERVERS = Kinds(OBSERVER_GROUP, "observer", _observer)
 
 
 def register_world(kind: WorldKind) -> WorldKind:
@@ -296,6 +333,11 @@ def register_pattern(kind: PatternKind[S]) -> PatternKind[S]:
 def register_learner(kind: LearnerKind) -> LearnerKind:
     """Add a learning method (registering the same object again is harmless)."""
     return LEARNERS.add(kind)
+
+
+def register_observer(kind: ObserverKind) -> ObserverKind:
+    """Add an observer kind (registering the same object again is harmless)."""
+    return OBSERVERS.add(kind)
 
 
 def worlds(plugins: bool = True) -> Mapping[str, WorldKind]:

@@ -35,6 +35,7 @@ class PathRecorder:
         self.path: list[tuple[float, float]] = []
         self.pose: PoseKeys | None = None  # the pose percepts the world's scene names
         self.aps: list[str] = []  # the AP (or "(learner)") of each step from path[i]
+        self.result: RunResult | None = None  # how the run ended, once it has
 
     def start(self, info: RunInfo) -> None:
         self.path, self.aps = [], []
@@ -47,6 +48,7 @@ class PathRecorder:
 
     def end(self, result: RunResult) -> None:
         self.path.append(pose_xy(result.final, self.pose))
+        self.result = result
 
     def segments(self) -> list[tuple[str, int, int]]:
         """(AP, first step, last step + 1) of every stretch of one AP."""

@@ -1,22 +1,28 @@
-"""A user's plug-in for ethobt: a one-dimensional corridor world and a ``toward`` pattern kind.
+"""A user's plug-in for ethobt: a one-dimensional corridor world, a ``toward`` pattern kind
+and a ``ticks`` observer kind (``run --observe ticks=FILE`` writes how many ticks ran).
 
 ``toward: {percept: corridor.x, target: 1.5, ahead: MOVE_F, back: BACK}`` steps towards a
-target value of a percept. Installed, it is found through the ``ethobt.worlds`` and
-``ethobt.patterns`` entry points; nothing in ethobt names it. The pattern kind is one
-declaration (:data:`TOWARD`) and one entry-point line (``pyproject.toml``).
+target value of a percept. Installed, it is found through the ``ethobt.worlds``,
+``ethobt.patterns`` and ``ethobt.observers`` entry points; nothing in ethobt names it. Each
+kind is one declaration (:data:`TOWARD`, :data:`TICKS`) and one entry-point line
+(``pyproject.toml``).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from pathlib import Path
 from typing import Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
 from ethobt.dsl.ports import EXPRESSION
-from ethobt.dsl.registry import BuildContext, PatternKind, Percept, WorldKind
+from ethobt.dsl.registry import BuildContext, ObserverKind, PatternKind, Percept, WorldKind
 from ethobt.dsl.spec import PatternSpec, PrimitiveName, Strict
 from ethobt.dsl.world import Percepts, Primitive
+from ethobt.engine.observers import RunInfo, RunResult, TickRecord
+from ethobt.traces.observing import ObserverContext
 
 
 class CorridorWorld:
@@ -107,4 +113,35 @@ TOWARD = PatternKind(
     _build,
     examples={TowardPattern: "walk: {toward: {percept: x, target: 9, ahead: MOVE_F, back: BACK}}"},
     notes={"TowardPattern.toward": "the percept, its target and the two primitives"},
+)
+
+
+class TickCounter:
+    """An observer that counts the ticks of a run."""
+
+    def __init__(self) -> None:
+        self.ticks = 0
+
+    def start(self, info: RunInfo) -> None:
+        self.ticks = 0
+
+    def tick(self, record: TickRecord) -> None:
+        self.ticks += 1
+
+    def end(self, result: RunResult) -> None:
+        pass
+
+
+@contextmanager
+def _count_ticks(context: ObserverContext, arg: str | None) -> Iterator[TickCounter]:
+    counter = TickCounter()
+    yield counter
+    assert arg is not None
+    Path(arg).write_text(f"{context.task.name}: {counter.ticks} ticks\n")
+    context.report(f"ticks counted: {arg}")
+
+
+#: One declaration: ``run --help``, the reference and ``run --observe ticks=FILE`` read it.
+TICKS = ObserverKind(
+    "ticks", "count the ticks of a run into a file (plug-in)", _count_ticks, arg="FILE"
 )
