@@ -93,6 +93,18 @@ def test_a_plugin_world_and_pattern_kind_run_from_yaml(plugin_path: Path, tmp_pa
     assert "success: goal of 'walk' reached after 13 primitives" in done.stdout
 
 
+def test_a_plugin_observer_kind_runs_with_observe(plugin_path: Path, tmp_path: Path) -> None:
+    task = PLUGIN / "corridor.yaml"
+    done = _ethobt(
+        plugin_path, "run", str(task), "--quiet", "--observe", "ticks=n.txt", cwd=tmp_path
+    )
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "n.txt").read_text() == "corridor_walk: 13 ticks\n"
+    assert "ticks counted: n.txt" in done.stdout
+    helped = _ethobt(plugin_path, "run", "--help", cwd=tmp_path)
+    assert "ticks | plot | trace" in helped.stdout
+
+
 def test_a_plugin_appears_in_world_help_and_in_schema_with_plugins(
     plugin_path: Path, tmp_path: Path
 ) -> None:
@@ -114,6 +126,7 @@ def test_a_plugin_appears_in_the_reference_with_plugins(plugin_path: Path, tmp_p
     assert "### `toward`: step towards a target value of a percept (plug-in)" in text
     assert "| `ahead` | name | **required** | primitive while the percept is below" in text
     assert "### `corridor`" in text and "| `corridor.x` | m |" in text
+    assert "| `ticks` | - | FILE | count the ticks of a run into a file (plug-in) |" in text
 
 
 def test_the_committed_schema_and_reference_stay_current_with_a_plugin_installed(

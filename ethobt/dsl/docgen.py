@@ -326,6 +326,15 @@ def reference(plugins: bool = False) -> str:
     lines.append("")
     for world in registry.worlds(plugins).values():
         lines += world_section(world)
+    lines += ["## Observers", ""]
+    lines.append("What `ethobt run` attaches to the tick loop: `--observe NAME[=ARG]` (repeatable)")
+    lines.append("or the observer's own option. Observers only watch: the run is the same.")
+    lines.append("")
+    lines += ["| observer | option | ARG | what it records |", "|---|---|---|---|"]
+    for seen in registry.observers(plugins).values():
+        option = f"`{seen.option}`" if seen.option else "-"
+        lines.append(f"| `{seen.name}` | {option} | {seen.arg or '-'} | {seen.summary} |")
+    lines.append("")
     lines += ["## Expressions", ""]
     lines.append("Numbers, `true`/`false`, dotted percept names, `and` (min), `or` (max), `not`,")
     lines.append("comparisons (chains too), `+ - * /`, unary `-`, `x if c else y`, and:")

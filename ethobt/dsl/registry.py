@@ -390,6 +390,11 @@ def learner_names(plugins: bool = True) -> list[str]:
     return LEARNERS.names(plugins)
 
 
+def observers(plugins: bool = True) -> Mapping[str, ObserverKind]:
+    """Every observer kind, by name, loaded (``plugins=False``: the built-in ones)."""
+    return OBSERVERS.all(plugins)
+
+
 def nearest(name: str, known: Iterable[str]) -> str | None:
     """The closest known name to a misspelt one, if any is close."""
     found = difflib.get_close_matches(name, list(known), n=1, cutoff=0.6)
