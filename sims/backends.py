@@ -11,7 +11,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from ethobt.dsl.registry import Percept, WorldKind
-from ethobt.dsl.world import Primitive, World
+from ethobt.dsl.world import TABLE2_PRIMITIVES, Primitive, World
 from ethobt.sims import arena
 from ethobt.sims.arena import ARENA_PERCEPTS, TERMINALS
 from ethobt.sims.params import ArenaParams, Arm3Params, ArmParams, BulletParams
@@ -41,6 +41,9 @@ def _arm_percepts(joints: int, hand: bool) -> tuple[Percept, ...]:
         out.append(Percept("arm.hand.y", "m", "hand position in the arm's plane, y"))
     return tuple(out)
 
+
+#: an arm has no base: a primitive holds the posture for one control step (``sims/arm.py``)
+ARM_PRIMITIVES = {"HOLD": Primitive(0, 0)}
 
 ARM_STARTS = {"A": "goal A is shown", "B": "goal B is shown (no start: drawn from the seed)"}
 
@@ -79,6 +82,7 @@ KINEMATIC = WorldKind(
     ArenaParams,
     geometry=ARENA_GEOMETRY,
     terminals=TERMINALS,
+    primitives=TABLE2_PRIMITIVES,
     scene=describe,
 )
 #: The physics arena's Bayes filter also says how sure it is of each estimate.
@@ -97,6 +101,7 @@ BULLET = WorldKind(
     BulletParams,
     geometry=ARENA_GEOMETRY,
     terminals=TERMINALS,
+    primitives=TABLE2_PRIMITIVES,
     scene=describe,
 )
 ARM = WorldKind(
@@ -109,6 +114,8 @@ ARM = WorldKind(
     ArmParams,
     joints=2,
     scene=describe,
+    primitives=ARM_PRIMITIVES,
+    moves=False,
 )
 ARM3 = WorldKind(
     "arm3",
@@ -120,5 +127,7 @@ ARM3 = WorldKind(
     Arm3Params,
     joints=3,
     scene=describe,
+    primitives=ARM_PRIMITIVES,
+    moves=False,
 )
 BUILTIN_WORLDS = (KINEMATIC, BULLET, ARM, ARM3)

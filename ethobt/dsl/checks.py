@@ -8,6 +8,8 @@ task against its world backend's declaration in :mod:`ethobt.dsl.registry`:
 - no expression reads a perception filter, releaser or internal state: expressions read
   percepts only, so a filter that names another is refused with its expression to paste;
 - an ``rnnpb`` model moves as many joints as the world has;
+- a world that does not move by primitives (an arm: ``WorldKind.moves``) is sent none that
+  would move it by the action patterns its SBMs run;
 - ``world.params`` are the backend's keyword arguments, of the right types and ranges;
 - ``world.start`` and every learning start are the backend's named starts.
 
@@ -199,6 +201,36 @@ def check_joints(task: Task, world: WorldKind, base_dir: Path) -> list[Problem]:
     return problems
 
 
+def _running(task: Task) -> dict[str, None]:
+    """The action patterns a run can execute: those of the DBMs, explorers and learners."""
+    names: dict[str, None] = {}
+    for sbm in task.sbms.values():
+        names.update(dict.fromkeys(dbm.ap for dbm in sbm.dbms))
+        names.update(dict.fromkeys([sbm.explore] if sbm.explore else []))
+        names.update(dict.fromkeys(sbm.learn.aps if sbm.learn else []))
+    return names
+
+
+def check_primitives(task: Task, world: WorldKind) -> list[Problem]:
+    """On a world whose primitives only hold still, no action pattern it runs may send one
+    that moves (it would silently not move)."""
+    if world.moves:
+        return []
+    problems: list[Problem] = []
+    for name in _running(task):
+        ap = task.action_patterns.get(name)
+        for ref in [] if ap is None else pattern_kind(ap).references(ap):
+            p = task.primitives.get(ref.name) if ref.what == "primitive" else None
+            if p is not None and (p.forward or p.turn):
+                message = (
+                    f"primitive '{ref.name}' moves (forward {p.forward:g} mm, turn {p.turn:g} "
+                    f"deg); world '{world.name}' has no base: its primitives only hold still "
+                    "(forward: 0, turn: 0)"
+                )
+                problems.append((("action_patterns", name, *ref.loc), message, 0))
+    return problems
+
+
 #: pydantic's range errors as the DSL words them: ``must be >= 0, got -0.1``
 _RANGES = {
     "greater_than_equal": ">=",
@@ -259,5 +291,6 @@ def check_world(
         *check_starts(task, world),
         *check_percepts(task, world),
         *check_joints(task, world, base_dir),
+        *check_primitives(task, world),
     ]
     return (params if not problems else None), problems

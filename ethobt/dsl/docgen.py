@@ -239,6 +239,7 @@ def world_section(kind: registry.WorldKind) -> Iterator[str]:
             default = " (default)" if name == kind.default_start else ""
             yield f"| `{name}`{default} | {what} |"
         yield ""
+    yield from _primitives(kind)
     yield f"Parameters (`world.params`, {kind.params.__name__}):"
     yield ""
     yield from fields_table(kind.params)
@@ -250,6 +251,22 @@ def world_section(kind: registry.WorldKind) -> Iterator[str]:
         yield ""
     if kind.geometry:
         yield "Geometry: " + "; ".join(f"{k} {v}" for k, v in kind.geometry.items()) + "."
+        yield ""
+
+
+def _primitives(kind: registry.WorldKind) -> Iterator[str]:
+    """The primitives a world kind is driven by, and what a primitive does there."""
+    if kind.primitives:
+        yield "Primitives it is driven by (a task's `primitives`; their default is Table 2 of the"
+        yield "ASM paper whatever the world):"
+        yield ""
+        yield "| primitive | forward (mm) | turn (deg) |"
+        yield "|---|---|---|"
+        yield from (f"| `{n}` | {p.forward:g} | {p.turn:g} |" for n, p in kind.primitives.items())
+        yield ""
+    if not kind.moves:
+        yield "A primitive only holds still here: `validate` refuses one that an action pattern"
+        yield "of the task would send with a `forward` or `turn` other than 0."
         yield ""
 
 

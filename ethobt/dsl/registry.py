@@ -128,6 +128,12 @@ class WorldKind:
     params: type[BaseModel] = NoParams
     #: joints commanded by ``act_joints`` (0: the world takes primitives only)
     joints: int = 0
+    #: the primitives it is driven by, for the reference (a task's ``primitives`` still
+    #: default to Table 2 of the ASM paper, whatever its world: docs/worlds.md)
+    primitives: Mapping[str, Primitive] = field(default_factory=dict)
+    #: whether a primitive moves it by its ``forward`` and ``turn`` (a mobile base); False: a
+    #: primitive only holds still, so ``validate`` refuses one that would move
+    moves: bool = True
     #: facts for the DSL reference (e.g. arena geometry): quantity -> value with unit
     geometry: Mapping[str, str] = field(default_factory=dict)
     #: flag percepts that end an episode when true (gymnasium's ``terminated``)
