@@ -3,6 +3,8 @@ a kind's own option), and the reference lists them."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -70,3 +72,12 @@ def test_run_help_and_the_reference_list_the_observer_kinds() -> None:
     code, text = invoke("run", "--help")
     assert code == 0 and "--observe" in text and "plot | trace" in text
     assert "| `trace` | `--trace` | PATH | a per-tick JSON Lines trace" in reference()
+
+
+def test_loading_the_built_in_observer_kinds_does_not_import_matplotlib() -> None:
+    code = (
+        "import sys; from ethobt.dsl import registry; registry.observers(plugins=False); "
+        "assert 'matplotlib' not in sys.modules, 'matplotlib imported'"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr

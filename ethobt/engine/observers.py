@@ -5,6 +5,8 @@ episodes, the monitor, the benchmarks). Anything that wants to watch it (the tra
 live monitor, plots) implements :class:`Observer` and is passed as ``observers=[...]``; the loop
 calls ``start`` once, ``tick`` after every selection (before the action reaches the world) and
 ``end`` with the result. Observers only watch: they never change what the robot does.
+``ethobt run`` attaches them as kinds (:class:`ethobt.dsl.registry.ObserverKind`, the
+``ethobt.observers`` entry points), a plug-in's as the built-in trace writer and plot.
 """
 
 from __future__ import annotations
