@@ -8,8 +8,9 @@ action-pattern builder all read it.
 
 - A :class:`WorldKind` declares its builder, its percepts (with units), its named starts, its
   parameters (a pydantic model of the builder's keyword arguments, ranges included), its
-  joints, the percepts that end an episode (:class:`ethobt.dsl.world.Terminal`) and how to
-  describe its scene for drawing. The core reads only this declaration.
+  joints, the percepts that end an episode (:class:`ethobt.dsl.world.Terminal`), how to
+  describe its scene for drawing, and the primitives it is driven by (and whether they move
+  it). The core reads only this declaration.
 - A :class:`PatternKind` declares its spec model (the YAML mapping under the kind's key, whose
   fields declare their ports: :mod:`ethobt.dsl.ports`), its builder, the joints it needs, and
   an example and notes for the reference.
