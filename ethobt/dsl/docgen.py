@@ -240,6 +240,7 @@ def world_section(kind: registry.WorldKind) -> Iterator[str]:
             default = " (default)" if name == kind.default_start else ""
             yield f"| `{name}`{default} | {what} |"
         yield ""
+    yield from _primitives(kind)
     yield f"Parameters (`world.params`, {kind.params.__name__}):"
     yield ""
     yield from fields_table(kind.params)
@@ -251,6 +252,22 @@ def world_section(kind: registry.WorldKind) -> Iterator[str]:
         yield ""
     if kind.geometry:
         yield "Geometry: " + "; ".join(f"{k} {v}" for k, v in kind.geometry.items()) + "."
+        yield ""
+
+
+def _primitives(kind: registry.WorldKind) -> Iterator[str]:
+    """The primitives a world kind is driven by, and what a primitive does there."""
+    if kind.primitives:
+        yield "Primitives it is driven by (a task's `primitives`; their default is Table 2 of the"
+        yield "ASM paper whatever the world):"
+        yield ""
+        yield "| primitive | forward (mm) | turn (deg) |"
+        yield "|---|---|---|"
+        yield from (f"| `{n}` | {p.forward:g} | {p.turn:g} |" for n, p in kind.primitives.items())
+        yield ""
+    if not kind.moves:
+        yield "A primitive only holds still here: `validate` refuses one that an action pattern"
+        yield "of the task would send with a `forward` or `turn` other than 0."
         yield ""
 
 
@@ -327,6 +344,15 @@ def reference(plugins: bool = False) -> str:
     lines.append("")
     for world in registry.worlds(plugins).values():
         lines += world_section(world)
+    lines += ["## Observers", ""]
+    lines.append("What `ethobt run` attaches to the tick loop: `--observe NAME[=ARG]` (repeatable)")
+    lines.append("or the observer's own option. Observers only watch: the run is the same.")
+    lines.append("")
+    lines += ["| observer | option | ARG | what it records |", "|---|---|---|---|"]
+    for seen in registry.observers(plugins).values():
+        option = f"`{seen.option}`" if seen.option else "-"
+        lines.append(f"| `{seen.name}` | {option} | {seen.arg or '-'} | {seen.summary} |")
+    lines.append("")
     lines += ["## Expressions", ""]
     lines.append("Numbers, `true`/`false`, dotted percept names, `and` (min), `or` (max), `not`,")
     lines.append("comparisons (chains too), `+ - * /`, unary `-`, `x if c else y`, and:")
