@@ -29,23 +29,22 @@ without loading anything; a kind loads when it is first asked for (:class:`Kinds
 
 from __future__ import annotations
 
-import difflib
 import functools
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from contextlib import AbstractContextManager
 from dataclasses import dataclass, field
-from importlib import metadata
 from pathlib import Path
 from typing import Any, Generic, Protocol, TypeVar
 
 from pydantic import BaseModel, ConfigDict
 
-from ethobt.base.errors import EthobtError
 from ethobt.dsl import ports
+from ethobt.dsl.kind_table import Kinds, RegistryError, nearest, unknown
 from ethobt.dsl.ports import Loc, Reference
 from ethobt.dsl.world import Percepts, Primitive, Terminal, World
 
-__all__ = ["Loc", "Reference"]  # with the kinds below: what a plug-in imports from here
+#: With the kinds below: what a plug-in imports from here.
+__all__ = ["Kinds", "Loc", "Reference", "RegistryError", "nearest", "unknown"]
 
 WORLD_GROUP = "ethobt.worlds"
 PATTERN_GROUP = "ethobt.patterns"
@@ -53,14 +52,6 @@ LEARNER_GROUP = "ethobt.learners"
 OBSERVER_GROUP = "ethobt.observers"
 
 S = TypeVar("S", bound=BaseModel)
-
-
-class _Named(Protocol):
-    @property
-    def name(self) -> str: ...
-
-
-K = TypeVar("K", bound=_Named)
 
 
 #: What an AP asks the world to do: a primitive's name, joint targets (rnnpb), or
@@ -90,10 +81,6 @@ class Encoder(Protocol):
     def indices(self, percepts: Percepts) -> tuple[int, ...]: ...
 
     def encode(self, percepts: Percepts) -> str: ...
-
-
-class RegistryError(EthobtError, ValueError):
-    """A kind is declared badly, twice, or not at all."""
 
 
 @dataclass(frozen=True)
@@ -228,67 +215,6 @@ class ObserverKind:
     check: Callable[[str | None], None] = _any_arg
 
 
-class Kinds(Generic[K]):
-    """The kinds of one entry-point group, by name: the names come from the entry points
-    without loading them, and a kind loads the first time it is asked for. A kind is built
-    in when an entry point of the ``ethobt`` distribution names it."""
-
-    def __init__(self, group: str, what: str, check: Callable[[object], K]) -> None:
-        self.group, self.what, self._check = group, what, check
-        self._kinds: dict[str, K] = {}
-        self._entries: dict[str, metadata.EntryPoint] | None = None
-
-    def entries(self) -> dict[str, metadata.EntryPoint]:
-        if self._entries is None:
-            self._entries = {e.name: e for e in metadata.entry_points(group=self.group)}
-        return self._entries
-
-    def names(self, plugins: bool = True) -> list[str]:
-        """Every known name (entry points first, in their order), loaded or not."""
-        known = [*self.entries(), *(n for n in self._kinds if n not in self.entries())]
-        return known if plugins else [n for n in known if self.builtin(n)]
-
-    def builtin(self, name: str) -> bool:
-        entry = self.entries().get(name)
-        return entry is not None and entry.dist is not None and entry.dist.name == "ethobt"
-
-    def add(self, kind: object) -> K:
-        checked = self._check(kind)
-        old = self._kinds.get(checked.name)
-        if old is not None and old is not checked:
-            raise RegistryError(f"{self.what} '{checked.name}' is registered twice")
-        self._kinds[checked.name] = checked
-        return checked
-
-    def get(self, name: str) -> K | None:
-        """The kind called ``name``, loaded now if need be; None if no one declares it."""
-        if name not in self._kinds and name in self.entries():
-            entry = self.entries()[name]
-            try:
-                kind = self._check(entry.load())
-                if kind.name != name:
-                    raise RegistryError(f"it declares '{kind.name}'")
-                self.add(kind)
-            except (ImportError, AttributeError, RegistryError) as err:
-                where = f"entry point '{name}' of {self.group} ({entry.value})"
-                raise RegistryError(f"{where}: {err}") from None
-        return self._kinds.get(name)
-
-    def __getitem__(self, name: str) -> K:
-        found = self.get(name)
-        if found is None:
-            raise RegistryError(unknown(self.what, name, self.names()))
-        return found
-
-    def all(self, plugins: bool = True) -> dict[str, K]:
-        """Every kind, loaded, in the order of :meth:`names`, which does not depend on what
-        was loaded before (``plugins=False``: the built-in ones only)."""
-        return {name: self[name] for name in self.names(plugins)}
-
-    def loaded(self) -> Mapping[str, K]:
-        return self._kinds
-
-
 def _world(kind: object) -> WorldKind:
     if not isinstance(kind, WorldKind):
         raise RegistryError(f"not a WorldKind: {kind!r}")
@@ -400,17 +326,3 @@ def learner_names(plugins: bool = True) -> list[str]:
 def observers(plugins: bool = True) -> Mapping[str, ObserverKind]:
     """Every observer kind, by name, loaded (``plugins=False``: the built-in ones)."""
     return OBSERVERS.all(plugins)
-
-
-def nearest(name: str, known: Iterable[str]) -> str | None:
-    """The closest known name to a misspelt one, if any is close."""
-    found = difflib.get_close_matches(name, list(known), n=1, cutoff=0.6)
-    return found[0] if found else None
-
-
-def unknown(what: str, name: str, known: Iterable[str], where: str = "") -> str:
-    """``unknown <what> 'x'<where> (known: a, b; did you mean 'a'?)``."""
-    names = sorted(known)
-    close = nearest(name, names)
-    hint = f"; did you mean '{close}'?" if close else ""
-    return f"unknown {what} '{name}'{where} (known: {', '.join(names) or 'none'}{hint})"
