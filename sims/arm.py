@@ -25,6 +25,7 @@ import matplotlib.axes
 import numpy as np
 
 from ethobt.base.arm_geometry import ARM2, ARM3, ArmGeometry, forward_kinematics
+from ethobt.base.errors import InvalidInput
 from ethobt.dsl.world import Percepts, Primitive
 from ethobt.sims.params import Arm3Params, ArmParams, resolve
 
@@ -72,7 +73,7 @@ class _ArmWorld(ABC):
         if seed is not None:
             self._rng = np.random.default_rng(seed)
         if start is not None and start not in GOALS:
-            raise ValueError(f"unknown start {start!r}: the shown goal must be 'A' or 'B'")
+            raise InvalidInput(f"unknown start {start!r}: the shown goal must be 'A' or 'B'")
         self.goal = start or GOALS[int(self._rng.integers(len(GOALS)))]
         self.t = 0
 
@@ -108,7 +109,9 @@ class _ArmWorld(ABC):
         """A primitive holds the current posture for one control step (an arm has no base);
         rnnpb action patterns move it with :meth:`act_joints`."""
         if primitive not in self.primitives:
-            raise ValueError(f"unknown primitive {primitive!r}: the arm world is driven by joints")
+            raise InvalidInput(
+                f"unknown primitive {primitive!r}: the arm world is driven by joints"
+            )
         return self.act_joints(self._true_q())
 
 

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
+from ethobt.base.errors import InvalidInput
 from ethobt.base.fileio import open_atomic
 from ethobt.dsl.world import TABLE2_PRIMITIVES, PerceptLayout, Percepts, PerceptVector, Primitive
 from ethobt.sims import arena, quiet_pybullet
@@ -90,7 +91,7 @@ class BulletWorld:
         self.calibration = calibration if calibration is not None else load_calibration()
         self.sensors = LogicalSensors()
         if gui and sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
-            raise ValueError("the pybullet window needs a display, and DISPLAY is not set")
+            raise InvalidInput("the pybullet window needs a display, and DISPLAY is not set")
         self.client = int(quiet_pybullet.quietly(pb.connect, pb.GUI if gui else pb.DIRECT))
         if gui:  # look down on the arena, without pybullet's side panels
             pb.configureDebugVisualizer(pb.COV_ENABLE_GUI, 0, physicsClientId=self.client)
@@ -111,7 +112,7 @@ class BulletWorld:
         name = start or self._start or arena.DEFAULT_START
         if name not in arena.STARTS:
             known = ", ".join(arena.STARTS)
-            raise ValueError(f"unknown start configuration '{name}' (known: {known})")
+            raise InvalidInput(f"unknown start configuration '{name}' (known: {known})")
         cfg = arena.STARTS[name]
         self._build()
         self.ticks = 0
@@ -154,7 +155,7 @@ class BulletWorld:
         """Run one Table 2 primitive as wheel velocity commands, then perceive."""
         if primitive not in self.primitives:
             known = ", ".join(self.primitives)
-            raise ValueError(f"unknown primitive '{primitive}' (known: {known})")
+            raise InvalidInput(f"unknown primitive '{primitive}' (known: {known})")
         prim = self.primitives[primitive]
         forward = prim.forward / 1000.0
         turn = math.radians(prim.turn)

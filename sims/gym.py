@@ -20,6 +20,7 @@ import numpy as np
 import numpy.typing as npt
 from gymnasium import spaces
 
+from ethobt.base.errors import InvalidInput
 from ethobt.dsl import registry
 from ethobt.dsl.loading import load_task
 from ethobt.dsl.world import TABLE2_PRIMITIVES, Percepts
@@ -43,10 +44,10 @@ def fig11_encoder(task: str | Path = FIG11_TASK) -> StateEncoder:
     (``state_encoders: fig11``); a feature's index is the number of bin edges its value reaches."""
     path = Path(task)
     if not path.is_file():
-        raise ValueError(f"no task file {path} to read the Fig. 11 encoding from: pass task=")
+        raise InvalidInput(f"no task file {path} to read the Fig. 11 encoding from: pass task=")
     features = load_task(path).task.state_encoders.get("fig11")
     if features is None:
-        raise ValueError(f"{path} declares no 'state_encoders: fig11'")
+        raise InvalidInput(f"{path} declares no 'state_encoders: fig11'")
     return StateEncoder("fig11", features)
 
 
@@ -79,7 +80,7 @@ class PBIGEnv(gymnasium.Env[npt.NDArray[np.int64], np.int64]):
 
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             known = ", ".join(self.metadata["render_modes"])
-            raise ValueError(f"unknown render_mode '{render_mode}' (known: {known})")
+            raise InvalidInput(f"unknown render_mode '{render_mode}' (known: {known})")
         self.render_mode = render_mode
         self.start = start
         self.max_steps = max_steps

@@ -16,6 +16,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from ethobt.base.errors import InvalidInput
 from ethobt.dsl.world import (
     TABLE2_PRIMITIVES,
     UNKNOWN_DISTANCE,
@@ -75,7 +76,7 @@ class KinematicWorld:
         name = start or self._start
         if name not in arena.STARTS:
             known = ", ".join(arena.STARTS)
-            raise ValueError(f"unknown start configuration '{name}' (known: {known})")
+            raise InvalidInput(f"unknown start configuration '{name}' (known: {known})")
         config = arena.STARTS[name]
         self.pose = config.robot
         self.box = config.box
@@ -88,7 +89,7 @@ class KinematicWorld:
         try:
             prim = self.primitives[primitive]
         except KeyError:
-            raise ValueError(
+            raise InvalidInput(
                 f"unknown primitive '{primitive}' (known: {', '.join(self.primitives)})"
             ) from None
         forward, turn = prim.forward / 1000.0, prim.turn
