@@ -7,17 +7,9 @@ a traceback: the handler is installed before anything else is imported. Once a c
 
 from __future__ import annotations
 
-import os
-import signal
+from ethobt.cli.interrupt import while_starting
 
-
-def _interrupted_while_starting(signum: int, frame: object) -> None:
-    """Ctrl-C before a command runs (while the imports below load): no traceback."""
-    os.write(2, b"interrupted\n")
-    os._exit(130)
-
-
-signal.signal(signal.SIGINT, _interrupted_while_starting)
+while_starting()
 
 from ethobt.cli.app import app  # noqa: E402
 from ethobt.cli.files import SCHEMA_PATH  # noqa: E402

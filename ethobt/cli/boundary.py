@@ -9,7 +9,6 @@ the option parser and ``typer.Exit`` pass through.
 
 from __future__ import annotations
 
-import signal
 import sys
 import traceback
 from collections.abc import Iterator
@@ -28,6 +27,7 @@ from ethobt.base.errors import (
     PathError,
     TaskFileError,
 )
+from ethobt.cli.interrupt import while_running
 from ethobt.dsl.loading import TaskValidationError
 
 BUG = "ethobt: internal error (a bug in ethobt or a plug-in; please report it with the traceback)"
@@ -82,7 +82,7 @@ class Boundary(TyperGroup):
     """A command group whose commands all run inside the one error boundary."""
 
     def invoke(self, ctx: Any) -> Any:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
+        while_running()
         try:
             return super().invoke(ctx)
         except (typer.Exit, typer.Abort, typer.TyperException):
