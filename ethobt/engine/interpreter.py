@@ -132,7 +132,7 @@ class Interpreter:
                 names = list(self.signal_index)
                 raise nan_error(tick, percepts, levels, ev, names, [s.name for s in self.sbms])
             sbm = self.sbms[ev.sbm]
-            end = next((t for t in ends if percepts.get(t.percept, False)), None)
+            end = _terminal(ends, percepts)
             if end is not None:
                 result.success, result.reason, result.message = end.success, end.reason, end.message
                 result.terminated = True
@@ -193,6 +193,14 @@ class Interpreter:
         else:
             result.switches += last is not None
             timeline.append(Segment(tick, tick + 1, sbm, dbm, ap, mode))
+
+
+def _terminal(ends: Sequence[Terminal], percepts: Percepts) -> Terminal | None:
+    """The first terminal percept that holds (a plain loop: it runs every tick)."""
+    for end in ends:
+        if percepts.get(end.percept, False):
+            return end
+    return None
 
 
 def _step(
