@@ -7,7 +7,7 @@
    charging``, each alone), then the whole task run from each of the world's 4 starts.
 2. The same in the paper's setting (Sec. 5.5): charging first, then pbig with ``--compete``.
 3. The three APs of ``tasks/pbig_learn.yaml`` learned one after the other (move_to_box, turn,
-   push), each written only if the whole task does no worse (as ``ethobt learn`` does without
+   push), each written only if the whole task then does better (as ``ethobt learn`` does without
    ``--force``), then the task run from every start with 3 world seeds the checks never used.
 4. The README's learn example, through the real CLI, for seeds 0-9.
 5. Wall time of one ``learn --sbm`` to its stopping rule, and episodes to the stopping rule of
@@ -71,14 +71,14 @@ def runs_from_every_start(path: Path, seeds: tuple[int, ...]) -> tuple[int, int]
 
 
 def learn_and_keep(path: Path, learn: Callable[[LoadedTask, World], Any], seed: int) -> dict:
-    """One learn call as the CLI makes it: written unless the whole task would do worse."""
+    """One learn call as the CLI makes it: written only if the whole task then does better."""
     loaded = load_task(path)
     w = world(loaded, seed)
     clock = time.perf_counter()
     run = learn(loaded, w)
     seconds = time.perf_counter() - clock
     written = False
-    if run.edits and not compare(loaded, run, w).worse:
+    if run.edits and compare(loaded, run, w).helps:
         save(loaded, run)
         written = True
     return {

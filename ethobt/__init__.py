@@ -184,8 +184,8 @@ def learn(
 ) -> LearnRun:
     """What ``ethobt learn`` does: learn action pattern ``ap`` (Sec. 5.4) or the DBMs of
     ``sbm`` (Sec. 5.5) on ``world`` up to the stopping rule and, with ``write``, write them
-    into the task file, unless the whole task would then do worse than the file (``force``
-    writes anyway; ``run.written`` says which happened).
+    into the task file if the whole task then reaches its goal from more checks than the
+    file, or from all (``force`` writes anyway; ``run.written`` says which happened).
 
     ``options`` are those of :func:`ethobt.learning.learn_ap` / ``learn_sbm`` (method,
     episodes, seed, start, resume, compete). Returns the learning run (episodes, the check,
@@ -201,7 +201,7 @@ def learn(
         result = learning.learn_ap(loaded, world, ap, **options)
     else:
         result = learning.learn_sbm(loaded, world, sbm or "", **options)
-    if write and result.edits and (force or not learning.compare(loaded, result, world).worse):
+    if write and result.edits and (force or learning.compare(loaded, result, world).helps):
         learning.save(loaded, result)
         result.written = True
     return result

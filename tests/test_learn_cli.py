@@ -9,6 +9,7 @@ from pathlib import Path
 from typer.testing import CliRunner
 
 from cli import app
+from ethobt.base.errors import EXIT_BAD_INPUT, EXIT_NOT_WRITTEN
 from ethobt.dsl.loading import load_task
 from ethobt.engine.kinds.policy import PolicyPattern
 from tests.conftest import TASKS
@@ -77,6 +78,28 @@ def test_a_task_that_would_do_worse_is_written_only_with_force(tmp_path: Path) -
     code, out, _ = invoke(*args, "--force")
     assert code == 0 and "wrote" in out
     assert isinstance(load_task(path).task.action_patterns["turn"], PolicyPattern)
+
+
+def test_a_learned_file_no_better_than_the_file_is_not_written_unless_forced(
+    tmp_path: Path,
+) -> None:
+    """Issue 23's reproduction: 0/12 learned against 0/12 as read is a tie, not a help."""
+    path = copy(tmp_path, "pbig_charging_learn.yaml")
+    args = ("learn", str(path), "--sbm", "pbig", "--episodes", "10", "--seed", "3")
+    code, out, _ = invoke(*args)
+    assert code == EXIT_NOT_WRITTEN != EXIT_BAD_INPUT
+    refusal = [line for line in out.splitlines() if "not written" in line]
+    assert refusal == [
+        f"{path}: not written: the learned task reaches its goal in 0/12 runs, the file as it "
+        "is in 0/12; it is written only if it reaches the goal in more runs or in all. "
+        "Try a larger --episodes budget, another --seed, or --resume to go on learning. "
+        "(--force writes it anyway)"
+    ]
+    assert path.read_text() == (TASKS / "pbig_charging_learn.yaml").read_text()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pbig_charging_learn.yaml"]
+    code, out, _ = invoke(*args, "--force")
+    assert code == 0 and "wrote" in out
+    assert path.read_text() != (TASKS / "pbig_charging_learn.yaml").read_text()
 
 
 def test_bad_input_is_one_line_and_exit_2(tmp_path: Path) -> None:

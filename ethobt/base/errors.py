@@ -13,6 +13,7 @@ from pathlib import Path
 #: Exit statuses of the ``ethobt`` command (documented in docs/errors.md).
 EXIT_OK = 0
 EXIT_FAILED = 1  # the run ended without reaching its goal; a check found something stale
+EXIT_NOT_WRITTEN = EXIT_FAILED  # `learn` wrote nothing: the learned task would not do better
 EXIT_BAD_INPUT = 2  # a task file, option, model or percept file the user must fix
 EXIT_OS = 3  # the operating system refused: missing directory, permission, full disk
 EXIT_LOCKED = 4  # another process holds the task file's lock

@@ -1,5 +1,5 @@
 """``ethobt learn``: learn an action pattern (Sec. 5.4) or a DBM sequence (Sec. 5.5) and
-write it into the task file, unless the whole task would then do worse."""
+write it into the task file only if the whole task then does better."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from ethobt.base.errors import EXIT_FAILED
+from ethobt.base.errors import EXIT_FAILED, EXIT_NOT_WRITTEN
 from ethobt.base.fileio import locked
 from ethobt.cli.boundary import about, fail
 from ethobt.cli.choices import parse_method
@@ -45,7 +45,7 @@ def learn(
         bool, typer.Option(help="--sbm: the other SBMs compete during episodes (Sec. 5.5)")
     ] = False,
     force: Annotated[
-        bool, typer.Option(help="write even if the learned task does worse than the file")
+        bool, typer.Option(help="write even if the learned task does no better than the file")
     ] = False,
     dry_run: Annotated[bool, typer.Option(help="print the diff; write nothing")] = False,
     resume: Annotated[bool, typer.Option(help="continue from the saved TASK.ltm.json")] = False,
@@ -55,8 +55,9 @@ def learn(
 
     Learning stops once the learned behaviour, run greedily, reaches its goal from every start
     for every check seed, or when the budget is spent. Before writing, the whole task (every
-    SBM competing) is run from every start, as read and as it would be written; a file is never
-    replaced by one that does worse unless --force is given.
+    SBM competing) is run from every start, as read and as it would be written; the file is
+    replaced only if the learned task reaches its goal in more of these runs, or in all of
+    them, unless --force is given (otherwise exit 1, nothing written).
     """
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
@@ -117,15 +118,16 @@ def learn(
     finally:
         the_world.close()
     _print_comparison(comparison)
-    if comparison.worse and not force:
+    if not comparison.helps and not force:
         console().print(
             f"{task}: not written: the learned task reaches its goal in "
             f"{comparison.after.successes}/{comparison.after.runs} runs, the file as it is in "
-            f"{comparison.before.successes}/{comparison.before.runs}. {_LEARN_HINT} "
+            f"{comparison.before.successes}/{comparison.before.runs}; it is written only if "
+            f"it reaches the goal in more runs or in all. {_LEARN_HINT} "
             "(--force writes it anyway)",
             soft_wrap=True,
         )
-        raise typer.Exit(EXIT_FAILED)
+        raise typer.Exit(EXIT_NOT_WRITTEN)
     if dry_run:
         sys.stdout.write(result.diff(loaded) or "(no change)\n")
         return

@@ -1,8 +1,8 @@
 """What a learning run yields (:class:`LearnRun`), and how it compares with the file as read.
 
 Before ``ethobt learn`` writes, the whole task (every SBM competing) runs greedily from every
-start of the world, as read and as it would be written (:func:`compare`); a file is never
-replaced by one that does worse unless asked.
+start of the world, as read and as it would be written (:func:`compare`); a file is replaced
+only by one that helps (:attr:`Comparison.helps`) unless asked.
 """
 
 from __future__ import annotations
@@ -71,8 +71,10 @@ class Comparison:
     after: Verification
 
     @property
-    def worse(self) -> bool:
-        return self.after.successes < self.before.successes
+    def helps(self) -> bool:
+        """The learned task reaches the goal from strictly more (start, seed) checks than the
+        file as read, or from all of them; a tie below all (0/3 against 0/3) does not help."""
+        return self.after.complete or self.after.successes > self.before.successes
 
 
 def compare(loaded: LoadedTask, run: LearnRun, world: World) -> Comparison:
