@@ -1,7 +1,9 @@
 """Tables 3, 4 and Fig. 13 of the ASM paper on the paper's protocol -> docs/reproduction-asm.md.
 
-    python benchmarks/asm_tables.py [--seeds 100] [--backend local|ray|inline] [--address ADDR]
-        [--jobs 2] [--store results/asm_tables] [--out docs/reproduction-asm.md]
+    python benchmarks/asm_tables.py [--first-seed 0] [--seeds 100] [--ap AP ...] [--sbm pbig]
+        [--protocol paper|successes] [--method sprl|q|dyna ...] [--json FILE]
+        [--backend local|ray|inline] [--address ADDR] [--jobs 2] [--store results/asm_tables]
+        [--out docs/reproduction-asm.md]
 
 Table 3 / Fig. 13 (Sec. 5.4): for every method (SPRL, Q-learning, Dyna-Q), seed and Fig. 12
 start, move-to-box, turn and push of ``tasks/pbig_learn.yaml`` are each learned from scratch
@@ -16,6 +18,12 @@ Every (protocol, method, seed, start) of Table 3 and (setting, method, seed) of 
 shard of ``ethobt.scale.shards.run_shards`` (docs/scaling.md): local processes by default, a Ray
 cluster with ``--backend ray``; a shard whose process dies is rerun, and a killed run resumes
 from the shards stored under ``--store``. The tables are the same on every backend.
+
+A slice: ``--first-seed N --seeds K``; ``--ap`` (Table 3 for these APs only; the whole-task
+row needs all three), ``--sbm pbig`` (Table 4), ``--protocol`` and ``--method`` restrict the
+jobs; a filtered run prints its tables and targets but writes no page. ``--json FILE`` writes
+one record per run (benchmarks/slices.py): a learned AP run greedily once (``ap``), the three
+together (``ap: "all"``), a hand-coded run (``method: "hand"``), a Table 4 learner (``sbm``).
 """
 
 from __future__ import annotations
@@ -25,7 +33,6 @@ import shutil
 import sys
 import tempfile
 import time
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -33,7 +40,20 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 import ethobt.sims  # noqa: E402
-from benchmarks import sharding  # noqa: E402
+from benchmarks import sharding, slices  # noqa: E402
+from benchmarks.asm_views import (  # noqa: E402
+    APS,
+    METHODS,
+    NAMES,
+    STARTS,
+    TRIALS,
+    records3,
+    records4,
+    table3_text,
+    table4_text,
+    targets,
+    verdicts,
+)
 from benchmarks.stats import mean_ci, mean_text  # noqa: E402
 from ethobt.base.fileio import write_atomic  # noqa: E402
 from ethobt.dsl.loading import LoadedTask, load_task  # noqa: E402
@@ -46,17 +66,10 @@ from ethobt.learning.episodes import SequenceExplorer, run_dbm_episode  # noqa: 
 from ethobt.learning.runner import alone, make_learner  # noqa: E402
 from ethobt.views.plots import plot_curves  # noqa: E402
 
-METHODS = ("sprl", "q", "dyna")
-NAMES = {"hand": "hand-coded", "sprl": "SPRL", "q": "Q-learning", "dyna": "Dyna-Q"}
-APS = ("move_to_box", "turn", "push")
-STARTS = ("left", "right")
-TRIALS = 10
 PROTOCOLS = {
     "paper": ("10 trials, successful or not (the paper's count)", Protocol(rule=False), TRIALS),
     "successes": ("until 10 successful trials, at most 200", Protocol(False, TRIALS), 200),
 }
-PAPER_T3 = {"hand": (24, 20, 11, 55), "sprl": (32, 20, 17, 65), "q": (31, 24, 18, 70)}
-PAPER_T4 = (45, 12, 8, 7, 7)
 LEARN_TASK = ROOT / "tasks" / "pbig_learn.yaml"
 DBM_TASK = ROOT / "tasks" / "pbig_charging_learn.yaml"
 
@@ -84,9 +97,9 @@ def counted(result: RunResult, bound: int) -> dict[str, int]:
     return out
 
 
-def table3_job(job: tuple[str, str, int, str]) -> dict[str, Any]:
-    """Learn the three APs, one at a time, for one (protocol, method, seed, start)."""
-    protocol, method, seed, start = job
+def table3_job(job: tuple[str, str, int, str, str]) -> dict[str, Any]:
+    """Learn the APs (``+``-joined), one at a time, for one (protocol, method, seed, start)."""
+    protocol, method, seed, start, learned = job
     loaded = load_task(LEARN_TASK)
     bound, evaluation = loaded.task.world.max_steps, seed * 1000 + 999
     if method == "hand":
@@ -95,11 +108,12 @@ def table3_job(job: tuple[str, str, int, str]) -> dict[str, Any]:
             "job": job,
             "alone": counted(result, bound),
             "ok": {ap: result.success for ap in APS},
+            "steps": result.steps,
         }
     _, rule, budget = PROTOCOLS[protocol]
     empty = {"policy": {"state": "fig11", "table": {}}}  # nothing learned: the AP cannot act
-    policies, trials, attempts, alone, ok = {}, {}, {}, {}, {}
-    for ap in APS:
+    policies, trials, attempts, successes, alone, ok, raw = {}, {}, {}, {}, {}, {}, {}
+    for ap in learned.split("+"):
         run = learn_ap(
             loaded,
             world(loaded, seed),
@@ -113,18 +127,27 @@ def table3_job(job: tuple[str, str, int, str]) -> dict[str, Any]:
         policies[ap] = run.edits[0].value if run.edits else empty
         trials[ap] = [e.steps for e in run.episodes if protocol == "paper" or e.success]
         attempts[ap] = len(run.episodes)
+        successes[ap] = sum(e.success for e in run.episodes)
         result = run_with(loaded, {ap: policies[ap]}, evaluation, start)
         alone[ap], ok[ap] = counted(result, bound)[ap], result.success
-    together = run_with(loaded, policies, evaluation, start)
-    return {
+        raw[ap] = result.primitives_per_ap().get(ap, 0)
+    out = {
         "job": job,
         "alone": alone,
         "ok": ok,
+        "raw": raw,
         "trials": trials,
         "attempts": attempts,
-        "together": counted(together, bound)["total"],
-        "together_ok": together.success,
+        "successes": successes,
     }
+    if set(policies) == set(APS):
+        together = run_with(loaded, policies, evaluation, start)
+        out |= {
+            "together": counted(together, bound)["total"],
+            "together_ok": together.success,
+            "together_steps": together.steps,
+        }
+    return out
 
 
 def table4_job(job: tuple[str, str, int]) -> dict[str, Any]:
@@ -164,43 +187,6 @@ def table4_job(job: tuple[str, str, int]) -> dict[str, Any]:
     }
 
 
-def compare_text(name_a: str, a: Sequence[float], name_b: str, b: Sequence[float]) -> str:
-    """Which of two means is lower, and whether their 95 % intervals separate them."""
-    (ma, ha), (mb, hb) = mean_ci(a), mean_ci(b)
-    if ma + ha < mb - hb:
-        return f"{name_a} lower ({ma:.1f} ± {ha:.1f} vs {mb:.1f} ± {hb:.1f})"
-    if mb + hb < ma - ha:
-        return f"{name_b} lower ({mb:.1f} ± {hb:.1f} vs {ma:.1f} ± {ha:.1f})"
-    return f"no clear difference ({ma:.1f} ± {ha:.1f} vs {mb:.1f} ± {hb:.1f}: intervals overlap)"
-
-
-def table3_text(rows: list[dict[str, Any]], protocol: str) -> str:
-    kinds = ("hand", *METHODS)
-    pick = {
-        k: [r for r in rows if r["job"][1] == k and r["job"][0] in (protocol, "hand")]
-        for k in kinds
-    }
-    out = [
-        "| AP | " + " | ".join(NAMES[k] for k in kinds) + " | paper: hand / SPRL / Q |",
-        "|---|" + "---|" * (len(kinds) + 1),
-    ]
-    for i, ap in enumerate(APS):
-        cells = [
-            f"{mean_text([r['alone'][ap] for r in pick[k]])} "
-            f"({sum(r['ok'][ap] for r in pick[k])}/{len(pick[k])})"
-            for k in kinds
-        ]
-        paper = " / ".join(str(PAPER_T3[k][i]) for k in ("hand", "sprl", "q"))
-        out.append(f"| {ap.replace('_', '-')} | " + " | ".join(cells) + f" | {paper} |")
-    cells = [mean_text([r["alone"]["total"] for r in pick["hand"]])] + [
-        f"{mean_text([r['together'] for r in pick[k]])} "
-        f"({sum(r['together_ok'] for r in pick[k])}/{len(pick[k])})"
-        for k in METHODS
-    ]
-    out.append("| whole task, all three learned | " + " | ".join(cells) + " | 55 / 65 / 70 |")
-    return "\n".join(out)
-
-
 def fig13(rows: list[dict[str, Any]], hand: list[dict[str, Any]], docs: Path) -> str:
     """Per-trial primitives of the three learning APs (paper protocol), one PNG per start."""
     lines = [
@@ -228,73 +214,49 @@ def fig13(rows: list[dict[str, Any]], hand: list[dict[str, Any]], docs: Path) ->
     return "\n".join(lines)
 
 
-def table4_text(rows: list[dict[str, Any]]) -> str:
-    out = [
-        "| setting | method | "
-        + " | ".join(f"ep. {k}" for k in range(1, 6))
-        + " | ep. 10 | goal reached | first episodes cut off |",
-        "|---|---|" + "---|" * 8,
-        "| paper | SPRL | " + " | ".join(map(str, PAPER_T4)) + " | – | – | – |",
-    ]
-    for setting in ("alone", "compete"):
-        for m in METHODS:
-            mine = [r for r in rows if r["job"][0] == setting and r["job"][1] == m]
-            cells = [mean_text([r["steps"][k] for r in mine]) for k in (0, 1, 2, 3, 4, TRIALS - 1)]
-            reached = sum(sum(r["ok"]) for r in mine)
-            cut = sum(r["cut"][0] for r in mine)
-            out.append(
-                f"| {setting} | {NAMES[m]} | "
-                + " | ".join(cells)
-                + f" | {reached}/{TRIALS * len(mine)} | {cut}/{len(mine)} |"
-            )
-    return "\n".join(out)
-
-
-def verdicts(t3: list[dict[str, Any]], t4: list[dict[str, Any]]) -> str:
-    out = []
-    for protocol in PROTOCOLS:
-        rows = {m: [r["together"] for r in t3 if r["job"][:2] == (protocol, m)] for m in METHODS}
-        for other in ("q", "dyna"):
-            out.append(
-                f"- Table 3 ({protocol}), whole task with three learned APs, SPRL vs "
-                f"{NAMES[other]}: " + compare_text("SPRL", rows["sprl"], NAMES[other], rows[other])
-            )
-    for setting in ("alone", "compete"):
-        for k in (0, TRIALS - 1):
-            steps = {
-                m: [r["steps"][k] for r in t4 if r["job"][:2] == (setting, m)] for m in METHODS
-            }
-            for other in ("q", "dyna"):
-                out.append(
-                    f"- Table 4 ({setting}), APs in episode {k + 1}, SPRL vs "
-                    f"{NAMES[other]}: "
-                    + compare_text("SPRL", steps["sprl"], NAMES[other], steps[other])
-                )
-    return "\n".join(out)
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").split("\n")[0])
-    parser.add_argument("--seeds", type=int, default=100)
+    slices.add_options(parser, 100)
+    parser.add_argument("--ap", action="append", choices=APS, help="Table 3 for this AP only")
+    parser.add_argument("--sbm", action="append", choices=("pbig",), help="Table 4 only")
+    parser.add_argument("--protocol", action="append", choices=tuple(PROTOCOLS))
+    parser.add_argument("--method", action="append", choices=METHODS)
     sharding.add_options(parser, "asm_tables")
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "reproduction-asm.md")
     args = parser.parse_args()
     clock = time.perf_counter()
-    seeds = range(args.seeds)
-    jobs3 = [("hand", "hand", s, st) for s in seeds for st in STARTS] + [
-        (p, m, s, st) for p in PROTOCOLS for m in METHODS for s in seeds for st in STARTS
+    seeds = slices.seed_range(args)
+    full = not (args.ap or args.sbm or args.protocol or args.method)
+    aps = [ap for ap in APS if ap in (args.ap or APS)] if args.ap or not args.sbm else []
+    protocols = args.protocol or list(PROTOCOLS)
+    methods = [m for m in METHODS if m in (args.method or METHODS)]
+    learned = "+".join(aps)
+    jobs3 = [("hand", "hand", s, st, "") for s in seeds for st in STARTS] + [
+        (p, m, s, st, learned) for p in protocols for m in methods for s in seeds for st in STARTS
     ]
-    jobs4 = [(setting, m, s) for setting in ("alone", "compete") for m in METHODS for s in seeds]
+    jobs4 = [(setting, m, s) for setting in ("alone", "compete") for m in methods for s in seeds]
     with sharding.Shards(args, sharding.digest(LEARN_TASK, DBM_TASK)) as shards:
-        t3 = shards.map("Table 3 / Fig. 13", "t3", table3_job, jobs3)
-        t4 = shards.map("Table 4", "t4", table4_job, jobs4)
+        t3 = shards.map("Table 3 / Fig. 13", "t3", table3_job, jobs3) if aps else []
+        t4 = shards.map("Table 4", "t4", table4_job, jobs4) if args.sbm or not args.ap else []
+    slices.write_records(args.json, records3(t3) + records4(t4))
+    print(f"{slices.seeds_text(seeds)}, {time.perf_counter() - clock:.0f} s")
+    for protocol in protocols if t3 else ():
+        print(f"\nTable 3, protocol '{protocol}'\n{table3_text(t3, protocol)}")
+    if t3 and "paper" in protocols:
+        print(f"\n{targets(t3)}")
+    if t4:
+        print(f"\nTable 4\n{table4_text(t4)}")
+    if not full:
+        return
     hand = [r for r in t3 if r["job"][0] == "hand"]
     text = TEMPLATE.format(
         seeds=args.seeds,
-        last=args.seeds - 1,
+        first=seeds.start,
+        last=seeds.stop - 1,
         wall=time.perf_counter() - clock,
         table3_paper=table3_text(t3, "paper"),
         table3_successes=table3_text(t3, "successes"),
+        targets=targets(t3),
         fig13=fig13([r for r in t3 if r["job"][0] == "paper"], hand, args.out.parent),
         table4=table4_text(t4),
         verdicts=verdicts(t3, t4),
@@ -305,10 +267,12 @@ def main() -> None:
 
 TEMPLATE = """# Reproduction of the ASM paper's learning results (Tables 3, 4 and Fig. 13)
 
-Generated by `python benchmarks/asm_tables.py --seeds {seeds}` ({wall:.0f} s on this shared
-2-core machine). Seeds 0–{last}; every figure is a mean with its 95 % confidence interval
-(normal approximation) over all runs, and a failed run counts at the task's step bound (300
-primitives), never left out. The kinematic world runs with the task files' noise
+Generated by `python benchmarks/asm_tables.py --first-seed {first} --seeds {seeds}` ({wall:.0f} s
+on this shared 2-core machine). Seeds {first}–{last}; every mean has its 95 % confidence interval
+(normal approximation), every rate its Wilson interval. Table 3 shows two views side by side:
+the mean over the runs that reached the goal (with their count), and the mean over all runs
+with a failed run counted at the task's step bound (300 primitives); the paper gives one number
+and does not say which. The kinematic world runs with the task files' noise
 (`motion_noise: 0.05`, `sensor_noise: 0.02`); the paper's numbers come from one real robot.
 How learning works is in docs/learning.md; whether `ethobt learn` leaves a working task
 (its stopping rule) is measured by `benchmarks/learn_reliability.py`.
@@ -316,12 +280,18 @@ How learning works is in docs/learning.md; whether `ethobt learn` leaves a worki
 ## Table 3: primitives per action pattern
 
 Each AP is learned from scratch from one Fig. 12 start, the other two hand-coded, then run
-greedily once in the task (parentheses: runs that reached the goal). The last row runs the
+greedily once in the task (parentheses: runs that reached the goal). The last rows run the
 three learned APs together.
 
 ### The paper's protocol: after 10 learning trials, successful or not
 
 {table3_paper}
+
+Against issue 23's targets (paper protocol; a rate is MET if it reaches the target):
+
+```
+{targets}
+```
 
 ### The first wave's protocol: after 10 successful trials (at most 200 episodes)
 

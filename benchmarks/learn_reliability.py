@@ -1,11 +1,13 @@
 """Does `ethobt learn` leave a task that works? Measured over many seeds, against targets.
 
-    python benchmarks/learn_reliability.py [--seeds 20] [--method-seeds 50] [--jobs 2]
+    python benchmarks/learn_reliability.py [--first-seed 0] [--seeds 20] [--method-seeds 50]
+        [--ap AP ...] [--sbm SBM ...] [--json FILE] [--jobs 2]
         [--backend local|ray|inline] [--store results/learn_reliability]
 
 1. Both SBMs of ``tasks/pbig_charging_learn.yaml`` learned (``--sbm pbig``, then ``--sbm
    charging``, each alone), then the whole task run from each of the world's 4 starts.
-2. The same in the paper's setting (Sec. 5.5): charging first, then pbig with ``--compete``.
+2. The same in the paper's setting (Sec. 5.5): charging first (written with ``--force``: alone
+   it cannot reach the task's goal, so it never "helps"), then pbig with ``--compete``.
 3. The three APs of ``tasks/pbig_learn.yaml`` learned one after the other (move_to_box, turn,
    push), each written only if the whole task then does better (as ``ethobt learn`` does without
    ``--force``), then the task run from every start with 3 world seeds the checks never used.
@@ -15,6 +17,12 @@
 
 Every learn call uses the task file's settings (budget, check seeds) and the given seed for the
 learner and the world; seeds are listed with each figure.
+
+A slice: ``--first-seed N --seeds K`` (1-3; 5 takes ``--method-seeds`` seeds from N);
+``--ap`` runs only 3 and 5, learning these APs (the others stay hand-coded); ``--sbm`` runs
+only 1 and 2, learning these SBMs. ``--json FILE`` writes one record per learn call
+(``trials``: episodes, ``succeeded``: the stopping rule was met, ``written``) and per final
+greedy run (``method: null``, ``trials: 0``).
 """
 
 from __future__ import annotations
@@ -34,7 +42,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 import ethobt.sims  # noqa: E402
-from benchmarks import sharding  # noqa: E402
+from benchmarks import sharding, slices  # noqa: E402
 from benchmarks.stats import mean_text, rate_text  # noqa: E402
 from ethobt.dsl import registry  # noqa: E402
 from ethobt.dsl.loading import LoadedTask, load_task  # noqa: E402
@@ -45,6 +53,7 @@ from ethobt.learning import compare, learn_ap, learn_sbm, save  # noqa: E402
 TASKS = ROOT / "tasks"
 TASK_FILES = ("pbig_charging_learn.yaml", "pbig_learn.yaml")
 APS = ("move_to_box", "turn", "push")
+SBMS = ("pbig", "charging")
 RUN_SEEDS = (100, 101, 102)  # world seeds of the final runs: apart from the check seeds
 
 
@@ -61,40 +70,54 @@ def copy_task(name: str, folder: Path) -> Path:
     return path
 
 
-def runs_from_every_start(path: Path, seeds: tuple[int, ...]) -> tuple[int, int]:
+def runs_from_every_start(path: Path, seeds: tuple[int, ...]) -> list[dict[str, Any]]:
+    """The learned task run greedily from every start with every seed: one row per run."""
     loaded = load_task(path)
     w = world(loaded, 0)
     starts = list(registry.world(loaded.task.world.backend).starts)
     interp = Interpreter(loaded.task, path.parent)
-    ok = sum(interp.run(w, seed=s, start=st).success for st in starts for s in seeds)
-    return ok, len(starts) * len(seeds)
+    rows = []
+    for st in starts:
+        for s in seeds:
+            result = interp.run(w, seed=s, start=st)
+            rows.append({"start": st, "seed": s, "steps": result.steps, "ok": result.success})
+    return rows
 
 
-def learn_and_keep(path: Path, learn: Callable[[LoadedTask, World], Any], seed: int) -> dict:
-    """One learn call as the CLI makes it: written only if the whole task then does better."""
+def learn_and_keep(
+    path: Path, learn: Callable[[LoadedTask, World], Any], seed: int, force: bool = False
+) -> dict:
+    """One learn call as the CLI makes it: written only if the whole task then does better
+    (with ``force``, as ``--force`` does, whenever something was learned)."""
     loaded = load_task(path)
     w = world(loaded, seed)
     clock = time.perf_counter()
     run = learn(loaded, w)
     seconds = time.perf_counter() - clock
     written = False
-    if run.edits and compare(loaded, run, w).helps:
+    if run.edits and (force or compare(loaded, run, w).helps):
         save(loaded, run)
         written = True
     return {
+        "method": run.learner.method,
         "episodes": len(run.episodes),
+        "successes": sum(e.success for e in run.episodes),
+        "primitives": sum(e.steps for e in run.episodes),
         "verified": run.verified,
         "written": written,
         "seconds": seconds,
     }
 
 
-def both_sbms(job: tuple[int, bool]) -> dict:
-    """Both SBMs learned for one seed, alone or pbig with --compete; then every start."""
-    seed, compete = job
+def both_sbms(job: tuple[int, bool, str]) -> dict:
+    """The SBMs (``+``-joined) learned for one seed, alone or pbig with --compete; then the
+    whole task from every start. Charging learned first is written with --force: alone it
+    reaches no goal of the task (pbig is still unlearned), so it cannot help yet."""
+    seed, compete, learned = job
     with tempfile.TemporaryDirectory() as folder:
         path = copy_task("pbig_charging_learn.yaml", Path(folder))
         order = ("charging", "pbig") if compete else ("pbig", "charging")
+        order = tuple(sbm for sbm in order if sbm in learned.split("+"))
         calls = {
             sbm: learn_and_keep(
                 path,
@@ -102,22 +125,51 @@ def both_sbms(job: tuple[int, bool]) -> dict:
                     lo, w, sbm, seed=seed, compete=compete and sbm == "pbig"
                 ),
                 seed,
+                force=compete and sbm == "charging",
             )
             for sbm in order
         }
-        ok, runs = runs_from_every_start(path, (load_task(path).task.world.seed,))
-    return {"seed": seed, "ok": ok, "runs": runs, "calls": calls}
+        rows = runs_from_every_start(path, (load_task(path).task.world.seed,))
+    return {"seed": seed, "rows": rows, "calls": calls}
 
 
-def three_aps(seed: int) -> dict:
+def three_aps(job: tuple[int, str]) -> dict:
+    """The APs (``+``-joined) learned in turn for one seed, then every start, 3 world seeds."""
+    seed, learned = job
     with tempfile.TemporaryDirectory() as folder:
         path = copy_task("pbig_learn.yaml", Path(folder))
         calls = {
             ap: learn_and_keep(path, lambda lo, w, ap=ap: learn_ap(lo, w, ap, seed=seed), seed)
-            for ap in APS
+            for ap in learned.split("+")
         }
-        ok, runs = runs_from_every_start(path, RUN_SEEDS)
-    return {"seed": seed, "ok": ok, "runs": runs, "calls": calls}
+        rows = runs_from_every_start(path, RUN_SEEDS)
+    return {"seed": seed, "rows": rows, "calls": calls}
+
+
+def rate(results: list[dict]) -> tuple[int, int]:
+    """Final runs reaching the goal, and runs in all."""
+    rows = [row for r in results for row in r["rows"]]
+    return sum(row["ok"] for row in rows), len(rows)
+
+
+def records(part: str, results: list[dict], target: str) -> list[dict[str, Any]]:
+    """One record per learn call (``target`` is ``ap`` or ``sbm``) and per final greedy run."""
+    out = []
+    for r in results:
+        for name, call in r["calls"].items():
+            out.append(slices.record(
+                part=part, method=call["method"], **{target: name}, seed=r["seed"], start="all",
+                trials=call["episodes"], successes=call["successes"],
+                primitives=call["primitives"], succeeded=call["verified"],
+                written=call["written"], seconds=call["seconds"],
+            ))
+        for row in r["rows"]:
+            out.append(slices.record(
+                part=part, seed=r["seed"], world_seed=row["seed"], start=row["start"],
+                trials=0, successes=0, primitives=row["steps"], succeeded=row["ok"],
+                learned=sorted(r["calls"]),
+            ))
+    return out
 
 
 def readme_example(seed: int) -> dict:
@@ -149,8 +201,21 @@ def episodes_to_rule(job: tuple[str, str, int]) -> dict:
         "ap": ap,
         "seed": seed,
         "episodes": len(run.episodes),
+        "successes": sum(e.success for e in run.episodes),
+        "primitives": sum(e.steps for e in run.episodes),
         "verified": run.verified,
     }
+
+
+def method_records(rows: list[dict]) -> list[dict[str, Any]]:
+    return [
+        slices.record(
+            part="5", method=r["method"], ap=r["ap"], seed=r["seed"], start="all",
+            trials=r["episodes"], successes=r["successes"], primitives=r["primitives"],
+            succeeded=r["verified"],
+        )
+        for r in rows
+    ]
 
 
 def target(name: str, met: bool, text: str) -> None:
@@ -159,74 +224,124 @@ def target(name: str, met: bool, text: str) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--seeds", type=int, default=20, help="seeds 0..N-1 for 1-3")
+    slices.add_options(parser, 20)
     parser.add_argument("--method-seeds", type=int, default=50, help="seeds for SPRL vs Q")
+    parser.add_argument("--ap", action="append", choices=APS, help="only 3 and 5, this AP")
+    parser.add_argument("--sbm", action="append", choices=SBMS, help="only 1 and 2, this SBM")
     sharding.add_options(parser, "learn_reliability")
     args = parser.parse_args()
-    seeds = range(args.seeds)
+    seeds = slices.seed_range(args)
+    method_seeds = range(seeds.start, seeds.start + args.method_seeds)
+    aps = [ap for ap in APS if ap in (args.ap or APS)] if args.ap or not args.sbm else []
+    sbms = [sbm for sbm in SBMS if sbm in (args.sbm or SBMS)] if args.sbm or not args.ap else []
     clock = time.perf_counter()
     files = sharding.digest(*(TASKS / name for name in TASK_FILES))
     with sharding.Shards(args, files) as shards:
-        alone = shards.map("1. both SBMs", "alone", both_sbms, [(s, False) for s in seeds])
-        paper = shards.map("2. --compete", "compete", both_sbms, [(s, True) for s in seeds])
-        aps = shards.map("3. three APs", "aps", three_aps, list(seeds))
-        readme = shards.map("4. README example", "readme", readme_example, list(range(10)))
+
+        def part(what: str, name: str, fn: Callable[[Any], dict], jobs: list[Any]) -> list[dict]:
+            return shards.map(what, name, fn, jobs) if jobs else []
+
+        learned = "+".join(sbms)
+        jobs1 = [(s, False, learned) for s in seeds] if sbms else []
+        alone = part("1. both SBMs", "alone", both_sbms, jobs1)
+        jobs2 = [(s, True, learned) for s in seeds] if sbms else []
+        paper = part("2. --compete", "compete", both_sbms, jobs2)
+        jobs3 = [(s, "+".join(aps)) for s in seeds] if aps else []
+        three = part("3. three APs", "aps", three_aps, jobs3)
+        full = not (args.ap or args.sbm)
+        readme_seeds = list(range(10)) if full else []
+        readme = part("4. README example", "readme", readme_example, readme_seeds)
         jobs = [
             (m, ap, s)
             for ap in ("move_to_box", "turn")
+            if ap in aps
             for m in ("sprl", "q", "dyna")
-            for s in range(args.method_seeds)
+            for s in method_seeds
         ]
-        methods = shards.map("5. SPRL, Q, Dyna-Q", "methods", episodes_to_rule, jobs)
+        methods = part("5. SPRL, Q, Dyna-Q", "methods", episodes_to_rule, jobs)
+    slices.write_records(
+        args.json,
+        records("1", alone, "sbm") + records("2", paper, "sbm") + records("3", three, "ap")
+        + method_records(methods),
+    )
     print(
-        f"seeds 0-{args.seeds - 1} (1-3), 0-9 (4), 0-{args.method_seeds - 1} (5); "
+        f"{slices.seeds_text(seeds)} (1-3), 0-9 (4), {slices.seeds_text(method_seeds)} (5); "
         f"{time.perf_counter() - clock:.0f} s on the {args.backend} backend\n"
     )
+    if alone:
+        report_sbms(alone, paper)
+    if three:
+        report_aps(three)
+    if readme:
+        good = [r for r in readme if r["exit"] == 0 and r["changed"] and r["runs_ok"] == 4]
+        target(
+            "4. README example changes the file and the result runs (seeds 0-9)",
+            len(good) == 10,
+            f"{len(good)}/10 (per seed: "
+            + ", ".join(f"{r['seed']}:{'ok' if r in good else r}" for r in readme)
+            + ")",
+        )
+    if methods:
+        report_methods(methods)
 
-    ok, runs = sum(r["ok"] for r in alone), sum(r["runs"] for r in alone)
+
+def report_sbms(alone: list[dict], paper: list[dict]) -> None:
+    ok, runs = rate(alone)
     target(
-        "1. both SBMs learned, then run from each of 4 starts (>= 95 %)",
+        f"1. {' and '.join(alone[0]['calls'])} learned, then run from each of 4 starts (>= 95 %)",
         ok >= 0.95 * runs,
         rate_text(ok, runs),
     )
-    ok, runs = sum(r["ok"] for r in paper), sum(r["runs"] for r in paper)
+    ok, runs = rate(paper)
     print(
         f"        2. the same in the paper's setting (charging, then pbig --compete): "
         f"{rate_text(ok, runs)}"
     )
     for label, rows in (("alone", alone), ("--compete", paper)):
+        if "pbig" not in rows[0]["calls"]:
+            continue
         eps = [r["calls"]["pbig"]["episodes"] for r in rows]
         rule = sum(r["calls"]["pbig"]["verified"] for r in rows)
         print(
             f"           pbig {label}: episodes to the stopping rule {mean_text(eps)} "
             f"(median {statistics.median(eps)}), rule met for {rule}/{len(rows)} seeds"
         )
-    ok, runs = sum(r["ok"] for r in aps), sum(r["runs"] for r in aps)
-    target(
-        "3. three learned APs, whole task (>= 90 % of runs finish)",
-        ok >= 0.9 * runs,
-        rate_text(ok, runs),
-    )
-    for ap in APS:
-        written = sum(r["calls"][ap]["written"] for r in aps)
-        rule = sum(r["calls"][ap]["verified"] for r in aps)
-        print(f"           {ap}: stopping rule met {rule}/{len(aps)}, written {written}/{len(aps)}")
-    good = [r for r in readme if r["exit"] == 0 and r["changed"] and r["runs_ok"] == 4]
-    target(
-        "4. README example changes the file and the result runs (seeds 0-9)",
-        len(good) == 10,
-        f"{len(good)}/10 (per seed: "
-        + ", ".join(f"{r['seed']}:{'ok' if r in good else r}" for r in readme)
-        + ")",
-    )
-    for sbm in ("pbig", "charging"):
+    for sbm in alone[0]["calls"]:
         times = [r["calls"][sbm]["seconds"] for r in alone]
         print(
             f"        5. wall time of learn --sbm {sbm} to its stopping rule: "
             f"median {statistics.median(times):.2f} s, {min(times):.2f}-{max(times):.2f} s"
         )
+
+
+def report_aps(three: list[dict]) -> None:
+    """Figure 3 over the seeds where every AP asked for was learned (written), and apart from
+    it how many seeds kept a hand-coded AP (the learned one refused)."""
+    names = list(three[0]["calls"])
+    learned = [r for r in three if all(c["written"] for c in r["calls"].values())]
+    ok, runs = rate(learned)
+    target(
+        f"3. {len(names)} learned APs ({', '.join(names)}), whole task, over the "
+        f"{len(learned)}/{len(three)} seeds where all were learned (>= 90 % of runs finish)",
+        runs > 0 and ok >= 0.9 * runs,
+        rate_text(ok, runs),
+    )
+    kept = len(three) - len(learned)
+    ok, runs = rate([r for r in three if r not in learned])
+    print(
+        f"           {kept}/{len(three)} seeds kept a hand-coded AP"
+        + (f"; their whole task: {rate_text(ok, runs)}" if kept else "")
+    )
+    for ap in names:
+        written = sum(r["calls"][ap]["written"] for r in three)
+        rule = sum(r["calls"][ap]["verified"] for r in three)
+        n = len(three)
+        print(f"           {ap}: stopping rule met {rule}/{n}, written {written}/{n}")
+
+
+def report_methods(methods: list[dict]) -> None:
     budget = load_task(TASKS / "pbig_learn.yaml").task.learning.episodes
-    for ap in ("move_to_box", "turn"):
+    for ap in dict.fromkeys(r["ap"] for r in methods):
         for method in ("sprl", "q", "dyna"):
             rows = [r for r in methods if r["method"] == method and r["ap"] == ap]
             eps = [r["episodes"] for r in rows]
