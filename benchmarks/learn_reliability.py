@@ -8,6 +8,8 @@
    charging``, each alone), then the whole task run from each of the world's 4 starts.
 2. The same in the paper's setting (Sec. 5.5): charging first (written with ``--force``: alone
    it cannot reach the task's goal, so it never "helps"), then pbig with ``--compete``.
+2b. Both SBMs learned at once, every SBM competing, as in the paper (``--sbm pbig --sbm
+   charging``), then every start; beside 1.
 3. The three APs of ``tasks/pbig_learn.yaml`` learned one after the other (move_to_box, turn,
    push), each written only if the whole task then does better (as ``ethobt learn`` does without
    ``--force``), then the task run from every start with 3 world seeds the checks never used.
@@ -48,7 +50,7 @@ from ethobt.dsl import registry  # noqa: E402
 from ethobt.dsl.loading import LoadedTask, load_task  # noqa: E402
 from ethobt.dsl.world import World  # noqa: E402
 from ethobt.engine.interpreter import Interpreter  # noqa: E402
-from ethobt.learning import compare, learn_ap, learn_sbm, save  # noqa: E402
+from ethobt.learning import compare, learn_ap, learn_sbm, learn_sbms, save  # noqa: E402
 
 TASKS = ROOT / "tasks"
 TASK_FILES = ("pbig_charging_learn.yaml", "pbig_learn.yaml")
@@ -131,6 +133,16 @@ def both_sbms(job: tuple[int, bool, str]) -> dict:
         }
         rows = runs_from_every_start(path, (load_task(path).task.world.seed,))
     return {"seed": seed, "rows": rows, "calls": calls}
+
+
+def at_once(seed: int) -> dict:
+    """Both SBMs learned at once, every SBM competing (``--sbm pbig --sbm charging``), written
+    as ``ethobt learn`` writes; then the whole task from every start."""
+    with tempfile.TemporaryDirectory() as folder:
+        path = copy_task("pbig_charging_learn.yaml", Path(folder))
+        call = learn_and_keep(path, lambda lo, w: learn_sbms(lo, w, SBMS, seed=seed), seed)
+        rows = runs_from_every_start(path, (load_task(path).task.world.seed,))
+    return {"seed": seed, "rows": rows, "calls": {"+".join(SBMS): call}}
 
 
 def three_aps(job: tuple[int, str]) -> dict:
@@ -246,6 +258,8 @@ def main() -> None:
         alone = part("1. both SBMs", "alone", both_sbms, jobs1)
         jobs2 = [(s, True, learned) for s in seeds] if sbms else []
         paper = part("2. --compete", "compete", both_sbms, jobs2)
+        jobs2b = list(seeds) if sbms == list(SBMS) else []
+        together = part("2b. both at once", "together", at_once, jobs2b)
         jobs3 = [(s, "+".join(aps)) for s in seeds] if aps else []
         three = part("3. three APs", "aps", three_aps, jobs3)
         full = not (args.ap or args.sbm)
@@ -261,7 +275,8 @@ def main() -> None:
         methods = part("5. SPRL, Q, Dyna-Q", "methods", episodes_to_rule, jobs)
     slices.write_records(
         args.json,
-        records("1", alone, "sbm") + records("2", paper, "sbm") + records("3", three, "ap")
+        records("1", alone, "sbm") + records("2", paper, "sbm") + records("2b", together, "sbm")
+        + records("3", three, "ap")
         + method_records(methods),
     )
     print(
@@ -270,6 +285,8 @@ def main() -> None:
     )
     if alone:
         report_sbms(alone, paper)
+    if together:
+        report_together(together, alone)
     if three:
         report_aps(three)
     if readme:
@@ -312,6 +329,29 @@ def report_sbms(alone: list[dict], paper: list[dict]) -> None:
             f"        5. wall time of learn --sbm {sbm} to its stopping rule: "
             f"median {statistics.median(times):.2f} s, {min(times):.2f}-{max(times):.2f} s"
         )
+
+
+def report_together(together: list[dict], alone: list[dict]) -> None:
+    """Both SBMs at once beside one at a time: the task's runs, episodes and wall time."""
+    ok, runs = rate(together)
+    target(
+        "2b. both SBMs learned at once (--sbm pbig --sbm charging), then run from each of 4 "
+        "starts (>= 95 %)",
+        ok >= 0.95 * runs,
+        rate_text(ok, runs),
+    )
+    calls = [next(iter(r["calls"].values())) for r in together]
+    eps = [c["episodes"] for c in calls]
+    times = [c["seconds"] for c in calls]
+    one = [sum(c["episodes"] for c in r["calls"].values()) for r in alone]
+    one_t = [sum(c["seconds"] for c in r["calls"].values()) for r in alone]
+    print(
+        f"           at once: episodes {mean_text(eps)} (median {statistics.median(eps)}), "
+        f"rule met {sum(c['verified'] for c in calls)}/{len(calls)}, written "
+        f"{sum(c['written'] for c in calls)}/{len(calls)}, wall time median "
+        f"{statistics.median(times):.2f} s; one at a time (1.): episodes {mean_text(one)} "
+        f"(median {statistics.median(one)}), wall time median {statistics.median(one_t):.2f} s"
+    )
 
 
 def report_aps(three: list[dict]) -> None:

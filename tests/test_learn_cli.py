@@ -102,6 +102,20 @@ def test_a_learned_file_no_better_than_the_file_is_not_written_unless_forced(
     assert path.read_text() != (TASKS / "pbig_charging_learn.yaml").read_text()
 
 
+def test_two_sbms_learn_at_once_with_every_sbm_competing(tmp_path: Path) -> None:
+    """Sec. 5.5's setting: PBIG and charging learn in the same episodes; both are written."""
+    path = copy(tmp_path, "pbig_charging_learn.yaml")
+    code, out, _ = invoke("learn", str(path), "--sbm", "pbig", "--sbm", "charging", "--seed", "0")
+    assert code == 0, out
+    assert "sbm pbig+charging (sprl):" in out and "stopping rule met" in out
+    sbms = load_task(path).task.sbms
+    assert sbms["pbig"].dbms and sbms["charging"].dbms
+    assert any(d.ap == "charge" for d in sbms["charging"].dbms)
+    saved = json.loads((tmp_path / "pbig_charging_learn.ltm.json").read_text())
+    assert sorted(saved["learners"]) == ["sbm:charging", "sbm:pbig"]
+    assert saved["learners"]["sbm:charging"]["episodes"] >= 1  # closed at 'charged', mid-run
+
+
 def test_bad_input_is_one_line_and_exit_2(tmp_path: Path) -> None:
     path = copy(tmp_path)
     cases = [

@@ -25,7 +25,10 @@ def learn(
     ctx: typer.Context,
     task: Annotated[Path, typer.Argument(help="task YAML file; learned nodes are written into it")],
     ap: Annotated[str | None, typer.Option(help="learn this action pattern (Sec. 5.4)")] = None,
-    sbm: Annotated[str | None, typer.Option(help="learn this SBM's DBMs (Sec. 5.5)")] = None,
+    sbm: Annotated[
+        list[str] | None,
+        typer.Option(help="learn this SBM's DBMs (Sec. 5.5); repeat it to learn several at once"),
+    ] = None,
     method: Annotated[
         str | None,
         typer.Option(
@@ -65,7 +68,7 @@ def learn(
     from ethobt.engine.settings import RunSettings
     from ethobt.views.plots import figure_format, plot_curves
 
-    if (ap is None) == (sbm is None):
+    if (ap is None) == (not sbm):
         fail(f"{task}: give exactly one of --ap and --sbm")
     if compete and ap is not None:
         fail(f"{task}: --compete is for --sbm (an AP is always learned inside the whole task)")
@@ -80,7 +83,8 @@ def learn(
     check_start(settings.backend, start, "start configuration", str(task))
     the_world = make_world(loaded, settings)
     budget = episodes or loaded.task.learning.episodes
-    target = f"ap {ap}" if ap else f"sbm {sbm}"
+    sbms = list(dict.fromkeys(sbm or []))
+    target = f"ap {ap}" if ap else f"sbm {'+'.join(sbms)}"
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn())
     try:
         with Progress(
@@ -93,11 +97,12 @@ def learn(
                 shown = f"learning {target}: {ep.steps} steps, {verdict}"
                 bar.update(job, advance=1, description=shown)
 
-            learn_one = (
-                partial(learning.learn_ap, loaded, the_world, ap)
-                if ap is not None
-                else partial(learning.learn_sbm, loaded, the_world, sbm or "", compete=compete)
-            )
+            if ap is not None:
+                learn_one = partial(learning.learn_ap, loaded, the_world, ap)
+            elif len(sbms) > 1:  # at once, every SBM competing (Sec. 5.5)
+                learn_one = partial(learning.learn_sbms, loaded, the_world, sbms)
+            else:
+                learn_one = partial(learning.learn_sbm, loaded, the_world, sbms[0], compete=compete)
             with about(task):
                 result = learn_one(
                     method=method,

@@ -10,6 +10,7 @@ from ethobt.learning.results import Comparison, LearnRun, compare
 from ethobt.learning.runner import METHODS, Protocol, learn_ap, learn_sbm
 from ethobt.learning.saved import ltm_path, save
 from ethobt.learning.sprl import Sprl
+from ethobt.learning.together import learn_sbms
 
 __all__ = [
     "GOAL",
@@ -27,6 +28,7 @@ __all__ = [
     "grow_in_tree",
     "learn_ap",
     "learn_sbm",
+    "learn_sbms",
     "ltm_path",
     "save",
 ]

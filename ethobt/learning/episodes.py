@@ -125,6 +125,11 @@ class SequenceExplorer:
     The AP runs until the state changes or ``ap_max_steps`` primitives pass, then the learner
     sees (s, AP, s'). If the SBM's own DBMs take over, the transition ends where they start; if
     another SBM takes over, the interrupted transition is dropped (it says nothing about the AP).
+
+    ``goal`` (the signal index of the SBM's goal PF) is for an SBM whose goal does not end the
+    run, learned beside others (:mod:`ethobt.learning.together`): when its goal becomes active
+    after the learner chose, that is one successful episode of this learner, closed there; at
+    the run's end an open one is closed as failed.
     """
 
     def __init__(
@@ -134,13 +139,16 @@ class SequenceExplorer:
         sbm: str,
         pfs: Sequence[str],
         ap_max_steps: int,
+        goal: int | None = None,
     ) -> None:
         self.learner = learner
         self.sbm = sbm
         self.states = PatternStates(interp, pfs)
         self.patterns = interp.patterns
         self.ap_max_steps = ap_max_steps
+        self.goal = goal
         self.choices = 0
+        self.reached = 0  # episodes closed at the SBM's own goal during this run
         self._pending: _Pending | None = None
 
     def __call__(self, sbm: str, percepts: Percepts) -> Action:
@@ -161,10 +169,17 @@ class SequenceExplorer:
         return pattern.step(percepts)
 
     def start(self, info: RunInfo) -> None:
-        self._pending, self.choices = None, 0
+        self._pending, self.choices, self.reached = None, 0, 0
 
     def tick(self, record: TickRecord) -> None:
         pending = self._pending
+        if self.goal is not None and self.choices and record.evaluation.signal(self.goal) > 0.0:
+            if pending is not None:
+                self.learner.step(pending.state, pending.action, GOAL, "goal")
+            self.learner.end_episode(True)
+            self._pending, self.choices = None, 0
+            self.reached += 1
+            return
         if pending is None or (record.sbm == self.sbm and record.mode == "explore"):
             return
         if record.sbm == self.sbm:
@@ -173,7 +188,13 @@ class SequenceExplorer:
         self._pending = None
 
     def end(self, result: RunResult) -> None:
-        _close(self.learner, self._pending, result, self.choices)
+        if self.goal is None:
+            _close(self.learner, self._pending, result, self.choices)
+        elif self.choices:  # the run ended before this SBM's goal: a failed episode
+            pending = self._pending
+            if pending is not None and result.terminated:
+                self.learner.step(pending.state, pending.action, pending.state, "fail")
+            self.learner.end_episode(False)
         self._pending = None
 
 

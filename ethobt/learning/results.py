@@ -38,6 +38,7 @@ class LearnRun:
     verified: bool = False  # the stopping rule was met
     why_not: list[str] = field(default_factory=list)  # what is still missing, in words
     written: bool = False  # set by whoever saved it
+    others: dict[str, Learner] = field(default_factory=dict)  # more learners to save, by key
 
     @property
     def curve(self) -> list[int]:

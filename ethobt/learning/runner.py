@@ -120,7 +120,7 @@ def _learn_until_verified(
     return done, best, False
 
 
-def _prepare(
+def prepare_learner(
     loaded: LoadedTask, key: str, method: str | None, actions: list[str], seed: int, resume: bool
 ) -> Learner:
     spec = loaded.task.learning
@@ -185,7 +185,7 @@ def learn_ap(
     interp = Interpreter(task, loaded.path.parent)
     encoder = interp.encoders[encoder_name]
     key = f"ap:{ap}"
-    learner = _prepare(loaded, key, method, list(task.primitives), seed, resume)
+    learner = prepare_learner(loaded, key, method, list(task.primitives), seed, resume)
     goal = [interp.signal_index[name] for name in subgoal(task, sbm, dbm)]
     reduces = dict(task.action_patterns[ap].reduces)
     trial = PolicyTrial(ap, learner, encoder, goal, task.learning.hold, reduces)
@@ -270,7 +270,7 @@ def learn_sbm(
     setting = task if compete else alone(task, sbm)
     interp = Interpreter(setting, loaded.path.parent)
     key = f"sbm:{sbm}"
-    learner = _prepare(loaded, key, "sprl", list(spec.learn.aps), seed, resume)
+    learner = prepare_learner(loaded, key, "sprl", list(spec.learn.aps), seed, resume)
     assert isinstance(learner, Sprl)
     goal, limit = spec.goal, task.learning.max_steps
     explorer = SequenceExplorer(interp, learner, sbm, spec.learn.pfs, task.learning.ap_max_steps)
@@ -285,7 +285,7 @@ def learn_sbm(
         return (tuple((n.state, n.action, n.next_state) for n in found), found) if found else None
 
     def check(found: list[LearnedNode]) -> Verification:
-        text = apply_edits(loaded.document, _edits(task, sbm, found, learner))
+        text = apply_edits(loaded.document, sbm_edits(task, sbm, found, learner))
         learned = load_text(loaded, text)
         greedy = Interpreter(learned if compete else alone(learned, sbm), loaded.path.parent)
         seeds = check_seeds(task.learning.check_seeds)
@@ -305,7 +305,7 @@ def learn_sbm(
         protocol,
     )
     found = best.result if best is not None else nodes()
-    edits = _edits(task, sbm, found, learner) if found else []
+    edits = sbm_edits(task, sbm, found, learner) if found else []
     text = apply_edits(loaded.document, edits) if edits else loaded.document.text
     why = [] if verified else _unlearned_states(learner, found, task.learning.threshold)
     if best is not None and not verified:
@@ -314,7 +314,7 @@ def learn_sbm(
     return LearnRun(key, learner, done, edits, text, found, check_, verified, why)
 
 
-def _edits(task: Task, sbm: str, found: list[LearnedNode], learner: Learner) -> list[Edit]:
+def sbm_edits(task: Task, sbm: str, found: list[LearnedNode], learner: Learner) -> list[Edit]:
     return dbm_edits(task, sbm, found, episodes=learner.episodes, method=learner.method)
 
 

@@ -46,7 +46,8 @@ def save(loaded: LoadedTask, run: LearnRun) -> tuple[Path | None, Path]:
     """
     path = ltm_path(loaded.path)
     learners = read_state(path)
-    learners[run.key] = run.learner.to_json()
+    for key, learner in {run.key: run.learner, **run.others}.items():
+        learners[key] = learner.to_json()
     state = {"ethobt_ltm": 1, "task": loaded.task.name, "learners": learners}
     with Transaction() as tx:
         backup = None
