@@ -23,7 +23,7 @@ from typing import Generic, TypeVar
 from ethobt.base.errors import InvalidInput
 from ethobt.dsl import registry
 from ethobt.dsl.loading import LoadedTask
-from ethobt.dsl.spec import Task
+from ethobt.dsl.spec import SbmSpec, Task
 from ethobt.dsl.world import World
 from ethobt.dsl.yamlio.edit import Edit, apply_edits
 from ethobt.engine.interpreter import Interpreter
@@ -239,6 +239,18 @@ def alone(task: Task, sbm: str) -> Task:
     return task.model_copy(update={"sbms": {sbm: task.sbms[sbm]}})
 
 
+def learnable_sbm(task: Task, sbm: str, method: str | None) -> SbmSpec:
+    """The spec of an SBM whose DBM sequence can be learned by ``method``, else InvalidInput."""
+    spec = task.sbms.get(sbm)
+    if spec is None:
+        raise InvalidInput(f"unknown SBM '{sbm}' (known: {', '.join(task.sbms)})")
+    if spec.learn is None or spec.goal is None:
+        raise InvalidInput(f"SBM '{sbm}' needs 'goal' and 'learn: {{pfs, aps}}' to learn DBMs")
+    if (method or task.learning.method) != "sprl":
+        raise InvalidInput("inserting DBMs (Fig. 8) needs the LTM reliabilities of --method sprl")
+    return spec
+
+
 def learn_sbm(
     loaded: LoadedTask,
     world: World,
@@ -260,13 +272,8 @@ def learn_sbm(
     Sec. 5.5 (another SBM takes over when its drive wins); else ``sbm`` runs alone.
     """
     task = loaded.task
-    spec = task.sbms.get(sbm)
-    if spec is None:
-        raise InvalidInput(f"unknown SBM '{sbm}' (known: {', '.join(task.sbms)})")
-    if spec.learn is None or spec.goal is None:
-        raise InvalidInput(f"SBM '{sbm}' needs 'goal' and 'learn: {{pfs, aps}}' to learn DBMs")
-    if (method or task.learning.method) != "sprl":
-        raise InvalidInput("inserting DBMs (Fig. 8) needs the LTM reliabilities of --method sprl")
+    spec = learnable_sbm(task, sbm, method)
+    assert spec.learn is not None and spec.goal is not None
     setting = task if compete else alone(task, sbm)
     interp = Interpreter(setting, loaded.path.parent)
     key = f"sbm:{sbm}"

@@ -18,7 +18,6 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping, Sequence
 
-from ethobt.base.errors import InvalidInput
 from ethobt.dsl.loading import LoadedTask
 from ethobt.dsl.registry import Action
 from ethobt.dsl.world import Percepts, World
@@ -27,7 +26,7 @@ from ethobt.engine.interpreter import Interpreter
 from ethobt.learning.episodes import Episode, SequenceExplorer
 from ethobt.learning.insert import LearnedNode, grow_in_tree
 from ethobt.learning.results import LearnRun, load_text
-from ethobt.learning.runner import OnEpisode, prepare_learner, sbm_edits
+from ethobt.learning.runner import OnEpisode, learnable_sbm, prepare_learner, sbm_edits
 from ethobt.learning.sprl import Sprl
 from ethobt.learning.states import NO_PF
 from ethobt.learning.verify import Verification, check_seeds, verify, world_starts
@@ -65,19 +64,11 @@ def learn_sbms(
     the stopping rule (or the budget). The run's ``learner`` is the first SBM's; the others
     are in ``others`` (saved beside it under ``sbm:NAME``)."""
     task = loaded.task
-    for name in sbms:
-        spec = task.sbms.get(name)
-        if spec is None:
-            raise InvalidInput(f"unknown SBM '{name}' (known: {', '.join(task.sbms)})")
-        if spec.learn is None or spec.goal is None:
-            raise InvalidInput(f"SBM '{name}' needs 'goal' and 'learn: {{pfs, aps}}' to learn DBMs")
-    if (method or task.learning.method) != "sprl":
-        raise InvalidInput("inserting DBMs (Fig. 8) needs the LTM reliabilities of --method sprl")
+    specs = {name: learnable_sbm(task, name, method) for name in sbms}
     interp = Interpreter(task, loaded.path.parent)
     learners: dict[str, Sprl] = {}
     explorers: dict[str, SequenceExplorer] = {}
-    for name in sbms:
-        spec = task.sbms[name]
+    for name, spec in specs.items():
         assert spec.learn is not None and spec.goal is not None
         learner = prepare_learner(loaded, f"sbm:{name}", "sprl", list(spec.learn.aps), seed, resume)
         assert isinstance(learner, Sprl)
