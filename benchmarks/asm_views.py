@@ -242,3 +242,39 @@ def verdicts(t3: list[dict[str, Any]], t4: list[dict[str, Any]]) -> str:
                     + compare_text("SPRL", steps["sprl"], NAMES[other], steps[other])
                 )
     return "\n".join(out)
+
+
+def within_text(t3: list[dict[str, Any]], t4: list[dict[str, Any]]) -> str:
+    """Every number of the paper that lies within our 95 % interval (paper protocol, either
+    view of Table 3; Table 4 SPRL alone, episodes 1-5): what may be called reproduced."""
+    out = []
+    rows3 = [r for r in t3 if r["job"][0] in ("paper", "hand")]
+    for i, ap in enumerate((*APS, "whole task")):
+        for k in ("hand", "sprl", "q"):
+            mine = [r for r in rows3 if r["job"][1] == k]
+            if ap == "whole task":
+                ok = [r["ok"][APS[0]] if k == "hand" else r.get("together_ok") for r in mine]
+                vals = [r["alone"]["total"] if k == "hand" else r.get("together") for r in mine]
+            else:
+                ok = [r["ok"].get(ap) for r in mine]
+                vals = [r["alone"].get(ap) for r in mine]
+            pairs = [(v, good) for v, good in zip(vals, ok, strict=True) if v is not None]
+            for view, values in (
+                ("successful runs only", [v for v, good in pairs if good]),
+                ("a failed run at 300", [v for v, _ in pairs]),
+            ):
+                paper = PAPER_T3[k][i]
+                if len(values) >= 2 and abs(mean_ci(values)[0] - paper) <= mean_ci(values)[1]:
+                    out.append(
+                        f"- Table 3, {ap.replace('_', '-')}, {NAMES[k]}, {view}: "
+                        f"{mean_text(values)} over {len(values)} runs contains the paper's {paper}"
+                    )
+    mine4 = [r for r in t4 if r["job"][:2] == ("alone", "sprl")]
+    for k, paper in enumerate(PAPER_T4):
+        values = [r["steps"][k] for r in mine4]
+        if len(values) >= 2 and abs(mean_ci(values)[0] - paper) <= mean_ci(values)[1]:
+            out.append(
+                f"- Table 4, SPRL alone, episode {k + 1}: {mean_text(values)} over "
+                f"{len(values)} seeds contains the paper's {paper}"
+            )
+    return "\n".join(out) or "- none"

@@ -280,7 +280,8 @@ def main() -> None:
         + method_records(methods),
     )
     print(
-        f"{slices.seeds_text(seeds)} (1-3), 0-9 (4), {slices.seeds_text(method_seeds)} (5); "
+        f"{slices.seeds_text(seeds)} (1-3)" + (", 0-9 (4)" if readme else "")
+        + (f", {slices.seeds_text(method_seeds)} (5)" if methods else "") + "; "
         f"{time.perf_counter() - clock:.0f} s on the {args.backend} backend\n"
     )
     if alone:
