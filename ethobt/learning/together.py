@@ -1,12 +1,12 @@
 """Several SBMs' DBM sequences learned at once, as in the paper (Sec. 5.5).
 
-``ethobt learn T --sbm pbig --sbm charging``: every episode runs the whole task with every SBM
+``ethobt learn T --sbm A --sbm B``: every episode runs the whole task with every SBM
 competing by eq. (5); each learned SBM has its own SPRL learner and its own
-:class:`~ethobt.learning.episodes.SequenceExplorer` on the explore branch of Fig. 5, so the
-charging SBM explores when low battery wins and PBIG when the box task does. An SBM whose goal
-ends the run (PBIG's ``box_in_goal``) closes its episode with the run; one whose goal does not
-(charging's ``charged``, ``terminal: false``) closes a successful episode each time its goal
-becomes active after it chose, and an open one as failed when the run ends.
+:class:`~ethobt.learning.episodes.SequenceExplorer` on the explore branch of Fig. 5, so each
+SBM explores when its drive wins. An SBM whose goal ends the run (``terminal``, the default)
+closes its episode with the run; one whose goal does not (``terminal: false``) closes a
+successful episode each time its goal becomes active after it chose, and an open one as
+failed when the run ends.
 
 Episode k runs the world with seed ``1000·seed + k`` from the world's starts in turn. The
 stopping rule is the one check of the whole task: with every learned SBM's Fig. 8 nodes
