@@ -79,9 +79,9 @@ def test_temporaries_of_dead_processes_are_cleaned_by_the_next_write(tmp_path: P
         text=True,
     )
     pid = int(dead.stdout)
-    stale = tmp_path / f".a.txt.{pid}.deadbeef.tmp"
+    stale = tmp_path / fileio.temporary_name("a.txt", pid, "deadbeef")
     stale.write_text("left by a killed run")
-    mine = tmp_path / f".a.txt.{os.getpid()}.cafe.tmp"  # a live writer's: kept
+    mine = tmp_path / fileio.temporary_name("a.txt", os.getpid(), "cafecafe")  # a live writer's
     mine.write_text("in progress")
     write_atomic(tmp_path / "a.txt", "x")
     assert not stale.exists() and mine.exists()
@@ -97,7 +97,7 @@ def test_bak_keeps_the_users_original_and_three_generations(tmp_path: Path) -> N
 
 
 def test_a_transaction_replaces_all_its_files_or_none(tmp_path: Path) -> None:
-    a, b = tmp_path / "a", tmp_path / "b"
+    a, b = tmp_path / "a.yaml", tmp_path / "a.ltm.json"
     a.write_text("a0")
     b.write_text("b0")
     with pytest.raises(RuntimeError), Transaction() as tx:
@@ -108,11 +108,11 @@ def test_a_transaction_replaces_all_its_files_or_none(tmp_path: Path) -> None:
         tx.stage(a, "a1")
         tx.stage(b, "b1")
     assert (a.read_text(), b.read_text()) == ("a1", "b1")
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["a", "b"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.ltm.json", "a.yaml"]
 
 
 def test_recover_finishes_a_journal_a_killed_process_left(tmp_path: Path) -> None:
-    a, b = tmp_path / "a", tmp_path / "b"
+    a, b = tmp_path / "a.yaml", tmp_path / "a.ltm.json"
     a.write_text("a0")
     b.write_text("b0")
     dead = int(
@@ -123,14 +123,16 @@ def test_recover_finishes_a_journal_a_killed_process_left(tmp_path: Path) -> Non
             check=True,
         ).stdout
     )
-    ta, tb = tmp_path / f".a.{dead}.1.tmp", tmp_path / f".b.{dead}.2.tmp"
+    tb = tmp_path / fileio.temporary_name(b.name, dead, "0badcafe")
     tb.write_text("b1")  # a was already moved into place when the process died
     a.write_text("a1")
-    journal = tmp_path / f"{fileio.JOURNAL_PREFIX}{dead}.json"
-    journal.write_text(json.dumps({"replace": [[str(ta), str(a)], [str(tb), str(b)]]}))
+    journal = tmp_path / fileio.journal_name(a.name, dead)
+    record = {"ethobt_journal": 2, "owner": a.name, "pid": dead, "random": "0badcafe",
+              "targets": [a.name, b.name]}
+    journal.write_text(json.dumps(record))
     recover(a)
     assert (a.read_text(), b.read_text()) == ("a1", "b1")
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["a", "b"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.ltm.json", "a.yaml"]
 
 
 def test_a_second_lock_is_refused_at_once_naming_the_holder(tmp_path: Path) -> None:

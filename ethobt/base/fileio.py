@@ -1,19 +1,22 @@
 """The one writer: every file ethobt writes (task YAML, LTM, traces, models, plots, schema)
 goes through here, so that a crash or a full disk never leaves a broken file behind.
 
-Each file is written to a temporary file beside its target (``.NAME.PID.RANDOM.tmp``), flushed,
-fsynced and moved over the target with ``os.replace``; on any error the temporary is removed
-and the user's file is untouched. A symlink is written through to its target, the target's
-mode is kept and a read-only target is refused. Temporaries left by a killed process are
-removed by the next write beside them. :class:`Transaction` replaces several files together
-(the task YAML and its ``.ltm.json``) behind a journal, and :func:`locked` keeps a second
-``learn`` off a file. The scheme is described in ``docs/files.md``.
+Each file is written to a temporary file beside its target (``.NAME.PID.MARK.tmp``, created with
+``O_EXCL | O_NOFOLLOW``), flushed, fsynced and moved over the target with ``os.replace``; on any
+error the temporary is removed and the user's file is untouched. A symlink is written through to
+its target, the target's mode is kept and a read-only target is refused. Temporaries left by a
+killed process are removed by the next write beside them, but only ethobt's: MARK is a random
+half and a check half derived from the name, so another program's ``.x.123.abcd.tmp`` is left
+alone. :class:`Transaction` replaces several files of one task together (the task YAML and its
+``.ltm.json``) behind a journal that :func:`recover` checks before it moves anything, and
+:func:`locked` keeps a second ``learn`` off a file. The scheme is described in ``docs/files.md``.
 """
 
 from __future__ import annotations
 
 import errno
 import fcntl
+import hashlib
 import json
 import os
 import secrets
@@ -24,11 +27,16 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import BinaryIO
 
+from ethobt.base.bounded import loads, read_bytes
 from ethobt.base.errors import EXIT_OS, LockHeld, PathError
 
 #: Tests set this to k: the process SIGKILLs itself at its k-th write point (kill-at-every-write).
 KILL_ENV = "ETHOBT_KILL_AT_WRITE"
-JOURNAL_PREFIX = ".ethobt-journal."
+#: Journals of ethobt before 0.x named every pair by absolute path; they are refused, not followed.
+LEGACY_JOURNAL_PREFIX = ".ethobt-journal."
+JOURNAL_SUFFIX = ".journal.json"
+MAX_JOURNAL_BYTES = 65_536
+_HEX = "0123456789abcdef"
 BACKUP_GENERATIONS = 3
 _write_points = 0
 _UMASK = os.umask(0o022)
@@ -83,19 +91,40 @@ def writable_target(target: Path | str) -> Path:
     return path
 
 
+def _check(name: str, pid: int, random: str) -> str:
+    return hashlib.sha256(f"ethobt:{name}:{pid}:{random}".encode()).hexdigest()[:8]
+
+
+def temporary_name(name: str, pid: int, random: str) -> str:
+    """The temporary of file ``name`` written by process ``pid``: ``.NAME.PID.MARK.tmp``, MARK
+    being ``random`` (8 hex digits) and a check of the three (docs/files.md)."""
+    return f".{name}.{pid}.{random}{_check(name, pid, random)}.tmp"
+
+
 def _temporary_owner(name: str) -> tuple[str, int] | None:
-    """(target name, PID) of a temporary ``.NAME.PID.RANDOM.tmp``; None for any other name."""
+    """(target name, PID) of an ethobt temporary; None for any other name (another program's
+    file named alike fails the check)."""
     if not (name.startswith(".") and name.endswith(".tmp")):
         return None
     parts = name[1:-4].rsplit(".", 2)
-    if len(parts) != 3 or not parts[1].isdigit():
+    if len(parts) != 3 or not parts[1].isdigit() or len(parts[2]) != 16:
         return None
-    return parts[0], int(parts[1])
+    target, pid, mark = parts[0], int(parts[1]), parts[2]
+    return (target, pid) if temporary_name(target, pid, mark[:8]) == name else None
+
+
+def _ours(path: Path) -> bool:
+    """A regular file (not a symlink) of this user: what ethobt may remove or move."""
+    try:
+        info = path.lstat()
+    except OSError:
+        return False
+    return stat.S_ISREG(info.st_mode) and info.st_uid == os.geteuid()
 
 
 def clean_temporaries(directory: Path, name: str | None = None) -> None:
-    """Remove the temporaries in ``directory`` (of file ``name`` only, if given) that processes
-    which no longer run left behind."""
+    """Remove the temporaries in ``directory`` (of file ``name`` only, if given) that ethobt
+    processes which no longer run left behind."""
     try:
         names = [p for p in directory.iterdir() if p.name.endswith(".tmp")]
     except OSError:
@@ -104,7 +133,7 @@ def clean_temporaries(directory: Path, name: str | None = None) -> None:
         owner = _temporary_owner(leftover.name)
         if owner is None or (name is not None and owner[0] != name):
             continue
-        if not _alive(owner[1]):
+        if not _alive(owner[1]) and _ours(leftover):
             leftover.unlink(missing_ok=True)
 
 
@@ -123,16 +152,21 @@ def _fsync_dir(directory: Path) -> None:
         os.close(fd)
 
 
-def _temporary(path: Path) -> tuple[int, Path]:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
-    return os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600), tmp
+_NEW = os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW
+
+
+def _temporary(path: Path, random: str | None = None) -> tuple[int, Path]:
+    tmp = path.with_name(temporary_name(path.name, os.getpid(), random or secrets.token_hex(4)))
+    return os.open(tmp, _NEW, 0o600), tmp
 
 
 @contextmanager
-def open_atomic(target: Path | str) -> Iterator[BinaryIO]:
+def open_atomic(target: Path | str, *, follow: bool = True) -> Iterator[BinaryIO]:
     """A binary file object for writing ``target``; it replaces ``target`` only when the block
-    ends without an error (text writers wrap it, e.g. in ``io.TextIOWrapper``)."""
-    path = writable_target(target)
+    ends without an error (text writers wrap it, e.g. in ``io.TextIOWrapper``). With
+    ``follow=False`` a symlink at ``target`` is replaced, not written through (ethobt's own
+    files: journals)."""
+    path = writable_target(target) if follow else Path(target)
     clean_temporaries(path.parent, path.name)
     try:
         fd, tmp = _temporary(path)
@@ -156,9 +190,9 @@ def open_atomic(target: Path | str) -> Iterator[BinaryIO]:
         tmp.unlink(missing_ok=True)
 
 
-def write_atomic(target: Path | str, data: str | bytes) -> None:
+def write_atomic(target: Path | str, data: str | bytes, *, follow: bool = True) -> None:
     """Write ``data`` (str: UTF-8, newlines as given) to ``target`` atomically."""
-    with open_atomic(target) as fh:
+    with open_atomic(target, follow=follow) as fh:
         fh.write(data.encode("utf-8") if isinstance(data, str) else data)
 
 
@@ -182,24 +216,45 @@ def keep_backup(target: Path, old: bytes) -> Path:
     return newest
 
 
+def derived(owner: str, name: str) -> bool:
+    """Whether file ``name`` belongs to task file ``owner``'s transactions: the task itself or a
+    file named after its stem (``t.yaml`` -> ``t.ltm.json``), in the same directory."""
+    plain = name not in ("", ".", "..") and "/" not in name and "\0" not in name
+    return plain and (name == owner or name.startswith(Path(owner).stem + "."))
+
+
+def journal_name(owner: str, pid: int) -> str:
+    """The journal of task file ``owner``'s transaction in process ``pid``."""
+    return f".{owner}.{pid}{JOURNAL_SUFFIX}"
+
+
 class Transaction:
-    """Files replaced together: after a crash all are old or all are new.
+    """Files of one task replaced together: after a crash all are old or all are new.
 
     ``stage`` writes each new file completely to its temporary; ``commit`` then writes a
-    journal naming every (temporary, target) pair (the commit point: one atomic write), moves
-    the temporaries into place and removes the journal. :func:`recover` finishes a journal a
-    killed process left behind, so a reader sees the old set (no journal) or the new set.
+    journal naming the transaction's targets (plain names beside the first one, the owner, and
+    derived from its name) and its random marker (the commit point: one atomic write), moves
+    the temporaries into place and removes the journal. :func:`recover` checks and finishes a
+    journal a killed process left behind, so a reader sees the old set (no journal) or the new
+    set.
     """
 
     def __init__(self) -> None:
         self.staged: list[tuple[Path, Path]] = []
+        self.random = secrets.token_hex(4)
 
     def stage(self, target: Path | str, data: str | bytes) -> Path:
         """Write the new content of ``target`` beside it; returns the temporary (to check it)."""
         path = writable_target(target).absolute()  # the journal must not depend on the cwd
+        if self.staged:
+            owner = self.staged[0][1]
+            if path.parent != owner.parent or not derived(owner.name, path.name):
+                raise ValueError(f"{path} is not a file of {owner}'s transaction")
+            if path in (t for _, t in self.staged):
+                raise ValueError(f"{path} is staged twice")
         clean_temporaries(path.parent, path.name)
         try:
-            fd, tmp = _temporary(path)
+            fd, tmp = _temporary(path, self.random)
             self.staged.append((tmp, path))
             with os.fdopen(fd, "wb") as fh:
                 fh.write(data.encode("utf-8") if isinstance(data, str) else data)
@@ -214,11 +269,12 @@ class Transaction:
     def commit(self) -> None:
         if not self.staged:
             return
-        first = self.staged[0][1]
-        journal = first.with_name(f"{JOURNAL_PREFIX}{os.getpid()}.json")
-        pairs = [[str(tmp), str(target)] for tmp, target in self.staged]
-        write_atomic(journal, json.dumps({"replace": pairs}))
-        _finish(journal, pairs)
+        owner = self.staged[0][1]
+        journal = owner.with_name(journal_name(owner.name, os.getpid()))
+        record = {"ethobt_journal": 2, "owner": owner.name, "pid": os.getpid(),
+                  "random": self.random, "targets": [t.name for _, t in self.staged]}
+        write_atomic(journal, json.dumps(record), follow=False)
+        _finish(journal, self.staged)
         self.staged = []
 
     def abort(self) -> None:
@@ -236,25 +292,24 @@ class Transaction:
             self.abort()
 
 
-def _finish(journal: Path, pairs: list[list[str]]) -> None:
+def _finish(journal: Path, pairs: list[tuple[Path, Path]]) -> None:
     """Move every committed temporary into place (again, if a crash came between), then drop
     the journal. If the first move fails nothing has changed: the journal and the temporaries
     are removed (all old); after a later failure the journal stays for :func:`recover`."""
     moved = 0
     try:
         for tmp, target in pairs:
-            if Path(tmp).exists():
+            if _ours(tmp):
                 os.replace(tmp, target)
                 moved += 1
                 write_point()
-        for directory in {Path(target).parent for _, target in pairs}:
-            _fsync_dir(directory)
+        _fsync_dir(journal.parent)
         journal.unlink(missing_ok=True)
     except OSError as err:
         if moved == 0:
             journal.unlink(missing_ok=True)
             for tmp, _ in pairs:
-                Path(tmp).unlink(missing_ok=True)
+                tmp.unlink(missing_ok=True)
         reason = f"cannot write: {err.strerror or err}"
         raise PathError(
             pairs[moved][1] if moved < len(pairs) else journal, reason, EXIT_OS
@@ -262,21 +317,54 @@ def _finish(journal: Path, pairs: list[list[str]]) -> None:
     write_point()
 
 
+def _journal_pairs(journal: Path, owner: str, pid: int) -> list[tuple[Path, Path]]:
+    """The (temporary, target) pairs of a journal, after checking that it is one ethobt wrote
+    for ``owner``'s transaction; ValueError (the reason) for anything else."""
+    if not _ours(journal):
+        raise ValueError("not a regular file of this user")
+    record = loads(read_bytes(journal, MAX_JOURNAL_BYTES, "journal").decode("utf-8"))
+    if not isinstance(record, dict) or record.get("ethobt_journal") != 2:
+        raise ValueError("not an ethobt journal")
+    if record.get("owner") != owner or record.get("pid") != pid:
+        raise ValueError("it names another task or process than its name does")
+    random, targets = record.get("random"), record.get("targets")
+    if not (isinstance(random, str) and len(random) == 8 and set(random) <= set(_HEX)):
+        raise ValueError("no marker of 8 hex digits")
+    if not (isinstance(targets, list) and 0 < len(targets) <= 16 and targets[0] == owner):
+        raise ValueError(f"its targets are not a list that starts with {owner}")
+    if len(set(map(str, targets))) != len(targets) or not all(
+        isinstance(t, str) and derived(owner, t) for t in targets
+    ):
+        raise ValueError(f"it names files that are not {owner}'s, or one twice")
+    folder = journal.parent
+    return [(folder / temporary_name(t, pid, random), folder / t) for t in targets]
+
+
 def recover(path: Path | str) -> None:
-    """Finish the transactions that dead processes committed in ``path``'s directory."""
-    directory = writable_parent(path)
+    """Finish the transactions that dead processes committed for task file ``path``; a journal
+    that is not one ethobt wrote for it is refused (PathError, exit 2) and nothing is moved."""
+    task = writable_target(path)
+    directory = task.parent
     try:
-        journals = [p for p in directory.iterdir() if p.name.startswith(JOURNAL_PREFIX)]
+        found = [p for p in directory.iterdir() if p.name.startswith(LEGACY_JOURNAL_PREFIX)
+                 or (p.name.startswith(f".{task.name}.") and p.name.endswith(JOURNAL_SUFFIX))]
     except OSError:
         return
-    for journal in journals:
-        pid = _pid_of(journal.name, JOURNAL_PREFIX)
-        if pid is None or _alive(pid) or not journal.name.endswith(".json"):
+    for journal in sorted(found):
+        if journal.name.startswith(LEGACY_JOURNAL_PREFIX):
+            raise PathError(journal, "a journal of an older ethobt, or planted: not followed, "
+                            "nothing moved; remove it to go on")
+        pid_text = journal.name[len(task.name) + 2 : -len(JOURNAL_SUFFIX)]
+        if pid_text.isdigit() and _alive(int(pid_text)):
             continue
         try:
-            pairs = json.loads(journal.read_text(encoding="utf-8"))["replace"]
-        except (OSError, ValueError, KeyError, TypeError):
-            continue  # not one of ours
+            if not pid_text.isdigit():
+                raise ValueError("its name holds no process id")
+            pairs = _journal_pairs(journal, task.name, int(pid_text))
+        except (ValueError, RecursionError, PathError) as err:
+            reason = err.message if isinstance(err, PathError) else str(err)
+            raise PathError(journal, f"not a journal of {task.name}'s transaction ({reason}): "
+                            "nothing moved; remove it to go on") from None
         _finish(journal, pairs)
     clean_temporaries(directory)
 
@@ -287,6 +375,19 @@ def writable_parent(path: Path | str) -> Path:
     return Path(os.path.realpath(target)).parent if target.is_symlink() else target.parent
 
 
+def _open_lock(lock: Path, target: Path | str) -> int:
+    """The lock file's descriptor; a symlink is never followed, and must be a regular file."""
+    try:
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK, 0o644)
+    except OSError as err:
+        why = "is a symlink; not followed" if err.errno == errno.ELOOP else err.strerror or err
+        raise PathError(target, f"cannot lock: {lock.name} {why}", EXIT_OS) from None
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise PathError(target, f"cannot lock: {lock.name} is not a regular file", EXIT_OS)
+    return fd
+
+
 @contextmanager
 def locked(target: Path | str) -> Iterator[None]:
     """Hold the lock of ``target`` (``.NAME.lock`` beside it) or refuse at once, naming the PID
@@ -294,10 +395,7 @@ def locked(target: Path | str) -> Iterator[None]:
     path = writable_target(target)
     lock = path.with_name(f".{path.name}.lock")
     while True:
-        try:
-            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
-        except OSError as err:
-            raise PathError(target, f"cannot lock: {err.strerror or err}", EXIT_OS) from None
+        fd = _open_lock(lock, target)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError as err:
@@ -310,15 +408,18 @@ def locked(target: Path | str) -> Iterator[None]:
                 f"is being written by process {holder} (another 'ethobt learn'); not started",
             ) from None
         try:
-            same = os.fstat(fd).st_ino == os.stat(lock).st_ino
+            same = os.fstat(fd).st_ino == os.lstat(lock).st_ino
         except FileNotFoundError:
             same = False
         if same:
             break
         os.close(fd)  # the holder removed the file while we opened it: lock the new one
     try:
-        os.ftruncate(fd, 0)
-        os.write(fd, f"{os.getpid()}\n".encode("ascii"))
+        try:
+            os.ftruncate(fd, 0)
+            os.write(fd, f"{os.getpid()}\n".encode("ascii"))
+        except OSError as err:
+            raise PathError(target, f"cannot lock: {err.strerror or err}", EXIT_OS) from None
         recover(path)
         yield
     finally:

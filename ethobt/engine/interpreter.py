@@ -128,9 +128,12 @@ class Interpreter:
         for tick in range(limit + 1):
             levels = self.drives.values(percepts)
             ev = self.evaluate(percepts, levels)
-            if math.isnan(sum(percepts.values()) + sum(levels.values()) + sum(ev.sbm_values)):
+            total = sum(levels.values()) + sum(ev.sbm_values) + ev.signal_total()
+            if not math.isfinite(total) or math.isnan(sum(percepts.values())):
                 names = list(self.signal_index)
-                raise nan_error(tick, percepts, levels, ev, names, [s.name for s in self.sbms])
+                error = nan_error(tick, percepts, levels, ev, names, [s.name for s in self.sbms])
+                if error is not None:
+                    raise error
             sbm = self.sbms[ev.sbm]
             end = _terminal(ends, percepts)
             if end is not None:

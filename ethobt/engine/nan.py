@@ -1,9 +1,12 @@
-"""Naming the value that became NaN in a tick, once the tick loop's cheap check fired.
+"""Naming the value that became NaN or infinite in a tick, once the tick loop's cheap check fired.
 
-The loop adds up the tick's percepts, internal states and SBM values (eq. (5)) and tests the
-one sum with ``math.isnan``: NaN anywhere makes the sum NaN, so a healthy tick pays one sum.
-Only when it fires does :func:`nan_error` look for the culprit, in the order a value flows:
-percepts, internal states, perception filters and releasers, SBM values.
+The loop adds up the tick's internal states (drives), PF and releaser values and SBM values
+(eqs. (1)-(5)) and tests the one sum with ``math.isfinite``, and the sum of the percepts with
+``math.isnan``: NaN or an infinity anywhere makes its sum non-finite (``inf - inf`` too, e.g.
+two ``hypot`` overflows of opposite sign), so a healthy tick pays two sums. Only when one fires
+does :func:`nan_error` look for the culprit, in the order a value flows: percepts (NaN only: a
+world may report an infinite distance), internal states, perception filters and releasers, SBM
+values. A sum that overflowed although every value is finite is no error (None).
 """
 
 from __future__ import annotations
@@ -20,6 +23,10 @@ def _nan(value: object) -> bool:
     return isinstance(value, float | int) and math.isnan(value)
 
 
+def _bad(value: object) -> bool:
+    return isinstance(value, float | int) and not math.isfinite(value)
+
+
 def nan_error(
     tick: int,
     percepts: Percepts,
@@ -27,18 +34,19 @@ def nan_error(
     ev: Evaluation,
     signal_names: Sequence[str],
     sbm_names: Sequence[str],
-) -> NonFiniteValue:
-    """The error naming the first NaN of this tick (percept, drive, PF/releaser or SBM)."""
+) -> NonFiniteValue | None:
+    """The error naming the first non-finite value of this tick (a NaN percept, a drive, a
+    PF/releaser or an SBM value), or None when there is none (a finite sum overflowed)."""
     for name, value in percepts.items():
         if _nan(value):
             return NonFiniteValue(f"percept '{name}'", tick, float(value))
     for name, value in levels.items():
-        if _nan(value):
+        if _bad(value):
             return NonFiniteValue(f"internal state '{name}'", tick, float(value))
     for name, value in zip(signal_names, ev.signals, strict=False):
-        if _nan(value):
+        if _bad(value):
             return NonFiniteValue(f"expression '{name}'", tick, float(value))
     for name, value in zip(sbm_names, ev.sbm_values, strict=False):
-        if _nan(value):
+        if _bad(value):
             return NonFiniteValue(f"value of SBM '{name}' (eq. (5))", tick, float(value))
-    return NonFiniteValue("a value of the tick", tick, math.nan)
+    return None

@@ -78,6 +78,11 @@ class Evaluation:
     def dbm_passed(self) -> list[list[float]]:
         return self._as_lists()[1]
 
+    def signal_total(self) -> float:
+        """The sum of every signal (non-finite if one is: the tick loop's finite check)."""
+        values = self._signals
+        return float(values.sum()) if isinstance(values, np.ndarray) else sum(values)
+
     def signal(self, index: int) -> float:
         """One signal's value, without building the list of all of them."""
         return float(self._signals[index])

@@ -14,7 +14,6 @@ recognition (eq. 10, :mod:`ethobt.rnnpb.protocol`).
 from __future__ import annotations
 
 import hashlib
-import io
 import json
 import time
 from collections.abc import Callable
@@ -23,7 +22,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ethobt.base.fileio import write_atomic
 from ethobt.rnnpb import training
 from ethobt.rnnpb.metrics import (
     ORDER_THRESHOLDS,
@@ -38,6 +36,7 @@ from ethobt.rnnpb.network import Array, Params, init_params, init_pb_internal, s
 from ethobt.rnnpb.plant import NaoLike
 from ethobt.rnnpb.protocol import Imitation, check_protocol, demonstrations, imitate
 from ethobt.rnnpb.references import ReferenceSet, Timing, references
+from ethobt.rnnpb.state_io import Kept, load_state, save_state
 from ethobt.rnnpb.training import Ensemble, Hyper, generate, refine_pb
 from ethobt.scale.shards import report_progress, run_shards
 
@@ -155,50 +154,6 @@ def evaluate(
     return err.e_goal, err.e_shape
 
 
-#: a network kept at an iteration for the PB-space analysis: its parameters and PBs
-Kept = tuple[Params, Array]
-
-
-def _save_state(
-    path: Path, ens: Ensemble, curves: dict[str, list[Array]], kept: dict[int, Kept]
-) -> None:
-    """Everything a shard needs to go on bitwise as if never stopped, written atomically."""
-    arrays: dict[str, np.ndarray] = {f"p{i}": a for i, a in enumerate(ens.params.arrays())}
-    arrays["u"] = ens.pb_internal
-    arrays["meta"] = np.array([ens.iteration, ens.optimizer.step_count])
-    for i, (m, v) in enumerate(ens.optimizer.moments):
-        arrays[f"m{i}"], arrays[f"v{i}"] = m, v
-    for name, rows in curves.items():
-        arrays[f"c_{name}"] = np.asarray(rows)
-    for it, (params, pb) in kept.items():
-        for i, a in enumerate(params.arrays()):
-            arrays[f"k{it}_{i}"] = a
-        arrays[f"k{it}_pb"] = pb
-    buffer = io.BytesIO()
-    np.savez(buffer, allow_pickle=False, **arrays)
-    write_atomic(path, buffer.getvalue())
-
-
-def _load_state(path: Path, ens: Ensemble) -> tuple[dict[str, list[Array]], dict[int, Kept]]:
-    """Restore a saved shard into ``ens``; returns its curves and kept networks."""
-    with np.load(path) as z:
-        for a, i in zip(ens.params.arrays(), range(4), strict=True):
-            a[...] = z[f"p{i}"]
-        ens.pb_internal[...] = z["u"]
-        ens.iteration, ens.optimizer.step_count = (int(v) for v in z["meta"])
-        n_moments = sum(1 for name in z.files if name[0] == "m" and name[1:].isdigit())
-        ens.optimizer.moments = [(z[f"m{i}"], z[f"v{i}"]) for i in range(n_moments)]
-        if n_moments:
-            moments = ens.optimizer.moments
-            ens.optimizer.scratch = [(np.empty_like(m), np.empty_like(v)) for m, v in moments]
-        curves = {name: list(z[f"c_{name}"]) for name in ("it", "goal", "shape")}
-        kept_its = {int(n[1:].split("_")[0]) for n in z.files if n.startswith("k")}
-        kept = {
-            it: (Params(*(z[f"k{it}_{i}"] for i in range(4))), z[f"k{it}_pb"]) for it in kept_its
-        }
-    return curves, kept
-
-
 def train_shard(spec: ShardSpec, progress: Callable[[int], None] | None = None) -> ShardResult:
     """Train networks lo..hi of the experiment, resuming from a saved state if there is one,
     on ``spec.processes`` processes (the caller's setting is restored afterwards)."""
@@ -237,7 +192,7 @@ def _train(spec: ShardSpec, progress: Callable[[int], None] | None) -> ShardResu
             kept[it] = (ens.params.select(slice(None)), ens.pb.copy())
 
     if path is not None and path.is_file():
-        curves, kept = _load_state(path, ens)
+        curves, kept = load_state(path, ens)
     else:
         record(0)
     while ens.iteration < config.iterations:
@@ -247,7 +202,7 @@ def _train(spec: ShardSpec, progress: Callable[[int], None] | None) -> ShardResu
             progress(ens.iteration)
         report_progress(ens.iteration / config.iterations)
         if path is not None and ens.iteration % config.save_every == 0:
-            _save_state(path, ens, curves, kept)
+            save_state(path, ens, curves, kept)
     imitation = imitate(
         ens.params, sizes, demos, refs, config.protocol, config.nao, seeds,
         config.recognize_iterations, config.hyper.kernel,
@@ -394,5 +349,6 @@ def run_experiment(
         store=store,
         on_done=on_shard,
         on_progress=on_progress,
+        records=(ShardResult, Params, Imitation),
     )
     return merge(config, parts, time.perf_counter() - start)

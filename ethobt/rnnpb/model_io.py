@@ -27,6 +27,8 @@ from ethobt.rnnpb.training import Hyper
 FORMAT = "ethobt-rnnpb"
 VERSION = 1
 _ARRAYS = ("w21", "b1", "w32", "b2", "pb", "y0", "demos")
+#: the dtypes a model's arrays may have (the kernels compute in these; docs/errors.md)
+FLOAT_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
 MAX_MODEL_BYTES = 1 << 28  # 256 MiB: a 60-hidden-unit model is well under 1 MiB
 
 
@@ -120,6 +122,10 @@ def load_model(path: Path) -> Model:
                 if shapes[name] != shape:  # checked before the array is read
                     raise ValueError(f"array {name} has shape {shapes[name]}, expected {shape}")
             contents = {name: np.array(data[name]) for name in _ARRAYS}
+        for name, arr in contents.items():
+            if arr.dtype not in FLOAT_DTYPES:
+                raise ValueError(f"array {name} has dtype {arr.dtype}, expected float32 or "
+                                 "float64")
         dtype = contents["w21"].dtype
         params = Params(*(contents[n].astype(dtype) for n in ("w21", "b1", "w32", "b2")))
         return Model(
@@ -204,7 +210,11 @@ def load_demos(path: Path) -> tuple[tuple[str, ...], Array]:
 def _read_npz(path: Path) -> dict[str, Array]:
     check_archive(path)
     with np.load(path, allow_pickle=False) as data:
-        return {name: np.array(data[name]) for name in data.files}
+        named = {name: np.array(data[name]) for name in data.files}
+    for name, arr in named.items():
+        if arr.dtype.kind not in "iuf":
+            raise ValueError(f"sequence {name} has dtype {arr.dtype}, expected numbers")
+    return named
 
 
 def _read_csv(path: Path) -> dict[str, Array]:

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import multiprocessing
 import os
-import pickle
 import tempfile
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
@@ -38,7 +37,8 @@ from multiprocessing.process import BaseProcess
 from pathlib import Path
 from typing import Any, Generic, TypeVar
 
-from ethobt.base.fileio import write_atomic
+from ethobt.scale import store as shard_store
+from ethobt.scale.store import Codec
 
 S = TypeVar("S")
 R = TypeVar("R")
@@ -84,23 +84,15 @@ class ShardError(RuntimeError):
     """A shard failed on every try; the message names the shard and the last failure."""
 
 
-def _result_path(store: Path, key: str) -> Path:
-    return store / f"{key}.pkl"
+def load_result(store: Path, key: str, codec: Codec | None = None) -> Any | None:
+    """The stored result of shard ``key`` (None if it has not finished); a file that is not
+    one :func:`save_result` wrote is refused (:mod:`ethobt.scale.store`)."""
+    return shard_store.load(store, key, codec or Codec())
 
 
-def load_result(store: Path, key: str) -> Any | None:
-    """The stored result of shard ``key`` (None if it has not finished)."""
-    path = _result_path(store, key)
-    if not path.is_file():
-        return None
-    with path.open("rb") as handle:
-        record = pickle.load(handle)
-    return record["result"] if record.get("key") == key else None
-
-
-def save_result(store: Path, key: str, result: object) -> None:
+def save_result(store: Path, key: str, result: object, codec: Codec | None = None) -> None:
     """Store shard ``key``'s result atomically (a kill leaves the old file or none)."""
-    write_atomic(_result_path(store, key), pickle.dumps({"key": key, "result": result}))
+    shard_store.save(store, key, result, codec or Codec())
 
 
 def default_jobs() -> int:
@@ -121,12 +113,15 @@ def run_shards(
     store: Path | None = None,
     on_done: Callable[[str, R], None] | None = None,
     on_progress: Callable[[str, float], None] | None = None,
+    records: Sequence[type] = (),
 ) -> list[R]:
     """``[task(spec) for spec in specs]``, each spec a shard named by its key (unique, usable
     as a file name); finished shards found in ``store`` are loaded instead of run.
 
     ``on_done(key, result)`` is called once per shard as it finishes (loaded ones first);
     ``on_progress(key, done)`` whenever a running shard's task calls :func:`report_progress`.
+    Results are stored as data (:mod:`ethobt.scale.store`): ``records`` names the dataclasses
+    they may hold.
     Raises :class:`ShardError` when a shard fails ``retries + 1`` times, ValueError on a
     bad backend or on duplicate keys.
     """
@@ -135,20 +130,21 @@ def run_shards(
     if len(keys) != len(specs) or len(set(keys)) != len(keys):
         raise ValueError("every shard needs its own key")
     results: dict[str, R] = {}
+    codec = Codec(records)
     with tempfile.TemporaryDirectory(prefix="ethobt-shards-") as scratch:
         folder = Path(scratch) if store is None else store
         folder.mkdir(parents=True, exist_ok=True)
 
         def finish(key: str, result: R, stored: bool = False) -> None:
             if not stored:
-                save_result(folder, key, result)
+                save_result(folder, key, result, codec)
             results[key] = result
             if on_done is not None:
                 on_done(key, result)
 
         todo = []
         for key, spec in zip(keys, specs, strict=True):
-            found = load_result(folder, key) if store is not None else None
+            found = load_result(folder, key, codec) if store is not None else None
             if found is not None:
                 finish(key, found, stored=True)
             else:
@@ -160,7 +156,8 @@ def run_shards(
                     result = _inline(task, spec, key, retries)
                 finish(key, result)
         elif backend == "local":
-            _run_local(task, todo, jobs or default_jobs(), retries, folder, finish, progress)
+            _run_local(task, todo, jobs or default_jobs(), retries, (folder, codec), finish,
+                       progress)
         else:
             _run_ray(task, todo, address, retries, finish)
     return [results[key] for key in keys]
@@ -178,12 +175,14 @@ def _inline(task: Callable[[S], R], spec: S, key: str, retries: int) -> R:
                 raise ShardError(f"shard {key} failed {tries} times: {message}") from exc
 
 
-def _child(task: Callable[[S], R], spec: S, key: str, folder: Path, conn: Connection) -> None:
+def _child(
+    task: Callable[[S], R], spec: S, key: str, place: tuple[Path, Codec], conn: Connection
+) -> None:
     """A forked shard process: run the task, store its result, send its progress as it goes
     and then ``(DONE, None)`` or ``(DONE, the error in one line)``."""
     try:
         with _reporting(lambda done: conn.send((_PROGRESS, done))):
-            save_result(folder, key, task(spec))
+            save_result(place[0], key, task(spec), place[1])
         conn.send((_DONE, None))
     except BaseException as exc:  # reported to the parent in one line
         conn.send((_DONE, f"{type(exc).__name__}: {exc}"))
@@ -224,7 +223,7 @@ def _run_local(
     todo: list[tuple[str, S]],
     jobs: int,
     retries: int,
-    folder: Path,
+    place: tuple[Path, Codec],
     finish: Callable[..., None],
     progress: Callable[[str, float], None],
 ) -> None:
@@ -237,7 +236,7 @@ def _run_local(
             while queue and len(running) < jobs:
                 key, spec, tries = queue.pop(0)
                 ours, theirs = context.Pipe(duplex=False)
-                proc = context.Process(target=_child, args=(task, spec, key, folder, theirs))
+                proc = context.Process(target=_child, args=(task, spec, key, place, theirs))
                 proc.start()
                 theirs.close()
                 running[proc.sentinel] = _Running(key, spec, tries, ours, proc)
@@ -253,7 +252,7 @@ def _run_local(
                     shard.read(progress)
                 shard.conn.close()
                 if shard.error is None:
-                    finish(shard.key, load_result(folder, shard.key), stored=True)
+                    finish(shard.key, load_result(place[0], shard.key, place[1]), stored=True)
                 elif shard.tries < retries:
                     queue.append((shard.key, shard.spec, shard.tries + 1))
                 else:
