@@ -273,7 +273,11 @@ class Transaction:
         journal = owner.with_name(journal_name(owner.name, os.getpid()))
         record = {"ethobt_journal": 2, "owner": owner.name, "pid": os.getpid(),
                   "random": self.random, "targets": [t.name for _, t in self.staged]}
-        write_atomic(journal, json.dumps(record), follow=False)
+        try:
+            write_atomic(journal, json.dumps(record), follow=False)
+        except BaseException:  # before the commit point: everything stays old
+            self.abort()
+            raise
         _finish(journal, self.staged)
         self.staged = []
 
