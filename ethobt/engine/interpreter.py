@@ -21,7 +21,7 @@ from ethobt.dsl.registry import Action, ActionPattern
 from ethobt.dsl.spec import DynamicDrive, Task
 from ethobt.dsl.world import JointWorld, Percepts, Terminal, World
 from ethobt.engine.evaluation import Evaluator
-from ethobt.engine.nan import nan_error
+from ethobt.engine.nan import nan_error, percept_total
 from ethobt.engine.observers import Mode, Observer, RunInfo, RunResult, Segment, TickRecord
 from ethobt.engine.patterns import StateEncoder, build_patterns
 from ethobt.engine.values import Evaluation
@@ -129,7 +129,7 @@ class Interpreter:
             levels = self.drives.values(percepts)
             ev = self.evaluate(percepts, levels)
             total = sum(levels.values()) + sum(ev.sbm_values) + ev.signal_total()
-            if not math.isfinite(total) or math.isnan(sum(percepts.values())):
+            if not math.isfinite(total) or math.isnan(percept_total(percepts)):
                 names = list(self.signal_index)
                 error = nan_error(tick, percepts, levels, ev, names, [s.name for s in self.sbms])
                 if error is not None:

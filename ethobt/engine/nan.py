@@ -15,8 +15,15 @@ import math
 from collections.abc import Mapping, Sequence
 
 from ethobt.base.errors import NonFiniteValue
-from ethobt.dsl.world import Percepts
+from ethobt.dsl.world import Percepts, PerceptVector
 from ethobt.engine.values import Evaluation
+
+
+def percept_total(percepts: Percepts) -> float:
+    """The sum of the percepts (NaN if one is), read from a vector's list where there is one:
+    a mapping's ``values()`` costs a lookup per percept (about 10 us a tick for 21)."""
+    values = percepts.as_list() if isinstance(percepts, PerceptVector) else percepts.values()
+    return sum(values)
 
 
 def _nan(value: object) -> bool:
