@@ -127,8 +127,8 @@ def test_recover_finishes_a_journal_a_killed_process_left(tmp_path: Path) -> Non
     tb.write_text("b1")  # a was already moved into place when the process died
     a.write_text("a1")
     journal = tmp_path / fileio.journal_name(a.name, dead)
-    record = {"ethobt_journal": 2, "owner": a.name, "pid": dead, "random": "0badcafe",
-              "targets": [a.name, b.name]}
+    record = {"ethobt_journal": 2, "owner": str(a), "pid": dead, "random": "0badcafe",
+              "targets": [str(a), str(b)]}
     journal.write_text(json.dumps(record))
     recover(a)
     assert (a.read_text(), b.read_text()) == ("a1", "b1")

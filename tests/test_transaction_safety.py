@@ -48,9 +48,14 @@ def task(tmp_path: Path) -> Iterator[Path]:
     assert (tmp_path / "outside" / "bashrc").read_text() == "the user's own file\n"
 
 
-def _record(owner: str, pid: int, targets: object, random: object = "0badcafe") -> str:
-    return json.dumps({"ethobt_journal": 2, "owner": owner, "pid": pid, "random": random,
-                       "targets": targets})
+def _record(task: Path, pid: int, targets: object, random: object = "0badcafe",
+            owner: str = "t.yaml") -> str:
+    """A journal's text; names in ``targets`` are taken beside ``task``."""
+    if isinstance(targets, list):
+        targets = [str(task.with_name(t)) if isinstance(t, str) and "/" not in t else t
+                   for t in targets]
+    return json.dumps({"ethobt_journal": 2, "owner": str(task.with_name(owner)), "pid": pid,
+                       "random": random, "targets": targets})
 
 
 JournalCase = Callable[[Path, int], Path]
@@ -69,28 +74,31 @@ def _planted(text: Callable[[Path, int], str], name: str | None = None) -> Journ
 def _symlinked(task: Path, pid: int) -> Path:
     journal = task.with_name(journal_name(task.name, pid))
     real = task.parent.parent / "outside" / "journal.json"
-    real.write_text(_record("t.yaml", pid, ["t.yaml"]))
+    real.write_text(_record(task, pid, ["t.yaml"]))
     journal.symlink_to(real)
     return journal
 
 
 JOURNALS: list[tuple[str, JournalCase, str]] = [
     ("names a file outside", _planted(lambda t, p: _record(
-        "t.yaml", p, ["t.yaml", str(t.parent.parent / "outside" / "bashrc")])), "not t.yaml's"),
-    ("names ../", _planted(lambda t, p: _record("t.yaml", p, ["t.yaml", "../outside/bashrc"])),
+        t, p, ["t.yaml", str(t.parent.parent / "outside" / "bashrc")])), "not t.yaml's"),
+    ("names ../", _planted(lambda t, p: _record(t, p, ["t.yaml", f"{t.parent}/../t.ltm.json"])),
      "not t.yaml's"),
-    ("names another task", _planted(lambda t, p: _record("t.yaml", p, ["t.yaml", "u.yaml"])),
+    ("names another task", _planted(lambda t, p: _record(t, p, ["t.yaml", "u.yaml"])),
      "not t.yaml's"),
+    ("names a relative path", _planted(lambda t, p: _record(t, p, ["t.yaml", "x"]).replace(
+        json.dumps(str(t.with_name("x"))), '"t.ltm.json"')), "not t.yaml's"),
     ("garbage", _planted(lambda t, p: "\x00{{not json"), "not a journal"),
-    ("garbage pairs", _planted(lambda t, p: _record("t.yaml", p, [[1, 2], None])),
+    ("garbage pairs", _planted(lambda t, p: _record(t, p, [[1, 2], None])),
      "not a list that starts with t.yaml"),
     ("not an object", _planted(lambda t, p: "[1, 2]"), "not an ethobt journal"),
-    ("another owner", _planted(lambda t, p: _record("u.yaml", p, ["u.yaml"])), "another task"),
-    ("another pid", _planted(lambda t, p: _record("t.yaml", p + 1, ["t.yaml"])),
+    ("another owner", _planted(lambda t, p: _record(t, p, ["u.yaml"], owner="u.yaml")),
+     "another task"),
+    ("another pid", _planted(lambda t, p: _record(t, p + 1, ["t.yaml"])),
      "another task or process"),
-    ("a bad marker", _planted(lambda t, p: _record("t.yaml", p, ["t.yaml"], "../../x")),
+    ("a bad marker", _planted(lambda t, p: _record(t, p, ["t.yaml"], "../../x")),
      "marker"),
-    ("a name without a pid", _planted(lambda t, p: _record("t.yaml", p, ["t.yaml"]),
+    ("a name without a pid", _planted(lambda t, p: _record(t, p, ["t.yaml"]),
                                       ".t.yaml.x.journal.json"), "no process id"),
     ("a symlink", _symlinked, "not a regular file"),
     ("the old format, absolute pairs", _planted(lambda t, p: json.dumps({"replace": [
@@ -120,7 +128,7 @@ def test_a_journal_of_a_live_process_or_another_task_is_left_alone(
     live = task.with_name(journal_name(task.name, os.getpid()))
     live.write_text("in progress")
     other = task.with_name(journal_name("u.yaml", dead_pid))
-    other.write_text(_record("u.yaml", dead_pid, ["u.yaml"]))
+    other.write_text(_record(task, dead_pid, ["u.yaml"], owner="u.yaml"))
     fileio.recover(task)
     assert live.read_text() == "in progress" and other.exists()
 
@@ -229,3 +237,19 @@ def test_learn_on_a_full_disk_exits_3(task: Path, monkeypatch: pytest.MonkeyPatc
     assert result.exit_code == EXIT_OS, result.stderr
     assert result.stderr.strip() == f"{task}: cannot lock: {os.strerror(errno.ENOSPC)}"
     assert sorted(p.name for p in task.parent.iterdir()) == ["t.yaml"]
+
+
+def test_a_journal_through_a_symlinked_task_is_finished(tmp_path: Path, dead_pid: int) -> None:
+    real = tmp_path / "real" / "t.yaml"
+    real.parent.mkdir()
+    real.write_text("old\n")
+    link = tmp_path / "mine.yaml"  # the LTM goes beside the name the user gave
+    link.symlink_to(real)
+    ltm = tmp_path / "mine.ltm.json"
+    for target, new in ((real, "new\n"), (ltm, "{}\n")):
+        target.with_name(temporary_name(target.name, dead_pid, "0badcafe")).write_text(new)
+    journal = real.with_name(journal_name("t.yaml", dead_pid))
+    journal.write_text(json.dumps({"ethobt_journal": 2, "owner": str(real), "pid": dead_pid,
+                                   "random": "0badcafe", "targets": [str(real), str(ltm)]}))
+    fileio.recover(link)
+    assert (real.read_text(), ltm.read_text()) == ("new\n", "{}\n") and not journal.exists()

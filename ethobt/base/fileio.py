@@ -5,9 +5,9 @@ Each file is written to a temporary file beside its target (``.NAME.PID.MARK.tmp
 ``O_EXCL | O_NOFOLLOW``), flushed, fsynced and moved over the target with ``os.replace``; on any
 error the temporary is removed and the user's file is untouched. A symlink is written through to
 its target, the target's mode is kept and a read-only target is refused. Temporaries left by a
-killed process are removed by the next write beside them, but only ethobt's: MARK is a random
-half and a check half derived from the name, so another program's ``.x.123.abcd.tmp`` is left
-alone. :class:`Transaction` replaces several files of one task together (the task YAML and its
+killed process are removed by the next write beside them, but only ethobt's
+(:mod:`ethobt.base.temporaries`): another program's ``.x.123.abcd.tmp`` is left alone.
+:class:`Transaction` replaces several files of one task together (the task YAML and its
 ``.ltm.json``) behind a journal that :func:`recover` checks before it moves anything, and
 :func:`locked` keeps a second ``learn`` off a file. The scheme is described in ``docs/files.md``.
 """
@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import errno
 import fcntl
-import hashlib
 import json
 import os
 import secrets
@@ -29,6 +28,7 @@ from typing import BinaryIO
 
 from ethobt.base.bounded import loads, read_bytes
 from ethobt.base.errors import EXIT_OS, LockHeld, PathError
+from ethobt.base.temporaries import alive, clean_temporaries, ours, temporary_name
 
 #: Tests set this to k: the process SIGKILLs itself at its k-th write point (kill-at-every-write).
 KILL_ENV = "ETHOBT_KILL_AT_WRITE"
@@ -53,24 +53,6 @@ def write_point() -> None:
             os.kill(os.getpid(), signal.SIGKILL)
 
 
-def _alive(pid: int) -> bool:
-    if pid == os.getpid():
-        return True
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
-def _pid_of(name: str, prefix: str) -> int | None:
-    """The PID embedded in ``PREFIX + PID + .REST`` (None if the name is not of that form)."""
-    head = name[len(prefix) :].split(".", 1)[0]
-    return int(head) if name.startswith(prefix) and head.isdigit() else None
-
-
 def writable_target(target: Path | str) -> Path:
     """The file to write for ``target``: a symlink's target; refuses what must not be replaced."""
     path = Path(target)
@@ -89,52 +71,6 @@ def writable_target(target: Path | str) -> Path:
         if info.st_mode & 0o222 == 0:
             raise PathError(target, "is read-only; not overwritten", EXIT_OS)
     return path
-
-
-def _check(name: str, pid: int, random: str) -> str:
-    return hashlib.sha256(f"ethobt:{name}:{pid}:{random}".encode()).hexdigest()[:8]
-
-
-def temporary_name(name: str, pid: int, random: str) -> str:
-    """The temporary of file ``name`` written by process ``pid``: ``.NAME.PID.MARK.tmp``, MARK
-    being ``random`` (8 hex digits) and a check of the three (docs/files.md)."""
-    return f".{name}.{pid}.{random}{_check(name, pid, random)}.tmp"
-
-
-def _temporary_owner(name: str) -> tuple[str, int] | None:
-    """(target name, PID) of an ethobt temporary; None for any other name (another program's
-    file named alike fails the check)."""
-    if not (name.startswith(".") and name.endswith(".tmp")):
-        return None
-    parts = name[1:-4].rsplit(".", 2)
-    if len(parts) != 3 or not parts[1].isdigit() or len(parts[2]) != 16:
-        return None
-    target, pid, mark = parts[0], int(parts[1]), parts[2]
-    return (target, pid) if temporary_name(target, pid, mark[:8]) == name else None
-
-
-def _ours(path: Path) -> bool:
-    """A regular file (not a symlink) of this user: what ethobt may remove or move."""
-    try:
-        info = path.lstat()
-    except OSError:
-        return False
-    return stat.S_ISREG(info.st_mode) and info.st_uid == os.geteuid()
-
-
-def clean_temporaries(directory: Path, name: str | None = None) -> None:
-    """Remove the temporaries in ``directory`` (of file ``name`` only, if given) that ethobt
-    processes which no longer run left behind."""
-    try:
-        names = [p for p in directory.iterdir() if p.name.endswith(".tmp")]
-    except OSError:
-        return
-    for leftover in names:
-        owner = _temporary_owner(leftover.name)
-        if owner is None or (name is not None and owner[0] != name):
-            continue
-        if not _alive(owner[1]) and _ours(leftover):
-            leftover.unlink(missing_ok=True)
 
 
 def _new_mode(path: Path) -> int:
@@ -216,11 +152,26 @@ def keep_backup(target: Path, old: bytes) -> Path:
     return newest
 
 
-def derived(owner: str, name: str) -> bool:
-    """Whether file ``name`` belongs to task file ``owner``'s transactions: the task itself or a
-    file named after its stem (``t.yaml`` -> ``t.ltm.json``), in the same directory."""
-    plain = name not in ("", ".", "..") and "/" not in name and "\0" not in name
-    return plain and (name == owner or name.startswith(Path(owner).stem + "."))
+#: A task's family: the directories and names its transaction's files may have (docs/files.md).
+Family = tuple[frozenset[Path], tuple[str, ...]]
+
+
+def family(task: Path | str) -> Family:
+    """Where the files of ``task``'s transactions live: beside the task file (through a
+    symlink: beside its target) or beside the name the user gave, named like either."""
+    given = Path(task).absolute()
+    real = writable_target(given)
+    return frozenset({real.parent, given.parent}), (real.name, given.name)
+
+
+def belongs(path: Path, of: Family) -> bool:
+    """Whether absolute ``path`` is a file of the family: one of its directories, and the task's
+    name or one after its stem (``t.yaml`` -> ``t.ltm.json``); no ``..``, no NUL."""
+    dirs, names = of
+    name = path.name
+    if ".." in path.parts or "\0" in str(path) or path.parent not in dirs or name in ("", "."):
+        return False
+    return any(name == n or name.startswith(Path(n).stem + ".") for n in names)
 
 
 def journal_name(owner: str, pid: int) -> str:
@@ -232,26 +183,27 @@ class Transaction:
     """Files of one task replaced together: after a crash all are old or all are new.
 
     ``stage`` writes each new file completely to its temporary; ``commit`` then writes a
-    journal naming the transaction's targets (plain names beside the first one, the owner, and
-    derived from its name) and its random marker (the commit point: one atomic write), moves
-    the temporaries into place and removes the journal. :func:`recover` checks and finishes a
-    journal a killed process left behind, so a reader sees the old set (no journal) or the new
-    set.
+    journal beside the first target (the task) naming the targets, all of the task's
+    :func:`family`, and the random marker their temporaries' names derive from (the commit
+    point: one atomic write), moves the temporaries into place and removes the journal.
+    :func:`recover` checks and finishes a journal a killed process left behind, so a reader
+    sees the old set (no journal) or the new set.
     """
 
     def __init__(self) -> None:
         self.staged: list[tuple[Path, Path]] = []
         self.random = secrets.token_hex(4)
+        self.family: Family | None = None
 
     def stage(self, target: Path | str, data: str | bytes) -> Path:
-        """Write the new content of ``target`` beside it; returns the temporary (to check it)."""
+        """Write the new content of ``target`` beside it; returns the temporary (to check it).
+        The first target is the task; the others must be of its :func:`family`."""
         path = writable_target(target).absolute()  # the journal must not depend on the cwd
-        if self.staged:
-            owner = self.staged[0][1]
-            if path.parent != owner.parent or not derived(owner.name, path.name):
-                raise ValueError(f"{path} is not a file of {owner}'s transaction")
-            if path in (t for _, t in self.staged):
-                raise ValueError(f"{path} is staged twice")
+        if self.family is None:
+            self.family = family(target)
+        elif not belongs(path, self.family) or path in (t for _, t in self.staged):
+            raise ValueError(f"{path} is not a file of {self.staged[0][1]}'s transaction, or "
+                             "staged twice")
         clean_temporaries(path.parent, path.name)
         try:
             fd, tmp = _temporary(path, self.random)
@@ -271,8 +223,8 @@ class Transaction:
             return
         owner = self.staged[0][1]
         journal = owner.with_name(journal_name(owner.name, os.getpid()))
-        record = {"ethobt_journal": 2, "owner": owner.name, "pid": os.getpid(),
-                  "random": self.random, "targets": [t.name for _, t in self.staged]}
+        record = {"ethobt_journal": 2, "owner": str(owner), "pid": os.getpid(),
+                  "random": self.random, "targets": [str(t) for _, t in self.staged]}
         try:
             write_atomic(journal, json.dumps(record), follow=False)
         except BaseException:  # before the commit point: everything stays old
@@ -303,11 +255,12 @@ def _finish(journal: Path, pairs: list[tuple[Path, Path]]) -> None:
     moved = 0
     try:
         for tmp, target in pairs:
-            if _ours(tmp):
+            if ours(tmp):
                 os.replace(tmp, target)
                 moved += 1
                 write_point()
-        _fsync_dir(journal.parent)
+        for directory in {target.parent for _, target in pairs}:
+            _fsync_dir(directory)
         journal.unlink(missing_ok=True)
     except OSError as err:
         if moved == 0:
@@ -321,33 +274,32 @@ def _finish(journal: Path, pairs: list[tuple[Path, Path]]) -> None:
     write_point()
 
 
-def _journal_pairs(journal: Path, owner: str, pid: int) -> list[tuple[Path, Path]]:
+def _journal_pairs(journal: Path, task: Path, pid: int, of: Family) -> list[tuple[Path, Path]]:
     """The (temporary, target) pairs of a journal, after checking that it is one ethobt wrote
-    for ``owner``'s transaction; ValueError (the reason) for anything else."""
-    if not _ours(journal):
+    for ``task``'s transaction; ValueError (the reason) for anything else."""
+    if not ours(journal):
         raise ValueError("not a regular file of this user")
     record = loads(read_bytes(journal, MAX_JOURNAL_BYTES, "journal").decode("utf-8"))
     if not isinstance(record, dict) or record.get("ethobt_journal") != 2:
         raise ValueError("not an ethobt journal")
-    if record.get("owner") != owner or record.get("pid") != pid:
+    if record.get("owner") != str(task) or record.get("pid") != pid:
         raise ValueError("it names another task or process than its name does")
     random, targets = record.get("random"), record.get("targets")
     if not (isinstance(random, str) and len(random) == 8 and set(random) <= set(_HEX)):
         raise ValueError("no marker of 8 hex digits")
-    if not (isinstance(targets, list) and 0 < len(targets) <= 16 and targets[0] == owner):
-        raise ValueError(f"its targets are not a list that starts with {owner}")
-    if len(set(map(str, targets))) != len(targets) or not all(
-        isinstance(t, str) and derived(owner, t) for t in targets
-    ):
-        raise ValueError(f"it names files that are not {owner}'s, or one twice")
-    folder = journal.parent
-    return [(folder / temporary_name(t, pid, random), folder / t) for t in targets]
+    if not (isinstance(targets, list) and 0 < len(targets) <= 16 and targets[0] == str(task)):
+        raise ValueError(f"its targets are not a list that starts with {task.name}")
+    paths = [Path(t) for t in targets if isinstance(t, str) and Path(t).is_absolute()]
+    if len(set(paths)) != len(targets) or not all(belongs(t, of) for t in paths):
+        raise ValueError(f"it names files that are not {task.name}'s, or one twice")
+    return [(t.with_name(temporary_name(t.name, pid, random)), t) for t in paths]
 
 
 def recover(path: Path | str) -> None:
     """Finish the transactions that dead processes committed for task file ``path``; a journal
     that is not one ethobt wrote for it is refused (PathError, exit 2) and nothing is moved."""
-    task = writable_target(path)
+    of = family(path)
+    task = writable_target(Path(path).absolute())
     directory = task.parent
     try:
         found = [p for p in directory.iterdir() if p.name.startswith(LEGACY_JOURNAL_PREFIX)
@@ -359,24 +311,19 @@ def recover(path: Path | str) -> None:
             raise PathError(journal, "a journal of an older ethobt, or planted: not followed, "
                             "nothing moved; remove it to go on")
         pid_text = journal.name[len(task.name) + 2 : -len(JOURNAL_SUFFIX)]
-        if pid_text.isdigit() and _alive(int(pid_text)):
+        if pid_text.isdigit() and alive(int(pid_text)):
             continue
         try:
             if not pid_text.isdigit():
                 raise ValueError("its name holds no process id")
-            pairs = _journal_pairs(journal, task.name, int(pid_text))
+            pairs = _journal_pairs(journal, task, int(pid_text), of)
         except (ValueError, RecursionError, PathError) as err:
             reason = err.message if isinstance(err, PathError) else str(err)
             raise PathError(journal, f"not a journal of {task.name}'s transaction ({reason}): "
                             "nothing moved; remove it to go on") from None
         _finish(journal, pairs)
-    clean_temporaries(directory)
-
-
-def writable_parent(path: Path | str) -> Path:
-    """The directory a file's writes happen in (a symlink's target's directory)."""
-    target = Path(path)
-    return Path(os.path.realpath(target)).parent if target.is_symlink() else target.parent
+    for folder in of[0]:
+        clean_temporaries(folder)
 
 
 def _open_lock(lock: Path, target: Path | str) -> int:
@@ -424,7 +371,7 @@ def locked(target: Path | str) -> Iterator[None]:
             os.write(fd, f"{os.getpid()}\n".encode("ascii"))
         except OSError as err:
             raise PathError(target, f"cannot lock: {err.strerror or err}", EXIT_OS) from None
-        recover(path)
+        recover(target)  # the name the user gave: its directory is the task's family too
         yield
     finally:
         lock.unlink(missing_ok=True)
