@@ -253,3 +253,16 @@ def test_a_journal_through_a_symlinked_task_is_finished(tmp_path: Path, dead_pid
                                    "random": "0badcafe", "targets": [str(real), str(ltm)]}))
     fileio.recover(link)
     assert (real.read_text(), ltm.read_text()) == ("new\n", "{}\n") and not journal.exists()
+
+
+@pytest.mark.parametrize("dangling", [False, True])
+@pytest.mark.parametrize("name", ["t.yaml.bak", "t.yaml.bak.1"])
+def test_a_symlink_planted_as_a_backup_is_never_written_through(
+    task: Path, name: str, dangling: bool
+) -> None:
+    outside = task.parent.parent / "outside" / ("new" if dangling else "bashrc")
+    if name.endswith(".1"):
+        task.with_name("t.yaml.bak").write_text("the original\n")
+    task.with_name(name).symlink_to(outside)
+    fileio.keep_backup(task, b"previous\n")
+    assert not outside.exists() if dangling else outside.read_text() == "the user's own file\n"

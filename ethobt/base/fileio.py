@@ -137,18 +137,19 @@ def keep_backup(target: Path, old: bytes) -> Path:
 
     ``NAME.bak`` is the original the user wrote: it is written once, the first time ethobt
     replaces the file, and never overwritten. Later versions go to ``NAME.bak.1`` (the newest)
-    up to ``NAME.bak.3``.
+    up to ``NAME.bak.3``. A backup is ethobt's own file: a symlink planted at its name is
+    replaced, never written through.
     """
     first = target.with_name(target.name + ".bak")
-    if not first.exists():
-        write_atomic(first, old)
+    if not os.path.lexists(first):
+        write_atomic(first, old, follow=False)
         return first
     for gen in range(BACKUP_GENERATIONS, 1, -1):
         older = target.with_name(f"{target.name}.bak.{gen - 1}")
         if older.exists():
             os.replace(older, target.with_name(f"{target.name}.bak.{gen}"))
     newest = target.with_name(f"{target.name}.bak.1")
-    write_atomic(newest, old)
+    write_atomic(newest, old, follow=False)
     return newest
 
 
