@@ -83,7 +83,9 @@ class Served:
 
     def __init__(self, monitor: LiveMonitor, control: RunControl) -> None:
         self.sock = bind(0)
-        config = uvicorn.Config(live_app(monitor, control), log_level="warning")
+        app = live_app(monitor, control)
+        app.guard.port = self.sock.getsockname()[1]  # its Host check, as serve() does
+        config = uvicorn.Config(app, log_level="warning")
         self.server = uvicorn.Server(config)
         self.thread = threading.Thread(
             target=self.server.run, kwargs={"sockets": [self.sock]}, daemon=True

@@ -26,7 +26,12 @@ def _get(url: str) -> dict:
 
 
 def _post(url: str, body: dict) -> dict:
-    req = urllib.request.Request(url, data=json.dumps(body).encode(), method="POST")
+    """A state change as a script makes it: JSON, with the session's token (docs/monitor.md)."""
+    root = url[: url.index("/api/")]
+    with urllib.request.urlopen(root + "/api/token", timeout=10) as r:
+        token = r.read().decode()
+    headers = {"Content-Type": "application/json", "X-Ethobt-Token": token}
+    req = urllib.request.Request(url, data=json.dumps(body).encode(), headers=headers)
     with urllib.request.urlopen(req, timeout=10) as r:
         return json.loads(r.read())
 
@@ -128,9 +133,8 @@ def test_live_routes_step_a_paused_run_and_stream_its_ticks() -> None:
         with urllib.request.urlopen(url + "api/events", timeout=10) as stream:
             first = json.loads(stream.readline().decode().removeprefix("data: "))
         assert first["tick"]["tick"] == 1 and first["switches"][0]["dbm"] == "move_to_box"
-        bad = urllib.request.Request(url + "api/control", data=b'{"action": "x"}', method="POST")
-        with pytest.raises(urllib.error.HTTPError):
-            urllib.request.urlopen(bad, timeout=10)
+        with pytest.raises(urllib.error.HTTPError, match="400"):
+            _post(url + "api/control", {"action": "x"})
 
 
 def test_page_assets_ship_in_the_package() -> None:

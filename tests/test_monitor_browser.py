@@ -41,6 +41,8 @@ def page(browser: Any) -> Iterator[Any]:
     page = browser.new_page(viewport={"width": 1300, "height": 800})
     errors: list[str] = []
     page.on("pageerror", lambda e: errors.append(str(e)))
+    # the page runs under its Content-Security-Policy: a violation is a console error
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
     yield page
     page.close()
     assert errors == []
@@ -48,11 +50,11 @@ def page(browser: Any) -> Iterator[Any]:
 
 def _open(page: Any, url: str) -> None:
     page.goto(url)
-    page.wait_for_function("document.body.dataset.tick !== undefined", timeout=10_000)
+    page.wait_for_function("() => document.body.dataset.tick !== undefined", timeout=10_000)
 
 
 def _wait_tick(page: Any, tick: int) -> None:
-    page.wait_for_function(f"document.body.dataset.tick === '{tick}'", timeout=10_000)
+    page.wait_for_function(f"() => document.body.dataset.tick === '{tick}'", timeout=10_000)
 
 
 def _selected_node_border(page: Any) -> tuple[int, int, int]:
@@ -119,8 +121,10 @@ def test_live_bars_change_between_ticks_when_stepping(page: Any, tmp_path: Path)
         assert (float(before), float(after)) == pytest.approx((0.1 + 0.1, 0.2 + 0.1))
         assert page.locator("#sbm-bars .bar.drives").get_attribute("style") != width
         page.click("#pause")  # resume: the run goes on and ends
-        page.wait_for_function("document.getElementById('verdict').textContent.includes('failure')",
-                               timeout=15_000)  # fmt: skip
+        page.wait_for_function(
+            "() => document.getElementById('verdict').textContent.includes('failure')",
+            timeout=15_000,
+        )
 
 
 def test_replay_scrubber_moves_to_a_given_tick_and_jumps_to_switches(

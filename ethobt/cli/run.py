@@ -61,14 +61,20 @@ def run(
     port: Annotated[int, typer.Option(help="monitor port on 127.0.0.1 (0: any free)")] = 8765,
     speed: Annotated[float, typer.Option(help="monitor: ticks per second (0: no limit)")] = 20.0,
     paused: Annotated[bool, typer.Option(help="monitor: start paused")] = False,
+    exit_when_done: Annotated[
+        bool, typer.Option(help="monitor: end with the run (verdict, exit status), not at Ctrl-C")
+    ] = False,
     observe: Annotated[
         list[str] | None,
         typer.Option(help=OBSERVE_HELP, metavar="NAME[=ARG]", parser=parse_observer()),
     ] = None,
 ) -> None:
     """Run a task on a simulated world and print what the robot did."""
-    from ethobt.engine.settings import RunSettings, ServeOptions, TraceOptions
+    from ethobt.engine.settings import RunSettings, ServeOptions, TraceOptions, check_speed
 
+    check_speed(speed, "--speed")
+    if exit_when_done and not serve:
+        fail("--exit-when-done applies to --serve only")
     loaded = load(task, world)
     backend = world or loaded.task.world.backend
     check_start(backend, start, "start", "--start")
@@ -89,7 +95,7 @@ def run(
         params=bullet_only,
         validated=loaded.world_params,
         trace=None if trace is None else TraceOptions(trace, _bytes(trace_part_mb), trace_keep),
-        serve=ServeOptions(port, speed, paused) if serve else None,
+        serve=ServeOptions(port, speed, paused, exit_when_done) if serve else None,
     )
     the_world = make_world(loaded, settings)
     with ExitStack() as stack:  # the observers finish their output (file, plot) at its end

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from pydantic import BaseModel
 
+from ethobt.base.errors import InvalidInput
 from ethobt.dsl import registry
 from ethobt.dsl.registry import ActionPattern
 from ethobt.dsl.spec import Task
@@ -30,13 +31,35 @@ class TraceOptions:
     keep: int | None = None
 
 
+#: The live monitor's speed bounds in ticks per second (0: no limit); a slower speed would
+#: hold a tick for minutes, a faster one is no limit at all (docs/monitor.md).
+SPEED_MIN = 0.1
+SPEED_MAX = 1000.0
+
+
+def check_speed(speed: float, name: str = "speed") -> float:
+    """``speed`` if it is 0 (no limit) or a finite number from SPEED_MIN to SPEED_MAX, else
+    :class:`InvalidInput` naming ``name`` (NaN, infinities, negatives and 1e-300 all refused)."""
+    if speed == 0.0 or SPEED_MIN <= speed <= SPEED_MAX:  # False for NaN
+        return float(speed)
+    raise InvalidInput(
+        f"{name} must be 0 (no limit) or from {SPEED_MIN:g} to {SPEED_MAX:g} ticks per second,"
+        f" got {speed!r}"
+    )
+
+
 @dataclass(frozen=True)
 class ServeOptions:
-    """The live monitor: its port on 127.0.0.1 (0: any free), ticks per second, paused."""
+    """The live monitor: its port on 127.0.0.1 (0: any free), ticks per second, paused, and
+    whether serving ends with the run (``--exit-when-done``) instead of at Ctrl-C."""
 
     port: int = 8765
     speed: float = 20.0
     paused: bool = False
+    exit_when_done: bool = False
+
+    def __post_init__(self) -> None:
+        check_speed(self.speed)
 
 
 @dataclass(frozen=True)

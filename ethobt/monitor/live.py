@@ -14,16 +14,27 @@ import time
 
 from ethobt.dsl.spec import Task
 from ethobt.dsl.world import pose_xy, scene_pose
+from ethobt.engine.interpreter import RunStopped
 from ethobt.engine.observers import RunInfo, RunResult, TickRecord
+from ethobt.engine.settings import check_speed
 from ethobt.traces.records import SELECTION_KEYS, RunOutcome, TraceHeader
 from ethobt.traces.writer import TraceEncoder, TraceSource, dumps
 
 
+class Stopped(RunStopped):
+    """The monitor stopped the run (Ctrl-C while serving)."""
+
+    def __init__(self) -> None:
+        super().__init__("the monitor was stopped")
+
+
 class RunControl:
-    """Pause, single steps and a speed limit (ticks per second, 0: none) for the tick loop."""
+    """Pause, single steps and a speed limit (ticks per second, 0: none) for the tick loop.
+    Speeds are checked (:func:`~ethobt.engine.settings.check_speed`): a NaN, an infinity or
+    1e-300 would crash or stall the loop."""
 
     def __init__(self, speed: float = 0.0, paused: bool = False) -> None:
-        self.speed = max(0.0, speed)
+        self.speed = check_speed(speed)
         self.paused = paused
         self.closing = False
         self._steps = 0
@@ -32,6 +43,8 @@ class RunControl:
 
     def command(self, action: str, speed: float | None = None) -> None:
         """From the page: ``pause``, ``resume``, ``step`` (one tick, then paused), ``speed``."""
+        if speed is not None:
+            speed = check_speed(speed)
         with self._cond:
             if action == "pause":
                 self.paused = True
@@ -43,17 +56,20 @@ class RunControl:
             elif action != "speed":
                 raise ValueError(f"unknown control '{action}' (pause, resume, step, speed)")
             if speed is not None:
-                self.speed = max(0.0, float(speed))
+                self.speed = speed
             self._cond.notify_all()
 
-    def close(self) -> None:
-        """The server is going away: let the loop run to its end unhindered."""
+    def stop(self) -> None:
+        """The server is going away (Ctrl-C): the loop stops at its next turn."""
         with self._cond:
-            self.closing, self.paused, self.speed = True, False, 0.0
+            self.closing = True
             self._cond.notify_all()
 
     def wait_turn(self) -> None:
-        """Called by the loop once per tick: blocks while paused, paces to the speed."""
+        """Called by the loop once per tick: blocks while paused, paces to the speed; raises
+        :class:`Stopped` once :meth:`stop` was called."""
+        if self.closing:
+            raise Stopped
         if not self.paused and self.speed == 0.0:
             return
         with self._cond:
@@ -67,6 +83,8 @@ class RunControl:
                 if delay <= 0.0 or self.paused:
                     break
                 self._cond.wait(delay)
+            if self.closing:
+                raise Stopped
             self._next = time.perf_counter() + (1.0 / self.speed if self.speed else 0.0)
 
 

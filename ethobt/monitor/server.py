@@ -11,23 +11,26 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import json
 import signal
 import socket
 import sys
 import threading
 from collections.abc import AsyncIterator, Callable, Iterator, Mapping, Sequence
 from pathlib import Path
+from types import FrameType
 from typing import Literal, NotRequired, TypedDict
 
 import uvicorn
 from starlette.applications import Starlette
+from starlette.exceptions import HTTPException
 from starlette.requests import Request
-from starlette.responses import FileResponse, JSONResponse, Response, StreamingResponse
+from starlette.responses import FileResponse, PlainTextResponse, Response, StreamingResponse
 from starlette.routing import BaseRoute, Mount, Route
 from starlette.staticfiles import StaticFiles
 
 from ethobt.base.errors import EthobtError
+from ethobt.monitor.api import API, BodyRefused, ControlBody, LayoutBody, read_body, refuse, reply
+from ethobt.monitor.guard import Guard, Receive, Scope, Send
 from ethobt.monitor.live import LiveMonitor, RunControl, Snapshotter
 from ethobt.traces.reader import Trace
 from ethobt.traces.records import RunOutcome, TraceFormatError, TraceHeader
@@ -62,41 +65,72 @@ class Described(TypedDict):
     status: NotRequired[Status]  # live
 
 
-def _json(data: object) -> Response:
-    return Response(dumps(data), media_type="application/json")
+#: How many event streams may be open at once (a page holds one): more get 503.
+MAX_STREAMS = 16
+#: With ``--exit-when-done``: how long the open pages get to receive the run's end (seconds).
+LINGER = 2.0
 
 
-def _base_routes(info: Callable[[], Described | None]) -> list[BaseRoute]:
-    """The page, its files, ``/api/info`` and ``POST /api/layout`` (one SBM laid out again
-    with some nodes collapsed: ``{"sbm": name, "collapsed": [index, ...]}``)."""
+class MonitorApp:
+    """The routes behind the :class:`~ethobt.monitor.guard.Guard`, and what serving shares
+    with them: the open event streams, and whether the server is going away."""
+
+    def __init__(self, routes: list[BaseRoute]) -> None:
+        handlers = {HTTPException: _http_error}
+        self.guard = Guard(Starlette(routes=routes, exception_handlers=handlers))
+        self.closing = False
+        self.streams = 0
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        await self.guard(scope, receive, send)
+
+
+async def _http_error(request: Request, exc: Exception) -> Response:
+    assert isinstance(exc, HTTPException)
+    return refuse(exc.status_code, str(exc.detail))
+
+
+def _base_routes(
+    info: Callable[[], Described | None], app: Callable[[], MonitorApp]
+) -> list[BaseRoute]:
+    """The page, its files, the token, ``/api/info`` and ``POST /api/layout`` (one SBM laid
+    out again with some nodes collapsed: ``{"sbm": name, "collapsed": [index, ...]}``)."""
 
     async def page(request: Request) -> FileResponse:
-        return FileResponse(STATIC / "index.html")
+        return FileResponse(STATIC / "index.html", headers={"Cache-Control": "no-store"})
+
+    async def token(request: Request) -> Response:
+        return PlainTextResponse(app().guard.token, headers={"Cache-Control": "no-store"})
 
     async def info_route(request: Request) -> Response:
         data = info()
         if data is None:
-            return JSONResponse({"ready": False}, status_code=503)
-        return _json(data)
+            return reply({"ready": False}, 503)
+        return reply(data)
 
     async def no_icon(request: Request) -> Response:
         return Response(status_code=204)
 
     async def layout_route(request: Request) -> Response:
-        data = info()
         try:
-            body = json.loads(await request.body())
-            sbm = data["header"]["sbms"][body["sbm"]] if data else None
-            collapsed = {int(i) for i in body.get("collapsed", [])}
-        except (ValueError, TypeError, KeyError) as err:
-            return JSONResponse({"error": f"bad layout request: {err}"}, status_code=400)
+            body = await read_body(request, LayoutBody)
+        except BodyRefused as err:
+            return refuse(err.status, err.message)
+        data = info()
+        if data is None:
+            return reply({"ready": False}, 503)
+        sbm = data["header"]["sbms"].get(body.sbm)
         if sbm is None:
-            return JSONResponse({"ready": False}, status_code=503)
-        return _json(relayout(sbm, collapsed))
+            return refuse(400, f"sbm: no SBM named {body.sbm[:100]!r}")
+        size = len(sbm["dbms"])
+        if any(i >= size for i in body.collapsed):
+            return refuse(400, f"collapsed: an index over {size - 1}, the SBM's last DBM")
+        return reply(relayout(sbm, set(body.collapsed)))
 
     return [
         Route("/", page),
         Route("/favicon.ico", no_icon),
+        Route("/api/token", token),
         Route("/api/info", info_route),
         Route("/api/layout", layout_route, methods=["POST"]),
         Mount("/static", StaticFiles(directory=STATIC), name="static"),
@@ -107,7 +141,12 @@ def _layout(header: TraceHeader) -> list[LayoutJson]:
     return layout_json(structure_layout(header["sbms"]))
 
 
-def live_app(monitor: LiveMonitor, control: RunControl) -> Starlette:
+def _tick_line(line: str) -> Response:
+    """A trace line (already JSON) as a reply with ``"api"`` first."""
+    return Response(f'{{"api": {API}, {line[1:]}', media_type="application/json")
+
+
+def live_app(monitor: LiveMonitor, control: RunControl) -> MonitorApp:
     """The application over a running task."""
     cache: dict[str, list[LayoutJson]] = {}
 
@@ -121,40 +160,62 @@ def live_app(monitor: LiveMonitor, control: RunControl) -> Starlette:
                 "switches": list(monitor.switches), "path": list(monitor.path),
                 "status": _status(monitor, control)}  # fmt: skip
 
-    async def events(request: Request) -> StreamingResponse:
+    async def events(request: Request) -> Response:
+        if app.streams >= MAX_STREAMS:
+            return refuse(503, f"at most {MAX_STREAMS} event streams at once")
+        app.streams += 1
+
         async def stream() -> AsyncIterator[str]:
             snap = Snapshotter(monitor)
             switches = path = 0
-            while not control.closing and not await request.is_disconnected():
-                finished = monitor.result is not None
-                line = snap.poll(force=finished)
-                if line is not None or len(monitor.switches) > switches or finished:
-                    new_switches, new_path = monitor.switches[switches:], monitor.path[path:]
-                    switches, path = switches + len(new_switches), path + len(new_path)
-                    rest = {"switches": new_switches, "path": new_path,
-                            "status": _status(monitor, control)}  # fmt: skip
-                    yield f'data: {{"tick": {line or "null"}, {dumps(rest)[1:]}\n\n'
-                    if finished:
-                        break
-                await asyncio.sleep(POLL)
+            try:
+                while not app.closing and not await request.is_disconnected():
+                    finished = monitor.result is not None
+                    line = snap.poll(force=finished)
+                    if line is not None or len(monitor.switches) > switches or finished:
+                        new_switches, new_path = monitor.switches[switches:], monitor.path[path:]
+                        switches, path = switches + len(new_switches), path + len(new_path)
+                        rest = {"switches": new_switches, "path": new_path,
+                                "status": _status(monitor, control)}  # fmt: skip
+                        tick = line or "null"
+                        yield f'data: {{"api": {API}, "tick": {tick}, {dumps(rest)[1:]}\n\n'
+                        if finished:
+                            break
+                    await asyncio.sleep(POLL)
+            finally:
+                app.streams -= 1
 
         headers = {"Cache-Control": "no-cache"}
         return StreamingResponse(stream(), media_type="text/event-stream", headers=headers)
 
     async def control_route(request: Request) -> Response:
         try:
-            body = json.loads(await request.body() or b"{}")
-            control.command(str(body.get("action", "speed")), body.get("speed"))
-        except (ValueError, TypeError) as err:
-            return JSONResponse({"error": str(err)}, status_code=400)
-        return _json(_status(monitor, control))
+            body = await read_body(request, ControlBody)
+        except BodyRefused as err:
+            return refuse(err.status, err.message)
+        if body.action == "speed" and body.speed is None:
+            return refuse(400, "speed: the action 'speed' needs a speed")
+        control.command(body.action, body.speed)
+        return reply(_status(monitor, control))
+
+    async def tick(request: Request) -> Response:
+        record, encoder = monitor.record, monitor.encoder
+        if record is None or encoder is None:
+            return reply({"ready": False}, 503)
+        wanted = request.path_params.get("n", record.tick)
+        if wanted != record.tick:
+            return refuse(404, f"a live run keeps only its latest tick, {record.tick}")
+        return _tick_line(dumps(encoder.tick(record)))
 
     routes = [
-        *_base_routes(info),
+        *_base_routes(info, lambda: app),
         Route("/api/events", events),
         Route("/api/control", control_route, methods=["POST"]),
+        Route("/api/tick/latest", tick),
+        Route("/api/tick/{n:int}", tick),
     ]
-    return Starlette(routes=routes)
+    app = MonitorApp(routes)
+    return app
 
 
 def _status(monitor: LiveMonitor, control: RunControl) -> Status:
@@ -164,7 +225,7 @@ def _status(monitor: LiveMonitor, control: RunControl) -> Status:
             "finished": monitor.result is not None, "result": monitor.result}  # fmt: skip
 
 
-def replay_app(trace: Trace) -> Starlette:
+def replay_app(trace: Trace) -> MonitorApp:
     """The application over a recorded trace."""
     described: Described = {"mode": "replay", "header": trace.header,
                             "layout": _layout(trace.header), "ticks": len(trace.ticks),
@@ -172,13 +233,19 @@ def replay_app(trace: Trace) -> Starlette:
                             "result": trace.result}  # fmt: skip
 
     async def tick(request: Request) -> Response:
+        n = request.path_params.get("n", len(trace.ticks) - 1)
         try:
-            return _json(trace.tick(int(request.path_params["n"])))
+            return _tick_line(dumps(trace.tick(n)))
         except TraceFormatError as err:
-            return JSONResponse({"error": str(err)}, status_code=404)
+            return refuse(404, str(err))
 
-    routes = [*_base_routes(lambda: described), Route("/api/tick/{n:int}", tick)]
-    return Starlette(routes=routes)
+    routes = [
+        *_base_routes(lambda: described, lambda: app),
+        Route("/api/tick/latest", tick),
+        Route("/api/tick/{n:int}", tick),
+    ]
+    app = MonitorApp(routes)
+    return app
 
 
 class MonitorError(EthobtError, ValueError):
@@ -199,8 +266,18 @@ def bind(port: int) -> socket.socket:
 
 
 class _Server(uvicorn.Server):
-    """uvicorn's server, except that Ctrl-C / SIGTERM end serving without being raised again
-    afterwards, so that ``run --serve`` still prints its summary and exit status."""
+    """uvicorn's server, except that Ctrl-C / SIGTERM first end the app's event streams (so
+    that no task is left to cancel) and are remembered, to be raised once serving ended."""
+
+    def __init__(self, config: uvicorn.Config, app: MonitorApp) -> None:
+        super().__init__(config)
+        self.app = app
+        self.interrupted = False
+
+    def handle_exit(self, sig: int, frame: FrameType | None) -> None:
+        self.interrupted = True
+        self.app.closing = True
+        super().handle_exit(sig, frame)
 
     @contextlib.contextmanager
     def capture_signals(self) -> Iterator[None]:
@@ -215,12 +292,20 @@ class _Server(uvicorn.Server):
                 signal.signal(sig, handler)
 
 
-def serve(app: Starlette, port: int, on_ready: Callable[[], None] | None = None) -> None:
-    """Serve until Ctrl-C (or SIGTERM); print the address once listening."""
+def serve(
+    app: MonitorApp,
+    port: int,
+    on_ready: Callable[[], None] | None = None,
+    until: Callable[[], bool] | None = None,
+) -> None:
+    """Serve until Ctrl-C or SIGTERM (then raise :class:`KeyboardInterrupt`, once the
+    streams and the port are closed), or until ``until()`` holds and the open pages had
+    :data:`LINGER` seconds to read the end; print the address once listening."""
     sock = bind(port)
+    app.guard.port = sock.getsockname()[1]
     config = uvicorn.Config(app, log_level="warning", timeout_graceful_shutdown=1)
-    server = _Server(config)
-    address = f"http://127.0.0.1:{sock.getsockname()[1]}/"
+    server = _Server(config, app)
+    address = f"http://127.0.0.1:{app.guard.port}/"
 
     async def main() -> None:
         task = asyncio.create_task(server.serve(sockets=[sock]))
@@ -230,9 +315,22 @@ def serve(app: Starlette, port: int, on_ready: Callable[[], None] | None = None)
             if on_ready is not None:
                 on_ready()
             print(f"monitor: {address}  (Ctrl-C to stop)", file=sys.stderr, flush=True)
+        if until is not None:
+            while not task.done() and not until():
+                await asyncio.sleep(POLL)
+            lingered = 0.0
+            while app.streams and lingered < LINGER:  # a stream ends after the run's end
+                await asyncio.sleep(POLL)
+                lingered += POLL
+            app.closing = server.should_exit = True
         await task
 
-    asyncio.run(main())
+    try:
+        asyncio.run(main())
+    finally:
+        sock.close()
+    if server.interrupted:
+        raise KeyboardInterrupt
 
 
 def serve_replay(trace: Trace, port: int) -> None:

@@ -6,6 +6,7 @@ It joins :mod:`ethobt.monitor.live` (the observer and run control) and
 
 from __future__ import annotations
 
+import sys
 import threading
 from collections.abc import Sequence
 
@@ -13,7 +14,7 @@ from ethobt.dsl.world import World
 from ethobt.engine.interpreter import Interpreter, RunStopped
 from ethobt.engine.observers import Observer, RunResult
 from ethobt.engine.settings import RunSettings, ServeOptions
-from ethobt.monitor.live import LiveMonitor, RunControl
+from ethobt.monitor.live import LiveMonitor, RunControl, Stopped
 from ethobt.monitor.server import live_app, serve
 from ethobt.traces.writer import TraceSource
 
@@ -26,8 +27,10 @@ def serve_run(
     observers: Sequence[Observer] = (),
 ) -> RunResult:
     """Run the task in a worker thread while the monitor page is served (``settings.serve``,
-    or the default port and speed); return its result once the run has ended and the server
-    was stopped (Ctrl-C)."""
+    or the default port and speed); return its result once the run has ended, with
+    ``exit_when_done`` at once (the pages get a moment to show the end), else when Ctrl-C
+    stops the server. Ctrl-C or SIGTERM before that stops the run at its next tick and raise
+    :class:`KeyboardInterrupt` (exit 130), once the port is closed."""
     options = settings.serve or ServeOptions()
     control = RunControl(options.speed, options.paused)
     monitor = LiveMonitor(source, control, interp.task)
@@ -36,11 +39,18 @@ def serve_run(
 
     def work() -> None:
         try:
-            outcome["result"] = settings.run(interp, world, [*observers, monitor])
+            outcome["result"] = result = settings.run(interp, world, [*observers, monitor])
         except Exception as err:  # shown on the page, raised again below
             failure["error"] = err
             monitor.fail(str(err))
             monitor.started.set()
+            if not isinstance(err, Stopped) and not options.exit_when_done:
+                say(f"the run stopped: {err}; the page stays served until Ctrl-C")
+            return
+        if not options.exit_when_done:
+            verdict = "success" if result.success else "failure"
+            say(f"the run ended ({verdict}: {result.message} after {result.steps}"
+                " primitives); the page stays served until Ctrl-C (exit 130)")  # fmt: skip
 
     worker = threading.Thread(target=work, name="ethobt-run", daemon=True)
 
@@ -48,12 +58,26 @@ def serve_run(
         worker.start()
         monitor.started.wait(timeout=30)
 
-    serve(live_app(monitor, control), options.port, on_ready=begin)
-    control.close()
-    if worker.is_alive():
-        worker.join()
-    if "error" in failure:
-        raise failure["error"]
+    done = (lambda: not worker.is_alive()) if options.exit_when_done else None
+    interrupted = False
+    try:
+        serve(live_app(monitor, control), options.port, on_ready=begin, until=done)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:  # stop the run, if it goes on, before the observers close
+        control.stop()
+        if worker.is_alive():
+            worker.join()
+    error = failure.get("error")
+    if error is not None and not isinstance(error, Stopped):
+        raise error  # the run's own error, even if Ctrl-C came after it
+    if interrupted or error is not None:
+        raise KeyboardInterrupt
     if "result" not in outcome:
         raise RunStopped("the monitor was stopped before the run began")
     return outcome["result"]
+
+
+def say(line: str) -> None:
+    """A note on stderr, beside the monitor's address."""
+    print(line, file=sys.stderr, flush=True)

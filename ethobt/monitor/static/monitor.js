@@ -1,6 +1,8 @@
 // ethobt monitor page: draws trace lines (docs/trace-format.md) of a live run or a replay.
 // The layout comes from the server (ethobt/views/layout.py); the tree is drawn on a canvas, only the
 // nodes in view, with less detail when zoomed out, so thousands of DBMs stay responsive.
+// Every string from a trace reaches the page as text (el(), textContent), never as markup; the
+// same values are also in DOM tables (#values), for screen readers and `--dump-dom`.
 "use strict";
 
 const COLW = 170, ROWH = 44, BOXW = 150, BOXH = 32;
@@ -14,12 +16,30 @@ const S = {
   sbms: [],            // per SBM: {name, dbms, child, x, y, parents, collapsedSbm, collapsed, hidden, y0}
   view: {s: 1, ox: 20, oy: 10}, follow: true, dirty: true,
   matches: [], matchAt: -1, focus: null, drawn: [],
-  replayTick: 0, playing: null, cache: new Map(),
+  replayTick: 0, playing: null, cache: new Map(), token: "", tables: [],
 };
 window.ethobtMonitor = S;
 
 // ---------------------------------------------------------------- start
+function el(tag, props = {}, ...kids) {  // an element; attributes and children as text only
+  const e = document.createElement(tag);
+  for (const [k, v] of Object.entries(props)) {
+    if (k === "class") e.className = v;
+    else if (k === "data") Object.assign(e.dataset, v);
+    else if (k === "style") Object.assign(e.style, v);
+    else e.setAttribute(k, String(v));
+  }
+  e.append(...kids.map((k) => (k instanceof Node ? k : String(k))));
+  return e;
+}
+
+function send(url, body) {  // a state change: JSON, with the session's token (docs/monitor.md)
+  return fetch(url, {method: "POST", body: JSON.stringify(body),
+    headers: {"Content-Type": "application/json", "X-Ethobt-Token": S.token}});
+}
+
 async function start() {
+  S.token = await (await fetch("/api/token")).text();
   let info = null;
   while (!info) {
     const r = await fetch("/api/info");
@@ -34,6 +54,7 @@ async function start() {
   $("title").textContent = `ethobt monitor: ${info.header.task}`;
   $("mode").textContent = info.mode;
   setupTree();
+  setupTables();
   setupTimeline();
   if (info.mode === "replay") setupReplay(); else setupLive();
   for (const s of S.sbms) if (s.dbms.length > AUTO_VISIBLE) await collapseDeep(s);
@@ -51,7 +72,7 @@ function prepareSbm(l) {
 }
 
 async function relayout(s) {  // the server lays the SBM out again without its collapsed parts
-  const r = await fetch("/api/layout", {method: "POST", body: JSON.stringify({sbm: s.name, collapsed: [...s.collapsed]})});
+  const r = await send("/api/layout", {sbm: s.name, collapsed: [...s.collapsed]});
   const l = await r.json();
   Object.assign(s, {x: l.x, y: l.y, rows: l.rows, columns: l.columns});
   l.x.forEach((v, i) => { s.hidden[i] = v === null ? 1 : 0; });
@@ -98,6 +119,7 @@ function showTick(line) {
   $("selection").textContent = `${sel.sbm} / ${sel.dbm ?? "(explore)"} / ${sel.ap ?? "(learner)"} → ${
     Array.isArray(sel.action) ? "joints" : sel.action}  [${sel.reason}]`;
   drawBars();
+  drawTables();
   if (S.follow) keepInView();
   S.dirty = true;
 }
@@ -105,10 +127,9 @@ function showTick(line) {
 // ---------------------------------------------------------------- bars (HTML)
 function bar(cls, v, max, left = 0) {
   const w = max > 0 ? Math.max(0, v) / max * 100 : 0, l = max > 0 ? left / max * 100 : 0;
-  return `<div class="bar ${cls}" style="left:${l.toFixed(2)}%;width:${w.toFixed(2)}%"></div>`;
+  return el("div", {class: `bar ${cls}`, style: {left: `${l.toFixed(2)}%`, width: `${w.toFixed(2)}%`}});
 }
-const fmt = (v) => (v == null ? "–" : Math.abs(v) >= 100 ? v.toFixed(0) : v.toFixed(3));
-const esc = (t) => String(t).replace(/[&<>"]/g, (c) => ({"&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;"}[c]));
+const fmt = (v) => (typeof v !== "number" ? (v == null ? "–" : String(v)) : Math.abs(v) >= 100 ? v.toFixed(0) : v.toFixed(3));
 
 function topRows(names, score, keep) {
   // all rows for a small SBM; for a large one the largest scores (those above 0), in that order
@@ -120,20 +141,24 @@ function topRows(names, score, keep) {
   return {rows, more: names.length - rows.length};
 }
 
+function row(selected, data, title, name, track, num) {
+  return el("div", {class: selected ? "row selected" : "row", data, title},
+    el("span", {class: "name"}, name), el("div", {class: "track"}, ...track), el("span", {class: "num"}, num));
+}
+
 function drawBars() {
   const t = S.cur, sel = t.selected, names = Object.keys(t.sbms);
   const maxS = Math.max(1e-9, ...names.map((n) => t.sbms[n].V));
   const sb = topRows(names, (i) => t.sbms[names[i]].V, names.indexOf(sel.sbm));
-  let html = "";
-  for (const i of sb.rows) {
+  const rows = sb.rows.map((i) => {
     const n = names[i], v = t.sbms[n];
-    const terms = bar("drives", v.drives, maxS) + bar("perception", v.perception, maxS, Math.max(0, v.drives)) +
-      bar("effect", v.effect, maxS, Math.max(0, v.drives) + Math.max(0, v.perception));
-    html += `<div class="row${n === sel.sbm ? " selected" : ""}" data-sbm="${esc(n)}" title="drives ${fmt(v.drives)} + perception ${fmt(v.perception)} + effect ${fmt(v.effect)}">` +
-      `<span class="name">${esc(n)}</span><div class="track">${terms}</div><span class="num">${fmt(v.V)}</span></div>`;
-  }
-  if (sb.more) html += `<div class="more">… ${sb.more} more SBMs (only the largest above 0 are listed)</div>`;
-  $("sbm-bars").innerHTML = html;
+    const terms = [bar("drives", v.drives, maxS), bar("perception", v.perception, maxS, Math.max(0, v.drives)),
+      bar("effect", v.effect, maxS, Math.max(0, v.drives) + Math.max(0, v.perception))];
+    return row(n === sel.sbm, {sbm: n}, `drives ${fmt(v.drives)} + perception ${fmt(v.perception)} + effect ${fmt(v.effect)}`,
+      n, terms, fmt(v.V));
+  });
+  if (sb.more) rows.push(el("div", {class: "more"}, `… ${sb.more} more SBMs (only the largest above 0 are listed)`));
+  $("sbm-bars").replaceChildren(...rows);
 
   const shown = S.focus && S.focus.sbm in t.dbms ? S.focus.sbm : sel.sbm;
   const s = S.sbms.find((x) => x.name === shown), cols = t.dbms[shown];
@@ -141,20 +166,55 @@ function drawBars() {
   const maxV = Math.max(1e-9, ...cols.V, ...cols.V_hat);
   const chosen = shown === sel.sbm ? s.dbms.indexOf(sel.dbm) : -1;
   const db = topRows(s.dbms, (i) => cols.V[i] + cols.V_hat[i] * 1e-3, chosen);
-  html = "";
-  for (const i of db.rows) {
-    html += `<div class="row${i === chosen ? " selected" : ""}" data-dbm="${esc(s.dbms[i])}" title="V ${fmt(cols.V[i])}, V̂ ${fmt(cols.V_hat[i])}, STEP ${cols.STEP[i]}, released ${cols.released[i]}">` +
-      `<span class="name">${esc(s.dbms[i])}</span><div class="track">${bar("v", cols.V[i], maxV)}${bar("hat", cols.V_hat[i], maxV)}</div>` +
-      `<span class="num">${fmt(cols.V[i])}</span></div>`;
-  }
-  if (db.more) html += `<div class="more">… ${db.more} more DBMs (only the largest V, V̂ above 0 are listed)</div>`;
-  $("dbm-bars").innerHTML = html;
+  const dbms = db.rows.map((i) => row(i === chosen, {dbm: s.dbms[i]},
+    `V ${fmt(cols.V[i])}, V̂ ${fmt(cols.V_hat[i])}, STEP ${fmt(cols.STEP[i])}, released ${fmt(cols.released[i])}`,
+    s.dbms[i], [bar("v", cols.V[i], maxV), bar("hat", cols.V_hat[i], maxV)], fmt(cols.V[i])));
+  if (db.more) dbms.push(el("div", {class: "more"}, `… ${db.more} more DBMs (only the largest V, V̂ above 0 are listed)`));
+  $("dbm-bars").replaceChildren(...dbms);
 
   const sig = S.info.header.signals, vals = t.signals;
   const lit = sig.filter((_, i) => vals[i] > 0).length;
   $("pf-count").textContent = `(${lit} of ${sig.length} lit)`;
   const chips = sig.map((n, i) => [n, vals[i]]).filter(([, v]) => sig.length <= MAX_CHIPS || v > 0).slice(0, MAX_CHIPS);
-  $("pfs").innerHTML = chips.map(([n, v]) => `<span class="${v > 0 ? "lit" : ""}" title="${fmt(v)}">${esc(n)}</span>`).join("");
+  $("pfs").replaceChildren(...chips.map(([n, v]) => el("span", {class: v > 0 ? "lit" : "", title: fmt(v)}, n)));
+}
+
+// ---------------------------------------------------------------- tables (DOM text)
+function setupTables() {  // one table for the SBMs, one per SBM for its DBMs: built once, then only their text changes
+  $("tables").onclick = () => { const on = $("values").classList.toggle("shown"); $("tables").classList.toggle("on", on); };
+  const head = (...names) => el("thead", {}, el("tr", {}, ...names.map((n) => el("th", {scope: "col"}, n))));
+  const line = (name, n) => {
+    const cells = Array.from({length: n}, () => el("td"));
+    return {tr: el("tr", {}, el("th", {scope: "row"}, name), ...cells), cells, text: cells.map(() => "")};
+  };
+  const sbmRows = S.sbms.map((s) => line(s.name, 5));
+  $("sbm-table").replaceChildren(el("caption", {}, "V_SBM of every SBM (eq. 5: drives + perception + effect)"),
+    head("SBM", "V_SBM", "drives", "perception", "effect", "selected"), el("tbody", {}, ...sbmRows.map((r) => r.tr)));
+  S.tables = S.sbms.map((s, k) => ({s, sbm: sbmRows[k], dbms: s.dbms.map((n) => line(n, 6))}));
+  $("dbm-tables").replaceChildren(...S.tables.map(({s, dbms}) => el("table", {class: "dbm-table", data: {sbm: s.name}},
+    el("caption", {}, `DBMs of SBM ${s.name} (eqs. 1, 2)`), head("DBM", "V", "V̂", "STEP", "released", "next", "on selected path"),
+    el("tbody", {}, ...dbms.map((r) => r.tr)))));
+}
+
+function fill(r, values) {  // a table row's cells, touched only where the text changed
+  values.forEach((v, j) => { if (r.text[j] !== v) { r.text[j] = v; r.cells[j].textContent = v; } });
+}
+
+function drawTables() {
+  const t = S.cur, sel = t.selected, st = S.info.header.sbms;
+  const s = S.sbms.find((x) => x.name === sel.sbm);
+  const path = s ? [...selectedPath(s)].map((i) => s.dbms[i]) : [];
+  $("path-text").textContent = `tick ${t.tick}: SBM ${sel.sbm}, DBM ${sel.dbm ?? "(explore)"}` +
+    (path.length ? ` (path to the goal: ${path.join(" → ")})` : "") +
+    `, AP ${sel.ap ?? "(learner)"}, action ${Array.isArray(sel.action) ? "joints" : sel.action} [${sel.reason}]`;
+  $("tree").setAttribute("aria-label", `behaviour tree; selected: SBM ${sel.sbm}, DBM ${sel.dbm ?? "(explore)"}; values in the tables`);
+  for (const {s: x, sbm, dbms} of S.tables) {
+    const v = t.sbms[x.name] || {}, cols = t.dbms[x.name], on = selectedPath(x);
+    fill(sbm, [fmt(v.V), fmt(v.drives), fmt(v.perception), fmt(v.effect), x.name === sel.sbm ? "selected" : ""]);
+    if (!cols) continue;
+    dbms.forEach((r, i) => fill(r, [fmt(cols.V[i]), fmt(cols.V_hat[i]), fmt(cols.STEP[i]), fmt(cols.released[i]),
+      st[x.name].next[i] ?? "(goal)", on.has(i) ? (x.dbms[i] === sel.dbm ? "selected" : "yes") : ""]));
+  }
 }
 
 // ---------------------------------------------------------------- tree (canvas)
@@ -207,14 +267,15 @@ function hit(e) {
 }
 
 function inspect(h) {
-  if (!h || h.header) { S.focus = h ? {sbm: h.sbm} : null; $("details").innerHTML = ""; if (S.cur) drawBars(); return; }
+  if (!h || h.header) { S.focus = h ? {sbm: h.sbm} : null; $("details").replaceChildren(); if (S.cur) drawBars(); return; }
   const s = S.sbms.find((x) => x.name === h.sbm), st = S.info.header.sbms[h.sbm], i = h.node;
   const cols = dbmCols(h.sbm);
   S.focus = {sbm: h.sbm, node: i};
-  const vals = cols ? `<br>V ${fmt(cols.V[i])} · V̂ ${fmt(cols.V_hat[i])} · STEP ${cols.STEP[i]} · released ${cols.released[i]}` : "";
-  $("details").innerHTML = `<b>${esc(s.dbms[i])}</b> (SBM ${esc(h.sbm)})<br>pf: ${esc(st.pf[i])}` +
-    (st.releaser[i] !== st.pf[i] ? `, releaser: ${esc(st.releaser[i])}` : "") +
-    `<br>ap: ${esc(st.ap[i])}<br>next: ${esc(st.next[i] ?? "(goal leaf)")} · ${s.parents[i].length} upstream` + vals;
+  const br = () => el("br");
+  $("details").replaceChildren(el("b", {}, s.dbms[i]), ` (SBM ${h.sbm})`, br(), `pf: ${st.pf[i]}`,
+    st.releaser[i] !== st.pf[i] ? `, releaser: ${st.releaser[i]}` : "", br(), `ap: ${st.ap[i]}`, br(),
+    `next: ${st.next[i] ?? "(goal leaf)"} · ${s.parents[i].length} upstream`,
+    ...(cols ? [br(), `V ${fmt(cols.V[i])} · V̂ ${fmt(cols.V_hat[i])} · STEP ${fmt(cols.STEP[i])} · released ${fmt(cols.released[i])}`] : []));
   if (S.cur) drawBars();
   S.dirty = true;
 }
@@ -468,7 +529,7 @@ function setupLive() {
   const st = S.status || {speed: 0, paused: false};
   speed.value = String(Math.max(0, SPEEDS.indexOf(st.speed)));
   if (SPEEDS.indexOf(st.speed) < 0) speed.value = String(SPEEDS.findIndex((x) => x >= st.speed || x === 0));
-  const post = (body) => fetch("/api/control", {method: "POST", body: JSON.stringify(body)}).then((r) => r.json()).then(liveStatus);
+  const post = (body) => send("/api/control", body).then((r) => r.json()).then((st) => { if (!st.error) liveStatus(st); });
   $("pause").onclick = () => post({action: S.status && S.status.paused ? "resume" : "pause"});
   $("step").onclick = () => post({action: "step"});
   speed.oninput = () => post({action: "speed", speed: SPEEDS[+speed.value]});
@@ -482,6 +543,9 @@ function setupLive() {
     if (m.tick) showTick(m.tick);
     if (m.status.finished) es.close();
     S.dirty = true;
+  };
+  es.onerror = () => {  // a refused stream (503: too many pages) is not retried
+    if (es.readyState === EventSource.CLOSED) $("verdict").textContent = "no live updates: the monitor refused the stream";
   };
 }
 
