@@ -67,6 +67,8 @@ class Described(TypedDict):
 
 #: How many event streams may be open at once (a page holds one): more get 503.
 MAX_STREAMS = 16
+#: How long ``POST /api/control`` with ``step`` waits for the tick it makes (seconds).
+STEP_WAIT = 2.0
 #: With ``--exit-when-done``: how long the open pages get to receive the run's end (seconds).
 LINGER = 2.0
 
@@ -195,7 +197,13 @@ def live_app(monitor: LiveMonitor, control: RunControl) -> MonitorApp:
             return refuse(err.status, err.message)
         if body.action == "speed" and body.speed is None:
             return refuse(400, "speed: the action 'speed' needs a speed")
+        before = monitor.record
         control.command(body.action, body.speed)
+        if body.action == "step":  # answer with the tick the step made (a script reads it)
+            waited = 0.0
+            while monitor.record is before and monitor.result is None and waited < STEP_WAIT:
+                await asyncio.sleep(0.005)
+                waited += 0.005
         return reply(_status(monitor, control))
 
     async def tick(request: Request) -> Response:
