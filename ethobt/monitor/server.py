@@ -24,7 +24,7 @@ import uvicorn
 from starlette.applications import Starlette
 from starlette.exceptions import HTTPException
 from starlette.requests import Request
-from starlette.responses import FileResponse, PlainTextResponse, Response, StreamingResponse
+from starlette.responses import HTMLResponse, PlainTextResponse, Response, StreamingResponse
 from starlette.routing import BaseRoute, Mount, Route
 from starlette.staticfiles import StaticFiles
 
@@ -32,8 +32,9 @@ from ethobt.base.errors import EthobtError
 from ethobt.monitor.api import API, BodyRefused, ControlBody, LayoutBody, read_body, refuse, reply
 from ethobt.monitor.guard import Guard, Receive, Scope, Send
 from ethobt.monitor.live import LiveMonitor, RunControl, Snapshotter
+from ethobt.monitor.snapshot import EMPTY, PLACEHOLDER, render
 from ethobt.traces.reader import Trace
-from ethobt.traces.records import RunOutcome, TraceFormatError, TraceHeader
+from ethobt.traces.records import RunOutcome, TickLine, TraceFormatError, TraceHeader
 from ethobt.traces.writer import dumps
 from ethobt.views.layout import LayoutJson, layout_json, relayout, structure_layout
 
@@ -93,13 +94,20 @@ async def _http_error(request: Request, exc: Exception) -> Response:
 
 
 def _base_routes(
-    info: Callable[[], Described | None], app: Callable[[], MonitorApp]
+    info: Callable[[], Described | None],
+    shown: Callable[[], Mapping[str, object] | None],
+    app: Callable[[], MonitorApp],
 ) -> list[BaseRoute]:
-    """The page, its files, the token, ``/api/info`` and ``POST /api/layout`` (one SBM laid
-    out again with some nodes collapsed: ``{"sbm": name, "collapsed": [index, ...]}``)."""
+    """The page with the ``shown`` tick as text (:mod:`~ethobt.monitor.snapshot`), its files,
+    the token, ``/api/info`` and ``POST /api/layout`` (one SBM laid out again with some nodes
+    collapsed: ``{"sbm": name, "collapsed": [index, ...]}``)."""
+    html = (STATIC / "index.html").read_text(encoding="utf-8")
 
-    async def page(request: Request) -> FileResponse:
-        return FileResponse(STATIC / "index.html", headers={"Cache-Control": "no-store"})
+    async def page(request: Request) -> Response:
+        data = info()
+        text = EMPTY if data is None else render(data["header"], shown())
+        headers = {"Cache-Control": "no-store"}
+        return HTMLResponse(html.replace(PLACEHOLDER, text), headers=headers)
 
     async def token(request: Request) -> Response:
         return PlainTextResponse(app().guard.token, headers={"Cache-Control": "no-store"})
@@ -162,6 +170,10 @@ def live_app(monitor: LiveMonitor, control: RunControl) -> MonitorApp:
                 "switches": list(monitor.switches), "path": list(monitor.path),
                 "status": _status(monitor, control)}  # fmt: skip
 
+    def latest() -> TickLine | None:
+        record, encoder = monitor.record, monitor.encoder
+        return None if record is None or encoder is None else encoder.tick(record)
+
     async def events(request: Request) -> Response:
         if app.streams >= MAX_STREAMS:
             return refuse(503, f"at most {MAX_STREAMS} event streams at once")
@@ -207,16 +219,15 @@ def live_app(monitor: LiveMonitor, control: RunControl) -> MonitorApp:
         return reply(_status(monitor, control))
 
     async def tick(request: Request) -> Response:
-        record, encoder = monitor.record, monitor.encoder
-        if record is None or encoder is None:
+        line = latest()
+        if line is None:
             return reply({"ready": False}, 503)
-        wanted = request.path_params.get("n", record.tick)
-        if wanted != record.tick:
-            return refuse(404, f"a live run keeps only its latest tick, {record.tick}")
-        return _tick_line(dumps(encoder.tick(record)))
+        if request.path_params.get("n", line["tick"]) != line["tick"]:
+            return refuse(404, f"a live run keeps only its latest tick, {line['tick']}")
+        return _tick_line(dumps(line))
 
     routes = [
-        *_base_routes(info, lambda: app),
+        *_base_routes(info, latest, lambda: app),
         Route("/api/events", events),
         Route("/api/control", control_route, methods=["POST"]),
         Route("/api/tick/latest", tick),
@@ -248,7 +259,9 @@ def replay_app(trace: Trace) -> MonitorApp:
             return refuse(404, str(err))
 
     routes = [
-        *_base_routes(lambda: described, lambda: app),
+        *_base_routes(
+            lambda: described, lambda: trace.ticks[0] if trace.ticks else None, lambda: app
+        ),  # fmt: skip
         Route("/api/tick/latest", tick),
         Route("/api/tick/{n:int}", tick),
     ]

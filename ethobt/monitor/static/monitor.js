@@ -167,7 +167,7 @@ function drawBars() {
   const chosen = shown === sel.sbm ? s.dbms.indexOf(sel.dbm) : -1;
   const db = topRows(s.dbms, (i) => cols.V[i] + cols.V_hat[i] * 1e-3, chosen);
   const dbms = db.rows.map((i) => row(i === chosen, {dbm: s.dbms[i]},
-    `V ${fmt(cols.V[i])}, V̂ ${fmt(cols.V_hat[i])}, STEP ${fmt(cols.STEP[i])}, released ${fmt(cols.released[i])}`,
+    `V ${fmt(cols.V[i])}, V̂ ${fmt(cols.V_hat[i])}, STEP ${cols.STEP[i]}, released ${cols.released[i]}`,
     s.dbms[i], [bar("v", cols.V[i], maxV), bar("hat", cols.V_hat[i], maxV)], fmt(cols.V[i])));
   if (db.more) dbms.push(el("div", {class: "more"}, `… ${db.more} more DBMs (only the largest V, V̂ above 0 are listed)`));
   $("dbm-bars").replaceChildren(...dbms);
@@ -212,7 +212,7 @@ function drawTables() {
     const v = t.sbms[x.name] || {}, cols = t.dbms[x.name], on = selectedPath(x);
     fill(sbm, [fmt(v.V), fmt(v.drives), fmt(v.perception), fmt(v.effect), x.name === sel.sbm ? "selected" : ""]);
     if (!cols) continue;
-    dbms.forEach((r, i) => fill(r, [fmt(cols.V[i]), fmt(cols.V_hat[i]), fmt(cols.STEP[i]), fmt(cols.released[i]),
+    dbms.forEach((r, i) => fill(r, [fmt(cols.V[i]), fmt(cols.V_hat[i]), String(cols.STEP[i]), String(cols.released[i]),
       st[x.name].next[i] ?? "(goal)", on.has(i) ? (x.dbms[i] === sel.dbm ? "selected" : "yes") : ""]));
   }
 }
@@ -275,7 +275,7 @@ function inspect(h) {
   $("details").replaceChildren(el("b", {}, s.dbms[i]), ` (SBM ${h.sbm})`, br(), `pf: ${st.pf[i]}`,
     st.releaser[i] !== st.pf[i] ? `, releaser: ${st.releaser[i]}` : "", br(), `ap: ${st.ap[i]}`, br(),
     `next: ${st.next[i] ?? "(goal leaf)"} · ${s.parents[i].length} upstream`,
-    ...(cols ? [br(), `V ${fmt(cols.V[i])} · V̂ ${fmt(cols.V_hat[i])} · STEP ${fmt(cols.STEP[i])} · released ${fmt(cols.released[i])}`] : []));
+    ...(cols ? [br(), `V ${fmt(cols.V[i])} · V̂ ${fmt(cols.V_hat[i])} · STEP ${cols.STEP[i]} · released ${cols.released[i]}`] : []));
   if (S.cur) drawBars();
   S.dirty = true;
 }
