@@ -6,9 +6,16 @@ the browser is the system's (``executable_path``), never one that playwright dow
 
 from __future__ import annotations
 
+import http.server
+import json
 import os
+import re
 import shutil
+import subprocess
+import threading
+import time
 from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +23,7 @@ import pytest
 
 from ethobt.traces.reader import read_trace
 from tests.conftest import TASKS, served
+from tests.monitor_client import Served, call, get
 
 CHROMIUM = os.environ.get("ETHOBT_CHROMIUM") or next(
     (p for p in map(shutil.which, ("chromium", "chromium-browser", "google-chrome")) if p), None
@@ -31,7 +39,9 @@ def browser() -> Iterator[Any]:
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
+        # evil.test: a host name that rebinds to the monitor's address (DNS rebinding)
+        rules = "--host-resolver-rules=MAP evil.test 127.0.0.1"
+        b = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox", rules])
         yield b
         b.close()
 
@@ -159,3 +169,180 @@ def test_replay_scrubber_moves_to_a_given_tick_and_jumps_to_switches(
         _wait_tick(page, next_sbm)
         assert page.locator("#scrubber").input_value() == str(next_sbm)
         assert _selected_node_border(page) == ORANGE
+
+
+# ---------------------------------------------------------------- issue 24.1 and 25.7
+
+MARKUP = '<img src=x onerror="window.pwned=(window.pwned||0)+1">'
+ATTACK = """<!doctype html><title>elsewhere</title>
+<form id=f target=sink method=POST enctype=text/plain action="{m}/api/control">
+<input name='{{"action": "step", "x": "' value='"}}'></form><iframe name=sink></iframe>
+<script>
+const M = "{m}", body = JSON.stringify({{action: "step"}});
+const post = (path, mode, type, data) => fetch(M + path,
+  {{method: "POST", mode, headers: type ? {{"Content-Type": type}} : {{}}, body: data}});
+const tries = [
+  post("/api/control", "no-cors", "text/plain", body),
+  post("/api/control", "no-cors", "", body),
+  post("/api/control", "cors", "application/json", body),
+  post("/api/layout", "cors", "application/json", "{{}}"),
+  fetch(M + "/api/token").then((r) => r.text()),
+  fetch(M + "/api/info").then((r) => r.text()),
+];
+document.getElementById("f").submit();
+Promise.allSettled(tries).then((rs) => {{
+  const what = (v) => (typeof v === "string" ? "read" : v.type);
+  window.outcome = rs.map((r) => (r.status === "fulfilled" ? what(r.value) : "refused"));
+}});
+</script>"""
+
+
+@contextmanager
+def _elsewhere(html: str) -> Iterator[str]:
+    """Another origin (another port of 127.0.0.1) serving one page."""
+
+    class One(http.server.BaseHTTPRequestHandler):
+        def do_GET(self) -> None:
+            self.send_response(200)
+            self.send_header("Content-Type", "text/html")
+            self.end_headers()
+            self.wfile.write(html.encode())
+
+        def log_message(self, *args: object) -> None:
+            pass
+
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), One)
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    try:
+        yield f"http://127.0.0.1:{server.server_address[1]}/"
+    finally:
+        server.shutdown()
+        server.server_close()
+        thread.join(5)
+
+
+def test_a_cross_origin_page_fails_to_change_or_read_the_run(browser: Any) -> None:
+    with Served("run", str(TASKS / "pbig.yaml"), "--serve", "--paused") as s:
+        before = get(s, "/api/info")["status"]
+        page = browser.new_page()
+        with _elsewhere(ATTACK.format(m=s.url.rstrip("/"))) as there:
+            page.goto(there)
+            page.wait_for_function("() => window.outcome !== undefined", timeout=10_000)
+            page.wait_for_timeout(300)  # the form's request too
+            outcome = page.evaluate("window.outcome")
+        page.close()
+        # the no-cors posts reach the server (which refuses them; CORP hides even the refusal)
+        assert "read" not in outcome and outcome[2:] == ["refused"] * 4, outcome
+        assert get(s, "/api/info")["status"] == before  # not stepped, not resumed
+
+
+def test_a_rebound_host_name_gets_no_data(browser: Any) -> None:
+    with Served("run", str(TASKS / "pbig.yaml"), "--serve", "--paused") as s:
+        page = browser.new_page()
+        for path in ("", "api/info", "api/token"):  # evil.test resolves to 127.0.0.1 here
+            reply = page.goto(f"http://evil.test:{s.port}/{path}")
+            assert reply is not None and reply.status == 400
+            assert "pbig" not in page.content() and s.token not in page.content()
+        page.close()
+
+
+def _xss_trace(tmp_path: Path) -> Path:
+    """pbig's trace with markup where a trace holds strings and numbers."""
+    from typer.testing import CliRunner
+
+    from cli import app
+
+    path = tmp_path / "t.jsonl"
+    assert (
+        CliRunner().invoke(app, ["run", str(TASKS / "pbig.yaml"), "--trace", str(path)]).exit_code
+        == 0
+    )
+    lines = [json.loads(line) for line in path.read_text().splitlines()]
+    lines[0]["task"] = MARKUP
+    for line in lines[1:]:
+        if "dbms" in line:
+            line["dbms"]["pbig"]["STEP"][0] = MARKUP
+            line["dbms"]["pbig"]["released"][1] = "<script>window.pwned=1</script>"
+            line["selected"]["reason"] = MARKUP
+    path.write_text("".join(json.dumps(line) + "\n" for line in lines))
+    return path
+
+
+def test_an_xss_trace_is_rendered_as_text(browser: Any, tmp_path: Path) -> None:
+    trace = _xss_trace(tmp_path)
+    served = Served("replay", str(trace))
+    try:
+        served.__enter__()
+    except AssertionError:  # a reader that refuses the trace outright is safe too
+        status, _, err = served.stop()
+        assert status == 2 and "Traceback" not in err
+        return
+    try:
+        raw = call(served, "GET", "/")[1].decode()
+        assert MARKUP not in raw and "&lt;img src=x" in raw  # the server's tick, escaped
+        context = browser.new_context(bypass_csp=True)  # the escaping alone, without the CSP
+        page = context.new_page()
+        _open(page, served.url)
+        page.evaluate("() => inspect({sbm: 'pbig', node: 0})")  # the details box shows STEP
+        page.locator("#scrubber").fill("3")
+        _wait_tick(page, 3)
+        page.wait_for_timeout(200)
+        assert page.evaluate("window.pwned") is None
+        assert page.locator("img").count() == 0 and page.locator("main script").count() == 0
+        assert MARKUP in page.locator("#values").text_content()
+        assert MARKUP in page.locator("#details").text_content()
+        assert MARKUP in page.locator("#title").text_content()
+        context.close()
+    finally:
+        served.stop()
+
+
+def _cells(page_text: str, sbm: str, line: dict[str, Any], header: dict[str, Any]) -> None:
+    """Every DBM of ``sbm`` has its row with the tick's V, V̂, STEP and released."""
+    cols = line["dbms"][sbm]
+    for i, name in enumerate(header["sbms"][sbm]["dbms"]):
+        v, hat, step, rel = (cols[k][i] for k in ("V", "V_hat", "STEP", "released"))
+        want = f"{name} {v:.3f} {hat:.3f} {step} {rel}"
+        assert want in page_text, want
+
+
+def test_dump_dom_shows_the_selected_path_and_every_sbm_and_dbm_value() -> None:
+    with Served("run", str(TASKS / "pbig_charging.yaml"), "--serve", "--paused") as s:
+        done = subprocess.run(
+            [str(CHROMIUM), "--headless", "--no-sandbox", "--disable-gpu", "--dump-dom", s.url],
+            capture_output=True, text=True, timeout=120,
+        )  # fmt: skip
+        line, header = get(s, "/api/tick/latest"), get(s, "/api/info")["header"]
+    dom = re.sub(r"\s+", " ", re.sub(r"<[^>]+>", " ", done.stdout))
+    assert "SBM pbig, DBM move_to_box (path to the goal: move_to_box → turn → push)" in dom
+    for sbm, terms in line["sbms"].items():  # type: ignore[union-attr]
+        assert f"{sbm} {terms['V']:.3f} {terms['drives']:.3f}" in dom
+        _cells(dom, sbm, line, header)  # type: ignore[arg-type]
+
+
+def test_the_tables_follow_the_run_when_stepping(page: Any) -> None:
+    with Served("run", str(TASKS / "pbig_charging.yaml"), "--serve", "--paused") as s:
+        _open(page, s.url)
+        for tick in (1, 2):
+            page.click("#step")
+            _wait_tick(page, tick)
+        line, header = get(s, "/api/tick/latest"), get(s, "/api/info")["header"]
+        text = re.sub(
+            r"\s+", " ", page.locator("#values").evaluate("(e) => e.innerText.replace(/\\t/g, ' ')")
+        )
+        assert text.startswith(f"Selected path tick 2: SBM {line['selected']['sbm']}")  # type: ignore[index]
+        for sbm in line["sbms"]:  # type: ignore[union-attr]
+            _cells(text, sbm, line, header)  # type: ignore[arg-type]
+        page.click("#tables")  # shown on screen as well
+        assert page.locator("#values").bounding_box()["width"] > 100
+
+
+def test_ctrl_c_with_a_page_open_is_clean(page: Any) -> None:
+    with Served("run", str(TASKS / "pbig_charging.yaml"), "--serve", "--speed", "2") as s:
+        _open(page, s.url)
+        start = time.monotonic()
+        status, _, err = s.stop()
+        took = time.monotonic() - start
+    assert status == 130 and err.rstrip().endswith("interrupted")
+    assert "Traceback" not in err and "Cancel" not in err and took < 2.0, (took, err)
