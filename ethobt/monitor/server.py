@@ -1,10 +1,14 @@
 """The monitor's web application (starlette), served by uvicorn on 127.0.0.1 only.
 
-Routes, the same for a live run and a replay: ``/`` the page, ``/static/*`` its script and
-style (package data), ``/api/info`` the trace header, the layout of every SBM's in-tree
-(:mod:`ethobt.views.layout`), the switches and the path so far. Live: ``/api/events`` streams
-server-sent events (the latest tick as a trace line, new switches and path points, run status)
-and ``POST /api/control`` pauses, steps and sets the speed. Replay: ``/api/tick/N``.
+Routes, the same for a live run and a replay: ``/`` the page (with its tick as text,
+:mod:`~ethobt.monitor.snapshot`), ``/static/*`` its script and style (package data),
+``/api/token`` the session's token, ``/api/info`` the trace header, the layout of every SBM's
+in-tree (:mod:`ethobt.views.layout`), the switches and the path so far, ``/api/tick/latest``
+and ``/api/tick/N``, ``POST /api/layout``. Live: ``/api/events`` streams server-sent events
+(the latest tick as a trace line, new switches and path points, run status) and
+``POST /api/control`` pauses, steps and sets the speed. All behind
+:class:`~ethobt.monitor.guard.Guard`; the replies and bodies are :mod:`~ethobt.monitor.api`'s
+(docs/monitor.md, "The JSON API").
 """
 
 from __future__ import annotations
@@ -319,7 +323,7 @@ def serve(
     on_ready: Callable[[], None] | None = None,
     until: Callable[[], bool] | None = None,
 ) -> None:
-    """Serve until Ctrl-C or SIGTERM (then raise :class:`KeyboardInterrupt`, once the
+    """Serve until Ctrl-C or SIGTERM (then raise ``KeyboardInterrupt``, once the
     streams and the port are closed), or until ``until()`` holds and the open pages had
     :data:`LINGER` seconds to read the end; print the address once listening."""
     sock = bind(port)

@@ -30,7 +30,7 @@ def serve_run(
     or the default port and speed); return its result once the run has ended, with
     ``exit_when_done`` at once (the pages get a moment to show the end), else when Ctrl-C
     stops the server. Ctrl-C or SIGTERM before that stops the run at its next tick and raise
-    :class:`KeyboardInterrupt` (exit 130), once the port is closed."""
+    ``KeyboardInterrupt`` (exit 130), once the port is closed."""
     options = settings.serve or ServeOptions()
     control = RunControl(options.speed, options.paused)
     monitor = LiveMonitor(source, control, interp.task)
