@@ -46,12 +46,14 @@ def main() -> None:
             browser = p.chromium.launch(executable_path=chromium, args=["--no-sandbox"])
             page = browser.new_page(viewport={"width": 1400, "height": 860})
             page.goto(url)
-            page.wait_for_function("document.body.dataset.tick !== undefined")
+            page.wait_for_function("() => document.body.dataset.tick !== undefined")
             page.click("#pause")
             print(f"redraw, started collapsed: {page.evaluate(DRAW):.1f} ms")
             start = time.perf_counter()
             page.click("#expand")
-            page.wait_for_function("window.ethobtMonitor.sbms[0].hidden.every((h) => h === 0)")
+            page.wait_for_function(
+                "() => window.ethobtMonitor.sbms[0].hidden.every((h) => h === 0)"
+            )
             took = (time.perf_counter() - start) * 1e3
             print(f"expand all (server relayout + redraw): {took:.0f} ms")
             page.click("#fit")
@@ -59,7 +61,7 @@ def main() -> None:
             start = time.perf_counter()
             page.fill("#search", "d3999")
             page.wait_for_function(
-                "document.getElementById('search-count').textContent === '1 match'"
+                "() => document.getElementById('search-count').textContent === '1 match'"
             )
             print(f"search over 4,000 names: {(time.perf_counter() - start) * 1e3:.0f} ms")
             browser.close()

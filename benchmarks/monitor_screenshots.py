@@ -36,7 +36,7 @@ def ethobt(*args: str) -> None:
 
 
 def _at_tick(page: Page, tick: int) -> None:
-    page.wait_for_function(f"document.body.dataset.tick === '{tick}'", timeout=10_000)
+    page.wait_for_function(f"() => document.body.dataset.tick === '{tick}'", timeout=10_000)
     page.wait_for_timeout(300)  # the canvases redraw on the next animation frames
 
 
@@ -71,7 +71,7 @@ def main() -> None:
                 _shoot(page, out / "live_pbig_charging.png")
             with served("replay", trace) as url:
                 page.goto(url)
-                page.wait_for_function("document.body.dataset.tick !== undefined")
+                page.wait_for_function("() => document.body.dataset.tick !== undefined")
                 page.locator("#scrubber").fill(str(args.replay_tick))
                 _at_tick(page, args.replay_tick)
                 _shoot(page, out / "replay_pbig_charging.png")
