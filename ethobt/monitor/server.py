@@ -181,11 +181,11 @@ def live_app(monitor: LiveMonitor, control: RunControl) -> MonitorApp:
     async def events(request: Request) -> Response:
         if app.streams >= MAX_STREAMS:
             return refuse(503, f"at most {MAX_STREAMS} event streams at once")
-        app.streams += 1
 
-        async def stream() -> AsyncIterator[str]:
+        async def stream() -> AsyncIterator[str]:  # counted once started: then finally runs
             snap = Snapshotter(monitor)
             switches = path = 0
+            app.streams += 1
             try:
                 while not app.closing and not await request.is_disconnected():
                     finished = monitor.result is not None
