@@ -12,6 +12,7 @@ import http.client
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -68,6 +69,18 @@ class Served:
             out, err = self.proc.communicate()
         self.stderr += err
         return self.proc.returncode, out, self.stderr
+
+    def port_closed_after(self, sig: int = signal.SIGINT, limit: float = 10.0) -> float:
+        """Send ``sig``; the seconds until the port refuses connections."""
+        start = time.monotonic()
+        self.proc.send_signal(sig)
+        while time.monotonic() - start < limit:
+            try:
+                socket.create_connection(("127.0.0.1", self.port), timeout=1).close()
+            except OSError:
+                return time.monotonic() - start
+            time.sleep(0.01)
+        return limit
 
     def __exit__(
         self,

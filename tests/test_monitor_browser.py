@@ -13,7 +13,6 @@ import re
 import shutil
 import subprocess
 import threading
-import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -341,8 +340,7 @@ def test_the_tables_follow_the_run_when_stepping(page: Any) -> None:
 def test_ctrl_c_with_a_page_open_is_clean(page: Any) -> None:
     with Served("run", str(TASKS / "pbig_charging.yaml"), "--serve", "--speed", "2") as s:
         _open(page, s.url)
-        start = time.monotonic()
+        closed = s.port_closed_after()
         status, _, err = s.stop()
-        took = time.monotonic() - start
     assert status == 130 and err.rstrip().endswith("interrupted")
-    assert "Traceback" not in err and "Cancel" not in err and took < 2.0, (took, err)
+    assert "Traceback" not in err and "Cancel" not in err and closed < 2.0, (closed, err)

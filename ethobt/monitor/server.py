@@ -292,7 +292,9 @@ def bind(port: int) -> socket.socket:
 
 class _Server(uvicorn.Server):
     """uvicorn's server, except that Ctrl-C / SIGTERM first end the app's event streams (so
-    that no task is left to cancel) and are remembered, to be raised once serving ended."""
+    that no task is left to cancel) and are remembered, to be raised once serving ended; a
+    repeated one is ignored while the (bounded) shutdown runs. :func:`serve` installs the
+    handlers around the whole event loop, its teardown included."""
 
     def __init__(self, config: uvicorn.Config, app: MonitorApp) -> None:
         super().__init__(config)
@@ -300,12 +302,18 @@ class _Server(uvicorn.Server):
         self.interrupted = False
 
     def handle_exit(self, sig: int, frame: FrameType | None) -> None:
+        if self.interrupted:
+            return
         self.interrupted = True
         self.app.closing = True
         super().handle_exit(sig, frame)
 
     @contextlib.contextmanager
     def capture_signals(self) -> Iterator[None]:
+        yield  # serve() has them
+
+    @contextlib.contextmanager
+    def signals(self) -> Iterator[None]:
         if threading.current_thread() is not threading.main_thread():
             yield
             return
@@ -351,7 +359,8 @@ def serve(
         await task
 
     try:
-        asyncio.run(main())
+        with server.signals():
+            asyncio.run(main())
     finally:
         sock.close()
     if server.interrupted:
