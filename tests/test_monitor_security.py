@@ -251,13 +251,16 @@ def test_the_page_has_no_inline_script_or_handler() -> None:
     assert "innerHTML" not in script and "eval(" not in script and "new Function" not in script
 
 
+@pytest.mark.parametrize("serve", [[], ["--serve", "--exit-when-done", "--port", "0"]])
 @pytest.mark.parametrize("speed", ["nan", "inf", "-inf", "-1", "1e-300", "1e9", "0.01"])
-def test_a_bad_speed_on_the_command_line_is_exit_2_with_one_line(speed: str) -> None:
+def test_a_bad_speed_on_the_command_line_is_exit_2_with_one_line(
+    speed: str, serve: list[str]
+) -> None:
     from typer.testing import CliRunner
 
     from cli import app
 
-    result = CliRunner().invoke(app, ["run", str(TASKS / "pbig.yaml"), "--serve", "--speed", speed])
+    result = CliRunner().invoke(app, ["run", str(TASKS / "pbig.yaml"), *serve, "--speed", speed])
     assert result.exit_code == 2
     assert "--speed must be 0 (no limit) or from 0.1 to 1000" in result.output
     assert "Traceback" not in result.output
