@@ -62,7 +62,11 @@ def run(
     speed: Annotated[float, typer.Option(help="monitor: ticks per second (0: no limit)")] = 20.0,
     paused: Annotated[bool, typer.Option(help="monitor: start paused")] = False,
     exit_when_done: Annotated[
-        bool, typer.Option(help="monitor: end with the run (verdict, exit status), not at Ctrl-C")
+        bool,
+        typer.Option(
+            "--exit-when-done",
+            help="monitor: end with the run (verdict, exit status), not at Ctrl-C",
+        ),
     ] = False,
     observe: Annotated[
         list[str] | None,

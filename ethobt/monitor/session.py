@@ -29,7 +29,7 @@ def serve_run(
     """Run the task in a worker thread while the monitor page is served (``settings.serve``,
     or the default port and speed); return its result once the run has ended, with
     ``exit_when_done`` at once (the pages get a moment to show the end), else when Ctrl-C
-    stops the server. Ctrl-C or SIGTERM before that stops the run at its next tick and raise
+    stops the server. Ctrl-C or SIGTERM before that stops the run at its next tick and raises
     ``KeyboardInterrupt`` (exit 130), once the port is closed."""
     options = settings.serve or ServeOptions()
     control = RunControl(options.speed, options.paused)
