@@ -32,10 +32,14 @@ COMMANDS = {
     "schema": ("files", "schema"),
     "reference": ("files", "reference"),
     "imitate": ("imitate", "imitate_app"),
+    "ros2": ("ros2", "ros2_app"),
 }
 
 #: The help of the command groups, as ``ethobt --help`` lists them.
-GROUP_HELP = {"imitate": "RNNPB imitation learning of arm movements."}
+GROUP_HELP = {
+    "imitate": "RNNPB imitation learning of arm movements.",
+    "ros2": "ROS 2: a simulated robot node for the ros2 world (the [ros2] extra).",
+}
 
 
 class _Commands(MutableMapping[str, Command]):

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from ethobt.base.errors import EXIT_FAILED, EXIT_OK
+from ethobt.base.errors import EXIT_FAILED, EXIT_OK, EthobtError
 from ethobt.cli import observers
 from ethobt.cli.boundary import about, fail
 from ethobt.cli.choices import observer_names, parse_observer
@@ -104,6 +104,9 @@ def run(
             console().print(f"{verdict}: {result.message} after {result.steps} primitives")
         else:
             print_summary(loaded.task.name, result)
+    failure = getattr(the_world, "failure", None)  # a robot that went silent (docs/ros2.md)
+    if isinstance(failure, EthobtError):  # reported once its trace is finished
+        raise failure
     raise typer.Exit(EXIT_OK if result.success else EXIT_FAILED)
 
 

@@ -39,6 +39,14 @@ def trace_output(
 
 @contextmanager
 def _one_file(path: Path) -> Iterator[IO[str]]:
+    if path.suffix == ".mcap":  # ROS 2 message encoding (ethobt/traces/mcapfile.py)
+        from ethobt.traces.mcapfile import McapLines
+
+        with open_atomic(path) as raw:
+            lines = McapLines(raw)
+            yield cast(IO[str], lines)
+            lines.finish()
+        return
     with open_atomic(path) as raw:
         packed = gzip.GzipFile(fileobj=raw, mode="wb", mtime=0) if path.suffix == ".gz" else None
         text = io.TextIOWrapper(packed or raw, encoding="utf-8", newline="\n")

@@ -68,6 +68,12 @@ class Trace:
 
 
 def _lines(path: Path) -> Iterator[tuple[int, str]]:
+    if path.suffix == ".mcap":  # ROS 2 message encoding (ethobt/traces/mcapfile.py)
+        from ethobt.traces.mcapfile import lines
+
+        regular_file(path, "trace")
+        yield from enumerate(lines(path), start=1)
+        return
     try:
         with open_trace(path) as handle:
             yield from enumerate(handle, start=1)

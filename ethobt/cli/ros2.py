@@ -1,0 +1,47 @@
+"""``ethobt ros2 sim``: a built-in world as a ROS 2 node (the ``[ros2]`` extra; docs/ros2.md)."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+
+from ethobt.cli.boundary import Boundary, fail
+from ethobt.cli.choices import parse_world
+from ethobt.cli.common import errors
+
+ros2_app = typer.Typer(
+    cls=Boundary,
+    help="ROS 2: a simulated robot node for the ros2 world.",
+    no_args_is_help=True,
+)
+
+
+@ros2_app.command()
+def sim(
+    world: Annotated[
+        str, typer.Option(help="a built-in mobile world (kinematic | bullet)", parser=parse_world())
+    ] = "kinematic",
+    start: Annotated[str | None, typer.Option(help="named start configuration")] = None,
+    seed: Annotated[int, typer.Option(min=0, help="world seed")] = 0,
+    rate: Annotated[
+        float, typer.Option(min=0.1, max=1000.0, help="Hz; must equal the task's world.params.rate")
+    ] = 10.0,
+    sim_time: Annotated[
+        bool, typer.Option(help="publish /clock, one tick per command (use_sim_time)")
+    ] = False,
+    steps: Annotated[
+        int | None, typer.Option(min=1, help="exit after this many primitives (tests)")
+    ] = None,
+) -> None:
+    """Run a built-in world as a ROS 2 node: odometry, detections, battery, docked; cmd_vel."""
+    try:
+        from ethobt.ros2.sim import SimNode
+    except ImportError as err:
+        fail(f"ethobt ros2 sim needs the [ros2] extra (pip install 'ethobt[ros2]'): {err}")
+    node = SimNode(world, start, seed, rate, sim_time)
+    try:
+        errors().print(f"{node.describe} (Ctrl-C stops)", highlight=False)
+        node.spin(lambda: steps is None or node.steps < steps)
+    finally:
+        node.close()

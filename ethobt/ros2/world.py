@@ -1,0 +1,157 @@
+"""The ros2 world: percepts from topics, each primitive a ``geometry_msgs/Twist`` for one tick.
+
+A tick is one primitive: :meth:`Ros2World.act` publishes the primitive's Twist (its forward
+millimetres and turn degrees spread over one tick period, ``1/rate`` s of the ROS clock), then
+waits until the tick's end on the ROS clock and until every percept is fresh: its message
+(header stamp, else the ROS time it arrived) no older than its staleness bound. A percept
+older than its bound is **waited for**, never used (docs/ros2.md); a wait longer than
+``silence`` wall seconds ends the run: the world reports ``robot.silent`` (a terminal
+percept, so the trace closes normally) and keeps :attr:`Ros2World.failure`, which names the
+silent topic, for the command to report with exit status 6.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from typing import Any
+
+from ethobt.base.errors import EXIT_SILENT, EthobtError, InvalidInput
+from ethobt.dsl.world import PerceptLayout, PerceptVector, Primitive
+from ethobt.ros2 import contract
+from ethobt.ros2.kind import PERCEPTS, SILENT
+from ethobt.ros2.node import OwnNode, qos
+from ethobt.ros2.params import Ros2Params
+
+#: a robot needs time to be discovered: the first percepts are waited for this much longer
+DISCOVERY_S = 10.0
+LAYOUT = PerceptLayout(p.name for p in PERCEPTS)
+
+
+class RobotSilent(EthobtError):
+    """No fresh message on a percept's topic within the world's ``silence`` seconds."""
+
+    exit_code = EXIT_SILENT
+
+    def __init__(self, topic: str, seconds: float, primitives: int) -> None:
+        super().__init__(
+            f"ros2 world: no fresh message on {topic} for {seconds:g} s: the robot is silent "
+            f"(the run ended after {primitives} primitives; its trace is kept)"
+        )
+        self.topic = topic
+
+
+class Ros2World:
+    """A robot reached over ROS 2 (``world: {backend: ros2, params: {...}}``)."""
+
+    def __init__(
+        self,
+        primitives: Mapping[str, Primitive],
+        seed: int = 0,
+        start: str | None = None,
+        params: Ros2Params | None = None,
+    ) -> None:
+        _refuse_start(start)
+        self.primitives: Mapping[str, Primitive] = dict(primitives)
+        self.params = p = params or Ros2Params()
+        self.sources = contract.with_bound(contract.sources(p.topics, LAYOUT.names), p.bound())
+        self.failure: RobotSilent | None = None
+        self.ticks = 0
+        self._period_ns = int(round(p.period() * 1e9))
+        self._messages: dict[str, tuple[Any, int]] = {}  # topic -> (message, its time in ns)
+        self._own = OwnNode("ethobt_world", use_sim_time=p.use_sim_time)
+        node = self._own.node
+        profile = qos(p.reliability, p.durability, p.depth)
+        topics = {s.topic: s.type for s in self.sources}
+        for topic, type_name in topics.items():
+            node.create_subscription(
+                contract.message_class(type_name), topic, self._receiver(topic), profile
+            )
+        twist = contract.message_class(contract.TWIST)
+        self._twist = twist
+        self._cmd = node.create_publisher(twist, p.cmd_vel, qos(depth=p.depth))
+        #: the ROS time (ns) of the last command, for the latency benchmark
+        self.commanded_ns = 0
+
+    def _receiver(self, topic: str) -> Any:
+        def receive(message: Any) -> None:
+            stamp = getattr(getattr(message, "header", None), "stamp", None)
+            at = stamp.sec * 1_000_000_000 + stamp.nanosec if stamp is not None else 0
+            self._messages[topic] = (message, at or self._own.now_ns())
+
+        return receive
+
+    # --- the World protocol -------------------------------------------------------------------
+    def reset(self, seed: int | None = None, start: str | None = None) -> PerceptVector:
+        """A robot is not put back to a start: this waits for its first fresh percepts."""
+        _refuse_start(start)
+        self.failure, self.ticks = None, 0
+        return self._percepts(self._own.now_ns(), self.params.silence + DISCOVERY_S)
+
+    def act(self, primitive: str) -> PerceptVector:
+        try:
+            prim = self.primitives[primitive]
+        except KeyError:
+            known = ", ".join(self.primitives)
+            raise InvalidInput(f"unknown primitive '{primitive}' (known: {known})") from None
+        if self.failure is not None:
+            raise self.failure
+        start = self._own.now_ns()
+        self._command(*contract.twist_of(prim, self.params.period()))
+        self.ticks += 1
+        return self._percepts(start + self._period_ns, self.params.period() + self.params.silence)
+
+    def close(self) -> None:
+        if self._own.context.ok():
+            self._command(0.0, 0.0)  # the base stops when the run ends
+        self._own.close()
+
+    # --- inside -------------------------------------------------------------------------------
+    def _command(self, forward: float, turn: float) -> None:
+        message = self._twist()
+        message.linear.x, message.angular.z = forward, turn
+        self.commanded_ns = self._own.now_ns()
+        self._cmd.publish(message)
+
+    def _stale(self, now: int) -> str | None:
+        """The topic of the first percept not fresh at ROS time ``now``; None if all are."""
+        for source in self.sources:
+            got = self._messages.get(source.topic)
+            assert source.bound is not None  # with_bound gave every source one
+            if got is None or now - got[1] > source.bound * 1e9:
+                return source.topic
+        return None
+
+    def _percepts(self, tick_ns: int, timeout: float) -> PerceptVector:
+        """The percepts at the end of a tick (ROS time ``tick_ns``), every one fresh."""
+        own, deadline = self._own, time.monotonic() + timeout
+        waiting_for = "/clock" if self.params.use_sim_time else ""
+        while True:
+            now = own.now_ns()
+            if now >= tick_ns:
+                stale = self._stale(now)
+                if stale is None:
+                    return self._vector(silent=False)
+                waiting_for = stale
+            left = deadline - time.monotonic()
+            if left <= 0.0:
+                self.failure = RobotSilent(waiting_for, self.params.silence, self.ticks)
+                return self._vector(silent=True)
+            wait = (tick_ns - now) / 1e9 if now < tick_ns and not self.params.use_sim_time else 0.05
+            own.executor.spin_once(timeout_sec=min(wait, left, 0.05))
+
+    def _vector(self, silent: bool) -> PerceptVector:
+        values: list[float | bool] = []
+        for source in self.sources:
+            got = self._messages.get(source.topic)
+            values.append(0.0 if got is None else contract.value_of(got[0], source))
+        values.append(silent)
+        return PerceptVector(LAYOUT, values)
+
+
+def _refuse_start(start: str | None) -> None:
+    if start is not None:
+        raise InvalidInput(
+            f"the ros2 world cannot put a robot at start '{start}': start the robot there "
+            "(for the sim node: ethobt ros2 sim --start NAME)"
+        )

@@ -1,0 +1,136 @@
+"""Tasks over ``--world ros2`` against ``ethobt ros2 sim`` run as a separate process on
+loopback (a ROS domain of this test run's own, discovery limited to the machine), and what
+happens when the sim node dies mid-run. Every process started here is stopped (its process
+group), pass or fail."""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import pytest
+
+from ethobt.base.errors import EXIT_SILENT
+from ethobt.traces.reader import read_trace
+from tests.conftest import ROOT, TASKS
+
+pytest.importorskip("rclpy")
+
+#: ticks per second in these tests: quicker than the tasks' 10 Hz, slow enough for 2 busy cores
+RATE = 20
+
+#: ROS 2 on loopback only, in a domain of this test run's own (0..101 is always valid)
+ENV = {
+    **os.environ,
+    "PYTHONPATH": str(ROOT),
+    "ROS_DOMAIN_ID": str(1 + os.getpid() % 100),
+    "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+    "RMW_IMPLEMENTATION": "rmw_fastrtps_cpp",
+}
+ENV.pop("ROS_LOCALHOST_ONLY", None)
+ENV.pop("ROS_STATIC_PEERS", None)
+
+
+def _stop(proc: subprocess.Popen[str]) -> None:
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGTERM)
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(timeout=10)
+
+
+@contextmanager
+def sim(start: str, seed: int = 0) -> Iterator[subprocess.Popen[str]]:
+    """``ethobt ros2 sim`` in a process group of its own, once it says it runs."""
+    command = ["ros2", "sim", "--start", start, "--seed", str(seed), "--rate", str(RATE)]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "cli", *command],
+        cwd=ROOT, env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+        start_new_session=True,
+    )  # fmt: skip
+    try:
+        assert proc.stderr is not None
+        line = proc.stderr.readline()
+        assert line.startswith("ethobt ros2 sim: "), line + proc.stderr.read()
+        yield proc
+    finally:
+        _stop(proc)
+
+
+def _task(tmp_path: Path, name: str) -> Path:
+    """A copy of a shipped ros2 task at this test's rate (the file is otherwise unchanged)."""
+    text = (TASKS / name).read_text()
+    assert "params: {rate: 10}" in text
+    path = tmp_path / name
+    path.write_text(text.replace("params: {rate: 10}", f"params: {{rate: {RATE}}}"))
+    return path
+
+
+def ethobt(*args: str, timeout: float = 180) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "cli", *args], cwd=ROOT, env=ENV, capture_output=True,
+        text=True, timeout=timeout, start_new_session=True,
+    )  # fmt: skip
+
+
+def primitives(out: str) -> int:
+    found = re.search(r"^success: .* after (\d+) primitives$", out, re.MULTILINE)
+    assert found, out
+    return int(found.group(1))
+
+
+CASES = [("pbig", "left"), ("pbig", "right"), ("pbig_charging", "left"),
+         ("pbig_charging", "right"), ("pbig_charging", "low_battery"),
+         ("pbig_charging", "docked")]  # fmt: skip
+
+
+@pytest.mark.parametrize(("task", "start"), CASES)
+def test_a_task_over_ros2_reaches_the_goal_in_as_many_primitives_as_directly(
+    tmp_path: Path, task: str, start: str
+) -> None:
+    direct = ethobt("run", str(TASKS / f"{task}.yaml"), "--start", start, "--quiet")
+    assert direct.returncode == 0, direct.stdout + direct.stderr
+    trace = tmp_path / "t.jsonl"
+    with sim(start):
+        over = ethobt("run", str(_task(tmp_path, f"{task}_ros2.yaml")), "--quiet",
+                      "--trace", str(trace))  # fmt: skip
+    assert over.returncode == 0, over.stdout + over.stderr
+    assert primitives(over.stdout) == primitives(direct.stdout)
+    assert read_trace(trace).result["success"]  # type: ignore[index]
+
+
+def test_a_dead_sim_node_ends_the_run_with_one_line_naming_the_silent_topic(
+    tmp_path: Path,
+) -> None:
+    trace = tmp_path / "t.jsonl"
+    task = _task(tmp_path, "pbig_charging_ros2.yaml")
+    with sim("left") as node:
+        run = subprocess.Popen(
+            [sys.executable, "-m", "cli", "run", str(task), "--quiet", "--trace", str(trace)],
+            cwd=ROOT, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+            start_new_session=True,
+        )  # fmt: skip
+        try:
+            time.sleep(6.0)  # well into the run (it takes some 20 s at this rate)
+            assert run.poll() is None, run.communicate()
+            os.killpg(node.pid, signal.SIGKILL)
+            node.wait(timeout=10)
+            out, err = run.communicate(timeout=60)
+        finally:
+            _stop(run)
+    assert run.returncode == EXIT_SILENT, out + err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "no fresh message on /" in lines[0], err
+    recorded = read_trace(trace)
+    assert recorded.result is not None and recorded.result["reason"] == "silent"
+    assert len(recorded.ticks) > 20
+    assert f"after {len(recorded.ticks)} primitives" in lines[0]
