@@ -27,13 +27,14 @@ LAYERS: Mapping[str, int] = {
     "ethobt.monitor": 4,
     "ethobt.sims": 5,
     "ethobt.rnnpb": 5,
+    "ethobt.ros2": 5,
     "ethobt.cli": 6,
     "ethobt": 6,  # the package itself: the Python API, beside the CLI
     "cli": 6,
 }
 #: Plug-ins: they plug into the layers below through the registry, as a user's package does,
 #: and never import each other.
-PLUGINS = ("ethobt.sims", "ethobt.rnnpb")
+PLUGINS = ("ethobt.sims", "ethobt.rnnpb", "ethobt.ros2")
 
 
 def modules(root: Path) -> dict[str, Path]:

@@ -71,6 +71,10 @@ class SimNode:
         self._pending: deque[tuple[float, Primitive]] = deque()
         self._own.node.create_subscription(twist, "/cmd_vel", self._on_cmd, qos())
         self._last_publish = 0.0
+        self._published_ns = 0
+        #: per command: wall time since the percepts before it were published (the benchmark)
+        self.latencies_ns: list[int] = []
+        self.commands_ns: list[int] = []  # when each command arrived (perf_counter)
         self.describe = (
             f"ethobt ros2 sim: {world} world, start {start or kind.default_start}, seed {seed}, "
             f"{rate:g} Hz{', sim time on /clock' if sim_time else ''}"
@@ -89,6 +93,9 @@ class SimNode:
         return made
 
     def _on_cmd(self, twist: Any) -> None:
+        now = time.perf_counter_ns()
+        self.latencies_ns.append(now - self._published_ns)
+        self.commands_ns.append(now)
         prim = contract.primitive_of(twist.linear.x, twist.angular.z, self.period)
         due = time.monotonic() + (0.0 if self.sim_time else self.period)
         self._pending.append((due, prim))
@@ -127,6 +134,7 @@ class SimNode:
         for topic, message in self.messages(stamp_ns).items():
             self._publishers[topic].publish(message)
         self._last_publish = time.monotonic()
+        self._published_ns = time.perf_counter_ns()
 
     def messages(self, stamp_ns: int) -> dict[str, Any]:
         """This state's message on each topic of the contract (docs/ros2.md has the table)."""
