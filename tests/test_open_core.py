@@ -1,7 +1,7 @@
 """The core knows no arena: only the world plug-ins name its percepts, starts and parameters.
 
-The rule, over every ``.py`` file under ``ethobt/`` except the built-in world plug-in
-``ethobt/sims`` (the top-level ``sims/``), ``ethobt/rnnpb`` included: the whole text, comments
+The rule, over every ``.py`` file under ``ethobt/`` except the built-in world plug-ins
+``ethobt/sims`` (the top-level ``sims/``) and ``ethobt/ros2``, ``ethobt/rnnpb`` included: the whole text, comments
 and docstrings too, names none of ``out_of_arena``, ``box.``, ``dock`` or ``battery`` (any
 case); and no string literal is exactly ``left`` or ``right`` (the arena's starts; the words
 themselves are fine in prose, "positive to the left"). An example in a docstring uses a
@@ -34,8 +34,8 @@ ARENA_STARTS = {"left", "right"}
 
 
 def core_files() -> list[Path]:
-    plugin = CORE / "sims"
-    return sorted(p for p in CORE.rglob("*.py") if plugin not in p.parents)
+    plugins = (CORE / "sims", CORE / "ros2")  # the ros2 world speaks the arena's topic contract
+    return sorted(p for p in CORE.rglob("*.py") if not any(x in p.parents for x in plugins))
 
 
 def arena_names(text: str, where: str) -> list[str]:

@@ -75,7 +75,9 @@ def test_fields_and_adapters_read_a_message() -> None:
 
     seen = contract.Source("box.seen", "/d", contract.DETECTION, "data[0]", "flag")
     bearing = contract.Source("box.bearing", "/d", contract.DETECTION, "data[1]")
-    heading = contract.Source("robot.heading", "/o", contract.ODOMETRY, "pose.orientation", "yaw_deg")
+    heading = contract.Source(
+        "robot.heading", "/o", contract.ODOMETRY, "pose.orientation", "yaw_deg"
+    )
     assert contract.value_of(Msg(), seen) is True
     assert contract.value_of(Msg(), bearing) == -12.5
     assert contract.value_of(Msg(), heading) == pytest.approx(90.0)

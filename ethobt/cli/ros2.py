@@ -30,18 +30,40 @@ def sim(
     sim_time: Annotated[
         bool, typer.Option(help="publish /clock, one tick per command (use_sim_time)")
     ] = False,
+    param: Annotated[
+        list[str] | None,
+        typer.Option(help="a world parameter, KEY=VALUE (e.g. motion_noise=0.05); repeatable"),
+    ] = None,
     steps: Annotated[
         int | None, typer.Option(min=1, help="exit after this many primitives (tests)")
     ] = None,
 ) -> None:
-    """Run a built-in world as a ROS 2 node: odometry, detections, battery, docked; cmd_vel."""
+    """Run a built-in world as a ROS 2 node on the topics of docs/ros2.md; it takes cmd_vel."""
     try:
         from ethobt.ros2.sim import SimNode
     except ImportError as err:
         fail(f"ethobt ros2 sim needs the [ros2] extra (pip install 'ethobt[ros2]'): {err}")
-    node = SimNode(world, start, seed, rate, sim_time)
+    node = SimNode(world, start, seed, rate, sim_time, _params(param or []))
     try:
         errors().print(f"{node.describe} (Ctrl-C stops)", highlight=False)
         node.spin(lambda: steps is None or node.steps < steps)
     finally:
         node.close()
+
+
+def _params(given: list[str]) -> dict[str, object]:
+    """``KEY=VALUE`` pairs: numbers and true/false as such, the rest as text (the world's
+    parameter model validates them)."""
+    out: dict[str, object] = {}
+    for pair in given:
+        key, eq, text = pair.partition("=")
+        if not eq or not key:
+            fail(f"--param: expected KEY=VALUE, got '{pair}'")
+        lowered = text.strip().lower()
+        value: object = lowered == "true" if lowered in ("true", "false") else text
+        try:
+            value = float(text)
+        except ValueError:
+            pass
+        out[key.strip()] = value
+    return out

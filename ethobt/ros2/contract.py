@@ -24,6 +24,8 @@ from ethobt.dsl.kind_table import unknown
 from ethobt.dsl.world import Primitive
 
 ADAPTER_GROUP = "ethobt.ros2_adapters"
+#: the flag percept of a robot that stopped talking (the ros2 kind's terminal)
+SILENT = "robot.silent"
 
 #: The detections' layout: ``std_msgs/msg/Float64MultiArray`` with ``data = [seen, bearing, dist]``
 #: (seen 1/0; bearing in degrees, positive to the left; distance in metres).

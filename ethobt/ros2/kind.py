@@ -15,10 +15,8 @@ from typing import Any
 from ethobt.base.errors import InvalidInput
 from ethobt.dsl.registry import WORLDS, Percept, WorldKind
 from ethobt.dsl.world import TABLE2_PRIMITIVES, Primitive, Terminal, World
-from ethobt.ros2.contract import CONTRACT
+from ethobt.ros2.contract import CONTRACT, SILENT
 from ethobt.ros2.params import Ros2Params
-
-SILENT = "robot.silent"
 
 _ARENA = WORLDS["kinematic"]
 _CONTRACT_NAMES = {s.percept for s in CONTRACT}

@@ -15,6 +15,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 
 def qos(reliability: str = "reliable", durability: str = "volatile", depth: int = 10) -> QoSProfile:
@@ -36,7 +37,7 @@ class OwnNode:
 
     def __init__(self, name: str, use_sim_time: bool = False) -> None:
         self.context = Context()
-        rclpy.init(context=self.context, signal_handler_options=rclpy.SignalHandlerOptions.NO)
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.node = Node(
             name,
             context=self.context,

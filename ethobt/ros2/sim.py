@@ -5,7 +5,7 @@ one primitive, ``forward = linear.x * T`` and ``turn = angular.z * T`` for the t
 ``T = 1/rate`` (rounded to a micrometre and a micro-degree, which gives back Table 2's values
 exactly); the world steps once with it, and its new percepts are published when the
 primitive's duration has passed (wall clock), or at once with ``/clock`` advanced by ``T``
-(``--sim-time``). Between commands the node republishes its state every ``T``, as a robot's
+(``--sim-time``). Without commands the node republishes its state every ``5 T``, as a robot's
 drivers do, so that a world started later finds fresh percepts. The world comes from the kind
 table by name (this plug-in imports no other).
 """
@@ -18,6 +18,8 @@ from collections import deque
 from collections.abc import Callable, Mapping
 from typing import Any
 
+from pydantic import ValidationError
+
 from ethobt.base.errors import InvalidInput
 from ethobt.dsl.registry import WORLDS
 from ethobt.dsl.world import TABLE2_PRIMITIVES, Percepts, Primitive, World
@@ -25,6 +27,9 @@ from ethobt.ros2 import contract
 from ethobt.ros2.node import OwnNode, qos
 
 _OBJECTS = ("box", "goal", "dock")
+#: without a command for this many tick periods, the node republishes its state: seldom, so
+#: that an old state never arrives after a command as if it were the new one (docs/ros2.md)
+IDLE_TICKS = 5
 
 
 def by_topic() -> dict[str, list[contract.Source]]:
@@ -58,7 +63,12 @@ class SimNode:
             raise InvalidInput(f"ethobt ros2 sim: unknown start '{start}' for world '{world}'")
         self.period = 1.0 / rate
         self.sim_time = sim_time
-        model = kind.params.model_validate(dict(params or {}))
+        try:
+            model = kind.params.model_validate(dict(params or {}))
+        except ValidationError as err:
+            first = err.errors()[0]
+            where = ".".join(str(x) for x in first["loc"])
+            raise InvalidInput(f"ethobt ros2 sim: --param {where}: {first['msg']}") from None
         self.world: World = kind.build(TABLE2_PRIMITIVES, seed=seed, start=start, params=model)
         self._table: dict[str, Primitive] = {}
         self.world.primitives = self._table  # any (forward, turn) a Twist carries
@@ -109,8 +119,11 @@ class SimNode:
             if self._pending and self._pending[0][0] <= now:
                 self.step(self._pending.popleft()[1])
                 continue
-            if not self._pending and now - self._last_publish >= self.period:
-                self.publish()
+            if not self._pending and now - self._last_publish >= IDLE_TICKS * self.period:
+                self._own.executor.spin_once(timeout_sec=0.0)  # a command first, if one came
+                if not self._pending:
+                    self.publish()
+                continue
             wait = self._pending[0][0] - now if self._pending else self.period
             self._own.executor.spin_once(timeout_sec=max(0.0, min(wait, self.period)))
 

@@ -17,15 +17,14 @@ from collections.abc import Mapping
 from typing import Any
 
 from ethobt.base.errors import EXIT_SILENT, EthobtError, InvalidInput
+from ethobt.dsl.registry import WORLDS
 from ethobt.dsl.world import PerceptLayout, PerceptVector, Primitive
 from ethobt.ros2 import contract
-from ethobt.ros2.kind import PERCEPTS, SILENT
 from ethobt.ros2.node import OwnNode, qos
 from ethobt.ros2.params import Ros2Params
 
 #: a robot needs time to be discovered: the first percepts are waited for this much longer
 DISCOVERY_S = 10.0
-LAYOUT = PerceptLayout(p.name for p in PERCEPTS)
 
 
 class RobotSilent(EthobtError):
@@ -54,7 +53,8 @@ class Ros2World:
         _refuse_start(start)
         self.primitives: Mapping[str, Primitive] = dict(primitives)
         self.params = p = params or Ros2Params()
-        self.sources = contract.with_bound(contract.sources(p.topics, LAYOUT.names), p.bound())
+        self.sources = contract.with_bound(contract.sources(p.topics, _declared()), p.bound())
+        self.layout = PerceptLayout([*(s.percept for s in self.sources), contract.SILENT])
         self.failure: RobotSilent | None = None
         self.ticks = 0
         self._period_ns = int(round(p.period() * 1e9))
@@ -146,7 +146,11 @@ class Ros2World:
             got = self._messages.get(source.topic)
             values.append(0.0 if got is None else contract.value_of(got[0], source))
         values.append(silent)
-        return PerceptVector(LAYOUT, values)
+        return PerceptVector(self.layout, values)
+
+
+def _declared() -> frozenset[str]:
+    return WORLDS["ros2"].percept_names()
 
 
 def _refuse_start(start: str | None) -> None:
