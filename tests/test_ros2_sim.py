@@ -49,9 +49,9 @@ def _stop(proc: subprocess.Popen[str]) -> None:
 
 
 @contextmanager
-def sim(start: str, seed: int = 0) -> Iterator[subprocess.Popen[str]]:
+def sim(start: str, *extra: str) -> Iterator[subprocess.Popen[str]]:
     """``ethobt ros2 sim`` in a process group of its own, once it says it runs."""
-    command = ["ros2", "sim", "--start", start, "--seed", str(seed), "--rate", str(RATE)]
+    command = ["ros2", "sim", "--start", start, "--rate", str(RATE), *extra]
     proc = subprocess.Popen(
         [sys.executable, "-m", "cli", *command],
         cwd=ROOT, env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
@@ -66,12 +66,12 @@ def sim(start: str, seed: int = 0) -> Iterator[subprocess.Popen[str]]:
         _stop(proc)
 
 
-def _task(tmp_path: Path, name: str) -> Path:
+def _task(tmp_path: Path, name: str, more: str = "") -> Path:
     """A copy of a shipped ros2 task at this test's rate (the file is otherwise unchanged)."""
     text = (TASKS / name).read_text()
     assert "params: {rate: 10}" in text
     path = tmp_path / name
-    path.write_text(text.replace("params: {rate: 10}", f"params: {{rate: {RATE}}}"))
+    path.write_text(text.replace("params: {rate: 10}", f"params: {{rate: {RATE}{more}}}"))
     return path
 
 
@@ -134,3 +134,21 @@ def test_a_dead_sim_node_ends_the_run_with_one_line_naming_the_silent_topic(
     assert recorded.result is not None and recorded.result["reason"] == "silent"
     assert len(recorded.ticks) > 20
     assert f"after {len(recorded.ticks)} primitives" in lines[0]
+
+
+def test_with_use_sim_time_the_task_ticks_on_the_sims_clock(tmp_path: Path) -> None:
+    direct = ethobt("run", str(TASKS / "pbig.yaml"), "--start", "right", "--quiet")
+    with sim("right", "--sim-time"):
+        over = ethobt("run", str(_task(tmp_path, "pbig_ros2.yaml", ", use_sim_time: true")),
+                      "--quiet")  # fmt: skip
+    assert over.returncode == 0, over.stdout + over.stderr
+    assert primitives(over.stdout) == primitives(direct.stdout)
+
+
+def test_without_a_robot_the_run_ends_silent_at_once_and_names_a_topic(tmp_path: Path) -> None:
+    task = _task(tmp_path, "pbig_ros2.yaml", ", silence: 0.5")
+    trace = tmp_path / "t.jsonl"
+    done = ethobt("run", str(task), "--quiet", "--trace", str(trace), timeout=60)
+    assert done.returncode == EXIT_SILENT, done.stdout + done.stderr
+    assert "no fresh message on /detections/box" in done.stderr
+    assert read_trace(trace).result["reason"] == "silent"  # type: ignore[index]

@@ -6,8 +6,8 @@ waits until the tick's end on the ROS clock and until every percept is fresh: it
 (header stamp, else the ROS time it arrived) no older than its staleness bound. A percept
 older than its bound is **waited for**, never used (docs/ros2.md); a wait longer than
 ``silence`` wall seconds ends the run: the world reports ``robot.silent`` (a terminal
-percept, so the trace closes normally) and keeps :attr:`Ros2World.failure`, which names the
-silent topic, for the command to report with exit status 6.
+percept, so the trace closes normally) and keeps its ``failure``, a :class:`RobotSilent`
+naming the silent topic, for the command to report with exit status 6.
 """
 
 from __future__ import annotations
