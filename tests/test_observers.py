@@ -28,6 +28,7 @@ def test_the_built_in_observers_are_kinds_that_declare_their_own_option() -> Non
     assert {name: kind.option for name, kind in kinds.items()} == {
         "plot": "--plot",
         "trace": "--trace",
+        "ros2": None,  # the tick topic: --observe ros2 only (docs/ros2.md)
     }
     assert registry.OBSERVERS.names(plugins=False) == list(kinds)
 
@@ -53,7 +54,7 @@ def test_observe_plot_draws_after_the_verdict_as_plot_does(tmp_path: Path) -> No
 @pytest.mark.parametrize(
     ("given", "said"),
     [
-        (["--observe", "trac=x"], "--observe: unknown observer 'trac' (known: plot, trace"),
+        (["--observe", "trac=x"], "--observe: unknown observer 'trac' (known: plot, ros2, trace"),
         (["--observe", "trace"], "--observe trace: give its PATH, as trace=PATH"),
         (
             ["--observe", "trace=a", "--trace", "b"],
@@ -70,7 +71,7 @@ def test_a_bad_observe_is_one_line_with_exit_status_2(given: list[str], said: st
 
 def test_run_help_and_the_reference_list_the_observer_kinds() -> None:
     code, text = invoke("run", "--help")
-    assert code == 0 and "--observe" in text and "plot | trace" in text
+    assert code == 0 and "--observe" in text and "plot | ros2 | trace" in text
     assert "| `trace` | `--trace` | PATH | a per-tick JSON Lines trace" in reference()
 
 

@@ -3,9 +3,9 @@
 A tick is one primitive: :meth:`Ros2World.act` publishes the primitive's Twist (its forward
 millimetres and turn degrees spread over one tick period, ``1/rate`` s of the ROS clock), then
 waits until the tick's end on the ROS clock and until every percept is fresh: its message
-(header stamp, else the ROS time it arrived) no older than its staleness bound. A percept
-older than its bound is **waited for**, never used (docs/ros2.md); a wait longer than
-``silence`` wall seconds ends the run: the world reports ``robot.silent`` (a terminal
+arrived after the command, or is no older (header stamp, else the ROS time it arrived) than
+its staleness bound. A stale percept is **waited for**, never used (docs/ros2.md); a wait
+longer than ``silence`` wall seconds ends the run: the world reports ``robot.silent`` (a terminal
 percept, so the trace closes normally) and keeps its ``failure``, a :class:`RobotSilent`
 naming the silent topic, for the command to report with exit status 6.
 """
@@ -58,7 +58,9 @@ class Ros2World:
         self.failure: RobotSilent | None = None
         self.ticks = 0
         self._period_ns = int(round(p.period() * 1e9))
-        self._messages: dict[str, tuple[Any, int]] = {}  # topic -> (message, its time in ns)
+        #: topic -> (message, its time: header stamp else arrival, its arrival), ROS time in ns
+        self._messages: dict[str, tuple[Any, int, int]] = {}
+        self._since_ns = 0  # when the last command went out (or the reset began)
         self._own = OwnNode("ethobt_world", use_sim_time=p.use_sim_time)
         node = self._own.node
         profile = qos(p.reliability, p.durability, p.depth)
@@ -77,7 +79,8 @@ class Ros2World:
         def receive(message: Any) -> None:
             stamp = getattr(getattr(message, "header", None), "stamp", None)
             at = stamp.sec * 1_000_000_000 + stamp.nanosec if stamp is not None else 0
-            self._messages[topic] = (message, at or self._own.now_ns())
+            arrived = self._own.now_ns()
+            self._messages[topic] = (message, at or arrived, arrived)
 
         return receive
 
@@ -86,7 +89,8 @@ class Ros2World:
         """A robot is not put back to a start: this waits for its first fresh percepts."""
         _refuse_start(start)
         self.failure, self.ticks = None, 0
-        return self._percepts(self._own.now_ns(), self.params.silence + DISCOVERY_S)
+        self._since_ns = self._own.now_ns()
+        return self._percepts(self._since_ns, self.params.silence + DISCOVERY_S)
 
     def act(self, primitive: str) -> PerceptVector:
         try:
@@ -110,15 +114,18 @@ class Ros2World:
     def _command(self, forward: float, turn: float) -> None:
         message = self._twist()
         message.linear.x, message.angular.z = forward, turn
-        self.commanded_ns = self._own.now_ns()
+        self._since_ns = self.commanded_ns = self._own.now_ns()
         self._cmd.publish(message)
 
     def _stale(self, now: int) -> str | None:
-        """The topic of the first percept not fresh at ROS time ``now``; None if all are."""
+        """The topic of the first percept not fresh at ROS time ``now``; None if all are.
+
+        Fresh: it arrived after the last command (the robot's answer to it), or it is no
+        older than its bound (a sensor slower than the tick)."""
         for source in self.sources:
             got = self._messages.get(source.topic)
             assert source.bound is not None  # with_bound gave every source one
-            if got is None or now - got[1] > source.bound * 1e9:
+            if got is None or (got[2] <= self._since_ns and now - got[1] > source.bound * 1e9):
                 return source.topic
         return None
 
