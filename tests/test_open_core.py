@@ -2,11 +2,11 @@
 
 The rule, over every ``.py`` file under ``ethobt/`` except the built-in world plug-ins
 ``ethobt/sims`` (the top-level ``sims/``) and ``ethobt/ros2``, ``ethobt/rnnpb`` included: the
-whole text, comments and docstrings too, names none of ``out_of_arena``, ``box.``, ``dock`` or ``battery`` (any
-case); and no string literal is exactly ``left`` or ``right`` (the arena's starts; the words
-themselves are fine in prose, "positive to the left"). An example in a docstring uses a
-neutral percept (``target.bearing``) instead. What the core needs of a world it reads from the
-world kind's declaration (:class:`ethobt.dsl.registry.WorldKind`).
+whole text, comments and docstrings too, names none of ``out_of_arena``, ``box.``, ``dock``
+or ``battery`` (any case); and no string literal is exactly ``left`` or ``right`` (the
+arena's starts; the words themselves are fine in prose, "positive to the left"). An example
+in a docstring uses a neutral percept (``target.bearing``) instead. What the core needs of a
+world it reads from the world kind's declaration (:class:`ethobt.dsl.registry.WorldKind`).
 """
 
 from __future__ import annotations
