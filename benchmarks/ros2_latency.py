@@ -5,7 +5,8 @@
 The robot is ``ethobt ros2 sim`` (a :class:`ethobt.ros2.sim.SimNode` in a child process, lock
 step): it timestamps the moment it has published a step's percepts and the moment the next
 ``cmd_vel`` reaches it; the difference is the latency (DDS there and back, the world's
-freshness check, one tick of the interpreter and the publish). Each rate runs
+freshness check, one tick of the interpreter and the publish); "inside ethobt" is the world's
+own part, from the arrival of the tick's last percept to its command. Each rate runs
 tasks/pbig_charging_ros2.yaml from every start (a fresh robot each), then the peer: a bare rclpy
 node that answers each ``/odom`` with a Twist at once, with no tree, measured in the same run
 against the same robot. A tick is *missed* when its command follows the previous one by more
@@ -70,6 +71,17 @@ def ethobt_episode(start: str, rate: float, env: dict[str, str]) -> dict[str, li
     proc = _child(start, rate, env)
     try:
         world = registry.world("ros2").build(loaded.task.primitive_table(), params=params)
+        inside: list[int] = []
+        act = world.act
+
+        def timed(primitive: str) -> object:
+            """ethobt's own part: the last percept's arrival to this command (ROS clock)."""
+            last = max(m[2] for m in world._messages.values())
+            out = act(primitive)
+            inside.append(world.commanded_ns - last)
+            return out
+
+        world.act = timed
         try:
             result = Interpreter(loaded.task).run(world)
         finally:
@@ -77,6 +89,7 @@ def ethobt_episode(start: str, rate: float, env: dict[str, str]) -> dict[str, li
         assert result.success, result.message
     finally:
         data = _collect(proc)
+    data["inside_ns"] = inside
     data["latency_ns"] = data["latency_ns"][1:-1]  # the reset's idle percepts; the closing stop
     data["cmd_ns"] = data["cmd_ns"][:-1]
     return data
@@ -117,6 +130,11 @@ def summary(runs: list[dict[str, list[int]]], rate: float) -> tuple[float, float
     return float(np.percentile(lat, 50)), float(np.percentile(lat, 99)), missed, len(lat)
 
 
+def inside(runs: list[dict[str, list[int]]]) -> str:
+    ms = np.concatenate([np.asarray(r["inside_ns"], dtype=float) for r in runs]) / 1e6
+    return f"p50 {np.percentile(ms, 50):.3f} ms, p99 {np.percentile(ms, 99):.3f} ms"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--robot", help=argparse.SUPPRESS)
@@ -137,6 +155,7 @@ def main() -> None:
         mine = [ethobt_episode(s, rate, env) for s in args.starts]
         p50, p99, missed, n = summary(mine, rate)
         print(f"{rate:>6g} {'ethobt':>7} {n:>6} {p50:>8.3f} {p99:>8.3f} {missed:>7}")
+        print(f"{'':>6} of which inside ethobt (last percept in -> cmd_vel out): {inside(mine)}")
         peer = [peer_episode(args.starts[0], rate, env, n // len(args.starts))]
         q50, q99, qmissed, qn = summary(peer, rate)
         print(f"{rate:>6g} {'peer':>7} {qn:>6} {q50:>8.3f} {q99:>8.3f} {qmissed:>7}")

@@ -152,3 +152,18 @@ def test_without_a_robot_the_run_ends_silent_at_once_and_names_a_topic(tmp_path:
     assert done.returncode == EXIT_SILENT, done.stdout + done.stderr
     assert "no fresh message on /detections/box" in done.stderr
     assert read_trace(trace).result["reason"] == "silent"  # type: ignore[index]
+
+
+@pytest.mark.parametrize(
+    ("args", "says"),
+    [
+        (["--param", "motion_noise=-1"], "--param motion_noise: Input should be greater"),
+        (["--param", "motion_noise"], "--param: expected KEY=VALUE"),
+        (["--world", "arm"], "does not report the contract's percepts"),
+        (["--start", "nowhere"], "unknown start 'nowhere'"),
+    ],
+)
+def test_a_bad_sim_option_is_one_line_with_exit_status_2(args: list[str], says: str) -> None:
+    done = ethobt("ros2", "sim", *args, timeout=60)
+    assert done.returncode == 2, done.stdout + done.stderr
+    assert says in done.stderr and len(done.stderr.strip().splitlines()) == 1, done.stderr
