@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import pytest
 
 from ethobt import load_task
@@ -104,3 +107,25 @@ def test_a_bad_ros2_parameter_is_one_positioned_line(tmp_path) -> None:  # type:
     path.write_text(text)
     with pytest.raises(TaskValidationError, match=r"t\.yaml:\d+:\d+: .*rate"):
         load_task(path)
+
+
+def test_without_the_extra_a_ros2_run_says_which_extra_to_install(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    for name in ("rclpy", "ethobt.ros2.world", "ethobt.ros2.node"):
+        monkeypatch.setitem(sys.modules, name, None)  # as if rclpy were not installed
+    with pytest.raises(InvalidInput, match=r"needs the \[ros2\] extra"):
+        registry.world("ros2").build(TABLE2_PRIMITIVES, params=Ros2Params())
+
+
+def test_without_the_extra_an_mcap_trace_says_which_extra_to_install(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    from ethobt.base.errors import EthobtError
+    from ethobt.traces.files import trace_output
+
+    monkeypatch.setitem(sys.modules, "mcap_ros2.writer", None)
+    with pytest.raises(EthobtError, match=r"needs the \[ros2\] extra"):
+        with trace_output(tmp_path / "t.mcap"):
+            pass
+    assert list(tmp_path.iterdir()) == []  # no file, not even a temporary one
