@@ -38,7 +38,7 @@ COMMANDS = {
 #: The help of the command groups, as ``ethobt --help`` lists them.
 GROUP_HELP = {
     "imitate": "RNNPB imitation learning of arm movements.",
-    "ros2": "ROS 2: a simulated robot node for the ros2 world (the [ros2] extra).",
+    "ros2": "ROS 2: a simulated robot node for the ros2 world (docs/ros2.md).",
 }
 
 
