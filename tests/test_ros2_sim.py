@@ -167,3 +167,17 @@ def test_a_bad_sim_option_is_one_line_with_exit_status_2(args: list[str], says: 
     done = ethobt("ros2", "sim", *args, timeout=60)
     assert done.returncode == 2, done.stdout + done.stderr
     assert says in done.stderr and len(done.stderr.strip().splitlines()) == 1, done.stderr
+
+
+def test_replay_check_of_a_ros2_mcap_trace_passes_against_a_fresh_sim_node(
+    tmp_path: Path,
+) -> None:
+    pytest.importorskip("mcap_ros2")
+    trace = tmp_path / "t.mcap"
+    task = _task(tmp_path, "pbig_ros2.yaml")
+    with sim("right"):
+        assert ethobt("run", str(task), "--quiet", "--trace", str(trace)).returncode == 0
+    with sim("right"):
+        checked = ethobt("replay", str(trace), "--check")
+    assert checked.returncode == 0, checked.stdout + checked.stderr
+    assert "gives the same 70 ticks" in checked.stdout.replace("\n", " ")
