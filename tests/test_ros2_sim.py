@@ -180,4 +180,5 @@ def test_replay_check_of_a_ros2_mcap_trace_passes_against_a_fresh_sim_node(
     with sim("right"):
         checked = ethobt("replay", str(trace), "--check")
     assert checked.returncode == 0, checked.stdout + checked.stderr
-    assert "gives the same 70 ticks" in checked.stdout.replace("\n", " ")
+    ticks = len(read_trace(trace).ticks)
+    assert f"gives the same {ticks} ticks" in checked.stdout.replace("\n", " ")
