@@ -159,7 +159,7 @@ def main() -> None:
         peer = [peer_episode(args.starts[0], rate, env, n // len(args.starts))]
         q50, q99, qmissed, qn = summary(peer, rate)
         print(f"{rate:>6g} {'peer':>7} {qn:>6} {q50:>8.3f} {q99:>8.3f} {qmissed:>7}")
-        print(f"{'':>6} ratio ethobt/peer: p50 {p50 / q50:.2f}x, p99 {p99 / q99:.2f}x")
+        print(f"{'':>6} ratio ethobt to peer: p50 {p50 / q50:.2f}x, p99 {p99 / q99:.2f}x")
         if rate == TARGET_RATE:
             verdict = p99 < TARGET_MS
     if verdict is not None:

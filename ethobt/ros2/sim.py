@@ -5,8 +5,9 @@ one primitive, ``forward = linear.x * T`` and ``turn = angular.z * T`` for the t
 ``T = 1/rate`` (rounded to a micrometre and a micro-degree, which gives back Table 2's values
 exactly); the world steps once with it, and its new percepts are published when the
 primitive's duration has passed (wall clock), or at once with ``/clock`` advanced by ``T``
-(``--sim-time``). Without commands the node republishes its state every ``5 T``, as a robot's
-drivers do, so that a world started later finds fresh percepts. The world comes from the kind
+(``--sim-time``). Without commands the node republishes its state, as a robot's drivers do,
+so that a world started later finds fresh percepts: every ``T`` until the first command, then
+only after 2 s without one. The world comes from the kind
 table by name (this plug-in imports no other).
 """
 
@@ -27,9 +28,10 @@ from ethobt.ros2 import contract
 from ethobt.ros2.node import OwnNode, qos
 
 _OBJECTS = ("box", "goal", "dock")
-#: without a command for this many tick periods, the node republishes its state: seldom, so
-#: that an old state never arrives after a command as if it were the new one (docs/ros2.md)
-IDLE_TICKS = 5
+#: once driven, the node republishes its state only after this many seconds without a
+#: command (a world that went away), so that an old state does not arrive after a command as
+#: if it were the new one (docs/ros2.md); before its first command, every tick
+IDLE_S = 2.0
 
 
 def by_topic() -> dict[str, list[contract.Source]]:
@@ -119,7 +121,8 @@ class SimNode:
             if self._pending and self._pending[0][0] <= now:
                 self.step(self._pending.popleft()[1])
                 continue
-            if not self._pending and now - self._last_publish >= IDLE_TICKS * self.period:
+            idle = IDLE_S if self.steps else self.period
+            if not self._pending and now - self._last_publish >= max(idle, self.period):
                 self._own.executor.spin_once(timeout_sec=0.0)  # a command first, if one came
                 if not self._pending:
                     self.publish()
