@@ -2,8 +2,8 @@
 
 A tick is one primitive: :meth:`Ros2World.act` publishes the primitive's Twist (its forward
 millimetres and turn degrees spread over one tick period, ``1/rate`` s of the ROS clock), then
-waits until the tick's end on the ROS clock and until every percept is fresh: its message
-arrived after the command, or is no older (header stamp, else the ROS time it arrived) than
+waits until the tick's end on the ROS clock and until every percept is fresh: the robot sent
+its message after the command, or it is no older (header stamp, else when it was sent) than
 its staleness bound. A stale percept is **waited for**, never used (docs/ros2.md); a wait
 longer than ``silence`` wall seconds ends the run: the world reports ``robot.silent`` (a terminal
 percept, so the trace closes normally) and keeps its ``failure``, a :class:`RobotSilent`
@@ -58,9 +58,10 @@ class Ros2World:
         self.failure: RobotSilent | None = None
         self.ticks = 0
         self._period_ns = int(round(p.period() * 1e9))
-        #: topic -> (message, its time: header stamp else arrival, its arrival), ROS time in ns
+        #: topic -> (message, its time on the ROS clock: header stamp, else when it came in;
+        #: when the robot sent it, wall clock ns: DDS's source timestamp)
         self._messages: dict[str, tuple[Any, int, int]] = {}
-        self._since_ns = 0  # when the last command went out (or the reset began)
+        self._since_wall_ns = 0  # when the last command went out (or the reset began)
         self._own = OwnNode("ethobt_world", use_sim_time=p.use_sim_time)
         node = self._own.node
         profile = qos(p.reliability, p.durability, p.depth)
@@ -76,11 +77,13 @@ class Ros2World:
         self.commanded_ns = 0
 
     def _receiver(self, topic: str) -> Any:
-        def receive(message: Any) -> None:
+        def receive(message: Any, info: Mapping[str, Any]) -> None:
             stamp = getattr(getattr(message, "header", None), "stamp", None)
             at = stamp.sec * 1_000_000_000 + stamp.nanosec if stamp is not None else 0
-            arrived = self._own.now_ns()
-            self._messages[topic] = (message, at or arrived, arrived)
+            sent = int(info["source_timestamp"])
+            if not at:  # no header: when it was sent, on the wall clock; under sim time, now
+                at = self._own.now_ns() if self.params.use_sim_time else sent
+            self._messages[topic] = (message, at, sent)
 
         return receive
 
@@ -89,8 +92,8 @@ class Ros2World:
         """A robot is not put back to a start: this waits for its first fresh percepts."""
         _refuse_start(start)
         self.failure, self.ticks = None, 0
-        self._since_ns = self._own.now_ns()
-        return self._percepts(self._since_ns, self.params.silence + DISCOVERY_S)
+        self._since_wall_ns = time.time_ns()
+        return self._percepts(self._own.now_ns(), self.params.silence + DISCOVERY_S)
 
     def act(self, primitive: str) -> PerceptVector:
         try:
@@ -114,18 +117,21 @@ class Ros2World:
     def _command(self, forward: float, turn: float) -> None:
         message = self._twist()
         message.linear.x, message.angular.z = forward, turn
-        self._since_ns = self.commanded_ns = self._own.now_ns()
+        self.commanded_ns = self._own.now_ns()
+        self._since_wall_ns = time.time_ns()
         self._cmd.publish(message)
 
     def _stale(self, now: int) -> str | None:
         """The topic of the first percept not fresh at ROS time ``now``; None if all are.
 
-        Fresh: it arrived after the last command (the robot's answer to it), or it is no
-        older than its bound (a sensor slower than the tick)."""
+        Fresh: the robot sent it after the last command (its answer to it), or it is no older
+        than its bound (a sensor slower than the tick). "Sent" is DDS's source timestamp, not
+        when this process took the message: copies of an old state still queued here when the
+        command went out are not the answer."""
         for source in self.sources:
             got = self._messages.get(source.topic)
             assert source.bound is not None  # with_bound gave every source one
-            if got is None or (got[2] <= self._since_ns and now - got[1] > source.bound * 1e9):
+            if got is None or (got[2] <= self._since_wall_ns and now - got[1] > source.bound * 1e9):
                 return source.topic
         return None
 
