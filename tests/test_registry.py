@@ -102,7 +102,8 @@ def test_a_plugin_observer_kind_runs_with_observe(plugin_path: Path, tmp_path: P
     assert (tmp_path / "n.txt").read_text() == "corridor_walk: 13 ticks\n"
     assert "ticks counted: n.txt" in done.stdout
     helped = _ethobt(plugin_path, "run", "--help", cwd=tmp_path)
-    assert "ticks | plot | ros2 | trace" in helped.stdout
+    listed = " ".join(line.strip("│ ") for line in helped.stdout.splitlines())  # wrapped cells
+    assert "ticks | plot | ros2 | trace" in listed
 
 
 def test_a_plugin_appears_in_world_help_and_in_schema_with_plugins(
