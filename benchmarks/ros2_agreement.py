@@ -19,6 +19,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from ethobt.base.fileio import write_atomic
+
 ROOT = Path(__file__).resolve().parent.parent
 CASES = [("pbig", "left"), ("pbig", "right"), ("pbig_charging", "left"),
          ("pbig_charging", "right"), ("pbig_charging", "low_battery"),
@@ -53,10 +55,10 @@ def main() -> None:
     for task, start in CASES:
         text = (ROOT / "tasks" / f"{task}_ros2.yaml").read_text()
         over = folder / f"{task}_ros2.yaml"
-        over.write_text(text.replace("params: {rate: 10}", f"params: {{rate: {args.rate:g}}}"))
+        write_atomic(over, text.replace("params: {rate: 10}", f"params: {{rate: {args.rate:g}}}"))
         direct = folder / f"{task}.yaml"
         plain = (ROOT / "tasks" / f"{task}.yaml").read_text()
-        direct.write_text(plain.replace("max_steps:", f"params: {{{flow}}}, max_steps:"))
+        write_atomic(direct, plain.replace("max_steps:", f"params: {{{flow}}}, max_steps:"))
         for seed in args.seeds:
             a = _steps(_ethobt(env, "run", str(direct), "--start", start, "--seed", str(seed),
                                "--quiet"))  # fmt: skip
