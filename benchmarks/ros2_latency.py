@@ -5,8 +5,8 @@
 The robot is ``ethobt ros2 sim`` (a :class:`ethobt.ros2.sim.SimNode` in a child process, lock
 step): it timestamps the moment it has published a step's percepts and the moment the next
 ``cmd_vel`` reaches it; the difference is the latency (DDS there and back, the world's
-freshness check, one tick of the interpreter and the publish); "inside ethobt" is the world's
-own part, from the arrival of the tick's last percept to its command. Each rate runs
+freshness check, one tick of the interpreter and the publish); "one way + ethobt" is from the
+sending of the tick's last percept (its DDS source timestamp) to the command. Each rate runs
 tasks/pbig_charging_ros2.yaml from every start (a fresh robot each), then the peer: a bare rclpy
 node that answers each ``/odom`` with a Twist at once, with no tree, measured in the same run
 against the same robot. A tick is *missed* when its command follows the previous one by more
@@ -75,7 +75,8 @@ def ethobt_episode(start: str, rate: float, env: dict[str, str]) -> dict[str, li
         act = world.act
 
         def timed(primitive: str) -> object:
-            """ethobt's own part: the last percept's arrival to this command (ROS clock)."""
+            """One way and ethobt: the last percept's sending (its DDS source timestamp) to this
+            command (wall clock)."""
             last = max(m[2] for m in world._messages.values())
             out = act(primitive)
             inside.append(world.commanded_ns - last)
@@ -155,7 +156,7 @@ def main() -> None:
         mine = [ethobt_episode(s, rate, env) for s in args.starts]
         p50, p99, missed, n = summary(mine, rate)
         print(f"{rate:>6g} {'ethobt':>7} {n:>6} {p50:>8.3f} {p99:>8.3f} {missed:>7}")
-        print(f"{'':>6} of which inside ethobt (last percept in -> cmd_vel out): {inside(mine)}")
+        print(f"{'':>6} of which percept sent -> cmd_vel out (one way + ethobt): {inside(mine)}")
         peer = [peer_episode(args.starts[0], rate, env, n // len(args.starts))]
         q50, q99, qmissed, qn = summary(peer, rate)
         print(f"{rate:>6g} {'peer':>7} {qn:>6} {q50:>8.3f} {q99:>8.3f} {qmissed:>7}")
