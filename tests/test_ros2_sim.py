@@ -5,6 +5,7 @@ group), pass or fail."""
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import signal
@@ -182,3 +183,43 @@ def test_replay_check_of_a_ros2_mcap_trace_passes_against_a_fresh_sim_node(
     assert checked.returncode == 0, checked.stdout + checked.stderr
     ticks = len(read_trace(trace).ticks)
     assert f"gives the same {ticks} ticks" in checked.stdout.replace("\n", " ")
+
+
+def test_observe_ros2_publishes_each_ticks_trace_line_on_the_tick_topic(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    for name in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION"):
+        monkeypatch.setenv(name, ENV[name])
+    from ethobt.ros2 import contract
+    from ethobt.ros2.node import OwnNode, qos
+
+    own = OwnNode("listener")
+    got: list[dict[str, object]] = []
+    string = contract.message_class("std_msgs/msg/String")
+    own.node.create_subscription(
+        string, "/ethobt/tick", lambda m: got.append(json.loads(m.data)), qos(depth=1000)
+    )
+    trace = tmp_path / "t.jsonl"
+    task = _task(tmp_path, "pbig_ros2.yaml")
+    try:
+        with sim("left"):
+            run = subprocess.Popen(
+                [sys.executable, "-m", "cli", "run", str(task), "--quiet", "--observe", "ros2",
+                 "--trace", str(trace)],
+                cwd=ROOT, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                start_new_session=True,
+            )  # fmt: skip
+            try:
+                own.spin_until(lambda: run.poll() is not None, timeout=120)
+                own.spin_until(lambda: False, timeout=1.0)  # the last ticks in flight
+            finally:
+                _stop(run)
+    finally:
+        own.close()
+    assert run.returncode == 0, run.communicate()
+    recorded = read_trace(trace).ticks
+    # a subscriber may miss the first ticks (discovery); after that it sees every one
+    numbers = [int(line["tick"]) for line in got]  # type: ignore[call-overload]
+    assert numbers == list(range(numbers[0], len(recorded))) and len(numbers) > len(recorded) / 2
+    for line in got:
+        assert line == json.loads(json.dumps(recorded[int(line["tick"])]))  # type: ignore[call-overload]
