@@ -113,8 +113,8 @@ def test_a_dead_sim_node_ends_the_run_with_one_line_naming_the_silent_topic(
     tmp_path: Path,
 ) -> None:
     trace = tmp_path / "t.jsonl"
-    task = _task(tmp_path, "pbig_charging_ros2.yaml")
-    with sim("left") as node:
+    task = TASKS / "pbig_charging_ros2.yaml"  # at its own 10 Hz: some 7 s to the goal
+    with sim("left", "--rate", "10") as node:
         run = subprocess.Popen(
             [sys.executable, "-m", "cli", "run", str(task), "--quiet", "--trace", str(trace)],
             cwd=ROOT, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -133,7 +133,7 @@ def test_a_dead_sim_node_ends_the_run_with_one_line_naming_the_silent_topic(
     assert len(lines) == 1 and "no fresh message on /" in lines[0], err
     recorded = read_trace(trace)
     assert recorded.result is not None and recorded.result["reason"] == "silent"
-    assert len(recorded.ticks) > 20
+    assert len(recorded.ticks) > 5
     assert f"after {len(recorded.ticks)} primitives" in lines[0]
 
 

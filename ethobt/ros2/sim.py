@@ -77,6 +77,7 @@ class SimNode:
         self.percepts: Percepts = self.world.reset(seed=seed, start=start)
         self.steps = 0
         self._sim_ns = 1_000_000_000  # ROS time 0 reads as "no clock yet": start at 1 s
+        self._state_ns = self._sim_ns if sim_time else time.time_ns()
         self._own = OwnNode("ethobt_sim")
         self._publishers = self._make_publishers()
         twist = contract.message_class(contract.TWIST)
@@ -137,11 +138,14 @@ class SimNode:
         self.percepts = self.world.act(key)  # a zero Twist too: STAY charges on the dock
         self.steps += 1
         self._sim_ns += int(round(self.period * 1e9))
+        self._state_ns = self._sim_ns if self.sim_time else time.time_ns()
         self.publish()
 
     def publish(self) -> None:
-        """The current percepts on every topic of the contract (stamped on the sim's clock)."""
-        stamp_ns = self._sim_ns if self.sim_time else time.time_ns()
+        """The current percepts on every topic of the contract, stamped when the state came to
+        be (on the sim's clock): sent again, a state keeps its stamp, so that a world never
+        takes it for the answer to a later command."""
+        stamp_ns = self._state_ns
         if self.sim_time:
             clock = contract.message_class("rosgraph_msgs/msg/Clock")()
             _stamp(clock.clock, stamp_ns)

@@ -59,9 +59,10 @@ class Ros2World:
         self.ticks = 0
         self._period_ns = int(round(p.period() * 1e9))
         #: topic -> (message, its time on the ROS clock: header stamp, else when it came in;
-        #: when the robot sent it, wall clock ns: DDS's source timestamp)
-        self._messages: dict[str, tuple[Any, int, int]] = {}
+        #: when the robot sent it, wall clock ns: DDS's source timestamp; its stamp or 0)
+        self._messages: dict[str, tuple[Any, int, int, int]] = {}
         self._since_wall_ns = 0  # when the last command went out (or the reset began)
+        self._since_stamp_ns = 0  # the same on the ROS clock (0 at a reset: any stamp will do)
         self._own = OwnNode("ethobt_world", use_sim_time=p.use_sim_time)
         node = self._own.node
         profile = qos(p.reliability, p.durability, p.depth)
@@ -81,9 +82,10 @@ class Ros2World:
             stamp = getattr(getattr(message, "header", None), "stamp", None)
             at = stamp.sec * 1_000_000_000 + stamp.nanosec if stamp is not None else 0
             sent = int(info["source_timestamp"])
+            stamped = at
             if not at:  # no header: when it was sent, on the wall clock; under sim time, now
                 at = self._own.now_ns() if self.params.use_sim_time else sent
-            self._messages[topic] = (message, at, sent)
+            self._messages[topic] = (message, at, sent, stamped)
 
         return receive
 
@@ -92,7 +94,7 @@ class Ros2World:
         """A robot is not put back to a start: this waits for its first fresh percepts."""
         _refuse_start(start)
         self.failure, self.ticks = None, 0
-        self._since_wall_ns = time.time_ns()
+        self._since_wall_ns, self._since_stamp_ns = time.time_ns(), 0
         return self._percepts(self._own.now_ns(), self.params.silence + DISCOVERY_S)
 
     def act(self, primitive: str) -> PerceptVector:
@@ -117,21 +119,24 @@ class Ros2World:
     def _command(self, forward: float, turn: float) -> None:
         message = self._twist()
         message.linear.x, message.angular.z = forward, turn
-        self.commanded_ns = self._own.now_ns()
+        self._since_stamp_ns = self.commanded_ns = self._own.now_ns()
         self._since_wall_ns = time.time_ns()
         self._cmd.publish(message)
 
     def _stale(self, now: int) -> str | None:
         """The topic of the first percept not fresh at ROS time ``now``; None if all are.
 
-        Fresh: the robot sent it after the last command (its answer to it), or it is no older
-        than its bound (a sensor slower than the tick). "Sent" is DDS's source timestamp, not
-        when this process took the message: copies of an old state still queued here when the
-        command went out are not the answer."""
+        Fresh: the robot sent it after the last command, and a stamped one was measured after
+        it too (its answer to it); or it is no older than its bound (a sensor slower than the
+        tick). "Sent" is DDS's source timestamp, not when this process took the message:
+        copies of an old state queued here, or sent again, are not the answer."""
         for source in self.sources:
             got = self._messages.get(source.topic)
             assert source.bound is not None  # with_bound gave every source one
-            if got is None or (got[2] <= self._since_wall_ns and now - got[1] > source.bound * 1e9):
+            if got is None:
+                return source.topic
+            answer = got[2] > self._since_wall_ns and (not got[3] or got[3] > self._since_stamp_ns)
+            if not answer and now - got[1] > source.bound * 1e9:
                 return source.topic
         return None
 
