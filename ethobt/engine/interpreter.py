@@ -139,14 +139,14 @@ class Interpreter:
                 break
             if stop_at is None and sbm.terminal and self.goal_reached(ev):
                 result.success, result.reason, result.terminated = True, "goal", True
-                result.message = f"goal of '{sbm.name}' reached"
+                result.message = goal_message(sbm.name)
                 break
             if stop_at is not None and any(ev.signal(i) > 0.0 for i in stop_at):
                 result.success, result.reason, result.terminated = True, "goal", True
                 result.message = f"{' or '.join(until or ())} reached"
                 break
             if tick == limit:
-                result.message = f"no terminal goal reached within {limit} steps"
+                result.message = limit_message(limit)
                 break
             mode: Mode = "exploit"
             ap_name = sbm.dbm_aps[ev.dbm] if ev.dbm is not None else None
@@ -159,12 +159,11 @@ class Interpreter:
                     ap_name = sbm.explore
                     action = _step(aps, ap_name, percepts, active)
             if action is None:
-                why = "it has no active DBM, no learner and no 'explore' action pattern"
-                result.reason, result.message = "stopped", f"SBM '{sbm.name}' cannot act: {why}"
+                result.reason, result.message = "stopped", cannot_act(sbm.name)
                 break
             active = ap_name
             dbm_name = sbm.dbm_names[ev.dbm] if ev.dbm is not None else None
-            self._extend_timeline(result, tick, sbm.name, dbm_name, ap_name, mode)
+            self.extend_timeline(result, tick, tick + 1, sbm.name, dbm_name, ap_name, mode)
             if observers:
                 record = TickRecord(
                     tick, percepts, levels, ev, sbm.name, dbm_name, ap_name, mode, action
@@ -180,19 +179,39 @@ class Interpreter:
         return result
 
     @staticmethod
-    def _extend_timeline(
-        result: RunResult, tick: int, sbm: str, dbm: str | None, ap: str | None, mode: Mode
+    def extend_timeline(
+        result: RunResult,
+        start: int,
+        end: int,
+        sbm: str,
+        dbm: str | None,
+        ap: str | None,
+        mode: Mode,
     ) -> None:
-        """Count the tick for its AP and extend the (bounded) recent timeline."""
+        """Count ticks ``start .. end - 1`` for their AP and extend the (bounded) recent
+        timeline (one tick here; whole segments from :mod:`ethobt.engine.batch_run`)."""
         key = ap or "(explore)"
-        result.counts[key] = result.counts.get(key, 0) + 1
+        result.counts[key] = result.counts.get(key, 0) + end - start
         timeline = result.timeline
         last = timeline[-1] if timeline else None
         if last and (last.sbm, last.dbm, last.ap, last.mode) == (sbm, dbm, ap, mode):
-            last.end = tick + 1
+            last.end = end
         else:
             result.switches += last is not None
-            timeline.append(Segment(tick, tick + 1, sbm, dbm, ap, mode))
+            timeline.append(Segment(start, end, sbm, dbm, ap, mode))
+
+
+def goal_message(sbm: str) -> str:
+    return f"goal of '{sbm}' reached"
+
+
+def limit_message(limit: int) -> str:
+    return f"no terminal goal reached within {limit} steps"
+
+
+def cannot_act(sbm: str) -> str:
+    why = "it has no active DBM, no learner and no 'explore' action pattern"
+    return f"SBM '{sbm}' cannot act: {why}"
 
 
 def _terminal(ends: Sequence[Terminal], percepts: Percepts) -> Terminal | None:
