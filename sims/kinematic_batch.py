@@ -38,7 +38,8 @@ def _each(fn: Callable[..., float], *args: np.ndarray) -> np.ndarray:
 def _wrap(angle: np.ndarray) -> np.ndarray:
     """:func:`~ethobt.dsl.world.wrap_degrees` element by element (``fmod`` is exact)."""
     a = np.fmod(angle + 180.0, 360.0)
-    return np.where(a <= 0.0, a + 360.0, a) - 180.0
+    out: np.ndarray = np.where(a <= 0.0, a + 360.0, a) - 180.0
+    return out
 
 
 def _first_max(a: np.ndarray | float, b: np.ndarray) -> np.ndarray:

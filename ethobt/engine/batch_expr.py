@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import ast
 from collections.abc import Callable, Sequence
+from typing import cast
 
 import numpy as np
 
@@ -59,7 +60,8 @@ def _wrap(a: np.ndarray) -> np.ndarray:
     if np.isinf(shifted).any():  # math.fmod raises on an infinity
         raise _ClosureNeeded
     r = np.fmod(shifted, 360.0)
-    return np.where(r <= 0.0, r + 360.0, r) - 180.0
+    out: np.ndarray = np.where(r <= 0.0, r + 360.0, r) - 180.0
+    return out
 
 
 def _ramp(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -73,7 +75,8 @@ def _ramp(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
 def _sqrt(x: np.ndarray) -> np.ndarray:
     if (x < 0.0).any():
         raise _ClosureNeeded
-    return np.sqrt(x)
+    out: np.ndarray = np.sqrt(x)
+    return out
 
 
 def _vectorised(name: str) -> Callable[..., np.ndarray]:
@@ -105,7 +108,7 @@ class _Builder:
 
     def node(self, node: ast.expr) -> Column:
         if isinstance(node, ast.Constant):
-            return _constant(float(node.value))
+            return _constant(float(cast(float, node.value)))
         if isinstance(node, ast.Name) and node.id in YAML_CONSTANTS:
             return _constant(YAML_CONSTANTS[node.id])
         if isinstance(node, ast.Name | ast.Attribute):
@@ -215,4 +218,3 @@ class BatchExpression:
             return np.asarray(out, dtype=float) if out.shape == (n,) else np.full(n, out)
         except _ClosureNeeded:
             return np.array([self.expression(rows(k)) for k in range(n)], dtype=float)
-

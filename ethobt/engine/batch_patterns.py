@@ -16,9 +16,9 @@ import numpy as np
 from ethobt.dsl.registry import ActionPattern
 from ethobt.dsl.world import PerceptLayout, PerceptVector
 from ethobt.engine.batch_expr import BatchExpression
+from ethobt.engine.interpreter import RunStopped
 from ethobt.engine.kinds.repeat import RepeatAP
 from ethobt.engine.kinds.rules import RulesAP
-from ethobt.engine.interpreter import RunStopped
 
 #: ``(agents, resets, columns, rows) -> primitive index per agent (-1: no action)``
 Stepper = Callable[[np.ndarray, np.ndarray, np.ndarray, Callable[[int], PerceptVector]], np.ndarray]
@@ -72,7 +72,9 @@ def _repeat(ap: RepeatAP, index: Mapping[str, int], n: int) -> Stepper:
     sequence = np.array([index[p] for p in ap.sequence], dtype=np.intp)
     position = np.zeros(n, dtype=np.intp)  # RepeatAP._next of each agent
 
-    def step(agents: np.ndarray, resets: np.ndarray, columns: np.ndarray, rows: object) -> np.ndarray:
+    def step(
+        agents: np.ndarray, resets: np.ndarray, columns: np.ndarray, rows: object
+    ) -> np.ndarray:
         at = np.where(resets, 0, position[agents])
         position[agents] = (at + 1) % len(sequence)
         return sequence[at]
@@ -126,7 +128,9 @@ def _each(
             action = ap.step(rows(k))
             if action is not None:
                 if not isinstance(action, str):
-                    raise RunStopped(f"action pattern '{name}' gives joint targets: a batch runs primitives")
+                    raise RunStopped(
+                        f"action pattern '{name}' gives joint targets: a batch runs primitives"
+                    )
                 out[j] = index[action]
         return out
 

@@ -80,10 +80,10 @@ class BatchRunner:
         task = interp.task
         self.evaluator = BatchEvaluator(interp.evaluator, world.layout)
         self._base = base_dir or Path(".")
-        self._dynamic = {n: d for n, d in task.internal_states.items() if isinstance(d, DynamicDrive)}
-        self._expr = [
-            (n, BatchExpression(e, world.layout)) for n, e in interp.drives._expr.items()
-        ]
+        self._dynamic = {
+            n: d for n, d in task.internal_states.items() if isinstance(d, DynamicDrive)
+        }
+        self._expr = [(n, BatchExpression(e, world.layout)) for n, e in interp.drives._expr.items()]
         names = tuple(interp.patterns)
         self._ap_index = {name: i for i, name in enumerate(names)}
         sbms = interp.sbms
@@ -269,4 +269,3 @@ class BatchRunner:
                 result, start, end, sbm.name, None if dbm < 0 else sbm.dbm_names[dbm],
                 None if ap < 0 else ap_names[ap], mode,
             )  # fmt: skip
-

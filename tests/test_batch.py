@@ -1,0 +1,154 @@
+"""The batched interpreter: agent k of a batch is bitwise agent k's single run (issue 26)."""
+
+from __future__ import annotations
+
+import math
+import struct
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+import ethobt.sims
+from ethobt.dsl import registry
+from ethobt.dsl.expr.compiler import ExpressionRuntimeError, compile_expression
+from ethobt.dsl.loading import LoadedTask, load_task
+from ethobt.dsl.world import PerceptLayout, PerceptVector
+from ethobt.engine.batch import BatchEvaluator
+from ethobt.engine.batch_expr import BatchExpression
+from ethobt.engine.batch_run import BatchRunner
+from ethobt.engine.interpreter import Interpreter
+from ethobt.engine.observers import RunResult, TickRecord
+from ethobt.engine.settings import RunSettings
+from ethobt.engine.values import Evaluation
+from ethobt.sims.kinematic_batch import BatchKinematicWorld
+
+TASKS = sorted(Path(__file__).resolve().parent.parent.joinpath("tasks").glob("*.yaml"))
+KINEMATIC = [t for t in TASKS if load_task(t).task.world.backend == "kinematic"]
+AGENTS = 64
+
+
+def _bits(x: Any) -> Any:
+    """Floats as their bit patterns (so 0.0 and -0.0 differ and NaN equals NaN)."""
+    if isinstance(x, float):
+        return struct.pack("<d", x)
+    if isinstance(x, list | tuple):
+        return [_bits(v) for v in x]
+    return x
+
+
+def _fields(ev: Evaluation) -> list[Any]:
+    return _bits([ev.signals, ev.sbm_values, ev.dbm_values, ev.dbm_passed, ev.sbm, ev.dbm])
+
+
+class _Recorder:
+    """Every tick's percepts, drive levels and evaluation of a single run."""
+
+    def __init__(self) -> None:
+        self.ticks: list[TickRecord] = []
+
+    def start(self, info: object) -> None:
+        pass
+
+    def tick(self, record: TickRecord) -> None:
+        self.ticks.append(record)
+
+    def end(self, result: RunResult) -> None:
+        pass
+
+
+def _starts_and_seeds(backend: str) -> tuple[list[str | None], list[int]]:
+    starts: list[str | None] = [None, *registry.world(backend).starts]
+    return [starts[k % len(starts)] for k in range(AGENTS)], [3 * k + 1 for k in range(AGENTS)]
+
+
+def _single_runs(loaded: LoadedTask, n: int, **params: object) -> tuple[list, list, list]:
+    task = loaded.task
+    settings = RunSettings.resolve(task, params=params, validated=loaded.world_params)
+    starts, seeds = _starts_and_seeds(settings.backend)
+    starts, seeds = starts[:n], seeds[:n]
+    interp = Interpreter(task, loaded.path.parent)
+    records, results = [], []
+    for seed, start in zip(seeds, starts, strict=True):
+        world = ethobt.sims.make_world(
+            settings.backend, primitives=task.primitive_table(), seed=seed, start=start,
+            params=settings.world_params,
+        )  # fmt: skip
+        rec = _Recorder()
+        results.append(interp.run(world, seed=seed, start=start, observers=[rec]))
+        world.close()
+        records.append(rec.ticks)
+    return records, results, [seeds, starts, settings]
+
+
+@pytest.mark.parametrize("path", TASKS, ids=lambda p: p.stem)
+def test_every_tick_of_64_agents_is_bitwise_the_single_interpreters(path: Path) -> None:
+    loaded = load_task(path)
+    interp = Interpreter(loaded.task, loaded.path.parent)
+    n = AGENTS if loaded.task.world.backend == "kinematic" else 8
+    records, _, _ = _single_runs(loaded, n)
+    first = next(r[0].percepts for r in records if r)
+    layout = first.layout if isinstance(first, PerceptVector) else PerceptLayout(first)
+    batch = BatchEvaluator(interp.evaluator, layout)
+    checked = 0
+    for tick in range(max(len(r) for r in records)):
+        live = [r[tick] for r in records if len(r) > tick]
+        rows = [PerceptVector(layout, [r.percepts[name] for name in layout.names]) for r in live]
+        columns = np.array([row.as_array() for row in rows]).T.copy()
+        levels = {name: np.array([r.drives[name] for r in live]) for name in live[0].drives}
+        ev = batch.evaluate(columns, levels, rows.__getitem__, keep=True)
+        for k, rec in enumerate(live):
+            assert _fields(batch.agent(ev, k)) == _fields(rec.evaluation), (path.stem, tick, k)
+            checked += 1
+    assert checked >= n
+
+
+@pytest.mark.parametrize("noise", [{}, {"motion_noise": 0.05, "sensor_noise": 0.02}])
+@pytest.mark.parametrize("path", KINEMATIC, ids=lambda p: p.stem)
+def test_a_batch_of_64_kinematic_runs_gives_each_agents_single_run(
+    path: Path, noise: dict[str, float]
+) -> None:
+    loaded = load_task(path)
+    _, results, (seeds, starts, settings) = _single_runs(loaded, AGENTS, **noise)
+    world = BatchKinematicWorld(loaded.task.primitive_table(), settings.world_params)
+    runner = BatchRunner(Interpreter(loaded.task, loaded.path.parent), world, loaded.path.parent)
+    batched = runner.run(seeds, starts)
+    assert [repr(r) for r in batched] == [repr(r) for r in results]
+    assert len({repr(r) for r in results}) > 1  # mixed episodes, not 64 copies of one
+
+
+EXPRESSIONS = [
+    "a > 0.5", "a", "not a and b <= 0.2", "a or b or c", "-a + b * c - a / 3",
+    "abs(wrap(a * 400 - b * 300)) > 10 or abs(c) >= 0.2", "ramp(a, 0.6, 0.3)",
+    "ramp(b, 0.2, 0.2)", "clip(a - b, -0.1, 0.1)", "min(a, b, c) + max(c, b)",
+    "step(a - 0.5) + sign(b - 0.5)", "sqrt(a) + hypot(a, b)", "atan2(b - 0.5, a - 0.5)",
+    "sin(a * 360) + cos(b * 360)", "bell(a, 0.5, 0.2)", "1 if a > b else c",
+    "0.1 < a <= b < 0.9", "a == b", "a != 0.25", "2 * 3 + a",
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("source", EXPRESSIONS)
+def test_a_batched_expression_is_bitwise_its_closure_for_every_agent(source: str) -> None:
+    layout = PerceptLayout(["a", "b", "c"])
+    rng = np.random.default_rng(7)
+    values = rng.uniform(0.0, 1.0, (500, 3))
+    values[::7, 1] = values[::7, 0]  # ties, for the comparisons and min/max
+    values[::11, 2] = np.nan
+    values[::13, 0] = 0.25
+    rows = [PerceptVector(layout, v.tolist()) for v in values]
+    expr = compile_expression(source)
+    got = BatchExpression(expr, layout)(values.T.copy(), rows.__getitem__)
+    want = [expr(row) for row in rows]
+    assert _bits(got.tolist()) == _bits(want)
+
+
+def test_a_batched_expression_that_would_fail_raises_the_closures_error() -> None:
+    layout = PerceptLayout(["a", "b"])
+    values = np.array([[1.0, 2.0], [1.0, 0.0]])
+    rows = [PerceptVector(layout, v.tolist()) for v in values]
+    expr = BatchExpression(compile_expression("a / b"), layout)
+    with pytest.raises(ExpressionRuntimeError, match="a / b"):
+        expr(values.T.copy(), rows.__getitem__)
+    ok = BatchExpression(compile_expression("a / b"), layout)(values[:1].T.copy(), rows.__getitem__)
+    assert ok.tolist() == [0.5] and not math.isnan(ok[0])
