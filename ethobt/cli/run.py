@@ -65,6 +65,12 @@ def run(
         list[str] | None,
         typer.Option(help=OBSERVE_HELP, metavar="NAME[=ARG]", parser=parse_observer()),
     ] = None,
+    agents: Annotated[
+        int | None, typer.Option(min=1, help="run N agents at once, world seeds seed..seed+N-1")
+    ] = None,
+    json_file: Annotated[
+        Path | None, typer.Option("--json", help="with --agents: one JSON record per agent")
+    ] = None,
 ) -> None:
     """Run a task on a simulated world and print what the robot did."""
     from ethobt.engine.settings import RunSettings, ServeOptions, TraceOptions
@@ -91,6 +97,8 @@ def run(
         trace=None if trace is None else TraceOptions(trace, _bytes(trace_part_mb), trace_keep),
         serve=ServeOptions(port, speed, paused) if serve else None,
     )
+    if agents is not None or json_file is not None:
+        _many(loaded, settings, agents, json_file, bool(chosen or serve or bullet_only))
     the_world = make_world(loaded, settings)
     with ExitStack() as stack:  # the observers finish their output (file, plot) at its end
         try:
@@ -105,6 +113,19 @@ def run(
         else:
             print_summary(loaded.task.name, result)
     raise typer.Exit(EXIT_OK if result.success else EXIT_FAILED)
+
+
+def _many(
+    loaded: LoadedTask, settings: RunSettings, agents: int | None, out: Path | None, extra: bool
+) -> None:
+    """``--agents N``: the batch of :mod:`ethobt.cli.agents` instead of one episode."""
+    if agents is None:
+        fail("--json needs --agents N")
+    if extra:
+        fail("--agents runs the batch alone: drop --trace, --plot, --observe, --serve, --gui")
+    from ethobt.cli.agents import run_agents
+
+    raise typer.Exit(EXIT_OK if run_agents(loaded, settings, agents, out) else EXIT_FAILED)
 
 
 def _bytes(megabytes: float | None) -> int | None:
