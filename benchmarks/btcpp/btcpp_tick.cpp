@@ -10,6 +10,10 @@
 //   check            the selected Act id (or -1) for every set, in order
 //   time FIRST COUNT BUDGET
 //                    cycle sets FIRST..FIRST+COUNT-1 for about BUDGET seconds: seconds per tick
+//   trees M          build M copies of the tree (one per agent, up to M; see many)
+//   many N FIRST COUNT BUDGET
+//                    N agents ticked one after another, agent k on tree k mod M and set
+//                    FIRST + k mod COUNT, cycled for about BUDGET seconds: seconds per agent-tick
 //   quit
 // Choices that favour BT.CPP: a condition reads its percept from a plain array (no
 // blackboard lookup per tick), and its slot port is parsed once, on the first tick.
@@ -137,6 +141,7 @@ int main(int argc, char** argv)
     factory.registerNodeType<Act>("Act", &shared);
     BT::Tree tree = factory.createTreeFromFile(argv[1]);
     BT::TreeNode* root = tree.rootNode();
+    std::vector<BT::Tree> agents;  // the trees of "many" (benchmarks/many_agents.py)
 
     auto tick = [&](int64_t set) {
       shared.percepts = percepts.data() + set * width;
@@ -176,6 +181,54 @@ int main(int argc, char** argv)
           {
             tick(first + i);
             i = (i + 1) % count;
+          }
+          n += 10;
+          elapsed = std::chrono::duration<double>(clock::now() - start).count();
+        } while(elapsed < budget);
+        std::cout.precision(17);
+        std::cout << elapsed / static_cast<double>(n) << std::endl;
+      }
+      else if(what == "trees")
+      {
+        int64_t m = 0;
+        cmd >> m;
+        agents.clear();
+        for(int64_t k = 0; k < m; k++)
+        {
+          agents.push_back(factory.createTreeFromFile(argv[1]));
+        }
+        std::cout << agents.size() << std::endl;
+      }
+      else if(what == "many")
+      {
+        int64_t agentsN = 0;
+        int64_t first = 0;
+        int64_t count = 0;
+        double budget = 0.0;
+        cmd >> agentsN >> first >> count >> budget;
+        if(agents.empty())
+        {
+          std::cerr << "many: no trees (send trees M first)\n";
+          return 2;
+        }
+        std::vector<BT::TreeNode*> roots;
+        for(auto& t : agents)
+        {
+          roots.push_back(t.rootNode());
+        }
+        const int64_t m = static_cast<int64_t>(roots.size());
+        using clock = std::chrono::steady_clock;
+        const auto start = clock::now();
+        int64_t n = 0;
+        int64_t k = 0;
+        double elapsed = 0.0;
+        do
+        {
+          for(int j = 0; j < 10; j++)
+          {
+            shared.percepts = percepts.data() + (first + k % count) * width;
+            roots[static_cast<size_t>(k % m)]->executeTick();
+            k = (k + 1) % agentsN;
           }
           n += 10;
           elapsed = std::chrono::duration<double>(clock::now() - start).count();

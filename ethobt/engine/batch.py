@@ -23,43 +23,18 @@ import numpy as np
 
 from ethobt.dsl.world import PerceptLayout, PerceptVector
 from ethobt.engine.batch_expr import BatchExpression
+from ethobt.engine.batch_values import BatchValues
 from ethobt.engine.evaluation import Evaluator
 from ethobt.engine.motivation import disjoint_union
-from ethobt.engine.values import Evaluation
+from ethobt.engine.values import CompiledSbm, Evaluation
 
-#: Numbers per node-major work array of one chunk of agents (about 16 MB of float64).
-CHUNK_ELEMENTS = 1 << 21
+#: Numbers per node-major work array of one chunk of agents (2 MB of float64: in cache) ...
+CHUNK_ELEMENTS = 1 << 18
+#: ... but at least this many agents per chunk (deep graphs pay per level, not per agent)
+CHUNK_AGENTS = 1024
 
 _UFUNCS = {"<": np.less, "<=": np.less_equal, ">": np.greater, ">=": np.greater_equal,
            "==": np.equal, "!=": np.not_equal}  # fmt: skip
-
-
-@dataclass(frozen=True)
-class _Level:
-    """One depth level of the union graph: its nodes (grouped by child) and their children."""
-
-    nodes: np.ndarray | int
-    kids: np.ndarray | int
-    distinct: np.ndarray | int  # each child once (an int where the level has one node)
-    starts: np.ndarray | None  # where each child's parents start (None: one parent each)
-    leaves: bool  # the goal leaves: nothing passes on
-
-
-def _levels(graph_levels: Sequence[tuple[np.ndarray, ...]]) -> list[_Level]:
-    out = []
-    for nodes, kids, distinct, starts in graph_levels:
-        one = len(nodes) == 1
-        unique = len(distinct) == len(nodes)
-        out.append(
-            _Level(
-                int(nodes[0]) if one else nodes,
-                int(kids[0]) if one else kids,
-                int(distinct[0]) if one else distinct,
-                None if unique else starts,
-                bool(len(distinct) and distinct[0] < 0),
-            )
-        )
-    return out
 
 
 @dataclass
@@ -92,7 +67,7 @@ class BatchEvaluator:
             groups.setdefault(form[1], []).append((i, layout.index[form[0]], form[2]))
         #: (signal rows, percept slots, comparison or None, limits) of the simple signals
         self._groups = [
-            (np.array([r for r, _, _ in g]), np.array([s for _, s, _ in g]),
+            (_rows_of([r for r, _, _ in g]), _rows_of([s for _, s, _ in g]),
              None if op is None else _UFUNCS[op], np.array([[v] for _, _, v in g]))
             for op, g in groups.items()
         ]  # fmt: skip
@@ -101,20 +76,21 @@ class BatchEvaluator:
             (i, BatchExpression(s, layout)) for i, s in enumerate(signals) if i not in done
         ]
         graph, self.bounds = disjoint_union([s.graph for s in self.sbms])
-        self.graph = graph
-        self._pf = np.array([i for s in self.sbms for i in s.pf], dtype=np.intp)
-        self._releaser = np.array([i for s in self.sbms for i in s.releaser], dtype=np.intp)
-        self._levels = _levels(graph.levels)
-        #: per SBM: each DBM's rank by (depth, index), eq. (4)'s tie order, as a column
+        #: per SBM: eqs. (1)-(2), and how its PF and releaser rows are read from the signals
+        self._values = [BatchValues(s.graph) for s in self.sbms]
+        self._reads = [(_rows_of(s.pf), None if s.releaser == s.pf else _rows_of(s.releaser))
+                       for s in self.sbms]  # fmt: skip
+        #: per SBM: each DBM's rank by (depth, index), eq. (4)'s tie order, and its inverse
         self._ranks = []
         for sbm in self.sbms:
             depth = sbm.graph.depth
             order = sorted(range(len(depth)), key=lambda i: (depth[i], i))
             rank = np.empty(len(order), dtype=np.intp)
             rank[order] = np.arange(len(order))
-            self._ranks.append(rank[:, None])
+            self._ranks.append((rank[:, None], np.array(order, dtype=np.intp)))
         self._goal = np.array([-1 if s.goal is None else s.goal for s in self.sbms], np.intp)
-        self._width = len(signals) + 3 * len(graph)
+        self._goals = any(s.goal is not None for s in self.sbms)
+        self._width = len(signals) + 4 * len(graph)
 
     def evaluate(
         self,
@@ -129,7 +105,7 @@ class BatchEvaluator:
         ``levels[name][k]`` its drive level, ``rows(k)`` its percepts as a vector (for
         expressions numpy cannot mirror). ``keep``: also every signal, V and V̂."""
         n = columns.shape[1]
-        chunk = max(1, CHUNK_ELEMENTS // max(self._width, 1))
+        chunk = max(CHUNK_AGENTS, CHUNK_ELEMENTS // max(self._width, 1))
         if n <= chunk:
             return self._chunk(columns, levels, rows, keep, watch)
         parts = [
@@ -154,7 +130,7 @@ class BatchEvaluator:
         out = np.empty((len(self.evaluator.signals), n))
         for rows_of, slots, compare, limits in self._groups:
             got = columns[slots]
-            out[rows_of] = got if compare is None else np.where(compare(got, limits), 1.0, 0.0)
+            out[rows_of] = got if compare is None else compare(got, limits)  # True -> 1.0
         for i, expr in self._others:
             out[i] = expr(columns, rows)
         return out
@@ -169,65 +145,60 @@ class BatchEvaluator:
     ) -> BatchEvaluation:
         n = columns.shape[1]
         sig = self.signals(columns, rows)
-        value, passed = self._dbm_values(sig[self._pf], sig[self._releaser])
         sbm_values = np.empty((len(self.sbms), n))
         dbm_of = np.empty((len(self.sbms), n), dtype=np.intp)
-        for j, (sbm, (a, b)) in enumerate(zip(self.sbms, self.bounds, strict=True)):
-            v = value[a:b]
-            best = v.max(axis=0) if b > a else np.zeros(n)
-            total = np.zeros(n)  # eq. (5): sum(drives) + sum(PFs) + effect, left to right
-            for name in sbm.drives:
-                total = total + levels[name]
-            pfs = np.zeros(n)
-            for i in sbm.perception:
-                pfs = pfs + sig[i]
-            sbm_values[j] = (total + pfs) + sbm.effect_gain * best
-            dbm_of[j] = self._select_dbm(j, v, best) if b > a else -1
+        per_v, per_vh = [], []
+        for j, sbm in enumerate(self.sbms):
+            pf_rows, releaser_rows = self._reads[j]
+            pf = sig[pf_rows]
+            releaser = pf if releaser_rows is None else sig[releaser_rows]
+            v, vh = self._values[j](pf, releaser, keep)
+            per_v.append(v)
+            per_vh.append(vh)
+            best = v.max(axis=0) if len(v) else np.zeros(n)
+            sbm_values[j] = self._eq5(sbm, levels, sig, sbm.effect_gain * best)
+            dbm_of[j] = self._select_dbm(j, v, best) if len(v) else -1
         chosen = np.zeros(n, dtype=np.intp)  # the first strict maximum, as select_sbm
-        top = sbm_values[0].copy()
+        top = sbm_values[0]
         for j in range(1, len(self.sbms)):
             better = sbm_values[j] > top
             chosen[better] = j
             top = np.where(better, sbm_values[j], top)
         agents = np.arange(n)
         dbm = dbm_of[chosen, agents]
-        goal = self._goal[chosen]
-        goal_active = (goal >= 0) & (sig[np.maximum(goal, 0), agents] > 0.0)
+        if self._goals:
+            goal = self._goal[chosen]
+            goal_active = (goal >= 0) & (sig[np.maximum(goal, 0), agents] > 0.0)
+        else:
+            goal_active = np.zeros(n, dtype=bool)
         watched = sig[list(watch)] if watch else np.zeros((0, n))
         if not keep:
             return BatchEvaluation(chosen, dbm, sbm_values, goal_active, watched)
+        value, passed = np.concatenate(per_v), np.concatenate(per_vh)
         return BatchEvaluation(chosen, dbm, sbm_values, goal_active, watched, sig, value, passed)
 
-    def _dbm_values(self, pf: np.ndarray, releaser: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """:func:`~ethobt.engine.motivation.dbm_values` for every agent, one depth level at a
-        time (a node's parents all lie one level deeper): the same additions in the same
-        order; each link passes ``acc`` when the releasers downstream are active and it is
-        larger than what already came in (from 0.0), so the maximum of the passing values
-        that are > 0 (else 0.0) is the loop's, whatever the order."""
-        downstream = np.zeros_like(pf)
-        for level in reversed(self._levels[:-1]):  # goal side first; leaves have no child
-            downstream[level.nodes] = releaser[level.kids] + downstream[level.kids]
-        incoming = np.zeros_like(pf)
-        acc = np.empty_like(pf)
-        for level in self._levels:
-            level_acc = incoming[level.nodes] + pf[level.nodes]
-            acc[level.nodes] = level_acc
-            if level.leaves:
-                break
-            sent = np.where((downstream[level.nodes] > 0.0) & (level_acc > 0.0), level_acc, 0.0)
-            if level.starts is not None:
-                sent = np.maximum.reduceat(sent, level.starts, axis=0)
-            incoming[level.distinct] = sent
-        value = np.where(pf > 0.0, acc, 0.0)
-        passed = np.where(downstream > 0.0, acc, 0.0)
-        return value, passed
+    @staticmethod
+    def _eq5(
+        sbm: CompiledSbm, levels: Mapping[str, np.ndarray], sig: np.ndarray, effect: np.ndarray
+    ) -> np.ndarray:
+        """Eq. (5) as :func:`~ethobt.engine.motivation.sbm_value` sums it: ``(sum(drives) +
+        sum(PFs)) + effect``, each sum left to right from 0."""
+        if not sbm.drives and not sbm.perception:
+            return 0.0 + effect  # type: ignore[no-any-return]
+        total = np.zeros(len(effect))
+        for name in sbm.drives:
+            total = total + levels[name]
+        pfs = np.zeros(len(effect))
+        for i in sbm.perception:
+            pfs = pfs + sig[i]
+        return (total + pfs) + effect  # type: ignore[no-any-return]
 
     def _select_dbm(self, j: int, v: np.ndarray, best: np.ndarray) -> np.ndarray:
         """Eq. (4) in SBM j: the largest V, ties to the node nearer the goal, then declaration
         order (:func:`~ethobt.engine.motivation.select_dbm`); -1 where no V is > 0."""
-        rank = self._ranks[j]
-        picked = np.where(v == best, rank, len(rank)).argmin(axis=0)  # the tie of least rank
-        return np.where(best > 0.0, picked, -1)
+        rank, order = self._ranks[j]
+        least = np.where(v == best, rank, len(order)).min(axis=0)  # the tie of least rank
+        return np.where(best > 0.0, order[np.minimum(least, len(order) - 1)], -1)
 
     def agent(self, ev: BatchEvaluation, k: int) -> Evaluation:
         """Agent k's tick as the single interpreter's :class:`Evaluation` (needs ``keep``)."""
@@ -245,6 +216,13 @@ class BatchEvaluator:
             None if dbm < 0 else dbm,
             self.evaluator.names,
         )
+
+
+def _rows_of(indices: Sequence[int]) -> slice | np.ndarray:
+    """Signal rows to read: a slice (a view, no copy) where they are consecutive."""
+    if indices and list(indices) == list(range(indices[0], indices[0] + len(indices))):
+        return slice(indices[0], indices[0] + len(indices))
+    return np.array(indices, dtype=np.intp)
 
 
 _ALWAYS = ("sbm", "dbm", "sbm_values", "goal_active", "watched")

@@ -68,6 +68,32 @@ class BatchPatterns:
         return self._steppers[ap](agents, resets, columns, rows)
 
 
+def step_patterns(
+    patterns: BatchPatterns,
+    ap: np.ndarray,
+    mask: np.ndarray,
+    active: np.ndarray,
+    columns: np.ndarray,
+    rows: Callable[[int], PerceptVector],
+    prim: np.ndarray,
+    ran: np.ndarray,
+) -> None:
+    """Step pattern ``ap[k]`` (-1: none) of every agent k in ``mask``, one call per pattern, as
+    the single loop's ``_step`` does (reset first where ``active[k]``, the pattern that ran
+    last, is another one); writes the primitive into ``prim`` and the pattern into ``ran``."""
+    agents = np.flatnonzero(mask & (ap >= 0))
+    if not agents.size:
+        return
+    order = np.argsort(ap[agents], kind="stable")  # the agents grouped by pattern
+    agents = agents[order]
+    which = ap[agents]
+    cuts = [0, *(np.flatnonzero(np.diff(which)) + 1).tolist(), len(agents)]
+    for start, end in zip(cuts[:-1], cuts[1:], strict=True):
+        a, mine = int(which[start]), agents[start:end]
+        prim[mine] = patterns.step(a, mine, active[mine] != a, columns, rows)
+        ran[mine] = a
+
+
 def _repeat(ap: RepeatAP, index: Mapping[str, int], n: int) -> Stepper:
     sequence = np.array([index[p] for p in ap.sequence], dtype=np.intp)
     position = np.zeros(n, dtype=np.intp)  # RepeatAP._next of each agent

@@ -28,7 +28,7 @@ from ethobt.dsl.spec import DynamicDrive
 from ethobt.dsl.world import PerceptLayout, PerceptVector
 from ethobt.engine.batch import BatchEvaluator
 from ethobt.engine.batch_expr import BatchExpression
-from ethobt.engine.batch_patterns import BatchPatterns
+from ethobt.engine.batch_patterns import BatchPatterns, step_patterns
 from ethobt.engine.interpreter import Interpreter, cannot_act, goal_message, limit_message
 from ethobt.engine.nan import nan_error
 from ethobt.engine.observers import Mode, RunResult
@@ -156,10 +156,11 @@ class BatchRunner:
             prim = np.full(n, -1, dtype=np.intp)
             ran = np.full(n, -1, dtype=np.intp)
             explore = np.zeros(n, dtype=bool)
-            self._step_group(patterns, ap, acting & (ap >= 0), active, columns, prim, ran)
+            step_patterns(patterns, ap, acting, active, columns, world.row, prim, ran)
             missing = acting & (prim < 0)
             explore[missing] = True
-            self._step_group(patterns, self._explore[ev.sbm], missing, active, columns, prim, ran)
+            explore_ap = self._explore[ev.sbm]
+            step_patterns(patterns, explore_ap, missing, active, columns, world.row, prim, ran)
             stopped = acting & (prim < 0)
             for k in np.flatnonzero(stopped).tolist():
                 r = results[k]
@@ -186,27 +187,6 @@ class BatchRunner:
                 key: v for key, v in row.items() if isinstance(v, float | int | bool)
             }
         return results
-
-    def _step_group(
-        self,
-        patterns: BatchPatterns,
-        ap: np.ndarray,
-        mask: np.ndarray,
-        active: np.ndarray,
-        columns: np.ndarray,
-        prim: np.ndarray,
-        ran: np.ndarray,
-    ) -> None:
-        """Step pattern ``ap[k]`` of every agent k in ``mask``, pattern by pattern."""
-        agents = np.flatnonzero(mask & (ap >= 0))
-        if not agents.size:
-            return
-        which = ap[agents]
-        for a in np.unique(which).tolist():
-            mine = agents[which == a]
-            got = patterns.step(a, mine, active[mine] != a, columns, self.world.row)
-            prim[mine] = got
-            ran[mine] = a
 
     def _advance(
         self,
