@@ -153,17 +153,33 @@ def measure(kind: str, size: int, exe: Path, tmp: Path, args: argparse.Namespace
             batch = Batch(interp, layout, sets[:TIMING_SETS], n)
             harness.ask(f"trees {max(1, min(n, NODE_BUDGET // (3 * size + 2)))}")
             py_timer = pytrees_timer(syn, checked[:TIMING_SETS], n)
-            budget = args.budget
-            ours, btcpp, pyt = best_of_rounds(args.rounds, [
-                lambda: batch.seconds_per_agent_tick(budget),
-                lambda: float(harness.ask(f"many {n} 0 {TIMING_SETS} {budget}")),
-                lambda: py_timer(budget),
-            ])  # fmt: skip
+            ours, btcpp, pyt = best_of_rounds(
+                args.rounds, _timers(batch, harness, py_timer, n, args.budget)
+            )
             rows.append({"kind": kind, "dbms": size, "n": n, "ethobt": 1 / ours,
                          "btcpp": 1 / btcpp, "py_trees": 1 / pyt})  # fmt: skip
     finally:
         harness.close()
     return rows
+
+
+def _timers(
+    batch: Batch, harness: Harness, py_timer: Callable[[float], float], n: int, budget: float
+) -> list[Callable[[], float]]:
+    """Seconds per agent-tick of one round of ethobt, BT.CPP and py_trees (in this order)."""
+    return [
+        lambda: batch.seconds_per_agent_tick(budget),
+        lambda: float(harness.ask(f"many {n} 0 {TIMING_SETS} {budget}")),
+        lambda: py_timer(budget),
+    ]
+
+
+def _line(r: dict) -> str:
+    return (
+        f"{r['kind']} {r['dbms']:>5} DBMs N={r['n']:>6}: ethobt {r['ethobt']:>12,.0f}  BT.CPP "
+        f"{r['btcpp']:>12,.0f}  py_trees {r['py_trees']:>10,.0f} agent-ticks/s, ethobt / BT.CPP "
+        f"{r['ethobt'] / r['btcpp']:.2f}, ethobt / py_trees {r['ethobt'] / r['py_trees']:.1f}"
+    )
 
 
 def pbig_rate(n: int, steps: int) -> tuple[float, int]:
@@ -238,9 +254,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 for size in args.sizes:
                     rows += measure(kind, size, exe, Path(tmp), args)
                     for r in rows[-len(args.agents) :]:
-                        console.log(f"{kind} {size:>5} DBMs N={r['n']:>6}: ethobt {r['ethobt']:>12,.0f}"
-                                    f"  BT.CPP {r['btcpp']:>12,.0f}  py_trees {r['py_trees']:>10,.0f}"
-                                    f" agent-ticks/s  ratio {r['ethobt'] / r['btcpp']:.2f}")  # fmt: skip
+                        console.print(_line(r), highlight=False)
         except Unavailable as exc:
             console.print(f"many_agents: {exc}", highlight=False)
             return 2
@@ -249,9 +263,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                   f"{ticks:,} agent-ticks, {rate:,.0f} agent-ticks/s", highlight=False)  # fmt: skip
     rss = peak_rss(args.pbig_agents if args.quick else 10_000, args.pbig_steps)
     print_targets(console, targets(rows, rate / 100.0, rss))
-    console.print(f"python {sys.version.split()[0]}, numpy {np.__version__}; best of "
-                  f"{args.rounds} interleaved rounds of {args.budget} s; peers hold at most "
-                  f"{NODE_BUDGET:,} tree nodes (copies reused beyond)", highlight=False)  # fmt: skip
+    console.print(
+        f"python {sys.version.split()[0]}, numpy {np.__version__}; best of {args.rounds} "
+        f"interleaved rounds of {args.budget} s; BT.CPP holds at most {NODE_BUDGET:,} tree "
+        f"nodes, py_trees {PY_TREES_NODES:,} (copies reused beyond)",
+        highlight=False,
+    )
     return 0
 
 

@@ -199,6 +199,9 @@ for _backend in ("kinematic", "bullet"):
         gymnasium.register(
             id=_id,
             entry_point="ethobt.sims.gym:PBIGEnv",
+            vector_entry_point=(
+                "ethobt.sims.gym_vector:PBIGVectorEnv" if _backend == "kinematic" else None
+            ),
             kwargs={"backend": _backend},
             max_episode_steps=MAX_EPISODE_STEPS,
         )

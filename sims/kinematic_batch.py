@@ -74,6 +74,20 @@ class BatchKinematicWorld:
         self._rows: dict[int, PerceptVector] = {}
 
     def reset(self, seeds: Sequence[int], starts: Sequence[str | None]) -> np.ndarray:
+        """Every agent anew: agent k with world seed ``seeds[k]`` at start ``starts[k]``."""
+        n = len(seeds)
+        self.x, self.y, self.heading = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.bx, self.by, self.battery = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.steps = np.zeros(n, dtype=np.int64)
+        self._memory = {o: (np.zeros(n, bool), np.zeros(n), np.zeros(n)) for o in _OBJECTS}
+        self._rngs = []
+        self._columns = np.empty((len(LAYOUT), n))
+        return self.reset_agents(np.arange(n), seeds, starts)
+
+    def reset_agents(
+        self, agents: np.ndarray, seeds: Sequence[int], starts: Sequence[str | None]
+    ) -> np.ndarray:
+        """Agents ``agents`` anew (the others go on as they are), as :meth:`reset` does."""
         configs = []
         for start in starts:
             name = start or arena.DEFAULT_START
@@ -81,18 +95,23 @@ class BatchKinematicWorld:
                 known = ", ".join(arena.STARTS)
                 raise InvalidInput(f"unknown start configuration '{name}' (known: {known})")
             configs.append(arena.STARTS[name])
-        noisy = self.params.motion_noise > 0.0 or self.params.sensor_noise > 0.0
-        self._rngs = [np.random.default_rng(s) for s in seeds] if noisy else []
-        self.x = np.array([c.robot[0] for c in configs], float)
-        self.y = np.array([c.robot[1] for c in configs], float)
-        self.heading = np.array([c.robot[2] for c in configs], float)
-        self.bx = np.array([c.box[0] for c in configs], float)
-        self.by = np.array([c.box[1] for c in configs], float)
-        self.battery = np.array([c.battery for c in configs], float)
-        n = len(configs)
-        self.steps = np.zeros(n, dtype=np.int64)
-        self._memory = {o: (np.zeros(n, bool), np.zeros(n), np.zeros(n)) for o in _OBJECTS}
-        return self._percepts(np.ones(n, dtype=bool))
+        if self.params.motion_noise > 0.0 or self.params.sensor_noise > 0.0:
+            if not self._rngs:
+                self._rngs = [np.random.default_rng(0) for _ in range(len(self.x))]
+            for k, seed in zip(agents.tolist(), seeds, strict=True):
+                self._rngs[k] = np.random.default_rng(seed)
+        self.x[agents] = [c.robot[0] for c in configs]
+        self.y[agents] = [c.robot[1] for c in configs]
+        self.heading[agents] = [c.robot[2] for c in configs]
+        self.bx[agents] = [c.box[0] for c in configs]
+        self.by[agents] = [c.box[1] for c in configs]
+        self.battery[agents] = [c.battery for c in configs]
+        self.steps[agents] = 0
+        for seen_once, _, _ in self._memory.values():
+            seen_once[agents] = False
+        chosen = np.zeros(len(self.x), dtype=bool)
+        chosen[agents] = True
+        return self._percepts(chosen)
 
     def act(self, primitives: np.ndarray, acting: np.ndarray) -> np.ndarray:
         """One primitive (an index into :attr:`primitive_names`) for every acting agent."""
@@ -165,10 +184,11 @@ class BatchKinematicWorld:
             z = z.reshape(-1, 2)
             bearing[who] += 2.0 * noise * z[:, 0]
             dist[who] *= 1.0 + noise * z[:, 1]
-        rb, rd = self._relative(idx, mx[idx], my[idx])
-        remembered = known[idx]
-        bearing = np.where(seen, bearing, np.where(remembered, rb, 0.0))
-        dist = np.where(seen, dist, np.where(remembered, rd, UNKNOWN_DISTANCE))
+        remembered = known[idx] & ~seen  # out of view: from memory, if ever seen
+        bearing[~seen], dist[~seen] = 0.0, UNKNOWN_DISTANCE
+        if remembered.any():
+            at = idx[remembered]
+            bearing[remembered], dist[remembered] = self._relative(at, mx[at], my[at])
         return [seen, bearing, dist]
 
     def _percepts(self, acting: np.ndarray) -> np.ndarray:
@@ -193,8 +213,6 @@ class BatchKinematicWorld:
             _first_max(ax, ay) > arena.HALF_SIZE,
             x, y, heading, bx, by,
         ]  # fmt: skip
-        if m == len(self.x):  # a reset: every agent
-            self._columns = np.empty((len(LAYOUT), m))
         for slot, v in enumerate(values):
             self._columns[slot, idx] = v
         return self._columns
