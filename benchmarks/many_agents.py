@@ -153,11 +153,16 @@ def measure(kind: str, size: int, exe: Path, tmp: Path, args: argparse.Namespace
             batch = Batch(interp, layout, sets[:TIMING_SETS], n)
             harness.ask(f"trees {max(1, min(n, NODE_BUDGET // (3 * size + 2)))}")
             py_timer = pytrees_timer(syn, checked[:TIMING_SETS], n)
-            ours, btcpp, pyt = best_of_rounds(
+            ours, btcpp, pyt, one = best_of_rounds(
                 args.rounds, _timers(batch, harness, py_timer, n, args.budget)
             )
-            rows.append({"kind": kind, "dbms": size, "n": n, "ethobt": 1 / ours,
-                         "btcpp": 1 / btcpp, "py_trees": 1 / pyt})  # fmt: skip
+            rates = {
+                "ethobt": 1 / ours,
+                "btcpp": 1 / btcpp,
+                "py_trees": 1 / pyt,
+                "btcpp_one": 1 / one,
+            }
+            rows.append({"kind": kind, "dbms": size, "n": n, **rates})
     finally:
         harness.close()
     return rows
@@ -166,11 +171,13 @@ def measure(kind: str, size: int, exe: Path, tmp: Path, args: argparse.Namespace
 def _timers(
     batch: Batch, harness: Harness, py_timer: Callable[[float], float], n: int, budget: float
 ) -> list[Callable[[], float]]:
-    """Seconds per agent-tick of one round of ethobt, BT.CPP and py_trees (in this order)."""
+    """Seconds per agent-tick of one round of ethobt, BT.CPP (a tree per agent), py_trees and
+    BT.CPP ticking one tree for every agent (its best case: one tree's nodes stay in cache)."""
     return [
         lambda: batch.seconds_per_agent_tick(budget),
         lambda: float(harness.ask(f"many {n} 0 {TIMING_SETS} {budget}")),
         lambda: py_timer(budget),
+        lambda: float(harness.ask(f"many {n} 0 {TIMING_SETS} {budget} one")),
     ]
 
 
@@ -178,7 +185,9 @@ def _line(r: dict) -> str:
     return (
         f"{r['kind']} {r['dbms']:>5} DBMs N={r['n']:>6}: ethobt {r['ethobt']:>12,.0f}  BT.CPP "
         f"{r['btcpp']:>12,.0f}  py_trees {r['py_trees']:>10,.0f} agent-ticks/s, ethobt / BT.CPP "
-        f"{r['ethobt'] / r['btcpp']:.2f}, ethobt / py_trees {r['ethobt'] / r['py_trees']:.1f}"
+        f"{r['ethobt'] / r['btcpp']:.2f}, ethobt / py_trees {r['ethobt'] / r['py_trees']:.1f}; "
+        f"BT.CPP one tree for all {r['btcpp_one']:,.0f}, ethobt / that "
+        f"{r['ethobt'] / r['btcpp_one']:.2f}"
     )
 
 

@@ -114,7 +114,7 @@ class BatchKinematicWorld:
         return self._percepts(chosen)
 
     def act(self, primitives: np.ndarray, acting: np.ndarray) -> np.ndarray:
-        """One primitive (an index into :attr:`primitive_names`) for every acting agent."""
+        """One primitive (an index into ``primitive_names``) for every acting agent."""
         idx = np.flatnonzero(acting)
         prim = primitives[idx]
         forward, turn = self._forward[prim] / 1000.0, self._turn[prim]

@@ -11,9 +11,10 @@
 //   time FIRST COUNT BUDGET
 //                    cycle sets FIRST..FIRST+COUNT-1 for about BUDGET seconds: seconds per tick
 //   trees M          build M copies of the tree (one per agent, up to M; see many)
-//   many N FIRST COUNT BUDGET
+//   many N FIRST COUNT BUDGET [one]
 //                    N agents ticked one after another, agent k on tree k mod M and set
 //                    FIRST + k mod COUNT, cycled for about BUDGET seconds: seconds per agent-tick
+//                    ("one": every agent on the first tree, BT.CPP's cache-friendliest case)
 //   quit
 // Choices that favour BT.CPP: a condition reads its percept from a plain array (no
 // blackboard lookup per tick), and its slot port is parsed once, on the first tick.
@@ -205,16 +206,16 @@ int main(int argc, char** argv)
         int64_t first = 0;
         int64_t count = 0;
         double budget = 0.0;
-        cmd >> agentsN >> first >> count >> budget;
-        if(agents.empty())
-        {
-          std::cerr << "many: no trees (send trees M first)\n";
-          return 2;
-        }
+        std::string one;
+        cmd >> agentsN >> first >> count >> budget >> one;
         std::vector<BT::TreeNode*> roots;
         for(auto& t : agents)
         {
           roots.push_back(t.rootNode());
+        }
+        if(one == "one" || roots.empty())
+        {
+          roots.assign(1, root);
         }
         const int64_t m = static_cast<int64_t>(roots.size());
         using clock = std::chrono::steady_clock;

@@ -195,7 +195,7 @@ class BatchRunner:
         ran: np.ndarray,
         acting: np.ndarray,
     ) -> None:
-        """:meth:`DriveState.advance` for every acting agent: ``(level + growth) - reduced``,
+        """:meth:`~ethobt.engine.interpreter.DriveState.advance` for every acting agent: ``(level + growth) - reduced``,
         then ``min(max_, max(min_, level))`` as Python's builtins take them."""
         for name, d in self._dynamic.items():
             reduced = np.zeros(len(ran))
