@@ -1,42 +1,66 @@
-"""benchmarks/many_agents.py in quick mode: it runs and agrees (a smoke test, nothing timed)."""
+"""benchmarks/many_agents.py in quick mode: it runs and agrees (a smoke test, nothing timed).
+
+The benchmark modules are imported inside the tests, and the registry of world kinds is put
+back after each: ``benchmarks/synthetic.py`` registers its world when imported.
+"""
 
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 import pytest
 
-from benchmarks import many_agents
-from benchmarks.synthetic import coinciding_stream, generate
-from benchmarks.ticking import ethobt_tick
 from ethobt import Interpreter, load_task
+from ethobt.dsl import registry
 from ethobt.dsl.world import PerceptLayout
+
+
+@pytest.fixture(autouse=True)
+def _registry_put_back() -> Iterator[None]:
+    kinds = dict(registry.WORLDS._kinds)
+    yield
+    registry.WORLDS._kinds.clear()
+    registry.WORLDS._kinds.update(kinds)
+
+
+def _bench() -> ModuleType:
+    """The benchmark module, with the synthetic world registered (again) for this test."""
+    from benchmarks import many_agents, synthetic
+
+    registry.register_world(synthetic.SYNTHETIC_WORLD)
+    return many_agents
 
 
 @pytest.mark.parametrize("kind", ["chain", "tree"])
 def test_the_benchmarks_batch_tick_selects_what_the_single_tick_selects(
     kind: str, tmp_path: Path
 ) -> None:
+    bench = _bench()
+    from benchmarks.synthetic import coinciding_stream, generate
+    from benchmarks.ticking import ethobt_tick
+
     syn = generate(1, 40, kind, seed=3)  # type: ignore[arg-type]
     interp = Interpreter(load_task(syn.write(tmp_path)).task)
     layout = PerceptLayout(f"x{k}" for k in range(40))
     stream = coinciding_stream(syn, 50, seed=4)
     sets = np.array([[p[n] for n in layout.names] for p in stream])
     names = list(interp.patterns)
-    got = [names[a] for a in many_agents.Batch(interp, layout, sets, 50).tick()]
+    got = [names[a] for a in bench.Batch(interp, layout, sets, 50).tick()]
     single = ethobt_tick(Interpreter(interp.task))
     assert got == [single(p) for p in stream]
 
 
 def test_pbig_charging_agents_run_with_the_world_and_are_counted() -> None:
-    rate, ticks = many_agents.pbig_rate(6, 10)
+    rate, ticks = _bench().pbig_rate(6, 10)
     assert ticks == 60 and rate > 0
 
 
 def test_without_btcpp_the_benchmark_says_it_skipped(capsys: pytest.CaptureFixture[str]) -> None:
-    assert many_agents.main(["--quick"]) == 0
+    assert _bench().main(["--quick"]) == 0
     assert "skipped" in capsys.readouterr().out
 
 
@@ -45,6 +69,6 @@ def test_the_quick_run_against_btcpp_and_py_trees_agrees_and_prints_targets(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
     pytest.importorskip("py_trees")
-    assert many_agents.main(["--quick", "--btcpp-prefix", os.environ["ETHOBT_BTCPP_PREFIX"]]) == 0
+    assert _bench().main(["--quick", "--btcpp-prefix", os.environ["ETHOBT_BTCPP_PREFIX"]]) == 0
     out = capsys.readouterr().out
     assert "pbig_charging agents at 100 Hz" in out and "ethobt / BT.CPP" in out
