@@ -204,6 +204,17 @@ def pbig_rate(n: int, steps: int) -> tuple[float, int]:
     return ticks / elapsed, ticks
 
 
+def _high_water() -> int:
+    """This process's peak RSS in bytes: ``VmHWM`` (ru_maxrss would include the forked parent's
+    peak, which Linux carries across exec)."""
+    status = Path("/proc/self/status")
+    if status.exists():
+        for line in status.read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) * 1024
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+
+
 def peak_rss(n: int, steps: int) -> int:
     """Peak RSS in bytes of a fresh process running N pbig_charging agents."""
     done = subprocess.run(
@@ -246,7 +257,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.rss_probe is not None:
         pbig_rate(args.rss_probe, args.pbig_steps)
-        print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
+        print(_high_water())
         return 0
     if args.quick:
         args.budget, args.rounds, args.agents, args.sizes = 0.01, 1, [1, 20], [4, 40]
