@@ -86,7 +86,7 @@ def _single_runs(loaded: LoadedTask, n: int, **params: object) -> tuple[list, li
 def test_every_tick_of_64_agents_is_bitwise_the_single_interpreters(path: Path) -> None:
     loaded = load_task(path)
     interp = Interpreter(loaded.task, loaded.path.parent)
-    n = AGENTS if loaded.task.world.backend == "kinematic" else 8
+    n = AGENTS
     records, _, _ = _single_runs(loaded, n)
     first = next(r[0].percepts for r in records if r)
     layout = first.layout if isinstance(first, PerceptVector) else PerceptLayout(first)
