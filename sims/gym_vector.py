@@ -6,8 +6,8 @@
 seed, as the single env's does), the observation is the Fig. 11 encoding of every arena
 (``MultiDiscrete``, batched), the reward 1.0 on ``box_in_goal``, and an ended episode resets on
 the next step (gymnasium's ``NEXT_STEP`` autoreset, as ``SyncVectorEnv``). The infos are the
-single envs' merged as ``SyncVectorEnv`` merges them. ``gymnasium.make_vec`` of the kinematic PBIG id with
-``vectorization_mode="vector_entry_point"`` builds one.
+single envs' merged as ``SyncVectorEnv`` merges them. ``gymnasium.make_vec`` of the kinematic
+PBIG id with ``vectorization_mode="vector_entry_point"`` builds one.
 tests/test_gym_vector.py checks it step by step against ``SyncVectorEnv`` of ``PBIGEnv``.
 """
 

@@ -46,7 +46,6 @@ class BatchEvaluation:
     dbm: np.ndarray
     sbm_values: np.ndarray
     goal_active: np.ndarray  # the chosen SBM's goal signal is > 0
-    watched: np.ndarray  # rows of the signals asked for (``watch``), one per agent
     signals: np.ndarray | None = None
     values: np.ndarray | None = None
     passed: np.ndarray | None = None
@@ -99,7 +98,6 @@ class BatchEvaluator:
         rows: Callable[[int], PerceptVector],
         *,
         keep: bool = False,
-        watch: Sequence[int] = (),
     ) -> BatchEvaluation:
         """Eqs. (1)-(5) for every agent: ``columns[slot, k]`` is agent k's percept in that slot,
         ``levels[name][k]`` its drive level, ``rows(k)`` its percepts as a vector (for
@@ -107,14 +105,13 @@ class BatchEvaluator:
         n = columns.shape[1]
         chunk = max(CHUNK_AGENTS, CHUNK_ELEMENTS // max(self._width, 1))
         if n <= chunk:
-            return self._chunk(columns, levels, rows, keep, watch)
+            return self._chunk(columns, levels, rows, keep)
         parts = [
             self._chunk(
                 columns[:, a : a + chunk],
                 {k: v[a : a + chunk] for k, v in levels.items()},
                 lambda k, a=a: rows(a + k),  # type: ignore[misc]
                 keep,
-                watch,
             )
             for a in range(0, n, chunk)
         ]
@@ -141,7 +138,6 @@ class BatchEvaluator:
         levels: Mapping[str, np.ndarray],
         rows: Callable[[int], PerceptVector],
         keep: bool,
-        watch: Sequence[int],
     ) -> BatchEvaluation:
         n = columns.shape[1]
         sig = self.signals(columns, rows)
@@ -171,11 +167,10 @@ class BatchEvaluator:
             goal_active = (goal >= 0) & (sig[np.maximum(goal, 0), agents] > 0.0)
         else:
             goal_active = np.zeros(n, dtype=bool)
-        watched = sig[list(watch)] if watch else np.zeros((0, n))
         if not keep:
-            return BatchEvaluation(chosen, dbm, sbm_values, goal_active, watched)
+            return BatchEvaluation(chosen, dbm, sbm_values, goal_active)
         value, passed = np.concatenate(per_v), np.concatenate(per_vh)
-        return BatchEvaluation(chosen, dbm, sbm_values, goal_active, watched, sig, value, passed)
+        return BatchEvaluation(chosen, dbm, sbm_values, goal_active, sig, value, passed)
 
     @staticmethod
     def _eq5(
@@ -225,5 +220,5 @@ def _rows_of(indices: Sequence[int]) -> slice | np.ndarray:
     return np.array(indices, dtype=np.intp)
 
 
-_ALWAYS = ("sbm", "dbm", "sbm_values", "goal_active", "watched")
+_ALWAYS = ("sbm", "dbm", "sbm_values", "goal_active")
 _KEPT = ("signals", "values", "passed")

@@ -195,8 +195,9 @@ class BatchRunner:
         ran: np.ndarray,
         acting: np.ndarray,
     ) -> None:
-        """:meth:`~ethobt.engine.interpreter.DriveState.advance` for every acting agent: ``(level + growth) - reduced``,
-        then ``min(max_, max(min_, level))`` as Python's builtins take them."""
+        """:meth:`~ethobt.engine.interpreter.DriveState.advance` for every acting agent:
+        ``(level + growth) - reduced``, then ``min(max_, max(min_, level))`` as Python's
+        builtins take them."""
         for name, d in self._dynamic.items():
             reduced = np.zeros(len(ran))
             for a, reduces in enumerate(patterns.reduces):
