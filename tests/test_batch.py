@@ -24,7 +24,13 @@ from ethobt.engine.settings import RunSettings
 from ethobt.engine.values import Evaluation
 from ethobt.sims.kinematic_batch import BatchKinematicWorld
 
-TASKS = sorted(Path(__file__).resolve().parent.parent.joinpath("tasks").glob("*.yaml"))
+# The ros2 tasks are pbig and pbig_charging with only their world block changed
+# (tests/test_ros2_contract.py checks that); they need a robot, so their twins stand for them.
+TASKS = [
+    t
+    for t in sorted(Path(__file__).resolve().parent.parent.joinpath("tasks").glob("*.yaml"))
+    if load_task(t).task.world.backend != "ros2"
+]
 KINEMATIC = [t for t in TASKS if load_task(t).task.world.backend == "kinematic"]
 AGENTS = 64
 

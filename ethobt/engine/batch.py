@@ -168,7 +168,7 @@ class BatchEvaluator:
         else:
             goal_active = np.zeros(n, dtype=bool)
         if not keep:
-            return BatchEvaluation(chosen, dbm, sbm_values, goal_active)
+            return BatchEvaluation(chosen, dbm, sbm_values, goal_active, sig)
         value, passed = np.concatenate(per_v), np.concatenate(per_vh)
         return BatchEvaluation(chosen, dbm, sbm_values, goal_active, sig, value, passed)
 

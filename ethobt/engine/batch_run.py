@@ -26,7 +26,7 @@ from ethobt.dsl import registry
 from ethobt.dsl.kind_table import Kinds, RegistryError
 from ethobt.dsl.spec import DynamicDrive
 from ethobt.dsl.world import PerceptLayout, PerceptVector
-from ethobt.engine.batch import BatchEvaluator
+from ethobt.engine.batch import BatchEvaluation, BatchEvaluator
 from ethobt.engine.batch_expr import BatchExpression
 from ethobt.engine.batch_patterns import BatchPatterns, step_patterns
 from ethobt.engine.interpreter import Interpreter, cannot_act, goal_message, limit_message
@@ -132,7 +132,7 @@ class BatchRunner:
             for name, expr in self._expr:
                 levels[name] = expr(columns, world.row)
             ev = self.evaluator.evaluate(columns, levels, world.row)
-            self._check_nan(tick, columns, levels, ev.sbm_values, running)
+            self._check_nan(tick, columns, levels, ev, running)
             ended = np.zeros(n, dtype=bool)
             for e, slot in zip(ends, end_slots, strict=True):
                 hit = running & ~ended & (columns[slot] != 0.0)
@@ -213,24 +213,26 @@ class BatchRunner:
         tick: int,
         columns: np.ndarray,
         levels: dict[str, np.ndarray],
-        sbm_values: np.ndarray,
+        ev: BatchEvaluation,
         running: np.ndarray,
     ) -> None:
-        """The single loop's ``isnan(sum(percepts) + sum(levels) + sum(SBM values))``."""
-        sums = []
-        for rows in (columns, list(levels.values()), sbm_values):
-            total = np.zeros(columns.shape[1])
-            for row in rows:
-                total = total + row
-            sums.append(total)
-        bad = np.flatnonzero(running & np.isnan((sums[0] + sums[1]) + sums[2]))
-        if bad.size:
-            k = int(bad[0])
+        """The single loop's check (ethobt/engine/nan.py): the drives, signals and SBM values
+        summed must be finite, and the percepts' sum not NaN; only a flagged agent is named."""
+        assert ev.signals is not None
+        states = np.zeros(columns.shape[1])
+        for row in levels.values():
+            states = states + row
+        total = states + ev.sbm_values.sum(axis=0) + ev.signals.sum(axis=0)
+        flagged = ~np.isfinite(total) | np.isnan(columns.sum(axis=0))
+        for k in np.flatnonzero(running & flagged).tolist():
             percepts = self.world.row(k)
             one = {name: float(v[k]) for name, v in levels.items()}
-            ev = self.interp.evaluate(percepts, one)
+            single = self.interp.evaluate(percepts, one)
             names = list(self.interp.signal_index)
-            raise nan_error(tick, percepts, one, ev, names, [s.name for s in self.interp.sbms])
+            sbm_names = [s.name for s in self.interp.sbms]
+            error = nan_error(tick, percepts, one, single, names, sbm_names)
+            if error is not None:
+                raise error
 
     def _timeline(self, result: RunResult, codes: np.ndarray, ap_names: tuple[str, ...]) -> None:
         """The agent's timeline, counts and switches from its codes, one segment at a time."""
