@@ -143,14 +143,25 @@ def test_non_finite_numbers_become_null() -> None:
     }
 
 
+#: a valid header of one SBM with one DBM (the reader validates the header before any tick)
+HEADER = json.dumps({
+    "ethobt_trace": 2, "ethobt_version": "0", "created": "", "task": "t", "task_file": None,
+    "task_sha256": None, "world": {"name": "w", "backend": "kinematic", "params": {}, "seed": 0,
+    "start": None}, "seed": None, "start": None, "max_steps": 5, "scene": None, "signals": ["s"],
+    "sbms": {"a": {"dbms": ["d"], "next": [None], "pf": ["s"], "releaser": ["s"], "ap": ["d"],
+                   "drives": [], "perception": [], "effect_gain": 0.0, "goal": None,
+                   "terminal": False, "explore": None}},
+})  # fmt: skip
+
+
 @pytest.mark.parametrize(
     ("text", "message"),
     [
         ("", ":1:1: empty trace"),
         ('{"ethobt_trace": 1}\n', ":1:1: not an ethobt trace of version 2 (version 1)"),
         ("[1]\n", ":1:1: expected a JSON object"),
-        ('{"ethobt_trace": 2}\n{"tick": 0\n', ":2:11: not JSON"),
-        ('{"ethobt_trace": 2}\n{"tick": 3}\n', ":2:1: a tick line without percepts"),
+        (HEADER + '\n{"tick": 0\n', ":2:11: not JSON"),
+        (HEADER + '\n{"tick": 3}\n', ":2:1: a tick line without percepts"),
     ],
 )
 def test_bad_traces_are_one_positioned_error(tmp_path: Path, text: str, message: str) -> None:

@@ -11,14 +11,26 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import stat
+from collections.abc import Iterator
 from pathlib import Path
+from typing import IO
 
 from ethobt.base.errors import EXIT_OS, LimitExceeded, PathError
 
 MAX_JSON_BYTES = 10_000_000
+MAX_PERCEPT_BYTES = 1_000_000
 MAX_DEPTH = 100
 MAX_INT_DIGITS = 64
+#: JSON Lines (traces): the longest line, the most (decompressed) bytes of one file, and the most
+#: whitespace between two lines; a gzip bomb ends at the first limit it passes
+MAX_LINE_BYTES = 64 << 20
+MAX_LINES_BYTES = 4 << 30
+MAX_BLANK_BYTES = 1 << 20
+_CHUNK = 1 << 20
+#: a run of empty lines, skipped in one step
+_LINE_ENDS = re.compile(rb"[\r\n]*")
 
 
 def regular_file(path: Path | str, what: str = "file") -> None:
@@ -69,6 +81,55 @@ def read_bytes(path: Path | str, max_bytes: int, what: str = "file") -> bytes:
             path, f"file is over {max_bytes} bytes, larger than the {max_bytes}-byte limit"
         )
     return b"".join(chunks)
+
+
+def bounded_lines(
+    raw: IO[bytes],
+    where: str,
+    max_line: int = MAX_LINE_BYTES,
+    max_total: int = MAX_LINES_BYTES,
+    max_blank: int = MAX_BLANK_BYTES,
+) -> Iterator[tuple[int, bytes]]:
+    """The non-blank lines of a binary stream (line end removed) with their 1-based numbers,
+    read in chunks so that no limit is passed by more than a chunk: a line longer than
+    ``max_line``, more than ``max_total`` bytes in all, or more than ``max_blank`` bytes of blank
+    lines in a row is a LimitExceeded ``WHERE:LINE:1: why``. Blank lines are skipped a run at a
+    time, so that a file of blank lines costs what reading it costs."""
+    buf, number, total, blank, scanned = bytearray(), 1, 0, 0, 0
+    while chunk := raw.read(_CHUNK):
+        total += len(chunk)
+        if total > max_total:
+            raise LimitExceeded(f"{where}:{number}:1: more than {max_total} bytes (the limit)")
+        buf += chunk
+        start = 0
+        while True:
+            skip = _LINE_ENDS.match(buf, start)
+            assert skip is not None  # the pattern matches the empty string
+            number += buf.count(b"\n", start, skip.end())
+            blank += skip.end() - start
+            start = skip.end()
+            if blank > max_blank:
+                raise LimitExceeded(f"{where}:{number}:1: more than {max_blank} bytes of "
+                                    "blank lines in a row (the limit)")  # fmt: skip
+            end = buf.find(b"\n", max(start, scanned))
+            if end < 0:
+                break
+            if end - start > max_line:
+                raise LimitExceeded(f"{where}:{number}:1: a line over {max_line} bytes (the limit)")
+            line = bytes(buf[start:end])
+            if line.strip():
+                yield number, line
+                blank = 0
+            else:  # spaces only: counted as blank
+                blank += end - start
+            number, start, scanned = number + 1, end + 1, 0
+        if start:
+            del buf[:start]
+        scanned = len(buf)
+        if scanned > max_line:
+            raise LimitExceeded(f"{where}:{number}:1: a line over {max_line} bytes (the limit)")
+    if buf.strip():
+        yield number, bytes(buf)
 
 
 def _int(text: str) -> int:

@@ -10,15 +10,24 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import cast
 
+from annotated_types import Le
 from pydantic import BaseModel
 
+from ethobt.base.errors import InvalidInput
 from ethobt.dsl import registry
 from ethobt.dsl.registry import ActionPattern
-from ethobt.dsl.spec import Task
+from ethobt.dsl.spec import Task, WorldSpec
 from ethobt.dsl.world import World
 from ethobt.engine.interpreter import Explorer, Interpreter
 from ethobt.engine.observers import Observer, RunResult
+
+#: the most steps of one run: the DSL's cap on ``world.max_steps``, for ``--max-steps`` and a
+#: trace header's ``max_steps`` too
+MAX_STEPS: int = next(
+    int(cast(int, m.le)) for m in WorldSpec.model_fields["max_steps"].metadata if isinstance(m, Le)
+)
 
 
 @dataclass(frozen=True)
@@ -80,6 +89,10 @@ class RunSettings:
         """The settings of a run of ``task``; ``None`` means the task's own choice. ``validated``
         is the task's ``world.params`` as a load validated them (so they are not validated
         again); an unknown backend raises :class:`ethobt.dsl.registry.RegistryError`."""
+        if max_steps is not None and not 1 <= max_steps <= MAX_STEPS:
+            raise InvalidInput(
+                f"--max-steps must be between 1 and {MAX_STEPS:,} (the DSL's cap), got {max_steps}"
+            )
         spec = task.world
         name = backend or spec.backend
         model = registry.world(name).params

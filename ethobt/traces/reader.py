@@ -1,80 +1,148 @@
 """Reading a trace back (docs/trace-format.md): the one place a trace file is opened and checked.
 
-``replay``, ``plot``, ``show-tree --at`` and the monitor read traces here. Every line is checked
-for its shape (header version, tick keys and order, nothing after the result) and a bad one is
-one :class:`TraceFormatError` ``FILE:LINE:COL: why``.
+``replay``, ``plot``, ``show-tree --at`` and the monitor read traces here. The file is read as a
+stream within the limits of :func:`ethobt.base.bounded.bounded_lines` (a gzip bomb ends at the
+first limit), every line is validated by its model (:mod:`ethobt.traces.models`) before it is
+used, and a bad one is one :class:`TraceFormatError` ``FILE:LINE:COL: why`` naming the first bad
+field. The ticks are kept compressed (:class:`ethobt.traces.store.Ticks`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import gzip
+import io
 import json
-from collections.abc import Iterable, Iterator
-from dataclasses import dataclass
+import zlib
+from collections.abc import Generator, Iterable, Iterator
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, cast
+from typing import IO, TypeVar, cast
 
-from ethobt.base.bounded import MAX_DEPTH, loads, regular_file
+from pydantic import ValidationError
+
+from ethobt.base.bounded import (
+    MAX_DEPTH,
+    MAX_PERCEPT_BYTES,
+    bounded_lines,
+    load_json,
+    loads,
+    regular_file,
+)
+from ethobt.base.errors import LimitExceeded
 from ethobt.dsl.world import Percepts, scene_pose
-from ethobt.traces.query import robot_xy, switches
+from ethobt.traces.models import (
+    HeaderModel,
+    ResultModel,
+    TickModel,
+    first_error,
+    tick_fits,
+)
+from ethobt.traces.query import robot_xy
 from ethobt.traces.records import (
+    SELECTION_KEYS,
     TICK_KEYS,
     TRACE_VERSION,
-    ResultLine,
     RunOutcome,
     Switch,
     TickLine,
     TraceFormatError,
     TraceHeader,
 )
+from ethobt.traces.store import Ticks
 
 #: a JSON object as read, before its shape is checked
 JsonObject = dict[str, object]
+_M = TypeVar("_M", TickModel, ResultModel)
 
 
-def open_trace(path: Path) -> IO[str]:
-    """The trace as text: the one place a trace file is opened for reading (a regular file
+def open_trace(path: Path) -> IO[bytes]:
+    """The trace's bytes: the one place a trace file is opened for reading (a regular file
     only; ``.gz`` decompressed as it is read)."""
     regular_file(path, "trace")
     if path.suffix == ".gz":
-        return gzip.open(path, "rt", encoding="utf-8")
-    return path.open("r", encoding="utf-8")
+        return cast(IO[bytes], gzip.open(path, "rb"))
+    return path.open("rb")
 
 
 @dataclass
 class Trace:
-    """A trace read back: the header, one dict per tick, and the result line if the run ended."""
+    """A trace read back: the header, the ticks (numbered from the header's ``first_tick``, 0
+    but in a rotated part after the first), the result line if the run ended, and what the
+    monitor and ``plot`` ask of every tick, gathered as the file was read."""
 
     path: Path
     header: TraceHeader
-    ticks: list[TickLine]
+    ticks: Ticks
     result: RunOutcome | None
+    first: int = 0
+    _switches: list[Switch] = field(default_factory=list)
+    _path: list[tuple[float, float]] = field(default_factory=list)
 
     def tick(self, n: int) -> TickLine:
-        """The line of tick ``n`` (ticks are numbered from 0, one line each)."""
-        if not 0 <= n < len(self.ticks):
-            raise TraceFormatError(f"{self.path}: no tick {n} (the trace has {len(self.ticks)})")
-        return self.ticks[n]
+        """The line of tick ``n`` (numbered from :attr:`first`, one line each)."""
+        if not self.first <= n < self.first + len(self.ticks):
+            last = self.first + len(self.ticks) - 1
+            have = f"ticks {self.first} to {last}" if self.ticks else "no ticks"
+            raise TraceFormatError(f"{self.path}: no tick {n} (the trace has {have})")
+        return self.ticks[n - self.first]
 
     def switches(self) -> list[Switch]:
         """The ticks where the selected SBM, DBM, AP or mode changed (the first tick included)."""
-        return switches(self.ticks)
+        return self._switches
 
     def path_xy(self) -> list[tuple[float, float]]:
         """The robot's path (the pose its scene names): true positions where the world reported
         them, else its estimate."""
-        pose = scene_pose(self.header.get("scene"))
-        return [robot_xy(t, pose) for t in self.ticks]
+        return self._path
 
 
-def _lines(path: Path) -> Iterator[tuple[int, str]]:
-    try:
-        with open_trace(path) as handle:
-            yield from enumerate(handle, start=1)
-    except UnicodeDecodeError:
-        raise TraceFormatError(f"{path}:1:1: not valid UTF-8 text") from None
-    except OSError as err:
-        raise TraceFormatError(f"{path}:1:1: cannot read the trace: {err}") from None
+def _lines(path: Path) -> Generator[tuple[int, str]]:
+    """The non-blank lines of a trace file, decoded, within the bounded reader's limits."""
+    with _GuardedReader(open_trace(path), path) as raw:
+        yield from _decoded(bounded_lines(cast(IO[bytes], raw), str(path)), path)
+
+
+class _GuardedReader(io.RawIOBase):
+    """A stream whose read errors (truncated gzip, bad deflate data, an I/O error) are one
+    :class:`TraceFormatError` naming the file and how far it was read."""
+
+    def __init__(self, raw: IO[bytes], path: Path) -> None:
+        super().__init__()
+        self.inner, self.path, self.done = raw, path, 0
+
+    def readable(self) -> bool:
+        return True
+
+    def read(self, size: int = -1) -> bytes:
+        try:
+            data = self.inner.read(size)
+        except EOFError:
+            raise self._error("the compressed data ends early (a truncated gzip file)") from None
+        except gzip.BadGzipFile as err:
+            raise self._error(f"not a gzip file ({err})") from None
+        except zlib.error as err:
+            raise self._error(f"bad compressed data ({err})") from None
+        except OSError as err:
+            raise self._error(f"cannot read the trace: {err.strerror or err}") from None
+        self.done += len(data)
+        return data
+
+    def _error(self, why: str) -> TraceFormatError:
+        return TraceFormatError(f"{self.path}:1:1: {why}, after {self.done} bytes")
+
+    def close(self) -> None:
+        self.inner.close()
+        super().close()
+
+
+def _decoded(lines: Iterable[tuple[int, bytes]], path: Path) -> Iterator[tuple[int, str]]:
+    for number, line in lines:
+        try:
+            yield number, line.decode("utf-8")
+        except UnicodeDecodeError as err:
+            why = f"{path}:{number}:{err.start + 1}: not valid UTF-8 text"
+            raise TraceFormatError(why) from None
 
 
 def parse_line(text: str, where: str) -> JsonObject:
@@ -92,8 +160,8 @@ def parse_line(text: str, where: str) -> JsonObject:
     return data
 
 
-def check_header(header: JsonObject, where: str) -> TraceHeader:
-    """The header line, once its version is known to be this reader's."""
+def check_header(header: JsonObject, where: str) -> HeaderModel:
+    """The header line, validated by its model once its version is known to be this reader's."""
     version = header.get("ethobt_trace")
     if version != TRACE_VERSION:
         why = "no 'ethobt_trace' key" if version is None else f"version {version!r}"
@@ -101,69 +169,124 @@ def check_header(header: JsonObject, where: str) -> TraceHeader:
             f"{where}:1: not an ethobt trace of version {TRACE_VERSION} ({why}); "
             "record it again with 'ethobt run TASK --trace FILE'"
         )
-    return cast(TraceHeader, header)
+    try:
+        return HeaderModel.model_validate(header)
+    except ValidationError as err:
+        raise TraceFormatError(f"{where}:1: header: {first_error(err)}") from None
 
 
 def read_trace(path: Path) -> Trace:
-    """Read and check a whole trace (header first, ticks numbered 0, 1, ...)."""
+    """Read and check a whole trace (header first, then ticks numbered one by one)."""
     return _parse(path, _lines(path))
 
 
 def read_trace_text(text: str, path: Path) -> Trace:
     """A trace held in memory (e.g. a fresh run's), checked as :func:`read_trace` does."""
-    return _parse(path, enumerate(text.splitlines(keepends=True), start=1))
+    raw = io.BytesIO(text.encode("utf-8"))
+    return _parse(path, _decoded(bounded_lines(raw, str(path)), path))
+
+
+class _Reading:
+    """The trace being read: each line checked against the header and gathered."""
+
+    def __init__(self, path: Path, header: JsonObject, model: HeaderModel) -> None:
+        self.model = model
+        self.trace = Trace(path, cast(TraceHeader, header), Ticks(), None, model.first_tick)
+        self.pose = scene_pose(cast(TraceHeader, header).get("scene"))
+        self.last: tuple[object, ...] | None = None
+
+    def line(self, data: JsonObject, text: str, where: str) -> None:
+        trace = self.trace
+        if trace.result is not None:
+            raise TraceFormatError(f"{where}:1: a line after the result line")
+        if "result" in data:
+            trace.result = cast(RunOutcome, data["result"])
+            _valid(ResultModel, data, where, "result line")
+            return
+        missing = [k for k in TICK_KEYS if k not in data]
+        if missing:
+            raise TraceFormatError(f"{where}:1: a tick line without {', '.join(missing)}")
+        tick = _valid(TickModel, data, where, "tick line")
+        expected = trace.first + len(trace.ticks)
+        if tick.tick != expected:
+            raise TraceFormatError(f"{where}:1: tick {tick.tick}, expected {expected}")
+        if len(trace.ticks) >= self.model.max_steps:
+            raise TraceFormatError(
+                f"{where}:1: more ticks than the header's max_steps ({self.model.max_steps})"
+            )
+        misfit = tick_fits(tick, self.model)
+        if misfit is not None:
+            raise TraceFormatError(f"{where}:1: tick line: {misfit}")
+        line = cast(TickLine, data)
+        trace.ticks.append(text.encode("utf-8"))
+        selected = line["selected"]
+        key = tuple(selected[k] for k in SELECTION_KEYS)
+        if key != self.last:
+            trace._switches.append({"tick": line["tick"], "sbm": selected["sbm"],
+                                    "dbm": selected["dbm"], "ap": selected["ap"],
+                                    "mode": selected["mode"]})  # fmt: skip
+            self.last = key
+        trace._path.append(robot_xy(line, self.pose))
+
+
+def _valid(model: type[_M], data: JsonObject, where: str, what: str) -> _M:
+    try:
+        return model.model_validate(data)
+    except ValidationError as err:
+        raise TraceFormatError(f"{where}:1: {what}: {first_error(err)}") from None
 
 
 def _parse(path: Path, lines: Iterable[tuple[int, str]]) -> Trace:
-    header: TraceHeader | None = None
-    ticks: list[TickLine] = []
-    result: RunOutcome | None = None
+    reading: _Reading | None = None
     for number, text in lines:
         where = f"{path}:{number}"
-        if not text.strip():
-            continue
-        data = parse_line(text.rstrip("\r\n"), where)
-        if header is None:
-            header = check_header(data, where)
-        elif result is not None:
-            raise TraceFormatError(f"{where}:1: a line after the result line")
-        elif "result" in data:
-            result = cast(ResultLine, data)["result"]
+        text = text.rstrip("\r\n")
+        data = parse_line(text, where)
+        if reading is None:
+            reading = _Reading(path, data, check_header(data, where))
         else:
-            missing = [k for k in TICK_KEYS if k not in data]
-            if missing:
-                raise TraceFormatError(f"{where}:1: a tick line without {', '.join(missing)}")
-            if data["tick"] != len(ticks):
-                raise TraceFormatError(f"{where}:1: tick {data['tick']}, expected {len(ticks)}")
-            ticks.append(cast(TickLine, data))
-    if header is None:
+            reading.line(data, text, where)
+    if reading is None:
         raise TraceFormatError(f"{path}:1:1: empty trace (no header line)")
-    return Trace(path, header, ticks, result)
+    return reading.trace
 
 
 def state_at(at: str, tick: int | None = None) -> tuple[Percepts, dict[str, float] | None]:
     """Percepts and drive levels for ``show-tree --at``: ``at`` is inline JSON or a file holding
-    a percepts object, one trace line, or a whole trace (then ``tick``, default the last).
-    The values are as read: the evaluator reports a percept that is not a number or a flag."""
+    a percepts object or one trace line (at most ``MAX_PERCEPT_BYTES``), or a whole trace (then
+    ``tick``, default the last). The values are as read: the evaluator reports a percept that is
+    not a number or a flag."""
     data: JsonObject
     if at.lstrip().startswith("{"):
+        if len(at) > MAX_PERCEPT_BYTES:
+            raise LimitExceeded(f"--at: inline JSON over {MAX_PERCEPT_BYTES} bytes (the limit)")
         data = parse_line(at, "--at:1")
     else:
         path = Path(at)
-        lines = [text for _, text in _lines(path) if text.strip()]
-        if not lines:
-            raise TraceFormatError(f"{path}:1:1: empty file")
-        where = f"{path}:1"
-        data = parse_line(lines[0].rstrip("\r\n"), where)
-        if "ethobt_trace" in data:
+        if _is_trace(path):
             trace = read_trace(path)
             if not trace.ticks:
                 raise TraceFormatError(f"{path}:1:1: the trace has no ticks")
-            data = dict(trace.tick(len(trace.ticks) - 1 if tick is None else tick))
-        elif len(lines) > 1:
-            data = parse_line("".join(lines), where)
+            data = dict(trace.tick(trace.first + len(trace.ticks) - 1 if tick is None else tick))
+        else:
+            loaded = load_json(path, MAX_PERCEPT_BYTES, "percept file")
+            if not isinstance(loaded, dict):
+                raise TraceFormatError(f"{path}:1:1: expected a JSON object")
+            data = loaded
     percepts = data.get("percepts")
     if isinstance(percepts, dict):  # one trace line
         drives = data.get("drives")
         return cast(Percepts, percepts), drives if isinstance(drives, dict) else None
     return cast(Percepts, data), None
+
+
+def _is_trace(path: Path) -> bool:
+    """Whether the file's first line is a trace header (read within the line limit)."""
+    with contextlib.closing(_lines(path)) as lines:
+        first = next(lines, None)
+    if first is None:
+        raise TraceFormatError(f"{path}:1:1: empty file")
+    try:
+        return "ethobt_trace" in parse_line(first[1], f"{path}:{first[0]}")
+    except TraceFormatError:
+        return False
