@@ -26,7 +26,7 @@ MAX_INT_DIGITS = 64
 #: JSON Lines (traces): the longest line, the most (decompressed) bytes of one file, and the most
 #: whitespace between two lines; a gzip bomb ends at the first limit it passes
 MAX_LINE_BYTES = 64 << 20
-MAX_LINES_BYTES = 4 << 30
+MAX_LINES_BYTES = 2 << 30
 MAX_BLANK_BYTES = 1 << 20
 _CHUNK = 1 << 20
 #: a run of empty lines, skipped in one step
@@ -116,8 +116,8 @@ def bounded_lines(
                 break
             if end - start > max_line:
                 raise LimitExceeded(f"{where}:{number}:1: a line over {max_line} bytes (the limit)")
-            line = bytes(buf[start:end])
-            if line.strip():
+            line = bytes(memoryview(buf)[start:end])
+            if not line.isspace():
                 yield number, line
                 blank = 0
             else:  # spaces only: counted as blank
@@ -128,7 +128,7 @@ def bounded_lines(
         scanned = len(buf)
         if scanned > max_line:
             raise LimitExceeded(f"{where}:{number}:1: a line over {max_line} bytes (the limit)")
-    if buf.strip():
+    if buf and not buf.isspace():
         yield number, bytes(buf)
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import gzip
 import io
+import json
 from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager
 from pathlib import Path
@@ -55,9 +56,18 @@ def part_path(path: Path, number: int) -> Path:
     return path.with_name(f"{stem}.{number:04d}.{rest}" if dot else f"{stem}.{number:04d}")
 
 
+def _part_header(header: str, first: str) -> str:
+    """The header line of a part after the first: the trace's, with ``first_tick`` the number
+    of the part's first tick line (``first``), so that the part reads alone."""
+    data = json.loads(header)
+    tick = json.loads(first).get("tick") if first.startswith('{"tick"') else None
+    return json.dumps({**data, "first_tick": tick if isinstance(tick, int) else 0}) + "\n"
+
+
 class RotatingTrace(io.TextIOBase):
     """A trace cut into parts, so that a robot that runs for days uses bounded disk: a new part
-    starts (with the header line again, so that every part reads alone) once the current one
+    starts (with the header line again, and its first tick's number, so that every part reads
+    alone: docs/trace-format.md) once the current one
     holds ``part_bytes`` characters; each part is finished atomically, and with ``keep`` only
     the newest ``keep`` parts stay. Every ``write`` is one whole line (as TraceWriter's are)."""
 
@@ -79,7 +89,7 @@ class RotatingTrace(io.TextIOBase):
         elif self._size >= self.part_bytes:
             self._finish_part()
         if self._out is None:
-            self._start_part(text is not self.header)
+            self._start_part(None if text is self.header else text)
         assert self._out is not None
         self._size += len(text)
         return self._out.write(text)
@@ -88,14 +98,15 @@ class RotatingTrace(io.TextIOBase):
         if self._out is not None:
             self._out.flush()
 
-    def _start_part(self, with_header: bool) -> None:
+    def _start_part(self, first: str | None) -> None:
         self.parts += 1
         self._part = ExitStack()
         self._out = self._part.enter_context(_one_file(part_path(self.path, self.parts)))
         self._size = 0
-        if with_header and self.header is not None:
-            self._size += len(self.header)
-            self._out.write(self.header)
+        if first is not None and self.header is not None:
+            header = _part_header(self.header, first)
+            self._size += len(header)
+            self._out.write(header)
 
     def _finish_part(self) -> None:
         if self._part is not None:
