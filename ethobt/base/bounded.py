@@ -176,6 +176,14 @@ def loads(text: str, max_depth: int = MAX_DEPTH) -> object:
     return value
 
 
+def loads_shaped(text: str) -> object:
+    """``json.loads`` of text whose shape a strict model validates next (a trace's tick line):
+    the integer limit and no ``NaN``/``Infinity`` tokens here; nesting and non-finite floats
+    (``1e400``) are left to the model, which refuses both, so that a long trace parses at
+    ``json``'s speed."""
+    return json.loads(text, parse_int=_int, parse_constant=_constant)
+
+
 def parse_json(text: str, where: Path | str, max_depth: int = MAX_DEPTH) -> object:
     """``json.loads`` with the limits; every problem is a PathError naming ``where``."""
     try:

@@ -2,7 +2,8 @@
 
 The typed dicts of :mod:`ethobt.traces.records` are what code reads; these models say what a
 line must hold for that reading to be safe: every key of its typed dict with the right type
-(strict: no ``"3"`` for 3, no ``true`` for a number; a number that was not finite is ``null``),
+(strict: no ``"3"`` for 3, no ``true`` for a number, no infinite number: one that was not finite
+is written ``null``),
 an in-tree per SBM whose ``next`` links name its own DBMs and reach a goal leaf without a
 cycle, and tick lines whose per-SBM arrays match the header's structure. Keys a model does not
 name are ignored, so a later writer may add some. The first bad field is reported with its path,
@@ -23,7 +24,7 @@ Num = float | None
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(strict=True, extra="ignore", frozen=True)
+    model_config = ConfigDict(strict=True, extra="ignore", frozen=True, allow_inf_nan=False)
 
 
 class WorldModel(_Model):

@@ -27,6 +27,7 @@ from ethobt.base.bounded import (
     bounded_lines,
     load_json,
     loads,
+    loads_shaped,
     regular_file,
 )
 from ethobt.base.errors import LimitExceeded
@@ -40,7 +41,6 @@ from ethobt.traces.models import (
 )
 from ethobt.traces.query import robot_xy
 from ethobt.traces.records import (
-    SELECTION_KEYS,
     TICK_KEYS,
     TRACE_VERSION,
     RunOutcome,
@@ -145,10 +145,12 @@ def _decoded(lines: Iterable[tuple[int, bytes]], path: Path) -> Iterator[tuple[i
             raise TraceFormatError(why) from None
 
 
-def parse_line(text: str, where: str) -> JsonObject:
-    """One JSON object of a trace; ``where`` is ``FILE:LINE`` for the error message."""
+def parse_line(text: str, where: str, shaped: bool = False) -> JsonObject:
+    """One JSON object of a trace; ``where`` is ``FILE:LINE`` for the error message. A
+    ``shaped`` line (a tick or result line) is validated by its strict model next, which
+    bounds its nesting and refuses infinite numbers (:func:`loads_shaped`)."""
     try:  # the bounded reader's limits: depth, integer length, no NaN or infinity
-        data = loads(text)
+        data = loads_shaped(text) if shaped else loads(text)
     except json.JSONDecodeError as err:
         raise TraceFormatError(f"{where}:{err.colno}: not JSON: {err.msg}") from None
     except RecursionError:
@@ -195,18 +197,19 @@ class _Reading:
         self.pose = scene_pose(cast(TraceHeader, header).get("scene"))
         self.last: tuple[object, ...] | None = None
 
-    def line(self, data: JsonObject, text: str, where: str) -> None:
+    def line(self, text: str, where: str) -> None:
+        """One line after the header: a tick (validated straight from its JSON text, the fast
+        path of a long trace) or the result line."""
         trace = self.trace
         if trace.result is not None:
             raise TraceFormatError(f"{where}:1: a line after the result line")
-        if "result" in data:
-            trace.result = cast(RunOutcome, data["result"])
-            _valid(ResultModel, data, where, "result line")
-            return
-        missing = [k for k in TICK_KEYS if k not in data]
-        if missing:
-            raise TraceFormatError(f"{where}:1: a tick line without {', '.join(missing)}")
-        tick = _valid(TickModel, data, where, "tick line")
+        if '"result"' in text[:64]:  # the writer's result line starts {"result": ...}
+            data = parse_line(text, where, shaped=True)
+            if "result" in data:
+                trace.result = cast(RunOutcome, data["result"])
+                _valid(ResultModel, data, where)
+                return
+        tick = _valid(TickModel, text, where)
         expected = trace.first + len(trace.ticks)
         if tick.tick != expected:
             raise TraceFormatError(f"{where}:1: tick {tick.tick}, expected {expected}")
@@ -217,22 +220,32 @@ class _Reading:
         misfit = tick_fits(tick, self.model)
         if misfit is not None:
             raise TraceFormatError(f"{where}:1: tick line: {misfit}")
-        line = cast(TickLine, data)
         trace.ticks.append(text.encode("utf-8"))
-        selected = line["selected"]
-        key = tuple(selected[k] for k in SELECTION_KEYS)
+        sel = tick.selected
+        key = (sel.sbm, sel.dbm, sel.ap, sel.mode)  # SELECTION_KEYS
         if key != self.last:
-            trace._switches.append({"tick": line["tick"], "sbm": selected["sbm"],
-                                    "dbm": selected["dbm"], "ap": selected["ap"],
-                                    "mode": selected["mode"]})  # fmt: skip
+            trace._switches.append({"tick": tick.tick, "sbm": sel.sbm, "dbm": sel.dbm,
+                                    "ap": sel.ap, "mode": sel.mode})  # fmt: skip
             self.last = key
-        trace._path.append(robot_xy(line, self.pose))
+        state = {"true": tick.true, "percepts": tick.percepts}
+        trace._path.append(robot_xy(cast(TickLine, state), self.pose))
 
 
-def _valid(model: type[_M], data: JsonObject, where: str, what: str) -> _M:
+def _valid(model: type[_M], line: str | JsonObject, where: str) -> _M:
+    """``line`` (JSON text, or parsed) as ``model``; the first bad field as one error."""
+    what = "tick line" if model is TickModel else "result line"
     try:
-        return model.model_validate(data)
+        if isinstance(line, str):
+            return model.model_validate_json(line)
+        return model.model_validate(line)
     except ValidationError as err:
+        first = err.errors(include_url=False)[0]
+        if first["type"] == "json_invalid" and isinstance(line, str):
+            parse_line(line, where, shaped=True)  # raises the positioned JSON error
+        top = {e["loc"][0] for e in err.errors() if e["type"] == "missing" and len(e["loc"]) == 1}
+        if first["type"] == "missing" and len(first["loc"]) == 1 and what == "tick line":
+            keys = [k for k in TICK_KEYS if k in top]
+            raise TraceFormatError(f"{where}:1: a tick line without {', '.join(keys)}") from None
         raise TraceFormatError(f"{where}:1: {what}: {first_error(err)}") from None
 
 
@@ -241,11 +254,11 @@ def _parse(path: Path, lines: Iterable[tuple[int, str]]) -> Trace:
     for number, text in lines:
         where = f"{path}:{number}"
         text = text.rstrip("\r\n")
-        data = parse_line(text, where)
         if reading is None:
+            data = parse_line(text, where)
             reading = _Reading(path, data, check_header(data, where))
         else:
-            reading.line(data, text, where)
+            reading.line(text, where)
     if reading is None:
         raise TraceFormatError(f"{path}:1:1: empty trace (no header line)")
     return reading.trace
