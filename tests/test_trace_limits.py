@@ -185,3 +185,17 @@ def test_every_rotated_part_reads_alone(tmp_path: Path) -> None:
     headers = [json.loads(gzip.decompress(p.read_bytes()).split(b"\n", 1)[0]) for p in parts]
     assert "first_tick" not in headers[0]  # the first part (and an unrotated trace): as before
     assert [h["first_tick"] for h in headers[1:]] == [read_trace(p).first for p in parts[1:]]
+
+
+def test_show_tree_svg_of_a_task_over_the_figure_limit_is_refused_at_once(tmp_path: Path) -> None:
+    from benchmarks.synthetic import generate
+    from ethobt.views.treeview import MAX_FIGURE_DBMS
+
+    task = generate(1, MAX_FIGURE_DBMS + 1, "chain").write(tmp_path)
+    for fmt in ("svg", "png"):
+        code, out = invoke("show-tree", str(task), "--format", fmt, "--out", str(tmp_path / "t"))
+        _one_line(code, out)
+        assert f"the task has 1,001 DBMs, more than the {MAX_FIGURE_DBMS:,}" in out
+    assert not (tmp_path / "t").exists()
+    code, out = invoke("show-tree", str(task), "--format", "mermaid")
+    assert code == 0 and out.count("-->") == MAX_FIGURE_DBMS

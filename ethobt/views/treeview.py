@@ -2,7 +2,9 @@
 
 Nodes sit where :mod:`ethobt.views.layout` puts them; with values (``--at``) each node shows
 V and V̂, a lit PF (STEP = 1) is filled green, and the selected DBM and its path to the goal
-(eq. (4)) are drawn thick in orange.
+(eq. (4)) are drawn thick in orange. A task of more than :data:`MAX_FIGURE_DBMS` DBMs is refused
+before drawing (docs/errors.md: the figure would take minutes and be unreadable); ``--format
+dot``, ``mermaid``, ``json`` and ``text`` have no such limit.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.patches import FancyBboxPatch  # noqa: E402
 
+from ethobt.base.errors import LimitExceeded  # noqa: E402
 from ethobt.engine.interpreter import Interpreter  # noqa: E402
 from ethobt.engine.values import Evaluation  # noqa: E402
 from ethobt.views.layout import selected_path, task_layout  # noqa: E402
@@ -23,10 +26,19 @@ SELECTED = "#e8590c"
 LIT = "#d3f9d8"
 IDLE = "#f1f3f5"
 BOX_W, BOX_H = 0.8, 0.6
+#: the most DBMs drawn as svg/png (drawing takes about 30 s for 500 and 85 s for 2,000 DBMs on a
+#: loaded 2-core machine, benchmarks in docs/errors.md)
+MAX_FIGURE_DBMS = 1000
 
 
 def render_figure(interp: Interpreter, ev: Evaluation | None = None, fmt: str = "svg") -> bytes:
     """The picture as SVG or PNG bytes."""
+    count = sum(len(sbm.dbms) for sbm in interp.task.sbms.values())
+    if count > MAX_FIGURE_DBMS:
+        raise LimitExceeded(
+            f"--format {fmt}: the task has {count:,} DBMs, more than the {MAX_FIGURE_DBMS:,} a "
+            "figure is drawn for; use --format dot, mermaid, json or text"
+        )
     data = tree_data(interp, ev)
     layouts = task_layout(interp.task)
     selected = data.get("selected")
