@@ -8,6 +8,7 @@ from __future__ import annotations
 import gzip
 import io
 import json
+import os
 from pathlib import Path
 
 import pytest
@@ -199,3 +200,38 @@ def test_show_tree_svg_of_a_task_over_the_figure_limit_is_refused_at_once(tmp_pa
     assert not (tmp_path / "t").exists()
     code, out = invoke("show-tree", str(task), "--format", "mermaid")
     assert code == 0 and out.count("-->") == MAX_FIGURE_DBMS
+
+
+def _with_task_file(packed: bytes, tmp_path: Path, task_file: str) -> Path:
+    lines = gzip.decompress(packed).decode().splitlines()
+    header = json.loads(lines[0])
+    header["task_file"] = task_file
+    path = tmp_path / "planted.jsonl"
+    path.write_text("\n".join([json.dumps(header), *lines[1:]]) + "\n")
+    return path
+
+
+def test_replay_check_never_parses_or_quotes_a_file_the_trace_names(
+    packed: bytes, tmp_path: Path
+) -> None:
+    secret = tmp_path / "secret.yaml"
+    secret.write_text("password: hunter2\nsbms: [1\n")
+    trace = _with_task_file(packed, tmp_path, str(secret))
+    code, out = invoke("replay", str(trace), "--check")
+    _one_line(code, out, status=1)
+    assert "hunter2" not in out and "password" not in out and "sha256 differs" in out
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    code, out = invoke("replay", str(_with_task_file(packed, tmp_path, str(fifo))), "--check")
+    _one_line(code, out, status=1)
+    assert "not a regular file" in out
+
+
+def test_replay_check_runs_the_task_file_the_user_names(packed: bytes, tmp_path: Path) -> None:
+    trace = _with_task_file(packed, tmp_path, str(tmp_path / "gone.yaml"))
+    code, out = invoke("replay", str(trace), "--check", "--task", PBIG)
+    assert code == 0 and "same 70 ticks" in out, out
+    other = str(TASKS / "pbig_charging.yaml")
+    code, out = invoke("replay", str(trace), "--check", "--task", other)
+    _one_line(code, out, status=1)
+    assert f"{other} is not the task file the trace was recorded from" in out

@@ -37,13 +37,17 @@ def replay(
     check: Annotated[
         bool, typer.Option(help="run the task again as the header says; exit 1 if it differs")
     ] = False,
+    task: Annotated[
+        Path | None,
+        typer.Option(help="with --check: the task file (else the header's, if its sha256 fits)"),
+    ] = None,
 ) -> None:
     """Step through a recorded trace in the browser monitor (scrubber, jumps to switches)."""
     from ethobt.traces.reader import read_trace
 
     recorded = read_trace(trace)
     if check:
-        _check_replay(trace, recorded)
+        _check_replay(trace, recorded, task)
     elif serve:
         from ethobt.monitor.server import serve_replay
 
@@ -51,7 +55,7 @@ def replay(
             serve_replay(recorded, port=port)
 
 
-def _check_replay(path: Path, recorded: Trace) -> None:
+def _check_replay(path: Path, recorded: Trace, task: Path | None) -> None:
     """Run the trace's task again (same file, world, parameters, seed, start) and compare."""
     from ethobt.engine.settings import RunSettings
     from ethobt.traces.check import TraceCheckError, first_difference, rerun
@@ -67,7 +71,7 @@ def _check_replay(path: Path, recorded: Trace) -> None:
 
     with about(path):
         try:
-            fresh = rerun(recorded, build)
+            fresh = rerun(recorded, build, task)
         except TraceCheckError as err:  # the trace cannot be checked: a failed check
             fail(str(err), EXIT_FAILED)
     difference = first_difference(recorded, fresh)

@@ -2,21 +2,27 @@
 
 The header names the task file with its sha256, the world backend, parameters and seed, and
 the run's seed, start and step limit (docs/trace-format.md), which is all a fresh run needs.
+The task file is the one the user names (``--task``), else the header's ``task_file``; either
+way its bytes must have the header's sha256 *before* a byte of it is parsed, so that a trace
+naming another file (``~/.ssh/id_rsa``) learns nothing of it: the error names only the path.
 """
 
 from __future__ import annotations
 
+import hashlib
 import io
 from collections.abc import Callable
 from pathlib import Path
 
-from ethobt.base.errors import EthobtError
+from ethobt.base.bounded import read_bytes
+from ethobt.base.errors import EthobtError, PathError
 from ethobt.dsl.loading import LoadedTask, load_task
 from ethobt.dsl.world import World
+from ethobt.dsl.yamlio.reader import MAX_BYTES
 from ethobt.engine.interpreter import Interpreter
 from ethobt.traces.reader import Trace, read_trace_text
 from ethobt.traces.records import TICK_KEYS
-from ethobt.traces.writer import TraceSource, TraceWriter, file_sha256
+from ethobt.traces.writer import TraceSource, TraceWriter
 
 #: (task, backend, world seed, world parameters) -> the world and what the header records
 WorldFactory = Callable[[LoadedTask, str, int | None, dict[str, object]], tuple[World, TraceSource]]
@@ -28,18 +34,35 @@ class TraceCheckError(EthobtError, ValueError):
     """The trace cannot be checked (no task file, or the file changed); says why."""
 
 
-def rerun(recorded: Trace, build: WorldFactory) -> Trace:
-    """The trace of a fresh run of the recorded task, world, seed and start."""
+def verified_task(recorded: Trace, task: Path | None) -> Path:
+    """The task file to run again: ``task``, else the header's; its sha256 is checked against
+    the header's before it is parsed (a bounded read of a regular file, nothing quoted)."""
     h = recorded.header
-    task_file = h.get("task_file")
-    if not task_file:
-        raise TraceCheckError(f"{recorded.path}: the trace does not name its task file")
-    w = h["world"]
-    loaded = load_task(Path(task_file), w["backend"])  # the run's world, its declaration
-    if file_sha256(loaded.path) != h["task_sha256"]:
+    named = task if task is not None else h.get("task_file")
+    if not named:
         raise TraceCheckError(
-            f"{recorded.path}: {loaded.path} changed since the trace was recorded (sha256)"
+            f"{recorded.path}: the trace does not name its task file; give it with --task FILE"
         )
+    path = Path(named)
+    try:
+        digest = hashlib.sha256(read_bytes(path, MAX_BYTES, "task file")).hexdigest()
+    except PathError as err:
+        why = f"{recorded.path}: cannot check against {path}: {err.message}"
+        raise TraceCheckError(why) from None
+    if digest != h["task_sha256"]:
+        raise TraceCheckError(
+            f"{recorded.path}: {path} is not the task file the trace was recorded from (its "
+            "sha256 differs: the file changed, or the trace names another file)"
+        )
+    return path
+
+
+def rerun(recorded: Trace, build: WorldFactory, task: Path | None = None) -> Trace:
+    """The trace of a fresh run of the recorded task (``task``, else the header's, verified by
+    its sha256 first), world, seed and start."""
+    h = recorded.header
+    w = h["world"]
+    loaded = load_task(verified_task(recorded, task), w["backend"])  # the run's world
     params = {k: v for k, v in w["params"].items() if k not in DISPLAY_ONLY}
     world, source = build(loaded, w["backend"], w["seed"], params)
     out = io.StringIO()
