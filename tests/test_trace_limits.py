@@ -9,6 +9,11 @@ import gzip
 import io
 import json
 import os
+import resource
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -235,3 +240,49 @@ def test_replay_check_runs_the_task_file_the_user_names(packed: bytes, tmp_path:
     code, out = invoke("replay", str(trace), "--check", "--task", other)
     _one_line(code, out, status=1)
     assert f"{other} is not the task file the trace was recorded from" in out
+
+
+SPIN = """ethobt: 1
+name: spin
+world: {name: pbig, backend: kinematic, seed: 0, max_steps: 1000000}
+perception: {always: "1"}
+action_patterns: {spin: {repeat: [TURN_L]}}
+sbms: {s: {dbms: [{name: spin, pf: always, ap: spin}]}}
+"""
+
+
+@pytest.mark.parametrize("trace", ["t.jsonl", "t.jsonl.gz"])
+def test_sigterm_during_run_trace_leaves_no_temporary_and_exits_143(
+    tmp_path: Path, trace: str
+) -> None:
+    task = tmp_path / "spin.yaml"
+    task.write_text(SPIN)
+    command = [sys.executable, "-m", "ethobt", "run", str(task), "--trace", str(tmp_path / trace)]
+    child = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 30
+        while not any(".tmp" in p.name for p in tmp_path.iterdir()):  # the run is writing
+            assert child.poll() is None and time.monotonic() < deadline
+            time.sleep(0.02)
+        child.send_signal(signal.SIGTERM)
+        _, err = child.communicate(timeout=30)
+    finally:
+        if child.poll() is None:
+            child.kill()
+            child.wait()
+    assert child.returncode == 143 and err.strip() == "terminated", err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["spin.yaml"]
+
+
+@pytest.mark.parametrize("trace", ["t.jsonl", "t.jsonl.gz"])
+def test_run_trace_on_a_full_disk_exits_3_and_leaves_nothing(tmp_path: Path, trace: str) -> None:
+    def small_files() -> None:  # the OS refuses a file over 3 kB, as a full disk does
+        resource.setrlimit(resource.RLIMIT_FSIZE, (3_000, 3_000))
+
+    out = tmp_path / trace
+    done = subprocess.run([sys.executable, "-m", "ethobt", "run", PBIG, "--trace", str(out),
+                           "--quiet", "--start", "right"], capture_output=True, text=True,
+                          preexec_fn=small_files, timeout=60, check=False)  # fmt: skip
+    assert done.returncode == 3, done.stderr
+    assert done.stderr.strip() == f"{out}: cannot write: File too large"
+    assert list(tmp_path.iterdir()) == []

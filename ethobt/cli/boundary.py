@@ -27,7 +27,7 @@ from ethobt.base.errors import (
     PathError,
     TaskFileError,
 )
-from ethobt.cli.interrupt import while_running
+from ethobt.cli.interrupt import EXIT_TERMINATED, Terminated, while_running
 from ethobt.dsl.loading import TaskValidationError
 
 BUG = "ethobt: internal error (a bug in ethobt or a plug-in; please report it with the traceback)"
@@ -87,6 +87,8 @@ class Boundary(TyperGroup):
             return super().invoke(ctx)
         except (typer.Exit, typer.Abort, typer.TyperException):
             raise  # typer's own: an exit status, or a usage error it prints itself
+        except Terminated:
+            code, line = EXIT_TERMINATED, "terminated"
         except KeyboardInterrupt:
             code, line = codes.EXIT_INTERRUPTED, "interrupted"
         except TaskValidationError as err:  # one positioned line per error
