@@ -121,3 +121,20 @@ def test_more_ticks_than_the_header_allows_are_refused(recorded: Lines, tmp_path
     lines[0]["max_steps"] = 2
     with pytest.raises(TraceFormatError, match=r":4:1: more ticks than the header's max_steps"):
         read_trace(_write(tmp_path, lines))
+
+
+def test_the_models_validate_every_key_the_typed_dicts_declare() -> None:
+    from typing import get_type_hints
+
+    from ethobt.traces import models, records
+
+    pairs = [
+        (models.HeaderModel, records.TraceHeader), (models.WorldModel, records.WorldRecord),
+        (models.SbmModel, records.SbmStructure), (models.TickModel, records.TickLine),
+        (models.TermsModel, records.SbmTerms), (models.ColumnsModel, records.DbmColumns),
+        (models.SelectionModel, records.Selection), (models.OutcomeModel, records.RunOutcome),
+        (models.ResultModel, records.ResultLine),
+    ]  # fmt: skip
+    for model, shape in pairs:
+        extra = {"first_tick"} if model is models.HeaderModel else set()
+        assert set(model.model_fields) == set(get_type_hints(shape)) | extra, model
