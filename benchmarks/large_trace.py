@@ -5,8 +5,9 @@
 Synthesises a part of about ``--mb`` MB from a real ``pbig_charging`` run (its tick lines
 repeated, renumbered; the header's ``max_steps`` raised to fit) and one a tenth of its size,
 then times ``ethobt plot`` and ``ethobt replay --no-serve`` on each in a fresh process under
-``/usr/bin/time -v`` (wall time, peak RSS). MET when the large part costs at most 15 times the
-small one (10 would be exactly proportional; start-up is a constant both pay).
+``/usr/bin/time -v`` (wall and CPU time, peak RSS). MET when the large part costs at most 15
+times the CPU of the small one (10 would be exactly proportional; start-up is a constant both
+pay; CPU, not wall time, so that other load on the machine does not decide).
 """
 
 from __future__ import annotations
@@ -40,17 +41,19 @@ def synthesise(out: Path, megabytes: float, seed_trace: Path) -> int:
     return count
 
 
-def measured(args: list[str]) -> tuple[float, int]:
-    """(wall seconds, peak RSS in kB) of one command in a fresh process."""
+def measured(args: list[str]) -> tuple[float, float, int]:
+    """(wall seconds, CPU seconds, peak RSS in kB) of one command in a fresh process."""
     done = subprocess.run(["/usr/bin/time", "-v", *args], capture_output=True, text=True,
                           check=False)  # fmt: skip
     if done.returncode != 0:
         raise SystemExit(f"{' '.join(args)} failed: {done.stderr[-2000:]}")
     wall = re.search(r"Elapsed \(wall clock\) time.*: (?:(\d+):)?(\d+):([\d.]+)", done.stderr)
     rss = re.search(r"Maximum resident set size \(kbytes\): (\d+)", done.stderr)
-    assert wall is not None and rss is not None
+    cpu = [float(x) for x in re.findall(r"(?:User|System) time \(seconds\): ([\d.]+)", done.stderr)]
+    assert wall is not None and rss is not None and len(cpu) == 2
     hours, minutes, seconds = wall.groups()
-    return int(hours or 0) * 3600 + int(minutes) * 60 + float(seconds), int(rss.group(1))
+    elapsed = int(hours or 0) * 3600 + int(minutes) * 60 + float(seconds)
+    return elapsed, sum(cpu), int(rss.group(1))
 
 
 def main() -> None:
@@ -70,14 +73,15 @@ def main() -> None:
         mb = part.stat().st_size / 1e6
         for command in (["plot", str(part), "--out", str(work / f"plots-{name}")],
                         ["replay", str(part), "--no-serve"]):  # fmt: skip
-            wall, rss = measured([*ethobt, *command])
-            results[(name, command[0])] = wall
-            print(f"{command[0]:6s} {name:5s} part: {mb:6.1f} MB, {ticks:6d} ticks: "
-                  f"{wall:6.2f} s, peak RSS {rss / 1024:6.0f} MiB")  # fmt: skip
+            wall, cpu, rss = measured([*ethobt, *command])
+            results[(name, command[0])] = cpu
+            print(f"{command[0]:6s} {name:5s} part: {mb:6.1f} MB, {ticks:6d} ticks: {wall:6.2f} s "
+                  f"wall, {cpu:6.2f} s CPU, peak RSS {rss / 1024:6.0f} MiB")  # fmt: skip
     for command in ("plot", "replay"):
         ratio = results[("large", command)] / results[("small", command)]
         verdict = "MET" if ratio <= ALLOWED_RATIO else "MISSED"
-        print(f"{command}: large / small = {ratio:.1f} (10x the data; at most {ALLOWED_RATIO:.0f}) "
+        print(f"{command}: CPU large / small = {ratio:.1f} (10x the data; at most "
+              f"{ALLOWED_RATIO:.0f}) "
               f"{verdict}")  # fmt: skip
 
 

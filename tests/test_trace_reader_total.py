@@ -138,3 +138,15 @@ def test_the_models_validate_every_key_the_typed_dicts_declare() -> None:
     for model, shape in pairs:
         extra = {"first_tick"} if model is models.HeaderModel else set()
         assert set(model.model_fields) == set(get_type_hints(shape)) | extra, model
+
+
+@pytest.mark.parametrize("number", ["1e400", "Infinity", "NaN"])
+def test_a_number_beyond_a_float_in_a_tick_is_refused(
+    recorded: Lines, tmp_path: Path, number: str
+) -> None:
+    path = _write(tmp_path, recorded)
+    lines = path.read_text().splitlines()
+    lines[1] = lines[1].replace('"task_urge": 0.3', f'"task_urge": {number}', 1)
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(TraceFormatError, match=r":2:1: .*(finite|not a number JSON allows)"):
+        read_trace(path)
