@@ -66,6 +66,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--tree", type=Path, default=HERE)
     tree = parser.parse_args().tree.resolve()
+    sys.path.insert(0, str(tree))  # the case modules import the tree's cli and tests.conftest
     work = Path(tempfile.mkdtemp(prefix="trace-cases-"))
     pbig = str(tree / "tasks" / "pbig.yaml")
     total = _module("test_trace_reader_total")

@@ -90,7 +90,7 @@ def test_not_gzip_at_all_is_one_line_exit_2(tmp_path: Path) -> None:
     path.write_text('{"ethobt_trace": 2}\n')
     code, out = invoke("plot", str(path), "--out", str(tmp_path))
     _one_line(code, out)
-    assert "not a gzip file" in out
+    assert "not a valid gzip file" in out
 
 
 @pytest.fixture(scope="module")

@@ -120,7 +120,7 @@ class _GuardedReader(io.RawIOBase):
         except EOFError:
             raise self._error("the compressed data ends early (a truncated gzip file)") from None
         except gzip.BadGzipFile as err:
-            raise self._error(f"not a gzip file ({err})") from None
+            raise self._error(f"not a valid gzip file ({err})") from None
         except zlib.error as err:
             raise self._error(f"bad compressed data ({err})") from None
         except OSError as err:
