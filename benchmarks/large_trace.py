@@ -21,6 +21,10 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from ethobt.base.fileio import open_atomic  # noqa: E402
+
 TASK = ROOT / "tasks" / "pbig_charging.yaml"
 ALLOWED_RATIO = 15.0
 
@@ -32,12 +36,12 @@ def synthesise(out: Path, megabytes: float, seed_trace: Path) -> int:
     per_tick = sum(len(x) + 1 for x in lines[1 : 1 + len(ticks)]) / len(ticks)
     count = int(megabytes * 1e6 / per_tick)
     header["max_steps"] = count
-    with out.open("w", encoding="utf-8") as handle:
-        handle.write(json.dumps(header) + "\n")
+    with open_atomic(out) as raw:
+        raw.write((json.dumps(header) + "\n").encode())
         for n in range(count):
             tick = ticks[n % len(ticks)]
             tick["tick"] = n
-            handle.write(json.dumps(tick) + "\n")
+            raw.write((json.dumps(tick) + "\n").encode())
     return count
 
 

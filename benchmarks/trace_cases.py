@@ -73,6 +73,8 @@ def main() -> None:
     limits = _module("test_trace_limits")
     tally: dict[str, Counter[str]] = {}
 
+    from ethobt.base.fileio import write_atomic  # the tree's one writer
+
     def case(surface: str, ok: bool) -> None:
         tally.setdefault(surface, Counter())["clean" if ok else "not clean"] += 1
 
@@ -80,28 +82,28 @@ def main() -> None:
     _cli(tree, ["run", pbig, "--start", "right", "--trace", str(plain), "--quiet"])
     recorded = [json.loads(line) for line in plain.read_text().splitlines()]
     packed = gzip.compress(plain.read_bytes(), mtime=0)
-    for name, change, _ in total.CASES:  # headers and lines
+    for i, (_, change, _) in enumerate(total.CASES):  # headers and lines
         lines = json.loads(json.dumps(recorded))
         change(lines)
-        bad = work / f"bad-{len(tally.get('headers and lines', ()))}.jsonl"
-        bad.write_text("".join(json.dumps(x) + "\n" for x in lines))
+        bad = work / f"bad-{i}.jsonl"
+        write_atomic(bad, "".join(json.dumps(x) + "\n" for x in lines))
         for args in (["replay", str(bad), "--no-serve"], ["replay", str(bad), "--check"],
                      ["plot", str(bad), "--out", str(work / "plots")]):  # fmt: skip
             case("headers and lines", _clean(*_cli(tree, args), 2))
     for i, fraction in enumerate(limits.CUTS):  # compressed traces
         cut = work / f"cut{i}.jsonl.gz"
-        cut.write_bytes(packed[: max(1, int(len(packed) * fraction))])
+        write_atomic(cut, packed[: max(1, int(len(packed) * fraction))])
         for args in (["plot", str(cut), "--out", str(work)], ["replay", str(cut), "--no-serve"]):
             case("compressed", _clean(*_cli(tree, args), 2))
     middle = len(packed) // 2
     corrupt = work / "corrupt.jsonl.gz"
-    corrupt.write_bytes(packed[:middle] + bytes(b ^ 0x5A for b in packed[middle : middle + 64])
+    write_atomic(corrupt, packed[:middle] + bytes(b ^ 0x5A for b in packed[middle : middle + 64])
                         + packed[middle + 64 :])  # fmt: skip
     case("compressed", _clean(*_cli(tree, ["replay", str(corrupt), "--no-serve"]), 2))
     bomb = work / "bomb.jsonl.gz"
-    bomb.write_bytes(limits._members(b"0" * (16 << 20), 96))
+    write_atomic(bomb, limits._members(b"0" * (16 << 20), 96))
     blank = work / "blank.jsonl.gz"
-    blank.write_bytes(limits._members(b"\n" * (16 << 20), 38))
+    write_atomic(blank, limits._members(b"\n" * (16 << 20), 38))
     for args in (["plot", str(bomb), "--out", str(work)], ["replay", str(bomb), "--check"],
                  ["show-tree", pbig, "--at", str(bomb)],
                  ["plot", str(blank), "--out", str(work)]):  # fmt: skip
@@ -114,24 +116,24 @@ def main() -> None:
         code, out = _cli(tree, ["plot", str(part), "--out", str(work / f"p-{part.name}")])
         case("rotated parts", code == 0)
     big = work / "big.json"  # documented limits
-    big.write_text(json.dumps({"box.seen": True, "pad": "x" * 50_000_000}))
+    write_atomic(big, json.dumps({"box.seen": True, "pad": "x" * 50_000_000}))
     case("limits", _clean(*_cli(tree, ["show-tree", pbig, "--at", str(big)]), 2))
     header = json.loads(json.dumps(recorded))
     header[0]["max_steps"] = 10**9
     steps = work / "steps.jsonl"
-    steps.write_text("".join(json.dumps(x) + "\n" for x in header))
+    write_atomic(steps, "".join(json.dumps(x) + "\n" for x in header))
     case("limits", _clean(*_cli(tree, ["replay", str(steps), "--check"]), 2))
     case("limits", _clean(*_cli(tree, ["run", pbig, "--max-steps", "1000000000000"]), 2))
     huge = work / "huge.yaml"  # 31,276 DBMs sharing one PF and AP: under the 1 MB file limit
-    huge.write_text(HUGE)
+    write_atomic(huge, HUGE)
     code, out = _cli(tree, ["show-tree", str(huge), "--format", "svg", "--out", str(work / "x")])
     case("limits", code in (0, 2) and "Traceback" not in out)
     secret = work / "secret.yaml"  # replay --check and a planted task_file
-    secret.write_text("password: hunter2\n")
+    write_atomic(secret, "password: hunter2\n")
     planted = json.loads(json.dumps(recorded))
     planted[0]["task_file"] = str(secret)
     leak = work / "leak.jsonl"
-    leak.write_text("".join(json.dumps(x) + "\n" for x in planted))
+    write_atomic(leak, "".join(json.dumps(x) + "\n" for x in planted))
     code, out = _cli(tree, ["replay", str(leak), "--check"])
     case("replay --check task file", _clean(code, out, 1) and "hunter2" not in out)
     for trace in ("full.jsonl", "full.jsonl.gz"):  # exit statuses
@@ -142,7 +144,7 @@ def main() -> None:
         case("full disk, SIGTERM", _clean(code, out, 3) and not out_path.exists())
     spin = work / "spin" / "spin.yaml"
     spin.parent.mkdir()
-    spin.write_text(limits.SPIN)
+    write_atomic(spin, limits.SPIN)
     for trace in ("t.jsonl", "t.jsonl.gz"):
         child = subprocess.Popen([sys.executable, "-m", "ethobt", "run", str(spin), "--trace",
                                   str(spin.parent / trace)], env={**os.environ,
