@@ -57,7 +57,7 @@ def test_mcaps_own_reader_decodes_the_trace_with_the_ros2_decoder(traces) -> Non
 def test_an_mcap_trace_reads_back_as_its_jsonl_twin(traces) -> None:  # type: ignore[no-untyped-def]
     mcap, jsonl = traces
     a, b = read_trace(mcap), read_trace(jsonl)
-    assert a.ticks == b.ticks and a.result == b.result and a.result is not None
+    assert list(a.ticks) == list(b.ticks) and a.result == b.result and a.result is not None
     assert a.result["success"]
 
 
