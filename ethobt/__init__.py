@@ -6,9 +6,11 @@ The Python API mirrors the CLI::
     loaded = ethobt.load_task("tasks/pbig.yaml")
     ev = ethobt.evaluate(loaded.task, percepts)   # eqs. (1)-(5) and the selection
     ev.sbms["pbig"].dbms["push"].value, ev.selected.dbm
-    ethobt.run(loaded.task, world)                # one episode on a World
+    ethobt.run("tasks/charging.yaml")             # as `ethobt run`: the world of its world block
+    ethobt.run("tasks/pbig.yaml", start="left", seed=3, world="kinematic")
+    ethobt.run(loaded.task, world)                # one episode on a World you built
     print(ethobt.render(loaded, "mermaid"))       # show-tree
-    ethobt.learn("tasks/pbig_learn.yaml", world, ap="move_to_box")   # and write it back
+    ethobt.learn("tasks/pbig_learn.yaml", ap="move_to_box")   # `ethobt learn`, and write it back
 """
 
 from __future__ import annotations
@@ -45,6 +47,7 @@ __all__ = [
     "evaluate",
     "learn",
     "load_task",
+    "make_world",
     "render",
     "run",
     "validate",
@@ -111,44 +114,91 @@ def evaluate(task: Task, percepts: Percepts, drives: dict[str, float] | None = N
     return hit[1].evaluate(percepts, drives)
 
 
+def make_world(task: Task, settings: RunSettings) -> World:
+    """The world ``ethobt run`` builds for ``task``: the backend, seed, start and parameters
+    that ``settings`` resolved from the task's ``world:`` block and the caller's choices."""
+    import ethobt.sims
+
+    return ethobt.sims.make_world(
+        settings.backend,
+        primitives=task.primitive_table(),
+        seed=settings.world_seed,
+        start=settings.world_start,
+        params=settings.world_params,
+        **settings.extra,
+    )
+
+
 def run(
-    task: Task,
-    world: World,
+    task: str | Path | LoadedTask | Task,
+    world: World | str | None = None,
     base_dir: Path | None = None,
     *,
     seed: int | None = None,
     start: str | None = None,
     max_steps: int | None = None,
+    params: Mapping[str, object] | None = None,
     settings: RunSettings | None = None,
     observers: Sequence[Observer] = (),
     explorer: Explorer | None = None,
     patterns: Mapping[str, ActionPattern] | None = None,
     until: Sequence[str] | None = None,
 ) -> RunResult:
-    """Run one episode of ``task`` on ``world``: with ``settings`` (what ``ethobt run``
-    resolves, :meth:`RunSettings.resolve`), else with ``seed``, ``start`` and ``max_steps``
-    (None: the world's own seed and start, the task's ``world.max_steps``). ``explorer``,
-    ``patterns`` and ``until`` are a learner's hooks (:meth:`Interpreter.run`)."""
+    """What ``ethobt run`` does: one episode of ``task`` (a file, a loaded task or a task).
+
+    ``world`` None or a backend name: the world is built from the task's ``world:`` block
+    (seed, start, parameters) as the command line builds it, through one
+    :meth:`RunSettings.resolve` with ``seed``, ``start``, ``max_steps`` and ``params`` on top,
+    and closed after the episode. ``world`` a :class:`World`: that world, with ``settings``
+    if given, else ``seed``, ``start`` and ``max_steps`` (None: the world's own seed and
+    start). ``explorer``, ``patterns`` and ``until`` are a learner's hooks
+    (:meth:`Interpreter.run`)."""
+    from ethobt.dsl.loading import LoadedTask, load_task
     from ethobt.engine.interpreter import Interpreter
     from ethobt.engine.settings import RunSettings
 
+    backend = world if isinstance(world, str) else None
+    loaded = load_task(task, backend) if isinstance(task, str | Path) else task
+    validated = None
+    if isinstance(loaded, LoadedTask):
+        spec, base_dir, validated = loaded.task, loaded.path.parent, loaded.world_params
+    else:
+        spec = loaded
+    interp = Interpreter(spec, base_dir)
+    if world is not None and not isinstance(world, str):
+        if settings is None:
+            settings = RunSettings(spec.world.backend, seed=seed, start=start, max_steps=max_steps)
+        return settings.run(
+            interp, world, observers, explorer=explorer, patterns=patterns, until=until
+        )
     if settings is None:
-        settings = RunSettings(task.world.backend, seed=seed, start=start, max_steps=max_steps)
-    return settings.run(
-        Interpreter(task, base_dir),
-        world,
-        observers,
-        explorer=explorer,
-        patterns=patterns,
-        until=until,
-    )
+        settings = RunSettings.resolve(
+            spec,
+            backend=backend,
+            seed=seed,
+            start=start,
+            max_steps=max_steps,
+            params=params,
+            validated=validated,
+        )
+    built = make_world(spec, settings)
+    try:
+        return settings.run(
+            interp, built, observers, explorer=explorer, patterns=patterns, until=until
+        )
+    finally:
+        built.close()
 
 
 def render(
-    task: Task | LoadedTask, format: str = "text", percepts: Mapping[str, float] | None = None
+    task: Task | LoadedTask,
+    format: str = "text",
+    percepts: Mapping[str, float] | None = None,
+    drives: dict[str, float] | None = None,
+    width: int = 100,
 ) -> str:
     """What ``ethobt show-tree`` prints: ``text``, ``json``, ``dot`` or ``mermaid``, with the
-    values of eqs. (1)-(5) and the selection when ``percepts`` are given."""
+    values of eqs. (1)-(5) and the selection when ``percepts`` (and ``drives``) are given."""
     import io
 
     from rich.console import Console
@@ -163,45 +213,62 @@ def render(
         interp = Interpreter(task.task, task.path.parent)
     else:
         interp = Interpreter(task)
-    ev = None if percepts is None else interp.evaluate(percepts)
+    ev = None if percepts is None else interp.evaluate(percepts, drives)
     if format != "text":
         draw = {"json": render_json, "dot": render_dot, "mermaid": render_mermaid}
         return draw[format](interp, ev)
     out = io.StringIO()
-    Console(file=out, width=100, color_system=None).print(render_text(interp, ev))
+    Console(file=out, width=width, color_system=None).print(render_text(interp, ev))
     return out.getvalue()
 
 
 def learn(
     path: str | Path,
-    world: World,
+    world: World | str | None = None,
     *,
     ap: str | None = None,
     sbm: str | None = None,
+    seed: int = 0,
+    start: str | None = None,
     write: bool = True,
     force: bool = False,
     **options: Any,
 ) -> LearnRun:
     """What ``ethobt learn`` does: learn action pattern ``ap`` (Sec. 5.4) or the DBMs of
-    ``sbm`` (Sec. 5.5) on ``world`` up to the stopping rule and, with ``write``, write them
-    into the task file, unless the whole task would then do worse than the file (``force``
-    writes anyway; ``run.written`` says which happened).
+    ``sbm`` (Sec. 5.5) up to the stopping rule and, with ``write``, write them into the task
+    file, unless the whole task would then do worse than the file (``force`` writes anyway;
+    ``run.written`` says which happened).
 
+    ``world`` None or a backend name: the world is built from the task's ``world:`` block
+    with ``seed`` as ``ethobt learn --seed`` builds it (:func:`make_world`), and closed after.
     ``options`` are those of :func:`ethobt.learning.learn_ap` / ``learn_sbm`` (method,
-    episodes, seed, start, resume, compete). Returns the learning run (episodes, the check,
-    curve, learner).
+    episodes, resume, compete). Returns the learning run (episodes, the check, curve, learner).
     """
     from ethobt import learning
     from ethobt.dsl.loading import load_task
+    from ethobt.engine.settings import RunSettings
 
     if (ap is None) == (sbm is None):
         raise InvalidInput("give exactly one of ap and sbm")
-    loaded = load_task(path)
-    if ap is not None:
-        result = learning.learn_ap(loaded, world, ap, **options)
-    else:
-        result = learning.learn_sbm(loaded, world, sbm or "", **options)
-    if write and result.edits and (force or not learning.compare(loaded, result, world).worse):
-        learning.save(loaded, result)
-        result.written = True
+    backend = world if isinstance(world, str) else None
+    loaded = load_task(path, backend)
+    built = None
+    if world is None or isinstance(world, str):
+        settings = RunSettings.resolve(
+            loaded.task, backend=backend, seed=seed, start=start, validated=loaded.world_params
+        )
+        world = built = make_world(loaded.task, settings)
+    try:
+        if ap is not None:
+            result = learning.learn_ap(loaded, world, ap, seed=seed, start=start, **options)
+        else:
+            result = learning.learn_sbm(
+                loaded, world, sbm or "", seed=seed, start=start, **options
+            )
+        if write and result.edits and (force or not learning.compare(loaded, result, world).worse):
+            learning.save(loaded, result)
+            result.written = True
+    finally:
+        if built is not None:
+            built.close()
     return result

@@ -59,18 +59,11 @@ def check_start(backend: str, start: str | None, what: str, prefix: str) -> None
 
 
 def make_world(loaded: LoadedTask, settings: RunSettings) -> World:
-    """Build the task's world as ``settings`` say (ethobt itself never imports a simulator)."""
-    import ethobt.sims
+    """Build the task's world as ``settings`` say, as the API does (:func:`ethobt.make_world`)."""
+    import ethobt
 
     with about(loaded.path):
-        return ethobt.sims.make_world(
-            settings.backend,
-            primitives=loaded.task.primitive_table(),
-            seed=settings.world_seed,
-            start=settings.world_start,
-            params=settings.world_params,
-            **settings.extra,
-        )
+        return ethobt.make_world(loaded.task, settings)
     raise AssertionError("unreachable")
 
 

@@ -17,7 +17,6 @@ from ethobt.cli.boundary import fail, say
 from ethobt.cli.choices import parse_world
 from ethobt.cli.common import WORLD_HELP, console
 from ethobt.dsl import registry
-from ethobt.dsl.loading import TaskValidationError, load_task
 
 #: The schema ships inside the package (``schemas/ethobt.schema.json`` links to it in a checkout).
 SCHEMA_PATH = Path(str(resources.files("ethobt").joinpath("ethobt.schema.json")))
@@ -34,17 +33,19 @@ def validate(
     ] = None,
 ) -> None:
     """Check task files, and each against its world; print 'ok' or positioned errors (exit 2)."""
+    import ethobt
+
     bad = False
     for path in tasks:
+        found: list[object]
         try:
-            load_task(path, world)
-        except TaskValidationError as err:
-            say(str(err))
-            bad = True
+            found = list(ethobt.validate(path, world))
         except registry.RegistryError as err:
-            say(f"{path}: {err}")
-            bad = True
-        else:
+            found = [f"{path}: {err}"]
+        for error in found:
+            say(str(error))
+        bad = bad or bool(found)
+        if not found:
             sys.stdout.write(f"{path}: ok\n")
     raise typer.Exit(EXIT_BAD_INPUT if bad else EXIT_OK)
 

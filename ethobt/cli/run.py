@@ -25,7 +25,6 @@ from ethobt.cli.common import (
 if TYPE_CHECKING:
     from ethobt.dsl.loading import LoadedTask
     from ethobt.dsl.world import World
-    from ethobt.engine.interpreter import Interpreter
     from ethobt.engine.observers import RunResult
     from ethobt.engine.settings import RunSettings
 
@@ -94,9 +93,8 @@ def run(
     the_world = make_world(loaded, settings)
     with ExitStack() as stack:  # the observers finish their output (file, plot) at its end
         try:
-            interp = interpreter(loaded)
             with about(task):
-                result = _run(loaded, interp, the_world, settings, stack, chosen)
+                result = _run(loaded, the_world, settings, stack, chosen)
         finally:
             the_world.close()
         if quiet:
@@ -113,13 +111,14 @@ def _bytes(megabytes: float | None) -> int | None:
 
 def _run(
     loaded: LoadedTask,
-    interp: Interpreter,
     the_world: World,
     settings: RunSettings,
     stack: ExitStack,
     chosen: observers.Chosen,
 ) -> RunResult:
-    """The episode with the chosen observers, serving the monitor if the settings ask."""
+    """The episode with the chosen observers, serving the monitor if the settings ask; else
+    what the API runs (:func:`ethobt.run`)."""
+    import ethobt
     from ethobt.traces.observing import ObserverContext
 
     source = trace_source(loaded, the_world, settings)
@@ -128,8 +127,8 @@ def _run(
     if settings.serve is not None:
         from ethobt.monitor.session import serve_run
 
-        return serve_run(interp, the_world, source, settings, watching)
-    return settings.run(interp, the_world, watching)
+        return serve_run(interpreter(loaded), the_world, source, settings, watching)
+    return ethobt.run(loaded, the_world, settings=settings, observers=watching)
 
 
 def print_summary(task_name: str, result: RunResult) -> None:

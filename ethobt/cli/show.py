@@ -24,32 +24,35 @@ def show_tree(
         typer.Option(help="percepts (JSON file or inline), a trace line, or a trace file"),
     ] = None,
     tick: Annotated[int | None, typer.Option(help="with a trace file: this tick")] = None,
-    out: Annotated[Path | None, typer.Option(help="write here (svg/png) instead of stdout")] = None,
+    out: Annotated[
+        Path | None, typer.Option(help="write here instead of standard output (png: required)")
+    ] = None,
 ) -> None:
     """Show the SBM/DBM structure, and with --at the values and the selection."""
+    import ethobt
     from ethobt.traces.reader import state_at
-    from ethobt.views.render import render_dot, render_json, render_mermaid, render_text
 
     if format is Format.png and out is None:
         fail("--format png needs --out FILE")
+    if tick is not None and at is None:
+        fail("--tick needs --at TRACE (the tick of a trace file)")
     loaded = load(task)
-    interp = interpreter(loaded)
-    ev = None
-    if at is not None:
-        percepts, drives = state_at(at, tick)
-        with about(Path(at) if not at.lstrip().startswith("{") else task):
-            ev = interp.evaluate(percepts, drives)
+    percepts, drives = (None, None) if at is None else state_at(at, tick)
+    place = task if at is None or at.lstrip().startswith("{") else Path(at)
     if format in (Format.svg, Format.png):
-        from ethobt.base.fileio import write_atomic
         from ethobt.views.treeview import render_figure
 
+        interp = interpreter(loaded)
+        with about(place):
+            ev = None if percepts is None else interp.evaluate(percepts, drives)
         picture = render_figure(interp, ev, format.value)
-        if out is None:
-            sys.stdout.write(picture.decode("utf-8"))
-        else:
-            write_atomic(out, picture)
-    elif format is Format.text:
-        console().print(render_text(interp, ev))
     else:
-        render = {Format.json: render_json, Format.dot: render_dot, Format.mermaid: render_mermaid}
-        sys.stdout.write(render[format](interp, ev) + ("\n" if format is Format.json else ""))
+        with about(place):
+            text = ethobt.render(loaded, format.value, percepts, drives, width=console().width)
+        picture = (text + ("\n" if format is Format.json else "")).encode("utf-8")
+    if out is None:
+        sys.stdout.write(picture.decode("utf-8"))
+    else:
+        from ethobt.base.fileio import write_atomic
+
+        write_atomic(out, picture)
