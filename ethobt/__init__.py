@@ -149,9 +149,9 @@ def run(
     ``world`` None or a backend name: the world is built from the task's ``world:`` block
     (seed, start, parameters) as the command line builds it, through one
     :meth:`RunSettings.resolve` with ``seed``, ``start``, ``max_steps`` and ``params`` on top,
-    and closed after the episode. ``world`` a :class:`World`: that world, with ``settings``
-    if given, else ``seed``, ``start`` and ``max_steps`` (None: the world's own seed and
-    start). ``explorer``, ``patterns`` and ``until`` are a learner's hooks
+    and closed after the episode. ``world`` a :class:`ethobt.dsl.world.World`: that world,
+    with ``settings`` if given, else ``seed``, ``start`` and ``max_steps`` (None: the world's
+    own seed and start). ``explorer``, ``patterns`` and ``until`` are a learner's hooks
     (:meth:`Interpreter.run`)."""
     from ethobt.dsl.loading import LoadedTask, load_task
     from ethobt.engine.interpreter import Interpreter

@@ -10,8 +10,9 @@ matplotlib or the web server (``tests/test_imports.py``, docs/performance.md).
 from __future__ import annotations
 
 import importlib
+import inspect
 from collections.abc import Iterator, MutableMapping
-from typing import Any
+from typing import Annotated, Any
 
 import typer
 from typer._click import Command, Context
@@ -70,6 +71,8 @@ def _build(name: str) -> Command:
     module, attribute = COMMANDS[name]
     target = getattr(importlib.import_module(f"ethobt.cli.{module}"), attribute)
     if isinstance(target, typer.Typer):
+        for info in target.registered_commands:
+            info.help = info.help or flowed(info.callback)
         return get_group_from_info(
             TyperInfo(target, name=name, help=GROUP_HELP[name]),
             pretty_exceptions_short=app.pretty_exceptions_short,
@@ -77,10 +80,19 @@ def _build(name: str) -> Command:
             rich_markup_mode=app.rich_markup_mode,
         )
     return get_command_from_info(
-        CommandInfo(name=name, callback=target),
+        CommandInfo(name=name, callback=target, help=flowed(target)),
         pretty_exceptions_short=app.pretty_exceptions_short,
         rich_markup_mode=app.rich_markup_mode,
     )
+
+
+def flowed(callback: Any) -> str | None:
+    """A command's docstring as its help: each paragraph one line, which the help screen
+    wraps to the terminal (the docstring's own line breaks would break lines mid-sentence)."""
+    doc = inspect.getdoc(callback)
+    if doc is None:
+        return None
+    return "\n\n".join(" ".join(part.split()) for part in doc.split("\n\n"))
 
 
 class Commands(Boundary):
@@ -98,12 +110,44 @@ app = typer.Typer(
     cls=Commands,
     help="ethobt: motivation-based behaviour trees (SBM/DBM) with SPRL and RNNPB learning.",
     no_args_is_help=True,
-    add_completion=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
 )
+
+#: The libraries whose versions ``--version`` prints beside ethobt's (bug reports need them).
+VERSIONS_OF = ("numpy", "pybullet", "pydantic")
+
+
+def _version(shown: bool) -> None:
+    """``--version``: ethobt's version and those of :data:`VERSIONS_OF`, read from their
+    installed metadata (nothing is imported), then exit."""
+    if not shown:
+        return
+    from importlib import metadata
+
+    from ethobt.base.version import __version__
+
+    def installed(name: str) -> str:
+        try:
+            return metadata.version(name)
+        except metadata.PackageNotFoundError:
+            return "not installed"
+
+    others = ", ".join(f"{name} {installed(name)}" for name in VERSIONS_OF)
+    typer.echo(f"ethobt {__version__} ({others})")
+    raise typer.Exit()
 
 
 @app.callback()
-def _top() -> None:
-    # typer makes a group only of an app with a callback or registered commands; the
-    # commands here are looked up by the group instead, so the callback does nothing.
+def _top(
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version",
+            callback=_version,
+            is_eager=True,
+            help="print the versions of ethobt, numpy, pybullet and pydantic, and exit",
+        ),
+    ] = False,
+) -> None:
+    # the commands are looked up by the group, so the callback only holds the top options
     pass

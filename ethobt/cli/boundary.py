@@ -57,6 +57,16 @@ def fail(message: str, code: int = codes.EXIT_BAD_INPUT) -> NoReturn:
     raise CommandError(message, code)
 
 
+def refuse_unused(ctx: typer.Context, unused: dict[str, str]) -> None:
+    """No silent ignores: an option given on the command line that does not apply (the
+    parameter names of ``unused``, each with what it needs) is an error, exit 2."""
+    from typer._click.core import ParameterSource
+
+    for param, needs in unused.items():
+        if ctx.get_parameter_source(param) is ParameterSource.COMMANDLINE:
+            fail(f"--{param.replace('_', '-')} {needs}")
+
+
 @contextmanager
 def about(path: Path) -> Iterator[None]:
     """Prefix the typed errors raised inside with the file they are about (``FILE: ...``),

@@ -88,8 +88,13 @@ def reference(
 def _write_or_check(out: Path, text: str, check: bool, command: str) -> None:
     """Write a generated file, or (``check``) exit 1 if the committed one differs."""
     if check:
-        current = out.read_text(encoding="utf-8") if out.exists() else ""
-        if current != text:
+        if not out.is_file():
+            fail(
+                f"{out} is missing: run this in a checkout, give --out PATH, or run "
+                f"'ethobt {command}' to write it",
+                EXIT_FAILED,
+            )
+        if out.read_text(encoding="utf-8") != text:
             fail(f"{out} is stale: run 'ethobt {command}' to regenerate it", EXIT_FAILED)
         console().print(f"{out}: up to date", highlight=False)
         return

@@ -59,8 +59,8 @@ def _hyper(
         fail(f"--lr/--k-bp: {exc}")
 
 
-_OPTIMIZER = "sgd (the paper) or adam."
-_KERNEL = "Step loops: numpy (the reference) or compiled (C, faster)."
+_OPTIMIZER = "sgd (the paper) or adam"
+_KERNEL = "step loops: numpy (the reference) or compiled (C, faster)"
 _optimizer = parse(Optimizer, "--optimizer", "optimizer")
 _kernel = parse(Kernel, "--kernel", "kernel")
 _robot = parse(Robot, "--robot", "robot")
@@ -91,26 +91,26 @@ def _parse_floats(text: str, option: str) -> list[float]:
 
 @imitate_app.command()
 def train(
-    demos: Annotated[Path, typer.Argument(help="Demonstrations: CSV or .npz of joint sequences.")],
-    out: Annotated[Path, typer.Option(help="Model file to write (.npz).")] = Path("models/arm.npz"),
-    iterations: Annotated[int, typer.Option(min=1)] = 20_000,
-    networks: Annotated[int, typer.Option(min=1, help="Train K networks, keep the best.")] = 8,
+    demos: Annotated[Path, typer.Argument(help="demonstrations: CSV or .npz of joint sequences")],
+    out: Annotated[Path, typer.Option(help="model file to write (.npz)")] = Path("models/arm.npz"),
+    iterations: Annotated[int, typer.Option(min=1, help="training iterations (eqs. 3-9)")] = 20_000,
+    networks: Annotated[int, typer.Option(min=1, help="train K networks, keep the best")] = 8,
     optimizer: Annotated[
         Optimizer, typer.Option(help=_OPTIMIZER, parser=_optimizer)
     ] = Optimizer.sgd,
-    lr: Annotated[float | None, typer.Option(help="Learning rate eps for psi.")] = None,
-    k_bp: Annotated[float | None, typer.Option(help="Learning rate k_bp for the PBs.")] = None,
+    lr: Annotated[float | None, typer.Option(help="learning rate eps for psi")] = None,
+    k_bp: Annotated[float | None, typer.Option(help="learning rate k_bp for the PBs")] = None,
     teacher_forcing: Annotated[
-        bool, typer.Option(help="Feed the demonstrated joints as input while training.")
+        bool, typer.Option(help="feed the demonstrated joints as input while training")
     ] = False,
     kernel: Annotated[Kernel, typer.Option(help=_KERNEL, parser=_kernel)] = Kernel.numpy,
-    hidden: Annotated[int, typer.Option(min=1)] = 60,
-    context: Annotated[int, typer.Option(min=1)] = 40,
-    t_start: Annotated[int, typer.Option(min=1, help="Steps of the waiting phase T_start.")] = 10,
-    t_trans: Annotated[int, typer.Option(min=1, help="Steps of the transition T_trans.")] = 30,
-    seed: int = 0,
+    hidden: Annotated[int, typer.Option(min=1, help="hidden neurons")] = 60,
+    context: Annotated[int, typer.Option(min=1, help="context neurons")] = 40,
+    t_start: Annotated[int, typer.Option(min=1, help="steps of the waiting phase T_start")] = 10,
+    t_trans: Annotated[int, typer.Option(min=1, help="steps of the transition T_trans")] = 30,
+    seed: Annotated[int, typer.Option(help="seed of the networks' initial weights")] = 0,
     png: Annotated[
-        Path | None, typer.Option(help="Error-curve PNG (default: next to --out).")
+        Path | None, typer.Option(help="error-curve PNG (default: next to --out)")
     ] = None,
 ) -> None:
     """Train an RNNPB on demonstrated joint trajectories (eqs. 3-9)."""
@@ -169,9 +169,11 @@ def train(
 
 @imitate_app.command(name="recognize")
 def recognize_cmd(
-    model: Annotated[Path, typer.Argument(help="Model file from `imitate train`.")],
-    demo: Annotated[Path, typer.Argument(help="Demonstration(s) to recognise: CSV or .npz.")],
-    iterations: Annotated[int, typer.Option(min=1)] = 300,
+    model: Annotated[Path, typer.Argument(help="model file from `imitate train`")],
+    demo: Annotated[Path, typer.Argument(help="demonstration(s) to recognise: CSV or .npz")],
+    iterations: Annotated[
+        int, typer.Option(min=1, help="BPTT steps recognising the PB (eq. 10)")
+    ] = 300,
 ) -> None:
     """Recognise the PB of a demonstration (eq. 10) and report the regeneration errors."""
     import numpy as np
@@ -204,11 +206,11 @@ def recognize_cmd(
 
 @imitate_app.command(name="generate")
 def generate_cmd(
-    model: Annotated[Path, typer.Argument(help="Model file from `imitate train`.")],
-    pb: Annotated[str, typer.Option(help="PB values, e.g. 0.2,0.8.")],
-    steps: Annotated[int | None, typer.Option(min=2, help="Length (default: the model's).")] = None,
-    png: Annotated[Path | None, typer.Option(help="Plot of the generated movement.")] = None,
-    csv: Annotated[Path | None, typer.Option(help="Write the trajectory as CSV.")] = None,
+    model: Annotated[Path, typer.Argument(help="model file from `imitate train`")],
+    pb: Annotated[str, typer.Option(help="PB values, e.g. 0.2,0.8")],
+    steps: Annotated[int | None, typer.Option(min=2, help="length (default: the model's)")] = None,
+    png: Annotated[Path | None, typer.Option(help="plot of the generated movement")] = None,
+    csv: Annotated[Path | None, typer.Option(help="write the trajectory as CSV")] = None,
 ) -> None:
     """Generate a closed-loop trajectory from a static PB (Sec. III-D)."""
     import numpy as np
@@ -234,59 +236,68 @@ def generate_cmd(
 
 @imitate_app.command()
 def experiment(
-    out: Annotated[Path, typer.Option(help="Output folder.")] = Path("results/case1"),
-    case: Annotated[int, typer.Option(min=1, max=2)] = 1,
+    out: Annotated[Path, typer.Option(help="output folder")] = Path("results/case1"),
+    case: Annotated[int, typer.Option(min=1, max=2, help="the paper's case 1 or 2 (Sec. V)")] = 1,
     robot: Annotated[
-        Robot, typer.Option(help="arm2 (two-joint) or arm3 (NAO-like).", parser=_robot)
+        Robot, typer.Option(help="arm2 (two-joint) or arm3 (NAO-like)", parser=_robot)
     ] = Robot.arm2,
-    networks: Annotated[int, typer.Option(min=1)] = 100,
-    iterations: Annotated[int, typer.Option(min=1)] = 200_000,
+    networks: Annotated[int, typer.Option(min=1, help="K networks trained from K seeds")] = 100,
+    iterations: Annotated[
+        int, typer.Option(min=1, help="training iterations per network")
+    ] = 200_000,
     optimizer: Annotated[
         Optimizer, typer.Option(help=_OPTIMIZER, parser=_optimizer)
     ] = Optimizer.sgd,
-    lr: Annotated[float | None, typer.Option()] = None,
-    k_bp: Annotated[float | None, typer.Option()] = None,
+    lr: Annotated[float | None, typer.Option(help="learning rate eps for psi")] = None,
+    k_bp: Annotated[float | None, typer.Option(help="learning rate k_bp for the PBs")] = None,
     teacher_forcing: Annotated[
-        bool, typer.Option(help="Feed the demonstrated joints as input while training.")
+        bool, typer.Option(help="feed the demonstrated joints as input while training")
     ] = False,
     kernel: Annotated[Kernel, typer.Option(help=_KERNEL, parser=_kernel)] = Kernel.numpy,
     protocol: Annotated[
         Protocol,
         typer.Option(
             help="ours (closed-loop training) or paper (teacher forcing, NAO-like arm3 "
-            "demonstrations, arm3 imitation through eq. 11).",
+            "demonstrations, arm3 imitation through eq. 11)",
             parser=_protocol,
         ),
     ] = Protocol.ours,
-    seed: int = 0,
-    checkpoints: Annotated[str, typer.Option(help="Iterations kept for PB maps.")] = "0,8000",
-    eval_every: Annotated[int, typer.Option(min=1)] = 500,
-    grid: Annotated[int, typer.Option(min=3, help="PB-map grid size.")] = 21,
+    seed: Annotated[int, typer.Option(help="seed of the networks' initial weights")] = 0,
+    checkpoints: Annotated[str, typer.Option(help="iterations kept for PB maps")] = "0,8000",
+    eval_every: Annotated[
+        int, typer.Option(min=1, help="iterations between error evaluations")
+    ] = 500,
+    grid: Annotated[int, typer.Option(min=3, help="PB-map grid size")] = 21,
     recognize_iterations: Annotated[
-        int, typer.Option(min=1, help="BPTT steps recognising each PB (eq. 10).")
+        int, typer.Option(min=1, help="BPTT steps recognising each PB (eq. 10)")
     ] = 300,
-    shard_size: Annotated[int, typer.Option(min=0, help="Networks per shard (0: one).")] = 50,
+    shard_size: Annotated[int, typer.Option(min=0, help="networks per shard (0: one)")] = 50,
     backend: Annotated[
-        Backend, typer.Option(help="local (processes), ray, or inline.", parser=_backend)
+        Backend, typer.Option(help="local (processes), ray, or inline", parser=_backend)
     ] = Backend.local,
     address: Annotated[
-        str | None, typer.Option(help="Ray cluster address (default: start Ray here).")
+        str | None, typer.Option(help="ray cluster address (default: start Ray here)")
     ] = None,
     jobs: Annotated[
-        int | None, typer.Option(min=1, help="Concurrent local shards (default: the cores).")
+        int | None, typer.Option(min=1, help="concurrent local shards (default: the cores)")
     ] = None,
     save_every: Annotated[
-        int, typer.Option(min=1, help="Iterations between a shard's saved states.")
+        int, typer.Option(min=1, help="iterations between a shard's saved states")
     ] = 10_000,
-    retries: Annotated[int, typer.Option(min=0, help="Reruns of a failed shard.")] = 2,
+    retries: Annotated[int, typer.Option(min=0, help="reruns of a failed shard")] = 2,
     nao_lag: Annotated[
-        int, typer.Option(min=0, help="Paper protocol, arm3: steps before a target acts.")
+        int, typer.Option(min=0, help="paper protocol, arm3: steps before a target acts")
     ] = 1,
     nao_gain: Annotated[
-        float, typer.Option(min=0.01, max=1.0, help="... share of the error the servo closes.")
+        float,
+        typer.Option(
+            min=0.01,
+            max=1.0,
+            help="paper protocol, arm3: share of the error the servo closes per step",
+        ),
     ] = 0.6,
     nao_noise: Annotated[
-        float, typer.Option(min=0.0, help="... joint-sensor noise (normalised).")
+        float, typer.Option(min=0.0, help="paper protocol, arm3: joint-sensor noise (normalised)")
     ] = 0.004,
 ) -> None:
     """Sec. V of the RNNPB paper: K networks, error curves, success counts, PB maps.

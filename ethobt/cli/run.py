@@ -10,7 +10,7 @@ import typer
 
 from ethobt.base.errors import EXIT_FAILED, EXIT_OK
 from ethobt.cli import observers
-from ethobt.cli.boundary import about, fail
+from ethobt.cli.boundary import about, fail, refuse_unused
 from ethobt.cli.choices import observer_names, parse_observer
 from ethobt.cli.common import (
     WorldOption,
@@ -33,6 +33,7 @@ OBSERVE_HELP = "attach an observer, NAME[=ARG]; NAME: " + " | ".join(observer_na
 
 
 def run(
+    ctx: typer.Context,
     task: Annotated[Path, typer.Argument(help="task YAML file")],
     world: WorldOption = None,
     seed: Annotated[int | None, typer.Option(min=0, help="world seed")] = None,
@@ -68,6 +69,7 @@ def run(
     """Run a task on a simulated world and print what the robot did."""
     from ethobt.engine.settings import RunSettings, ServeOptions, TraceOptions
 
+    refuse_unused(ctx, _needs(serve, trace, snapshots))
     loaded = load(task, world)
     backend = world or loaded.task.world.backend
     check_start(backend, start, "start", "--start")
@@ -103,6 +105,18 @@ def run(
         else:
             print_summary(loaded.task.name, result)
     raise typer.Exit(EXIT_OK if result.success else EXIT_FAILED)
+
+
+def _needs(serve: bool, trace: Path | None, snapshots: Path | None) -> dict[str, str]:
+    """The options that apply only with another one, and which that is (none when given)."""
+    needs = {}
+    if not serve:
+        needs.update(dict.fromkeys(("port", "speed", "paused"), "needs --serve"))
+    if trace is None:
+        needs.update(dict.fromkeys(("trace_part_mb", "trace_keep"), "needs --trace FILE"))
+    if snapshots is None:
+        needs["snapshot_every"] = "needs --snapshots DIR"
+    return needs
 
 
 def _bytes(megabytes: float | None) -> int | None:

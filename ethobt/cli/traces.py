@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 
 from ethobt.base.errors import EXIT_FAILED
-from ethobt.cli.boundary import about, fail
+from ethobt.cli.boundary import about, fail, refuse_unused
 from ethobt.cli.common import console, make_world, trace_source
 
 if TYPE_CHECKING:
@@ -31,6 +31,7 @@ def plot(
 
 
 def replay(
+    ctx: typer.Context,
     trace: Annotated[Path, typer.Argument(help="a trace written by 'ethobt run --trace'")],
     serve: Annotated[bool, typer.Option(help="serve the monitor page over the trace")] = True,
     port: Annotated[int, typer.Option(help="monitor port on 127.0.0.1 (0: any free)")] = 8765,
@@ -38,13 +39,18 @@ def replay(
         bool, typer.Option(help="run the task again as the header says; exit 1 if it differs")
     ] = False,
 ) -> None:
-    """Step through a recorded trace in the browser monitor (scrubber, jumps to switches)."""
+    """Step through a recorded trace in the browser monitor (scrubber, jumps to switches), or
+    with --check (and --no-serve) run it again and compare."""
     from ethobt.traces.reader import read_trace
 
+    if not serve and not check:
+        fail("replay --no-serve does nothing without --check: give --check, or serve the monitor")
+    if check:
+        refuse_unused(ctx, {"port": "is the monitor's: --check serves nothing"})
     recorded = read_trace(trace)
     if check:
         _check_replay(trace, recorded)
-    elif serve:
+    else:
         from ethobt.monitor.server import serve_replay
 
         with about(trace):

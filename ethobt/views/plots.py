@@ -139,13 +139,19 @@ def save_figure(fig: Figure, out: Path, dpi: int = 120) -> None:
     plt.close(fig)
 
 
+#: No date in a picture's metadata (svg, pdf): the same figure gives the same bytes.
+_UNDATED: dict[str, dict[str, None]] = {"svg": {"Date": None}, "pdf": {"CreationDate": None}}
+
+
 def figure_bytes(
     fig: Figure, fmt: str = "png", dpi: int = 120, bbox_inches: str | None = None
 ) -> bytes:
     """The figure rendered in memory (then closed), ready for
     :func:`ethobt.base.fileio.write_atomic`; ``bbox_inches="tight"`` crops it to its content."""
     buffer = io.BytesIO()
-    fig.savefig(buffer, format=fmt, dpi=dpi, bbox_inches=bbox_inches)
+    with plt.rc_context({"svg.hashsalt": "ethobt"}):  # the same figure, the same bytes
+        undated = _UNDATED.get(fmt)
+        fig.savefig(buffer, format=fmt, dpi=dpi, bbox_inches=bbox_inches, metadata=undated)
     plt.close(fig)
     return buffer.getvalue()
 
