@@ -11,7 +11,7 @@ ethobt: 1
 name: arm3_reach
 description: Reach goal A or B, whichever is shown, with the three-joint pybullet arm.
 world: {name: arm3, backend: arm3, seed: 0, start: A, max_steps: 80}
-
+primitives_replace_defaults: true    # an arm has no base: HOLD only
 primitives:                    # an arm has no base: a primitive holds the posture
   HOLD: {forward: 0, turn: 0}
 

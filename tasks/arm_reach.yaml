@@ -12,7 +12,7 @@ ethobt: 1
 name: arm_reach
 description: Reach goal A or B, whichever is shown, with an imitated arm movement.
 world: {name: arm, backend: arm, seed: 0, start: A, max_steps: 80}
-
+primitives_replace_defaults: true    # an arm has no base: HOLD only
 primitives:                    # an arm has no base: a primitive holds the posture
   HOLD: {forward: 0, turn: 0}
 

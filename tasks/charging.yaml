@@ -6,8 +6,8 @@ ethobt: 1
 name: charging
 description: Find the charging dock and recharge (the second SBM of Sec. 5.5).
 world: {name: charging, backend: kinematic, seed: 0, start: low_battery, max_steps: 300}
-
-primitives:                    # Table 2, plus standing still while charging
+primitives_replace_defaults: true    # exactly these six, not the ten of Table 2 plus these
+primitives:                    # five of Table 2, plus standing still while charging
   TURN_L:   {forward: 0,  turn: 5}
   TURN_R:   {forward: 0,  turn: -5}
   MOVE_FFL: {forward: 40, turn: 5}

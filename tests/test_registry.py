@@ -75,7 +75,8 @@ def plugin_path(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def _ethobt(plugin: Path, *args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    env = {**os.environ, "PYTHONPATH": f"{plugin}{os.pathsep}{ROOT}"}
+    # wide enough that --help prints each option's help on one line
+    env = {**os.environ, "PYTHONPATH": f"{plugin}{os.pathsep}{ROOT}", "COLUMNS": "200"}
     return subprocess.run(
         [sys.executable, "-c", "from cli import app; app()", *args],
         capture_output=True,

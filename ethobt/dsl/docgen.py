@@ -19,6 +19,7 @@ from pydantic.fields import FieldInfo
 
 from ethobt.dsl import registry, schema, spec
 from ethobt.dsl.expr.library import FUNCTION_TABLE
+from ethobt.dsl.world import TABLE2_PRIMITIVES
 
 #: One example per mapping of the DSL, as it would appear in a task file (a pattern kind
 #: declares its own: :attr:`ethobt.dsl.registry.PatternKind.examples`).
@@ -271,6 +272,17 @@ def _primitives(kind: registry.WorldKind) -> Iterator[str]:
         yield ""
 
 
+def _default_primitives() -> Iterator[str]:
+    """The ten primitives every task has unless it sets ``primitives_replace_defaults``."""
+    yield "The defaults, Table 2 of the ASM paper: a task's `primitives` adds to these (a name"
+    yield "given again overrides it); `primitives_replace_defaults: true` drops them."
+    yield ""
+    yield "| primitive | forward (mm) | turn (deg) |"
+    yield "|---|---|---|"
+    yield from (f"| `{n}` | {p.forward:g} | {p.turn:g} |" for n, p in TABLE2_PRIMITIVES.items())
+    yield ""
+
+
 def nested_models(model: type[BaseModel]) -> Iterator[type[BaseModel]]:
     """The models a model's fields hold, at any depth, in field order (each once)."""
     seen: set[type[BaseModel]] = set()
@@ -326,6 +338,8 @@ def reference(plugins: bool = False) -> str:
         spec.ExplorationSpec,
     ):
         lines += model_section(model)
+        if model is spec.PrimitiveSpec:
+            lines += _default_primitives()
     lines += ["## Action-pattern kinds", ""]
     lines.append("An action pattern has exactly one kind key, and may have `reduces` (a mapping")
     lines.append("internal state → amount per step: a consummatory pattern).")

@@ -331,7 +331,14 @@ class Task(Strict):
     name: Name
     description: str | None = None
     world: WorldSpec = WorldSpec()
-    primitives: dict[Name, PrimitiveSpec] = Field(default_factory=_table2)
+    primitives: dict[Name, PrimitiveSpec] = Field(
+        default_factory=_table2,
+        description="primitive actions; they add to (or, by name, override) the ten of Table 2 "
+        "unless primitives_replace_defaults is true",
+    )
+    primitives_replace_defaults: bool = Field(
+        False, description="true: primitives is the whole set, without the ten of Table 2"
+    )
     perception: dict[Name, Expr] = Field(default_factory=dict, description="perception filters")
     releasers: dict[Name, Expr] = Field(default_factory=dict)
     internal_states: dict[Name, InternalStateSpec] = Field(default_factory=dict)
@@ -351,6 +358,14 @@ class Task(Strict):
                 {"version": repr(version), "supported": supported},
             )
         return version
+
+    @model_validator(mode="after")
+    def _with_table2(self) -> Task:
+        """A task's ``primitives:`` extends the ten of Table 2, in their order, then its own
+        (docs/dsl.md "Primitives"); ``primitives_replace_defaults: true`` keeps only its own."""
+        if not self.primitives_replace_defaults:  # not setattr: the field stays unset if unset
+            self.__dict__["primitives"] = {**_table2(), **self.primitives}
+        return self
 
     def primitive_table(self) -> dict[str, Primitive]:
         """The primitives a world must accept for this task."""
