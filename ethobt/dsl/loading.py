@@ -18,6 +18,7 @@ from ethobt.dsl.checks import check_references, check_world
 from ethobt.dsl.spec import Task
 from ethobt.dsl.yamlio.document import YamlDocument
 from ethobt.dsl.yamlio.reader import load_yaml
+from ethobt.dsl.yamlio.traps import explain_traps
 
 
 class TaskValidationError(EthobtError):
@@ -100,7 +101,7 @@ def load_task(path: str | Path, backend: str | None = None) -> LoadedTask:
     try:
         task = Task.model_validate(doc.plain())
     except ValidationError as err:
-        raise TaskValidationError(_pydantic_errors(doc, err)) from None
+        raise TaskValidationError(explain_traps(doc.text, _pydantic_errors(doc, err))) from None
     refs = check_references(task)
     if refs:
         raise TaskValidationError([doc.error(loc, msg) for loc, msg in refs])

@@ -135,6 +135,10 @@ _HINTS = {
     "(a key must line up with its siblings), and quote a value that contains ': '",
     "could not find expected ':'": "a key needs ': ' after it; check the indentation",
     "found character '\\t'": "indent with spaces, not tabs",
+    "did not find expected node content": "inside {...} or [...] a value cannot start with "
+    "':', '&', '*', '!', '?' or '%' unquoted: quote the expression (\"...\")",
+    "expected ',' or '}'": "inside {...} a '#' starts a comment up to the end of the line: put "
+    "the comment after the closing '}', or quote the expression",
 }
 
 
@@ -194,7 +198,7 @@ def _reported_by_ruamel(path: Path, text: str, mark: _Mark | None, message: str)
     """Raise the positioned error ruamel gives for ``text`` (or ``message`` if it has none)."""
     _ruamel_parse(path, text)
     line, col = (mark.line + 1, mark.column + 1) if mark is not None else (1, 1)
-    raise TaskFileError(path, line, col, _one_line(message) or "invalid YAML")
+    raise TaskFileError(path, line, col, (_one_line(message) or "invalid YAML") + _hint(message))
 
 
 def load_yaml(path: Path, *, max_bytes: int = MAX_BYTES) -> YamlDocument:
