@@ -47,7 +47,8 @@ class StartConfiguration:
 #: Fig. 12: (a) the box ahead-left of the robot, (b) ahead-right; the goal beyond.
 STARTS: Mapping[str, StartConfiguration] = {
     "left": StartConfiguration(
-        (0.1, -0.75, 90.0), (-0.2, -0.05),
+        (0.1, -0.75, 90.0),
+        (-0.2, -0.05),
         meaning="Fig. 12 (a): the box ahead-left of the robot, the goal beyond",
     ),
     "right": StartConfiguration(
@@ -58,7 +59,8 @@ STARTS: Mapping[str, StartConfiguration] = {
     ),
     # As after recharging.
     "docked": StartConfiguration(
-        (*DOCK_CENTRE, 0.0), (-0.2, -0.05),
+        (*DOCK_CENTRE, 0.0),
+        (-0.2, -0.05),
         meaning="on the charging dock facing +x, neither box nor goal in view",
     ),
 }
@@ -67,17 +69,36 @@ DEFAULT_START = "left"
 #: What the arena worlds report (the same names and units in both, docs/dsl.md).
 ARENA_PERCEPTS = (
     Percept("box.seen", "flag", "the box is in the camera's view"),
-    Percept("box.bearing", "deg", "direction of the box, positive to the left"),
-    Percept("box.dist", "m", "distance to the box (from memory when out of view)"),
+    Percept("box.bearing", "deg", "direction of the box, positive to the left; 0 until first seen"),
+    Percept(
+        "box.dist", "m", "distance to the box (from memory when out of view); 10 until first seen"
+    ),
     Percept("goal.seen", "flag", "the goal zone is in view"),
-    Percept("goal.bearing", "deg", "direction of the goal zone, positive to the left"),
-    Percept("goal.dist", "m", "distance to the goal zone"),
+    Percept(
+        "goal.bearing",
+        "deg",
+        "direction of the goal zone, positive to the left; 0 until first seen",
+    ),
+    Percept(
+        "goal.dist",
+        "m",
+        "distance to the goal zone (from memory when out of view); 10 until first seen",
+    ),
     Percept("box_in_goal", "flag", "the box's centre is inside the goal zone"),
     Percept("dock.seen", "flag", "the charging dock is in view"),
-    Percept("dock.bearing", "deg", "direction of the dock, positive to the left"),
-    Percept("dock.dist", "m", "distance to the dock"),
+    Percept(
+        "dock.bearing", "deg", "direction of the dock, positive to the left; 0 until first seen"
+    ),
+    Percept(
+        "dock.dist", "m", "distance to the dock (from memory when out of view); 10 until first seen"
+    ),
     Percept("docked", "flag", "the robot stands on the dock (and charges)"),
-    Percept("battery.level", "0-1", "battery charge, 1 = full"),
+    Percept(
+        "battery.level",
+        "0-1",
+        "battery charge, 1 = full; each primitive drains battery_drain · (0.5 + "
+        "|forward|/40 mm + |turn|/10°), docked it gains charge_rate a tick",
+    ),
     Percept("robot.x", "m", "the robot's position (odometry), x right"),
     Percept("robot.y", "m", "the robot's position (odometry), y up"),
     Percept("robot.heading", "deg", "the robot's heading, counter-clockwise from +x"),

@@ -5,6 +5,7 @@
 #   ethobt run tasks/first_task.yaml --start right
 ethobt: 1
 name: to_the_centre
+description: Drive to the centre of the arena (the tutorial's first task).
 world: {backend: kinematic, start: left, max_steps: 100}
 
 perception:                    # perception filters: percepts -> degree of match

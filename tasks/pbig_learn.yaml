@@ -3,7 +3,7 @@
 # PBIG with action patterns to learn (Sec. 5.4 of the ASM paper). The hand-coded
 # APs below are the starting point; `ethobt learn` replaces one of them by a
 # learned policy table over the Fig. 11 state:
-#   ethobt learn tasks/pbig_learn.yaml --ap move_to_box --episodes 10
+#   ethobt learn tasks/pbig_learn.yaml --ap move_to_box   # until every start succeeds
 #   ethobt run tasks/pbig_learn.yaml --start right
 # (A turn or push episode starts where the hand-coded APs before it leave the robot.)
 ethobt: 1                      # DSL version

@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 
 import ethobt
 from cli import app
-from tests.conftest import TASKS
+from tests.conftest import ROOT, TASKS
 
 CHARGING = (TASKS / "charging.yaml").read_text()
 PBIG = (TASKS / "pbig.yaml").read_text()
@@ -83,3 +83,10 @@ def test_a_yaml_syntax_trap_in_a_flow_mapping_has_a_hint(
 ) -> None:
     (error,) = ethobt.validate(write(tmp_path, PBIG.replace(SEARCH, line)))
     assert "; hint: " in error.message and hint in error.message
+
+
+@pytest.mark.parametrize("name", ["comma inside {...}", "braces around an expression"])
+def test_common_mistakes_shows_the_message_the_trap_gives(name: str, tmp_path: Path) -> None:
+    (error,) = ethobt.validate(write(tmp_path, TRAPS[name][0]))
+    shown = (ROOT / "docs" / "common-mistakes.md").read_text()
+    assert f":{error.line}:{error.col}: {error.message}\n" in shown

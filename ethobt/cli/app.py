@@ -33,10 +33,15 @@ COMMANDS = {
     "schema": ("files", "schema"),
     "reference": ("files", "reference"),
     "imitate": ("imitate", "imitate_app"),
+    "init": ("examples", "init"),
+    "examples": ("examples", "examples_app"),
 }
 
 #: The help of the command groups, as ``ethobt --help`` lists them.
-GROUP_HELP = {"imitate": "RNNPB imitation learning of arm movements."}
+GROUP_HELP = {
+    "imitate": "RNNPB imitation learning of arm movements.",
+    "examples": "List the example tasks shipped with ethobt, or copy one.",
+}
 
 
 class _Commands(MutableMapping[str, Command]):
