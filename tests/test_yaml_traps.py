@@ -31,7 +31,9 @@ TRAPS = {
         'quote the expression: if: "max(box.dist, 1) >= 10"',
     ),
     "braces around an expression": (
-        CHARGING.replace("charged:      battery.level >= 0.98", "charged: {battery.level >= 0.98}"),
+        CHARGING.replace(
+            "charged:      battery.level >= 0.98", "charged:      {battery.level >= 0.98}"
+        ),
         'leave the braces out, and quote the expression: charged: "battery.level >= 0.98"',
     ),
 }
