@@ -25,9 +25,18 @@ def _plot(context: ObserverContext, arg: str | None) -> Iterator[Observer]:
     recorder = PathRecorder()
     yield recorder
     assert recorder.result is not None, "the run has ended"
-    title = f"{context.task.name} ({context.settings.start or 'default start'})"
-    plot_trajectory(recorder, recorder.result, Path(arg), title=title)
+    plot_trajectory(recorder, recorder.result, Path(arg), title=plot_title(context))
     context.report(f"trajectory plot: {Path(arg)}")
+
+
+def plot_title(context: ObserverContext) -> str:
+    """The task and the start the run really began at: the caller's, else the task's
+    ``world.start``, else the world's default start."""
+    from ethobt.dsl import registry
+
+    settings = context.settings
+    start = settings.start or settings.world_start or registry.world(settings.backend).default_start
+    return f"{context.task.name}, start {start}" if start else context.task.name
 
 
 def _image_name(arg: str | None) -> None:

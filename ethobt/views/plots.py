@@ -25,29 +25,38 @@ from ethobt.engine.observers import (  # noqa: E402
     RunResult,  # noqa: E402
     TickRecord,
 )
+from ethobt.traces.writer import TRUE_PREFIX  # noqa: E402
 
 
 class PathRecorder:
-    """An observer keeping the robot's (x, y) at every tick and the AP that moved it: what
-    :func:`plot_trajectory` draws. It grows with the run, so only ``run --plot`` uses it."""
+    """An observer keeping the robot's (x, y) at every tick and the AP that moved it, and the
+    true state (box, robot) at the first and the last tick: what :func:`plot_trajectory`
+    draws. It grows with the run, so only ``run --plot`` uses it."""
 
     def __init__(self) -> None:
         self.path: list[tuple[float, float]] = []
         self.pose: PoseKeys | None = None  # the pose percepts the world's scene names
+        self.scene: Mapping[str, object] | None = None  # the world's scene, if it has one
         self.aps: list[str] = []  # the AP (or "(learner)") of each step from path[i]
+        self.first: dict[str, object] = {}  # the true state (``true.*`` percepts) at tick 0
+        self.last: dict[str, object] = {}  # ... and at the end
         self.result: RunResult | None = None  # how the run ended, once it has
 
     def start(self, info: RunInfo) -> None:
-        self.path, self.aps = [], []
+        self.path, self.aps, self.first, self.last = [], [], {}, {}
         kind = registry.world(info.task.world.backend)
-        self.pose = scene_pose(None if kind.scene is None else kind.scene(info.world))
+        self.scene = None if kind.scene is None else kind.scene(info.world)
+        self.pose = scene_pose(self.scene)
 
     def tick(self, record: TickRecord) -> None:
         self.path.append(pose_xy(record.percepts, self.pose))
         self.aps.append(record.ap or "(learner)")
+        if not self.path[1:]:
+            self.first = _true_state(record.percepts)
 
     def end(self, result: RunResult) -> None:
         self.path.append(pose_xy(result.final, self.pose))
+        self.last = _true_state(result.final)
         self.result = result
 
     def segments(self) -> list[tuple[str, int, int]]:
@@ -61,11 +70,26 @@ class PathRecorder:
         return out
 
 
-def plot_trajectory(
-    recorded: PathRecorder, result: RunResult, out: Path, title: str = "", half_size: float = 1.0
-) -> None:
-    """The robot's path coloured by active action pattern (cf. Fig. 14 of the ASM paper)."""
-    fig, ax = plt.subplots(figsize=(5, 5))
+def _true_state(percepts: Mapping[str, object]) -> dict[str, object]:
+    """The world's true state in a tick's percepts (``true.box.x`` -> ``box.x``), with the
+    percepts under it (the robot's pose of a world that reports no true state)."""
+    true = {k[len(TRUE_PREFIX) :]: v for k, v in percepts.items() if k.startswith(TRUE_PREFIX)}
+    return {**percepts, **true}
+
+
+def trajectory_figure(recorded: PathRecorder, result: RunResult, title: str = "") -> Figure:
+    """The robot's path coloured by active action pattern (cf. Fig. 14 of the ASM paper),
+    over the world's scene (arena, goal, dock, the box where it started and ended) if the
+    world is a plane; the title on two lines, whole: ``title``, then the verdict."""
+    from ethobt.views.scene_draw import draw_arena
+
+    fig, ax = plt.subplots(figsize=(5, 5.4))
+    if recorded.scene is not None and recorded.scene.get("kind") != "arm":  # a plane's scene
+        draw_arena(ax, recorded.scene, recorded.last or None, recorded.first or None)
+    else:
+        ax.set_xlim(-1.0, 1.0)
+        ax.set_ylim(-1.0, 1.0)
+        ax.set_aspect("equal")
     colours = plt.get_cmap("tab10")
     names: list[str] = []
     for name, start, end in recorded.segments():
@@ -76,16 +100,19 @@ def plot_trajectory(
         ax.plot(xs, ys, "-", color=colours(names.index(name) % 10), lw=2, label=label)
     if recorded.path:
         ax.plot(*recorded.path[0], "ko", label="start")
-    ax.set_xlim(-half_size, half_size)
-    ax.set_ylim(-half_size, half_size)
-    ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     verdict = "success" if result.success else "failure"
-    ax.set_title(f"{title}: {verdict} in {result.steps} primitives".strip(": "))
-    ax.legend(loc="lower right", fontsize=8)
+    ax.set_title("\n".join(filter(None, [title, f"{verdict} in {result.steps} primitives"])))
+    ax.legend(loc="lower right", fontsize=7)
     ax.grid(True, alpha=0.3)
-    save_figure(fig, out)
+    fig.tight_layout()
+    return fig
+
+
+def plot_trajectory(recorded: PathRecorder, result: RunResult, out: Path, title: str = "") -> None:
+    """:func:`trajectory_figure`, saved to ``out``."""
+    save_figure(trajectory_figure(recorded, result, title), out)
 
 
 def plot_curves(
@@ -154,5 +181,3 @@ def figure_bytes(
         fig.savefig(buffer, format=fmt, dpi=dpi, bbox_inches=bbox_inches, metadata=undated)
     plt.close(fig)
     return buffer.getvalue()
-
-
