@@ -132,3 +132,21 @@ def test_the_wheel_carries_the_compiled_kernel_where_a_compiler_built_it(
     done = _run(installed, *args, "--iterations", "5", "--networks", "2", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert (tmp_path / "arm.npz").is_file()
+
+
+def test_init_examples_and_run_work_from_an_empty_folder(installed: Path, tmp_path: Path) -> None:
+    """A newcomer's first minutes: a new task and a shipped example, no checkout in sight."""
+    steps = [
+        ("init", "mytask"),
+        ("validate", "mytask.yaml"),
+        ("run", "mytask.yaml", "--quiet"),
+        ("examples",),
+        ("examples", "copy", "pbig", "."),
+        ("run", "pbig.yaml", "--quiet"),
+    ]
+    for args in steps:
+        done = _run(installed, *args, cwd=tmp_path)
+        assert done.returncode == 0, (args, done.stderr)
+    assert done.stdout.startswith("success: goal of 'pbig' reached")
+    schema = (tmp_path / "mytask.yaml").read_text().splitlines()[0].split("$schema=file://")[1]
+    assert Path(schema).is_file() and installed.parent in Path(schema).parents
