@@ -11,6 +11,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -28,22 +29,48 @@ from ethobt.views.render import render_dot, render_mermaid
 from tests.conftest import ROOT, TASKS, make_task
 
 
-@pytest.mark.parametrize("delay", [0.3, 0.8, 2.5])
-def test_ctrl_c_at_any_moment_exits_130_without_a_traceback(tmp_path: Path, delay: float) -> None:
-    """During the imports (the first second) and during an endless run. (Before Python's own
-    start-up has finished, some 50 ms, Python itself reports the interrupt.)"""
+def _wait_until(ready: Callable[[], bool], child: subprocess.Popen[bytes]) -> None:
+    """Poll ``ready`` (a readiness signal, not a guess of how long start-up takes)."""
+    deadline = time.monotonic() + 60
+    while not ready():
+        assert child.poll() is None, child.communicate()
+        assert time.monotonic() < deadline, "no readiness signal in 60 s"
+        time.sleep(0.01)
+
+
+def _loaded(pid: int, library: str) -> bool:
+    """Whether process ``pid`` has mapped a shared library (an import has got that far)."""
+    try:
+        return library in Path(f"/proc/{pid}/maps").read_text()
+    except OSError:
+        return False
+
+
+def _written(folder: Path, besides: set[str]) -> bool:
+    """Whether a file other than ``besides`` in ``folder`` has bytes in it."""
+    return any(p.stat().st_size > 0 for p in folder.iterdir() if p.name not in besides)
+
+
+@pytest.mark.parametrize("moment", ["while importing", "while running"])
+def test_ctrl_c_at_any_moment_exits_130_without_a_traceback(tmp_path: Path, moment: str) -> None:
+    """During the imports (once numpy's core has been mapped: ethobt's handler is in place and
+    the command's modules are loading) and during an endless run (once ticks of its trace have
+    reached the disk, in the file being written)."""
     endless = tmp_path / "endless.yaml"
     endless.write_text(endless_task_text())  # runs 10^6 ticks (benchmarks/soak.py)
     cmd = [sys.executable, str(ROOT / "cli.py"), "run", str(endless), "--max-steps", "1000000"]
+    cmd += ["--trace", str(tmp_path / "t.jsonl")]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     child = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    time.sleep(delay)
+    if moment == "while importing":
+        _wait_until(lambda: _loaded(child.pid, "_multiarray_umath"), child)
+    else:
+        _wait_until(lambda: _written(tmp_path, {"endless.yaml"}), child)
     child.send_signal(signal.SIGINT)
     _, err = child.communicate(timeout=60)
-    assert child.returncode in (EXIT_INTERRUPTED, -signal.SIGINT), err
+    assert child.returncode == EXIT_INTERRUPTED, err
     assert b"Traceback" not in err and b"KeyboardInterrupt" not in err, err
-    if child.returncode == EXIT_INTERRUPTED:
-        assert err.strip() == b"interrupted"
+    assert err.strip() == b"interrupted"
 
 
 BUGGY = Path(__file__).resolve().parent / "buggy"
