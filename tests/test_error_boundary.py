@@ -62,12 +62,17 @@ def test_ctrl_c_at_any_moment_exits_130_without_a_traceback(tmp_path: Path, mome
     cmd += ["--trace", str(tmp_path / "t.jsonl")]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     child = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    if moment == "while importing":
-        _wait_until(lambda: _loaded(child.pid, "_multiarray_umath"), child)
-    else:
-        _wait_until(lambda: _written(tmp_path, {"endless.yaml"}), child)
-    child.send_signal(signal.SIGINT)
-    _, err = child.communicate(timeout=60)
+    try:
+        if moment == "while importing":
+            _wait_until(lambda: _loaded(child.pid, "_multiarray_umath"), child)
+        else:
+            _wait_until(lambda: _written(tmp_path, {"endless.yaml"}), child)
+        child.send_signal(signal.SIGINT)
+        _, err = child.communicate(timeout=60)
+    finally:  # an endless run must not outlive a failed test
+        if child.poll() is None:
+            child.kill()
+            child.communicate()
     assert child.returncode == EXIT_INTERRUPTED, err
     assert b"Traceback" not in err and b"KeyboardInterrupt" not in err, err
     assert err.strip() == b"interrupted"
