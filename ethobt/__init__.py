@@ -262,9 +262,7 @@ def learn(
         if ap is not None:
             result = learning.learn_ap(loaded, world, ap, seed=seed, start=start, **options)
         else:
-            result = learning.learn_sbm(
-                loaded, world, sbm or "", seed=seed, start=start, **options
-            )
+            result = learning.learn_sbm(loaded, world, sbm or "", seed=seed, start=start, **options)
         if write and result.edits and (force or not learning.compare(loaded, result, world).worse):
             learning.save(loaded, result)
             result.written = True
