@@ -5,9 +5,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import yaml
+
 import ethobt
 from ethobt.dsl.world import TABLE2_PRIMITIVES, Primitive
 from tests.conftest import ROOT, TASKS
+from tests.test_doc_drift import BLOCKS
 
 TASK = """\
 ethobt: 1
@@ -75,3 +78,28 @@ def test_the_reference_lists_the_ten_defaults_with_their_values() -> None:
     reference = (ROOT / "docs" / "dsl-reference.md").read_text()
     for name, p in TABLE2_PRIMITIVES.items():
         assert f"| `{name}` | {p.forward:g} | {p.turn:g} |" in reference
+
+
+def _named_primitives(pattern: object) -> list[str]:
+    """The primitives a ``repeat`` or ``rules`` pattern of a snippet names."""
+    if not isinstance(pattern, dict):
+        return []
+    rules = pattern.get("rules") or []
+    return [*pattern.get("repeat", []), *(r["do"] for r in rules if isinstance(r, dict))]
+
+
+def test_every_primitive_a_docs_snippet_names_is_a_default_or_declared_beside_it() -> None:
+    """A fragment validates key by key, so ``charge: {repeat: [STAY]}`` would pass without a
+    ``STAY``: this reads the names against the ten and the snippet's own ``primitives``."""
+    missing = []
+    for where, _, key, text in BLOCKS:
+        data = yaml.safe_load(text)
+        if not isinstance(data, dict):
+            continue
+        patterns = data if key == "action_patterns" else data.get("action_patterns") or {}
+        own = set(data.get("primitives") or {}) if key is None else set()
+        known = own if data.get("primitives_replace_defaults") else {*TABLE2_PRIMITIVES, *own}
+        for name, pattern in patterns.items():
+            unknown = [p for p in _named_primitives(pattern) if p not in known]
+            missing += [f"{where}: {name}: {p}" for p in unknown]
+    assert missing == []
