@@ -40,7 +40,7 @@ def replay(
     ] = False,
 ) -> None:
     """Step through a recorded trace in the browser monitor (scrubber, jumps to switches), or
-    with --check (and --no-serve) run it again and compare."""
+    with --check run it again and compare (then nothing is served)."""
     from ethobt.traces.reader import read_trace
 
     if not serve and not check:
