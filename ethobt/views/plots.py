@@ -30,8 +30,8 @@ from ethobt.traces.writer import TRUE_PREFIX  # noqa: E402
 
 class PathRecorder:
     """An observer keeping the robot's (x, y) at every tick and the AP that moved it, and the
-    true state (box, robot) at the first and the last tick: what :func:`plot_trajectory`
-    draws. It grows with the run, so only ``run --plot`` uses it."""
+    true state (the scene's bodies, the robot) at the first and the last tick: what
+    :func:`plot_trajectory` draws. It grows with the run, so only ``run --plot`` uses it."""
 
     def __init__(self) -> None:
         self.path: list[tuple[float, float]] = []
@@ -71,7 +71,7 @@ class PathRecorder:
 
 
 def _true_state(percepts: Mapping[str, object]) -> dict[str, object]:
-    """The world's true state in a tick's percepts (``true.box.x`` -> ``box.x``), with the
+    """The world's true state in a tick's percepts (``true.NAME.x`` -> ``NAME.x``), with the
     percepts under it (the robot's pose of a world that reports no true state)."""
     true = {k[len(TRUE_PREFIX) :]: v for k, v in percepts.items() if k.startswith(TRUE_PREFIX)}
     return {**percepts, **true}
@@ -79,7 +79,7 @@ def _true_state(percepts: Mapping[str, object]) -> dict[str, object]:
 
 def trajectory_figure(recorded: PathRecorder, result: RunResult, title: str = "") -> Figure:
     """The robot's path coloured by active action pattern (cf. Fig. 14 of the ASM paper),
-    over the world's scene (arena, goal, dock, the box where it started and ended) if the
+    over the world's scene (walls, zones, the bodies where they started and ended) if the
     world is a plane; the title on two lines, whole: ``title``, then the verdict."""
     from ethobt.views.scene_draw import draw_arena
 

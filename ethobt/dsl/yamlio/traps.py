@@ -1,8 +1,8 @@
 """YAML traps that an expression falls into, and the one error that says how to quote it.
 
 An unquoted expression inside a flow mapping is cut at its first comma: YAML reads
-``{value: ramp(0.6 - battery.level, 0, 0.3)}`` as three keys, and pydantic then reports three
-errors that never mention quoting. Braces around an expression (``charged: {x >= 1}``) make a
+``{value: ramp(0.6 - a.level, 0, 0.3)}`` as three keys, and pydantic then reports three
+errors that never mention quoting. Braces around an expression (``done: {x >= 1}``) make a
 mapping of it. Where the errors of a line come from such a trap, they become one error that
 shows the quoted form (docs/common-mistakes.md).
 """
