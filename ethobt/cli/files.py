@@ -17,7 +17,6 @@ from ethobt.cli.boundary import fail, say
 from ethobt.cli.choices import parse_world
 from ethobt.cli.common import WORLD_HELP, console
 from ethobt.dsl import registry
-from ethobt.dsl.loading import TaskValidationError, load_task
 
 #: The schema ships inside the package (``schemas/ethobt.schema.json`` links to it in a checkout).
 SCHEMA_PATH = Path(str(resources.files("ethobt").joinpath("ethobt.schema.json")))
@@ -34,17 +33,19 @@ def validate(
     ] = None,
 ) -> None:
     """Check task files, and each against its world; print 'ok' or positioned errors (exit 2)."""
+    import ethobt
+
     bad = False
     for path in tasks:
+        found: list[object]
         try:
-            load_task(path, world)
-        except TaskValidationError as err:
-            say(str(err))
-            bad = True
+            found = list(ethobt.validate(path, world))
         except registry.RegistryError as err:
-            say(f"{path}: {err}")
-            bad = True
-        else:
+            found = [f"{path}: {err}"]
+        for error in found:
+            say(str(error))
+        bad = bad or bool(found)
+        if not found:
             sys.stdout.write(f"{path}: ok\n")
     raise typer.Exit(EXIT_BAD_INPUT if bad else EXIT_OK)
 
@@ -87,8 +88,13 @@ def reference(
 def _write_or_check(out: Path, text: str, check: bool, command: str) -> None:
     """Write a generated file, or (``check``) exit 1 if the committed one differs."""
     if check:
-        current = out.read_text(encoding="utf-8") if out.exists() else ""
-        if current != text:
+        if not out.is_file():
+            fail(
+                f"{out} is missing: run this in a checkout, give --out PATH, or run "
+                f"'ethobt {command}' to write it",
+                EXIT_FAILED,
+            )
+        if out.read_text(encoding="utf-8") != text:
             fail(f"{out} is stale: run 'ethobt {command}' to regenerate it", EXIT_FAILED)
         console().print(f"{out}: up to date", highlight=False)
         return

@@ -10,7 +10,7 @@ import typer
 
 from ethobt.base.errors import EXIT_FAILED, EXIT_OK, EthobtError
 from ethobt.cli import observers
-from ethobt.cli.boundary import about, fail
+from ethobt.cli.boundary import about, fail, refuse_unused
 from ethobt.cli.choices import observer_names, parse_observer
 from ethobt.cli.common import (
     WorldOption,
@@ -25,7 +25,6 @@ from ethobt.cli.common import (
 if TYPE_CHECKING:
     from ethobt.dsl.loading import LoadedTask
     from ethobt.dsl.world import World
-    from ethobt.engine.interpreter import Interpreter
     from ethobt.engine.observers import RunResult
     from ethobt.engine.settings import RunSettings
 
@@ -34,6 +33,7 @@ OBSERVE_HELP = "attach an observer, NAME[=ARG]; NAME: " + " | ".join(observer_na
 
 
 def run(
+    ctx: typer.Context,
     task: Annotated[Path, typer.Argument(help="task YAML file")],
     world: WorldOption = None,
     seed: Annotated[int | None, typer.Option(min=0, help="world seed")] = None,
@@ -82,9 +82,8 @@ def run(
     """Run a task on a simulated world and print what the robot did."""
     from ethobt.engine.settings import RunSettings, ServeOptions, TraceOptions, check_speed
 
+    refuse_unused(ctx, _needs(serve, trace, snapshots))
     check_speed(speed, "--speed")
-    if exit_when_done and not serve:
-        fail("--exit-when-done applies to --serve only")
     loaded = load(task, world)
     backend = world or loaded.task.world.backend
     check_start(backend, start, "start", "--start")
@@ -112,9 +111,8 @@ def run(
     the_world = make_world(loaded, settings)
     with ExitStack() as stack:  # the observers finish their output (file, plot) at its end
         try:
-            interp = interpreter(loaded)
             with about(task):
-                result = _run(loaded, interp, the_world, settings, stack, chosen)
+                result = _run(loaded, the_world, settings, stack, chosen)
         finally:
             the_world.close()
         if quiet:
@@ -141,19 +139,32 @@ def _many(
     raise typer.Exit(EXIT_OK if run_agents(loaded, settings, agents, out) else EXIT_FAILED)
 
 
+def _needs(serve: bool, trace: Path | None, snapshots: Path | None) -> dict[str, str]:
+    """The options that apply only with another one, and which that is (none when given)."""
+    needs = {}
+    if not serve:
+        needs.update(dict.fromkeys(("port", "speed", "paused", "exit_when_done"), "needs --serve"))
+    if trace is None:
+        needs.update(dict.fromkeys(("trace_part_mb", "trace_keep"), "needs --trace FILE"))
+    if snapshots is None:
+        needs["snapshot_every"] = "needs --snapshots DIR"
+    return needs
+
+
 def _bytes(megabytes: float | None) -> int | None:
     return None if megabytes is None else int(megabytes * 1e6)
 
 
 def _run(
     loaded: LoadedTask,
-    interp: Interpreter,
     the_world: World,
     settings: RunSettings,
     stack: ExitStack,
     chosen: observers.Chosen,
 ) -> RunResult:
-    """The episode with the chosen observers, serving the monitor if the settings ask."""
+    """The episode with the chosen observers, serving the monitor if the settings ask; else
+    what the API runs (:func:`ethobt.run`)."""
+    import ethobt
     from ethobt.traces.observing import ObserverContext
 
     source = trace_source(loaded, the_world, settings)
@@ -162,8 +173,8 @@ def _run(
     if settings.serve is not None:
         from ethobt.monitor.session import serve_run
 
-        return serve_run(interp, the_world, source, settings, watching)
-    return settings.run(interp, the_world, watching)
+        return serve_run(interpreter(loaded), the_world, source, settings, watching)
+    return ethobt.run(loaded, the_world, settings=settings, observers=watching)
 
 
 def print_summary(task_name: str, result: RunResult) -> None:
