@@ -16,7 +16,11 @@ from cli import app
 from ethobt.dsl import registry
 from tests.conftest import TASKS
 
-SHIPPED = sorted(p.name for p in TASKS.glob("*.yaml"))
+# The ros2 twins of pbig and pbig_charging need a robot: tests/test_ros2_sim.py runs them
+# against `ethobt ros2 sim` and compares them with these direct runs.
+SHIPPED = sorted(
+    p.name for p in TASKS.glob("*.yaml") if ethobt.load_task(p).task.world.backend != "ros2"
+)
 
 
 def cli(*args: str) -> tuple[int, str]:

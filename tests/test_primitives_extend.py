@@ -65,6 +65,8 @@ def test_the_shipped_tasks_keep_their_primitives_exactly() -> None:
         "pbig_learn.yaml": ten,
         "pbig_charging.yaml": [*ten, "STAY"],
         "pbig_charging_learn.yaml": [*ten, "STAY"],
+        "pbig_ros2.yaml": ten,
+        "pbig_charging_ros2.yaml": [*ten, "STAY"],
         "first_task.yaml": ten,
         "charging.yaml": ["TURN_L", "TURN_R", "MOVE_FFL", "MOVE_F", "MOVE_FFR", "STAY"],
         "arm_reach.yaml": ["HOLD"],

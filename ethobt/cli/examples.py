@@ -24,7 +24,16 @@ from ethobt.cli.files import SCHEMA_PATH
 examples_app = typer.Typer(cls=Boundary, no_args_is_help=False, invoke_without_command=True)
 
 #: the examples an installed ethobt ships (pyproject.toml's package data names the same)
-SHIPPED = ("charging", "first_task", "pbig", "pbig_charging", "pbig_charging_learn", "pbig_learn")
+SHIPPED = (
+    "charging",
+    "first_task",
+    "pbig",
+    "pbig_charging",
+    "pbig_charging_learn",
+    "pbig_charging_ros2",
+    "pbig_learn",
+    "pbig_ros2",
+)
 #: the example ``init`` starts from, and the percepts its world must have
 SKELETON = "first_task"
 SKELETON_PERCEPTS = {"robot.x", "robot.y", "robot.heading"}

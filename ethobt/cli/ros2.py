@@ -25,7 +25,8 @@ def sim(
     start: Annotated[str | None, typer.Option(help="named start configuration")] = None,
     seed: Annotated[int, typer.Option(min=0, help="world seed")] = 0,
     rate: Annotated[
-        float, typer.Option(min=0.1, max=1000.0, help="Hz; must equal the task's world.params.rate")
+        float,
+        typer.Option(min=0.1, max=1000.0, help="tick rate in Hz, the task's world.params.rate"),
     ] = 10.0,
     sim_time: Annotated[
         bool, typer.Option(help="publish /clock, one tick per command (use_sim_time)")
