@@ -83,7 +83,7 @@ def test_exit_when_done_needs_serve() -> None:
     from cli import app
 
     result = CliRunner().invoke(app, ["run", str(TASKS / "pbig.yaml"), "--exit-when-done"])
-    assert result.exit_code == 2 and "--exit-when-done applies to --serve only" in result.output
+    assert result.exit_code == 2 and "--exit-when-done needs --serve" in result.output
 
 
 def _streams(s: Served, n: int) -> list[socket.socket]:

@@ -82,8 +82,8 @@ def run(
     """Run a task on a simulated world and print what the robot did."""
     from ethobt.engine.settings import RunSettings, ServeOptions, TraceOptions, check_speed
 
+    check_speed(speed, "--speed")  # a bad speed is named as such, with --serve or without
     refuse_unused(ctx, _needs(serve, trace, snapshots))
-    check_speed(speed, "--speed")
     loaded = load(task, world)
     backend = world or loaded.task.world.backend
     check_start(backend, start, "start", "--start")

@@ -47,13 +47,13 @@ def replay(
     with --check run it again and compare (then nothing is served)."""
     from ethobt.traces.reader import read_trace
 
-    if not serve and not check:
-        fail("replay --no-serve does nothing without --check: give --check, or serve the monitor")
     if check:
         refuse_unused(ctx, {"port": "is the monitor's: --check serves nothing"})
     else:
         refuse_unused(ctx, {"task": "needs --check"})
-    recorded = read_trace(trace)
+    recorded = read_trace(trace)  # a bad trace is named first, whatever the mode
+    if not serve and not check:
+        fail("replay --no-serve does nothing without --check: give --check, or serve the monitor")
     if check:
         _check_replay(trace, recorded, task)
     else:
