@@ -11,6 +11,7 @@ from __future__ import annotations
 import http.client
 import json
 import os
+import select
 import signal
 import socket
 import subprocess
@@ -34,6 +35,22 @@ class Served:
         self.token = ""
 
     def __enter__(self) -> Served:
+        # Once in a fresh-clone CI run (21 Dec 2026) a served run never printed its address and
+        # this read blocked for good; so the read has a deadline, and a start that misses it
+        # is tried once more before the test fails (never a hung suite).
+        for attempt in (1, 2):
+            self._start()
+            if self.url:
+                break
+            self.stop()
+            if attempt == 2:
+                raise AssertionError(f"the monitor did not start: {self.stderr}")
+        self.port = urlsplit(self.url).port or 80
+        self.token = call(self, "GET", "/api/token")[1].decode()
+        return self
+
+    def _start(self) -> None:
+        self.stderr, self.url = "", ""
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "cli", *self.args, "--port", "0"],
             cwd=ROOT,
@@ -44,19 +61,21 @@ class Served:
         )
         assert self.proc.stderr is not None
         deadline = time.monotonic() + self.timeout
+        fd, seen = self.proc.stderr.fileno(), b""
         while not self.url and time.monotonic() < deadline:
-            line = self.proc.stderr.readline()
-            if not line and self.proc.poll() is not None:
+            ready, _, _ = select.select([fd], [], [], 0.2)
+            chunk = os.read(fd, 65536) if ready else b""
+            if not chunk and self.proc.poll() is not None:
                 break
-            self.stderr += line
-            if line.startswith("monitor: "):
-                self.url = line.split()[1]
-        if not self.url:
-            self.stop()
-            raise AssertionError(f"the monitor did not start: {self.stderr}")
-        self.port = urlsplit(self.url).port or 80
-        self.token = call(self, "GET", "/api/token")[1].decode()
-        return self
+            seen += chunk
+            *lines, rest = seen.split(b"\n")
+            for line in lines:
+                text = line.decode(errors="replace") + "\n"
+                self.stderr += text
+                if text.startswith("monitor: ") and not self.url:
+                    self.url = text.split()[1]
+            seen = rest
+        self.stderr += seen.decode(errors="replace")
 
     def stop(self, sig: int = signal.SIGINT, timeout: float = 15.0) -> tuple[int, str, str]:
         """Send ``sig``, wait; (exit status, stdout, the rest of stderr)."""
