@@ -194,9 +194,12 @@ def test_every_rotated_part_reads_alone(tmp_path: Path) -> None:
 
 
 def test_show_tree_svg_of_a_task_over_the_figure_limit_is_refused_at_once(tmp_path: Path) -> None:
-    from benchmarks.synthetic import generate
+    from benchmarks.synthetic import SYNTHETIC_WORLD, generate
+    from ethobt.dsl import registry
     from ethobt.views.treeview import MAX_FIGURE_DBMS
 
+    # registered on import, but another test may have put the registry back since
+    registry.register_world(SYNTHETIC_WORLD)
     task = generate(1, MAX_FIGURE_DBMS + 1, "chain").write(tmp_path)
     for fmt in ("svg", "png"):
         code, out = invoke("show-tree", str(task), "--format", fmt, "--out", str(tmp_path / "t"))
