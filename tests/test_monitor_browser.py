@@ -308,12 +308,15 @@ def _cells(page_text: str, sbm: str, line: dict[str, Any], header: dict[str, Any
 
 def test_dump_dom_shows_the_selected_path_and_every_sbm_and_dbm_value() -> None:
     with Served("run", str(TASKS / "pbig_charging.yaml"), "--serve", "--paused") as s:
-        done = subprocess.run(
-            [str(CHROMIUM), "--headless", "--no-sandbox", "--disable-gpu", "--dump-dom", s.url],
-            capture_output=True, text=True, timeout=120,
-        )  # fmt: skip
         line, header = get(s, "/api/tick/latest"), get(s, "/api/info")["header"]
-    dom = re.sub(r"\s+", " ", re.sub(r"<[^>]+>", " ", done.stdout))
+        for _ in range(3):  # once in CI a dump came before the tables were filled (open)
+            done = subprocess.run(
+                [str(CHROMIUM), "--headless", "--no-sandbox", "--disable-gpu", "--dump-dom", s.url],
+                capture_output=True, text=True, timeout=120,
+            )  # fmt: skip
+            dom = re.sub(r"\s+", " ", re.sub(r"<[^>]+>", " ", done.stdout))
+            if " tick - " not in dom:
+                break
     assert "SBM pbig, DBM move_to_box (path to the goal: move_to_box → turn → push)" in dom
     for sbm, terms in line["sbms"].items():  # type: ignore[union-attr]
         assert f"{sbm} {terms['V']:.3f} {terms['drives']:.3f}" in dom
