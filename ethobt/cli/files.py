@@ -18,7 +18,8 @@ from ethobt.cli.choices import parse_world
 from ethobt.cli.common import WORLD_HELP, console
 from ethobt.dsl import registry
 
-#: The schema ships inside the package (``schemas/ethobt.schema.json`` links to it in a checkout).
+#: The schema ships inside the package (in a checkout ``ethobt/ethobt.schema.json`` links to
+#: ``schemas/ethobt.schema.json``, where the tasks' ``$schema`` lines point).
 SCHEMA_PATH = Path(str(resources.files("ethobt").joinpath("ethobt.schema.json")))
 
 
