@@ -35,16 +35,14 @@ class Served:
         self.token = ""
 
     def __enter__(self) -> Served:
-        # Once in a fresh-clone CI run (21 Dec 2026) a served run never printed its address and
-        # this read blocked for good; so the read has a deadline, and a start that misses it
-        # is tried once more before the test fails (never a hung suite).
-        for attempt in (1, 2):
-            self._start()
-            if self.url:
-                break
+        # The read has a deadline: a served run whose address line never comes fails the test
+        # instead of hanging the suite. (Twice in fresh-clone CI runs the run's end note from
+        # its own thread split the address line; ``ethobt.monitor.server.say`` now writes
+        # whole lines and the note waits for the address.)
+        self._start()
+        if not self.url:
             self.stop()
-            if attempt == 2:
-                raise AssertionError(f"the monitor did not start: {self.stderr}")
+            raise AssertionError(f"the monitor did not start: {self.stderr}")
         self.port = urlsplit(self.url).port or 80
         self.token = call(self, "GET", "/api/token")[1].decode()
         return self

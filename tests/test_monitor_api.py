@@ -130,6 +130,10 @@ def test_a_signal_ends_a_served_run_cleanly_with_exit_130(case: str, sig: signal
             sock.close()
     assert status == 130 and err.rstrip().endswith("interrupted"), err
     assert "Traceback" not in err and "Cancel" not in err and "ERROR" not in err, err
+    lines = err.splitlines()
+    assert lines[0].startswith("monitor: http://127.0.0.1:"), err  # a whole line, and first
+    if "ended" in case:
+        assert lines[1].startswith("the run ended (success: goal of 'pbig' reached"), err
     # the port closes at once; the exit follows Python's own clean-up (0.7 s after a plain
     # run's verdict at load 11 on this machine), so it gets more room
     assert closed < 2.0 and exited < 5.0, f"port closed after {closed:.2f} s, exit {exited:.2f} s"

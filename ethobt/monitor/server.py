@@ -45,6 +45,7 @@ from ethobt.views.layout import LayoutJson, layout_json, relayout, structure_lay
 STATIC = Path(__file__).resolve().parent / "static"
 #: How often an event stream looks for a new tick (seconds).
 POLL = 0.1
+_SAY = threading.Lock()  # one note at a time on stderr (see say)
 
 
 class Status(TypedDict):
@@ -325,15 +326,29 @@ class _Server(uvicorn.Server):
                 signal.signal(sig, handler)
 
 
+def say(line: str) -> None:
+    """A note on stderr, beside the monitor's address: one write, so that a note from the
+    run's thread never splits the address line (seen in a fresh-clone CI run)."""
+    with _SAY:
+        sys.stderr.write(line + "\n")
+        sys.stderr.flush()
+
+
+def announce(address: str) -> None:
+    """The line that tells the user (and the tests) where the page is."""
+    say(f"monitor: {address}  (Ctrl-C to stop)")
+
+
 def serve(
     app: MonitorApp,
     port: int,
-    on_ready: Callable[[], None] | None = None,
+    on_ready: Callable[[str], None] = announce,
     until: Callable[[], bool] | None = None,
 ) -> None:
     """Serve until Ctrl-C or SIGTERM (then raise ``KeyboardInterrupt``, once the
     streams and the port are closed), or until ``until()`` holds and the open pages had
-    :data:`LINGER` seconds to read the end; print the address once listening."""
+    :data:`LINGER` seconds to read the end; once listening, ``on_ready(address)`` (by
+    default :func:`announce`)."""
     sock = bind(port)
     app.guard.port = sock.getsockname()[1]
     config = uvicorn.Config(app, log_level="warning", timeout_graceful_shutdown=1)
@@ -345,9 +360,7 @@ def serve(
         while not server.started and not task.done():
             await asyncio.sleep(0.01)
         if server.started:
-            if on_ready is not None:
-                on_ready()
-            print(f"monitor: {address}  (Ctrl-C to stop)", file=sys.stderr, flush=True)
+            on_ready(address)
         if until is not None:
             while not task.done() and not until():
                 await asyncio.sleep(POLL)

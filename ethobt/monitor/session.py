@@ -6,7 +6,6 @@ It joins :mod:`ethobt.monitor.live` (the observer and run control) and
 
 from __future__ import annotations
 
-import sys
 import threading
 from collections.abc import Sequence
 
@@ -15,7 +14,7 @@ from ethobt.engine.interpreter import Interpreter, RunStopped
 from ethobt.engine.observers import Observer, RunResult
 from ethobt.engine.settings import RunSettings, ServeOptions
 from ethobt.monitor.live import LiveMonitor, RunControl, Stopped
-from ethobt.monitor.server import live_app, serve
+from ethobt.monitor.server import announce, live_app, say, serve
 from ethobt.traces.writer import TraceSource
 
 
@@ -44,9 +43,11 @@ def serve_run(
             failure["error"] = err
             monitor.fail(str(err))
             monitor.started.set()
+            announced.wait(timeout=30)
             if not isinstance(err, Stopped) and not options.exit_when_done:
                 say(f"the run stopped: {err}; the page stays served until Ctrl-C")
             return
+        announced.wait(timeout=30)  # the end's note comes after the address, never inside it
         if not options.exit_when_done:
             verdict = "success" if result.success else "failure"
             say(f"the run ended ({verdict}: {result.message} after {result.steps}"
@@ -54,9 +55,13 @@ def serve_run(
 
     worker = threading.Thread(target=work, name="ethobt-run", daemon=True)
 
-    def begin() -> None:  # once listening: start the run, announce the page with its header
+    announced = threading.Event()
+
+    def begin(address: str) -> None:  # once listening: start the run, announce its page
         worker.start()
-        monitor.started.wait(timeout=30)
+        monitor.started.wait(timeout=30)  # the page has the task's header by then
+        announce(address)
+        announced.set()
 
     done = (lambda: not worker.is_alive()) if options.exit_when_done else None
     interrupted = False
@@ -76,8 +81,3 @@ def serve_run(
     if "result" not in outcome:
         raise RunStopped("the monitor was stopped before the run began")
     return outcome["result"]
-
-
-def say(line: str) -> None:
-    """A note on stderr, beside the monitor's address."""
-    print(line, file=sys.stderr, flush=True)
