@@ -121,7 +121,11 @@ def test_a_dead_sim_node_ends_the_run_with_one_line_naming_the_silent_topic(
             start_new_session=True,
         )  # fmt: skip
         try:
-            time.sleep(6.0)  # well into the run (it takes some 20 s at this rate)
+            # well into the run (it takes some 20 s at this rate): a fixed sleep was not
+            # enough under load (a fresh-clone CI run at load 9 killed the node before tick 1)
+            deadline = time.monotonic() + 60
+            while _written(trace) < 8 and run.poll() is None and time.monotonic() < deadline:
+                time.sleep(0.1)
             assert run.poll() is None, run.communicate()
             os.killpg(node.pid, signal.SIGKILL)
             node.wait(timeout=10)
@@ -135,6 +139,12 @@ def test_a_dead_sim_node_ends_the_run_with_one_line_naming_the_silent_topic(
     assert recorded.result is not None and recorded.result["reason"] == "silent"
     assert len(recorded.ticks) > 5
     assert f"after {len(recorded.ticks)} primitives" in lines[0]
+
+
+def _written(trace: Path) -> int:
+    """The lines written so far to a trace that is being written: to its temporary, which
+    becomes the trace when the run ends (ethobt.base.fileio.open_atomic)."""
+    return sum(part.read_bytes().count(b"\n") for part in trace.parent.glob(f".{trace.name}.*"))
 
 
 def test_with_use_sim_time_the_task_ticks_on_the_sims_clock(tmp_path: Path) -> None:
@@ -218,8 +228,9 @@ def test_observe_ros2_publishes_each_ticks_trace_line_on_the_tick_topic(
         own.close()
     assert run.returncode == 0, run.communicate()
     recorded = read_trace(trace).ticks
-    # a subscriber may miss the first ticks (discovery); after that it sees every one
+    # a subscriber may miss the first ticks (discovery: 43 of 70 at load 9); after that it
+    # sees every one, to the last
     numbers = [int(line["tick"]) for line in got]  # type: ignore[call-overload]
-    assert numbers == list(range(numbers[0], len(recorded))) and len(numbers) > len(recorded) / 2
+    assert numbers == list(range(numbers[0], len(recorded))) and len(numbers) >= 10
     for line in got:
         assert line == json.loads(json.dumps(recorded[int(line["tick"])]))  # type: ignore[call-overload]
