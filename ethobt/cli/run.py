@@ -21,6 +21,7 @@ from ethobt.cli.common import (
     make_world,
     trace_source,
 )
+from ethobt.cli.run_learn import LearnApOption, LearnOption, run_learning
 
 if TYPE_CHECKING:
     from ethobt.dsl.loading import LoadedTask
@@ -78,6 +79,8 @@ def run(
     json_file: Annotated[
         Path | None, typer.Option("--json", help="with --agents: one JSON record per agent")
     ] = None,
+    learn: LearnOption = None,
+    learn_ap: LearnApOption = None,
 ) -> None:
     """Run a task on a simulated world and print what the robot did."""
     from ethobt.engine.settings import RunSettings, ServeOptions, TraceOptions, check_speed
@@ -106,6 +109,10 @@ def run(
         trace=None if trace is None else TraceOptions(trace, _bytes(trace_part_mb), trace_keep),
         serve=ServeOptions(port, speed, paused, exit_when_done) if serve else None,
     )
+    if learn is not None or learn_ap is not None:  # learning while it runs, docs/online-learning.md
+        others: dict[str, object] = {"--agents": agents, "--json": json_file, "--gui": gui}
+        others.update({"--trace": trace, "--plot": plot, "--observe": observe, "--serve": serve})
+        run_learning(task, loaded, settings, learn, learn_ap, {**others, "--snapshots": snapshots})
     if agents is not None or json_file is not None:
         _many(loaded, settings, agents, json_file, bool(chosen or serve or bullet_only))
     the_world = make_world(loaded, settings)

@@ -37,10 +37,22 @@ def read_state(path: Path) -> dict[str, LearnerState]:
     return learners
 
 
-def save(loaded: LoadedTask, run: LearnRun) -> tuple[Path | None, Path]:
+def read_online(path: Path) -> dict[str, object]:
+    """The record of learning while a task runs (:mod:`ethobt.learning.online`), by key."""
+    if not path.exists():
+        return {}
+    data = load_json(path, what="LTM file")
+    online = data.get("online") if isinstance(data, dict) else None
+    return online if isinstance(online, dict) else {}
+
+
+def save(
+    loaded: LoadedTask, run: LearnRun, online: dict[str, object] | None = None
+) -> tuple[Path | None, Path]:
     """Write the learned nodes into the task file (``.bak`` kept) and the LTM beside it, as one
     transaction: after a crash both are old or both are new
-    (:class:`ethobt.base.fileio.Transaction`).
+    (:class:`ethobt.base.fileio.Transaction`). ``online`` is the record of learning while the
+    task runs, kept beside the learners.
 
     Returns (the backup, or None when the text did not change; the LTM file).
     """
@@ -48,7 +60,9 @@ def save(loaded: LoadedTask, run: LearnRun) -> tuple[Path | None, Path]:
     learners = read_state(path)
     for key, learner in {run.key: run.learner, **run.others}.items():
         learners[key] = learner.to_json()
-    state = {"ethobt_ltm": 1, "task": loaded.task.name, "learners": learners}
+    state: dict[str, object] = {"ethobt_ltm": 1, "task": loaded.task.name, "learners": learners}
+    if online is not None:
+        state["online"] = online
     with Transaction() as tx:
         backup = None
         if run.new_text != loaded.document.text:
