@@ -1,0 +1,181 @@
+"""Learning while a task runs: ``ethobt run TASK --learn SBM`` / ``--learn-ap NAME``
+(ethobt/learning/online.py, docs/online-learning.md)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+import ethobt
+from ethobt.dsl.loading import load_task
+from ethobt.engine.interpreter import Interpreter
+from ethobt.engine.settings import RunSettings
+from ethobt.learning.online import OnlineRun, learn_online
+from ethobt.learning.runner import alone
+from ethobt.learning.verify import check_seeds, verify, world_starts
+from tests.conftest import ROOT, TASKS
+
+LEARN = TASKS / "pbig_charging_learn.yaml"
+
+
+def _copy(tmp_path: Path, source: Path = LEARN, text: str | None = None) -> Path:
+    path = tmp_path / source.name
+    path.write_text(source.read_text() if text is None else text)
+    return path
+
+
+def _online(path: Path, budget: int, **options: object) -> OnlineRun:
+    loaded = load_task(path)
+    settings = RunSettings.resolve(loaded.task, validated=loaded.world_params)
+    world = ethobt.make_world(loaded.task, settings)
+    try:
+        return learn_online(loaded, world, budget=budget, **options)  # type: ignore[arg-type]
+    finally:
+        world.close()
+
+
+def _cli(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "cli", *args], cwd=ROOT, capture_output=True, text=True,
+        timeout=timeout, env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )  # fmt: skip
+
+
+def test_run_learn_writes_dbms_that_reach_the_goal_from_every_start(tmp_path: Path) -> None:
+    path = _copy(tmp_path)
+    done = _cli("run", str(path), "--learn", "pbig", "--max-steps", "3000")
+    assert done.returncode in (0, 1), done.stderr
+    assert f"wrote {path} at primitive " in done.stdout, done.stdout
+    learned = load_task(path)
+    assert [d.ap for d in learned.task.sbms["pbig"].dbms]  # the learned DBMs are in the file
+    greedy = Interpreter(alone(learned.task, "pbig"), tmp_path)
+    world = ethobt.make_world(learned.task, RunSettings.resolve(learned.task))
+    starts, seeds = world_starts(learned.task), check_seeds(learned.task.learning.check_seeds)
+    check = verify(greedy, world, starts, seeds, until=["box_in_goal"])
+    assert check.complete, str(check)
+    saved = json.loads(path.with_name("pbig_charging_learn.ltm.json").read_text())
+    assert saved["learners"]["sbm:pbig"]["ltm"]["tuples"]
+    assert saved["online"]["sbm:pbig"]["written"]
+
+
+def test_a_write_comes_only_after_confirm_goals_in_a_row_by_the_learned_dbms_alone(
+    tmp_path: Path,
+) -> None:
+    run = _online(_copy(tmp_path), 3000, sbm="pbig", seed=2)
+    assert run.writes and run.confirm == 12  # 3 check seeds x 4 starts
+    numbers = [i.number for i in run.instances]
+    for write in run.writes:
+        at = numbers.index(write.instance)
+        before = run.instances[at - run.confirm + 1 : at + 1]
+        assert len(before) == run.confirm
+        assert all(i.mode == "exploit" and i.success and i.explored == 0 for i in before)
+    # Fig. 5: an instance exploits the learned DBMs where released and explores elsewhere
+    assert any(i.mode == "exploit" and i.explored > 0 for i in run.instances)
+    assert any(i.mode == "explore" for i in run.instances)
+
+
+def test_a_short_budget_writes_nothing_into_the_task_but_keeps_the_learner(
+    tmp_path: Path,
+) -> None:
+    path = _copy(tmp_path)
+    before = path.read_bytes()
+    run = _online(path, 400, sbm="pbig", seed=0)
+    assert not run.writes and path.read_bytes() == before
+    assert run.primitives == 400
+    saved = json.loads(path.with_name("pbig_charging_learn.ltm.json").read_text())
+    assert saved["learners"]["sbm:pbig"]["episodes"] == len(run.instances)
+
+
+def test_on_a_robot_each_run_is_one_instance_and_the_record_lives_on_between_runs(
+    tmp_path: Path,
+) -> None:
+    """A world with no starts to put it back to (``starts=[]``): one instance per run."""
+    path = _copy(tmp_path)
+    runs = [_online(path, 600, sbm="pbig", seed=0, starts=[], confirm=2) for _ in range(12)]
+    assert all(len(r.instances) == 1 for r in runs)
+    numbers = [r.instances[0].number for r in runs]
+    assert numbers == list(range(12))  # the count goes on in TASK.ltm.json
+    records = [r.instances[0].record for r in runs]
+    written = [k for k, r in enumerate(runs) if r.writes]
+    assert written, records
+    assert records[written[0]] >= 2 and records[written[0] - 1] >= 1
+    assert load_task(path).task.sbms["pbig"].dbms
+
+
+def test_run_learn_ap_writes_a_policy_that_reaches_the_goal(tmp_path: Path) -> None:
+    path = _copy(tmp_path, TASKS / "pbig_learn.yaml")
+    run = _online(path, 8000, ap="move_to_box", seed=0)
+    assert run.writes, [(i.mode, i.success) for i in run.instances[:20]]
+    policy = load_task(path).task.action_patterns["move_to_box"]
+    assert getattr(policy, "policy", None) is not None
+
+
+@pytest.mark.parametrize(
+    ("args", "says"),
+    [
+        (["--learn", "nope"], "unknown SBM 'nope'"),
+        (["--learn-ap", "nope"], "unknown action pattern 'nope'"),
+        (["--learn", "pbig", "--learn-ap", "turn"], "give one of --learn and --learn-ap"),
+        (["--learn", "pbig", "--trace", "t.jsonl"], "--learn runs the task alone: drop --trace"),
+    ],
+)
+def test_bad_learn_options_are_one_line_naming_the_file_with_exit_2(
+    tmp_path: Path, args: list[str], says: str
+) -> None:
+    path = _copy(tmp_path)
+    before = path.read_bytes()
+    done = _cli("run", str(path), *args)
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"{path}: ") and says in lines[0], lines
+    assert path.read_bytes() == before and not path.with_name("pbig_charging_learn.ltm.json").exists()
+
+
+def test_learn_on_a_task_without_learnable_parts_is_one_line_with_exit_2() -> None:
+    done = _cli("run", str(TASKS / "pbig.yaml"), "--learn", "pbig")
+    assert done.returncode == 2
+    assert done.stderr.strip() == (
+        f"{TASKS / 'pbig.yaml'}: SBM 'pbig' needs 'goal' and 'learn: {{pfs, aps}}' to learn DBMs"
+    )
+
+
+def test_sigterm_during_run_learn_leaves_the_task_file_old_or_new_and_whole(
+    tmp_path: Path,
+) -> None:
+    (tmp_path / "ref").mkdir()
+    reference = _copy(tmp_path / "ref")
+    _online(reference, 3000, sbm="pbig", seed=0)
+    old, new = LEARN.read_text(), reference.read_text()
+    assert old != new
+    for k, delay in enumerate((0.5, 1.5, 2.5, 3.5, 5.0)):
+        folder = tmp_path / f"kill{k}"
+        folder.mkdir()
+        path = _copy(folder)
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "cli", "run", str(path), "--learn", "pbig", "--max-steps",
+             "100000"],
+            cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)}, stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE, text=True,
+        )  # fmt: skip
+        try:
+            time.sleep(delay)
+            proc.send_signal(signal.SIGTERM)
+            _, err = proc.communicate(timeout=60)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+        text = path.read_text()
+        assert text in (old, new), f"after {delay} s: a task file that is neither"
+        load_task(path)  # whole: it loads
+        ltm = path.with_name("pbig_charging_learn.ltm.json")
+        if ltm.exists():
+            json.loads(ltm.read_text())
+        assert proc.returncode in (0, 1, 143), err
