@@ -135,7 +135,8 @@ def test_bad_learn_options_are_one_line_naming_the_file_with_exit_2(
     assert done.returncode == 2
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"{path}: ") and says in lines[0], lines
-    assert path.read_bytes() == before and not path.with_name("pbig_charging_learn.ltm.json").exists()
+    assert path.read_bytes() == before
+    assert not path.with_name("pbig_charging_learn.ltm.json").exists()
 
 
 def test_learn_on_a_task_without_learnable_parts_is_one_line_with_exit_2() -> None:
