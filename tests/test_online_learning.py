@@ -180,3 +180,46 @@ def test_sigterm_during_run_learn_leaves_the_task_file_old_or_new_and_whole(
         if ltm.exists():
             json.loads(ltm.read_text())
         assert proc.returncode in (0, 1, 143), err
+
+
+def test_run_learn_over_ros2_against_the_sim_node_learns_what_it_learns_directly(
+    tmp_path: Path,
+) -> None:
+    """One instance on the robot (nothing resets it): the learner's state afterwards equals
+    that of the same instance run directly in the kinematic world."""
+    pytest.importorskip("rclpy")
+    from tests.test_ros2_sim import RATE, sim
+    from tests.test_ros2_sim import ethobt as over_ros2
+
+    kinematic = "world: {name: pbig_charging, backend: kinematic, seed: 0, max_steps: 600}"
+    robot = (
+        f"world: {{name: pbig_charging, backend: ros2, max_steps: 600, params: {{rate: {RATE}}}}}"
+    )
+    assert kinematic in LEARN.read_text()
+    (tmp_path / "ros2").mkdir()
+    (tmp_path / "direct").mkdir()
+    path = _copy(tmp_path / "ros2", text=LEARN.read_text().replace(kinematic, robot))
+    with sim("left"):
+        done = over_ros2("run", str(path), "--learn", "pbig", "--max-steps", "600")
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "1 instance in " in done.stdout, done.stdout
+    direct = _copy(tmp_path / "direct")
+    run = _online(direct, 600, sbm="pbig", seed=0, starts=[])
+    assert len(run.instances) == 1 and run.instances[0].success
+    state = [
+        json.loads(p.with_name("pbig_charging_learn.ltm.json").read_text()) for p in (path, direct)
+    ]
+    assert state[0]["learners"] == state[1]["learners"]
+    assert state[0]["online"] == state[1]["online"]
+
+
+def test_run_learn_in_the_bullet_world_learns_and_keeps_its_record(tmp_path: Path) -> None:
+    """Short (bullet steps some 50 primitives per CPU second here): the instances run and
+    the learner and the record are saved; docs/online-learning.md has a measured longer run."""
+    path = _copy(tmp_path)
+    done = _cli("run", str(path), "--world", "bullet", "--learn", "pbig", "--max-steps", "150")
+    assert done.returncode in (0, 1), done.stderr
+    assert "in 150 primitives" in done.stdout, done.stdout
+    saved = json.loads(path.with_name("pbig_charging_learn.ltm.json").read_text())
+    record = saved["online"]["sbm:pbig"]
+    assert record["instances"] == saved["learners"]["sbm:pbig"]["episodes"] >= 1

@@ -95,7 +95,8 @@ def _report(task: Path, what: str, run: OnlineRun) -> None:
     reached = sum(i.success for i in instances)
     alone = sum(i.success and i.explored == 0 for i in instances)
     head = (
-        f"{what}: {len(instances)} instances in {run.primitives} primitives, {reached} reached "
+        f"{what}: {len(instances)} instance{'' if len(instances) == 1 else 's'} in "
+        f"{run.primitives} primitives, {reached} reached "
         f"the goal ({alone} by the learned result alone)"
     )
     if run.writes:

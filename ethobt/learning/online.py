@@ -12,12 +12,12 @@ runs one instance, and the learner and the record below live on in ``TASK.ltm.js
 - ``--learn-ap NAME``: instances *explore* (the learner picks the AP's primitives) until the
   learner has a greedy policy (Fig. 7), then *exploit* it.
 
-An instance that fails while exploiting is followed by one that explores the file as read, so
-a wrong result cannot lock learning out. **The check before writing needs no reset**: a learned
-result is written only after it alone (no exploring choice) reached the goal in ``confirm``
-instances in a row, counted since it last changed (docs/online-learning.md). Writes happen at
-safe points only, the end of an instance (the learned SBM's goal, or its end), through
-:func:`ethobt.learning.saved.save`, the one transaction of ``ethobt learn``.
+An instance that fails while exploiting is followed by one that explores the file as read from
+the same start, so a wrong result cannot lock learning out. **The check before writing needs no
+reset**: a learned result is written only after it alone (no exploring choice) reached the goal
+in ``confirm`` instances in a row, counted since it last changed (docs/online-learning.md).
+Writes happen at safe points only, the end of an instance (the learned SBM's goal, or its
+end), through :func:`ethobt.learning.saved.save`, the one transaction of ``ethobt learn``.
 """
 
 from __future__ import annotations
@@ -144,7 +144,8 @@ def learn_online(
     run.record = Record.from_json(read_online(ltm_path(loaded.path)).get(key))
     exploiting: Shape | None = None
     failed_exploit = False
-    total = 0
+    total, turn = 0, run.record.instances
+    start: str | None = None
     while total < budget:
         learned = target.learned()
         shape = None if learned is None else learned.shape
@@ -155,7 +156,8 @@ def learn_online(
                 run.record.shape, run.record.goals = shape, 0
         exploit = exploiting is not None and not failed_exploit
         number = run.record.instances
-        start = starts[number % len(starts)] if starts else None
+        if starts and not failed_exploit:  # after a failure, explore where it failed
+            start, turn = starts[turn % len(starts)], turn + 1
         limit = min(loaded.task.learning.max_steps, budget - total)
         episode = target.instance(exploit, seed * 1000 + number, start, limit)
         total += episode.primitives
