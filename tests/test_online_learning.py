@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -147,6 +148,39 @@ def test_learn_on_a_task_without_learnable_parts_is_one_line_with_exit_2() -> No
     )
 
 
+def _learning_process(path: Path) -> subprocess.Popen[str]:
+    """``run --learn`` on ``path``, once it is learning (its first save is on disk)."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "cli", "run", str(path), "--learn", "pbig", "--max-steps",
+         "100000"],
+        cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)}, stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    _until(lambda: path.with_name("pbig_charging_learn.ltm.json").exists(), proc)
+    return proc
+
+
+def _until(condition: Callable[[], bool], proc: subprocess.Popen[str]) -> None:
+    deadline = time.monotonic() + 120
+    while not condition() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.005)
+
+
+def _terminate(proc: subprocess.Popen[str], path: Path) -> str:
+    """SIGTERM, then the task file, which must be whole (it loads), as must the LTM file."""
+    try:
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 143, err
+    load_task(path)
+    json.loads(path.with_name("pbig_charging_learn.ltm.json").read_text())
+    return path.read_text()
+
+
 def test_sigterm_during_run_learn_leaves_the_task_file_old_or_new_and_whole(
     tmp_path: Path,
 ) -> None:
@@ -155,31 +189,23 @@ def test_sigterm_during_run_learn_leaves_the_task_file_old_or_new_and_whole(
     _online(reference, 3000, sbm="pbig", seed=0)
     old, new = LEARN.read_text(), reference.read_text()
     assert old != new
-    for k, delay in enumerate((0.5, 1.5, 2.5, 3.5, 5.0)):
-        folder = tmp_path / f"kill{k}"
-        folder.mkdir()
-        path = _copy(folder)
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "cli", "run", str(path), "--learn", "pbig", "--max-steps",
-             "100000"],
-            cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)}, stdout=subprocess.DEVNULL,
-            stderr=subprocess.PIPE, text=True,
-        )  # fmt: skip
-        try:
-            time.sleep(delay)
-            proc.send_signal(signal.SIGTERM)
-            _, err = proc.communicate(timeout=60)
-        finally:
-            if proc.poll() is None:
-                proc.kill()
-                proc.wait()
-        text = path.read_text()
-        assert text in (old, new), f"after {delay} s: a task file that is neither"
-        load_task(path)  # whole: it loads
-        ltm = path.with_name("pbig_charging_learn.ltm.json")
-        if ltm.exists():
-            json.loads(ltm.read_text())
-        assert proc.returncode in (0, 1, 143), err
+    (tmp_path / "first").mkdir()
+    path = _copy(tmp_path / "first")
+    proc = _learning_process(path)
+    clock = time.monotonic()
+    _until(lambda: path.read_text() != old, proc)
+    to_write = time.monotonic() - clock  # from the first save to the task's write, here
+    assert _terminate(proc, path) == new
+    seen = {True}
+    for k, fraction in enumerate((0.0, 0.5, 0.9, 1.0, 1.1, 2.0)):  # kills around the write
+        (tmp_path / f"kill{k}").mkdir()
+        path = _copy(tmp_path / f"kill{k}")
+        proc = _learning_process(path)
+        time.sleep(fraction * to_write)
+        text = _terminate(proc, path)
+        assert text in (old, new), f"killed {fraction} x {to_write:.2f} s in: neither old nor new"
+        seen.add(text == new)
+    assert seen == {True, False}  # the kills landed before the write and after it
 
 
 def test_run_learn_over_ros2_against_the_sim_node_learns_what_it_learns_directly(
