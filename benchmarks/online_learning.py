@@ -35,6 +35,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn  #
 from rich.table import Table  # noqa: E402
 
 import ethobt  # noqa: E402
+from ethobt.base.fileio import write_atomic  # noqa: E402
 from ethobt.dsl.loading import LoadedTask, load_task  # noqa: E402
 from ethobt.dsl.world import World  # noqa: E402
 from ethobt.engine.interpreter import Interpreter  # noqa: E402
@@ -52,7 +53,7 @@ def _world(loaded: LoadedTask, seed: int) -> World:
 
 def _copy(source: Path, folder: Path) -> Path:
     path = folder / source.name
-    path.write_bytes(source.read_bytes())
+    write_atomic(path, source.read_bytes())
     return path
 
 
@@ -165,7 +166,7 @@ def main() -> None:
     print(f"  peer, offline learn to its stopping rule ({len(peer)}/{len(rows)}): {_spread(peer)}")
     print(f"  CPU of the online runs: {sum(r['cpu_s'] for r in rows):.1f} s")
     if args.json is not None:
-        args.json.write_text("".join(json.dumps(r) + "\n" for r in rows))
+        write_atomic(args.json, "".join(json.dumps(r) + "\n" for r in rows))
 
 
 if __name__ == "__main__":

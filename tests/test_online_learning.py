@@ -249,3 +249,21 @@ def test_run_learn_in_the_bullet_world_learns_and_keeps_its_record(tmp_path: Pat
     saved = json.loads(path.with_name("pbig_charging_learn.ltm.json").read_text())
     record = saved["online"]["sbm:pbig"]
     assert record["instances"] == saved["learners"]["sbm:pbig"]["episodes"] >= 1
+
+
+def test_the_online_learning_benchmark_quick_prints_its_figures_and_one_record_per_seed(
+    tmp_path: Path,
+) -> None:
+    out = tmp_path / "runs.jsonl"
+    done = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "online_learning.py"), "--quick", "--json",
+         str(out)],
+        cwd=ROOT, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "wrote a tree that reaches the goal from every start: " in done.stdout
+    rows = [json.loads(line) for line in out.read_text().splitlines()]
+    assert [r["seed"] for r in rows] == [0, 1] and all(r["budget"] == 1500 for r in rows)
+    for r in rows:
+        assert r["every_start"] == (r["primitives_to_working_write"] is not None)
+        assert all(w <= 1500 for w in r["writes"])
