@@ -28,6 +28,7 @@ from ethobt.dsl.world import (
 )
 from ethobt.sims import arena
 from ethobt.sims.arena import ARENA_PERCEPTS
+from ethobt.sims.kinematic_math import atan2
 from ethobt.sims.params import ArenaParams, resolve
 
 #: The slots of this world's percept vectors: the arena's percepts, then the ground truth.
@@ -38,9 +39,12 @@ LAYOUT = PerceptLayout(
 
 
 def relative(pose: tuple[float, float, float], point: tuple[float, float]) -> tuple[float, float]:
-    """(bearing in degrees, positive to the left; distance in metres) of a point from a pose."""
+    """(bearing in degrees, positive to the left; distance in metres) of a point from a pose.
+
+    The angle is :func:`ethobt.sims.kinematic_math.atan2`, which the batched arena computes
+    with the same bits (docs/scaling.md)."""
     dx, dy = point[0] - pose[0], point[1] - pose[1]
-    return wrap_degrees(math.degrees(math.atan2(dy, dx)) - pose[2]), math.hypot(dx, dy)
+    return wrap_degrees(math.degrees(atan2(dy, dx)) - pose[2]), math.hypot(dx, dy)
 
 
 class KinematicWorld:

@@ -2,9 +2,9 @@
 
 Agent k's arena is bitwise the single world made with agent k's seed and start
 (tests/test_batch.py): the arithmetic is the same IEEE operations element by element, the
-builtins ``min``/``max`` keep their first-argument rule, and the functions numpy may round
-differently from ``math`` (``atan2``, ``hypot``, ``sin``, ``cos``) are ``math``'s own,
-called per element. Noise (``motion_noise``, ``sensor_noise``) comes from one
+builtins ``min``/``max`` keep their first-argument rule, ``hypot`` and ``atan2`` are
+:mod:`ethobt.sims.kinematic_math`'s (the single world's bits in numpy), and ``np.sin``/``np.cos``
+gave ``math``'s bits on 10 million inputs. Noise (``motion_noise``, ``sensor_noise``) comes from one
 ``numpy.random.default_rng(seed)`` per agent, drawn in the single world's order (motion,
 then box, goal and dock when seen), so each agent's stream is its single world's; without
 noise no generator is made. See docs/scaling.md.
@@ -12,8 +12,7 @@ noise no generator is made. See docs/scaling.md.
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -22,17 +21,13 @@ from ethobt.dsl.world import TABLE2_PRIMITIVES, UNKNOWN_DISTANCE, PerceptVector,
 from ethobt.engine.batch_run import BatchWorldKind
 from ethobt.sims import arena
 from ethobt.sims.kinematic import LAYOUT
+from ethobt.sims.kinematic_math import atan2, hypot
 from ethobt.sims.params import ArenaParams, resolve
 
 #: the slots that hold flags (booleans in the single world's percept lists)
 FLAGS = tuple(LAYOUT.index[n] for n in ("box.seen", "goal.seen", "box_in_goal", "dock.seen",
                                          "docked", "out_of_arena"))  # fmt: skip
 _OBJECTS = ("box", "goal", "dock")
-
-
-def _each(fn: Callable[..., float], *args: np.ndarray) -> np.ndarray:
-    """``fn`` (a ``math`` function) element by element."""
-    return np.array(list(map(fn, *(a.tolist() for a in args))), dtype=float)
 
 
 def _wrap(angle: np.ndarray) -> np.ndarray:
@@ -126,7 +121,7 @@ class BatchKinematicWorld:
         self._move(idx, forward, turn)
         self.steps[idx] += 1
         x, y = self.x[idx], self.y[idx]
-        docked = _each(math.hypot, x - arena.DOCK_CENTRE[0], y - arena.DOCK_CENTRE[1])
+        docked = hypot(x - arena.DOCK_CENTRE[0], y - arena.DOCK_CENTRE[1])
         p = self.params
         level = _first_max(0.0, self.battery[idx] - p.battery_drain * (0.5 + self._moved[prim]))
         charged = _first_min(1.0, level + p.charge_rate)
@@ -139,12 +134,12 @@ class BatchKinematicWorld:
     def _move(self, idx: np.ndarray, forward: np.ndarray, turn: np.ndarray) -> None:
         x, y, heading = self.x[idx], self.y[idx], self.heading[idx]
         mid = np.radians(heading + turn / 2.0)  # x * (pi / 180), as math.radians
-        x = x + forward * _each(math.cos, mid)
-        y = y + forward * _each(math.sin, mid)
+        x = x + forward * np.cos(mid)
+        y = y + forward * np.sin(mid)
         heading = _wrap(heading + turn)
         bx, by = self.bx[idx], self.by[idx]
         dx, dy = bx - x, by - y
-        dist = _each(math.hypot, dx, dy)
+        dist = hypot(dx, dy)
         reach = arena.ROBOT_RADIUS + arena.BOX_HALF
         contact = (dist < reach) & (dist != 0.0)
         safe = np.where(contact, dist, 1.0)
@@ -154,7 +149,7 @@ class BatchKinematicWorld:
         nby = _first_min(limit, _first_max(-limit, by + dy / safe * push))
         nbx, nby = np.where(contact, nbx, bx), np.where(contact, nby, by)
         dx2, dy2 = nbx - x, nby - y
-        dist2 = _each(math.hypot, dx2, dy2)
+        dist2 = hypot(dx2, dy2)
         back_out = contact & (dist2 > 0.0) & (dist2 < reach)
         safe2 = np.where(back_out, dist2, 1.0)
         back = reach - dist2
@@ -165,8 +160,8 @@ class BatchKinematicWorld:
 
     def _relative(self, idx: np.ndarray, px: np.ndarray, py: np.ndarray) -> tuple[np.ndarray, ...]:
         dx, dy = px - self.x[idx], py - self.y[idx]
-        angle = np.degrees(_each(math.atan2, dy, dx))  # x * (180 / pi), as math.degrees
-        return _wrap(angle - self.heading[idx]), _each(math.hypot, dx, dy)
+        angle = np.degrees(atan2(dy, dx))  # x * (180 / pi), as math.degrees
+        return _wrap(angle - self.heading[idx]), hypot(dx, dy)
 
     def _observe(
         self, idx: np.ndarray, name: str, px: np.ndarray, py: np.ndarray
@@ -201,8 +196,8 @@ class BatchKinematicWorld:
         m = len(idx)
         gx, gy = np.full(m, arena.GOAL_CENTRE[0]), np.full(m, arena.GOAL_CENTRE[1])
         dxc, dyc = np.full(m, arena.DOCK_CENTRE[0]), np.full(m, arena.DOCK_CENTRE[1])
-        in_goal = _each(math.hypot, bx - arena.GOAL_CENTRE[0], by - arena.GOAL_CENTRE[1])
-        docked = _each(math.hypot, x - arena.DOCK_CENTRE[0], y - arena.DOCK_CENTRE[1])
+        in_goal = hypot(bx - arena.GOAL_CENTRE[0], by - arena.GOAL_CENTRE[1])
+        docked = hypot(x - arena.DOCK_CENTRE[0], y - arena.DOCK_CENTRE[1])
         ax, ay = np.abs(x), np.abs(y)
         values = [
             *self._observe(idx, "box", bx, by),

@@ -220,5 +220,5 @@ def _rows_of(indices: Sequence[int]) -> slice | np.ndarray:
     return np.array(indices, dtype=np.intp)
 
 
-_ALWAYS = ("sbm", "dbm", "sbm_values", "goal_active")
-_KEPT = ("signals", "values", "passed")
+_ALWAYS = ("sbm", "dbm", "sbm_values", "goal_active", "signals")
+_KEPT = ("values", "passed")

@@ -1,0 +1,137 @@
+"""The kinematic arena's two functions with rounding of their own, for one arena and for N.
+
+The single arena (:mod:`ethobt.sims.kinematic`) calls them on floats and the batch
+(:mod:`ethobt.sims.kinematic_batch`) on arrays, and both give the same bits, on every
+machine, because each is built from IEEE operations alone (``+ - * /``, ``sqrt``, exact
+scalings by powers of two), which numpy and Python round alike:
+
+- :func:`hypot` is CPython's ``math.hypot`` of two numbers (``vector_norm`` in
+  ``Modules/mathmodule.c``: lossless scaling, Dekker squaring, compensated sum, one
+  differential correction of the root), so the single arena keeps ``math.hypot``;
+- :func:`atan2` replaces ``math.atan2`` (the C library's), which numpy cannot mirror:
+  ``np.arctan2`` rounds differently on 7 % of inputs here, and differently again on a
+  machine without AVX-512. It is Cephes' ``atan`` on ``min/max`` in [0, 1] with the
+  quadrant put back, within 2 ulp of ``math.atan2`` (docs/scaling.md gives the measured
+  differences and their effect on the shipped tasks).
+
+``sin``/``cos`` are not here: ``np.sin``/``np.cos`` gave ``math``'s bits on 10 million
+inputs, and the batch's test checks every shipped task bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TypeVar, overload
+
+import numpy as np
+
+F = TypeVar("F", float, np.ndarray)
+
+_SPLIT = 134217729.0  # 2**27 + 1: Veltkamp-Dekker splitting
+# Cephes atan.c: atan(x) = x + x**3 P(x**2) / Q(x**2) on |x| <= 0.66, Q monic
+_P = (-8.750608600031904122785e-1, -1.615753718733365076637e1, -7.500855792314704667340e1,
+      -1.228866684490136173410e2, -6.485021904942025371773e1)  # fmt: skip
+_Q = (2.485846490142306297962e1, 1.650270098316988542046e2, 4.328810604912902668951e2,
+      4.853903996359136964868e2, 1.945506571482613964425e2)  # fmt: skip
+_MOREBITS = 6.123233995736765886130e-17  # pi/2 - float(pi/2)
+_PIO2, _PIO4, _PI = math.pi / 2, math.pi / 4, math.pi
+_PI_LO = 1.2246467991473532e-16  # pi - float(pi)
+
+
+def _square(v: F) -> tuple[F, F]:
+    """``v * v`` exactly, as ``hi + lo`` (Dekker's product)."""
+    hi = v * v
+    c = _SPLIT * v
+    vh = c - (c - v)
+    vl = v - vh
+    return hi, ((vh * vh - hi) + vh * vl + vl * vh) + vl * vl
+
+
+def _norm(ax: F, ay: F, scale: F) -> F:
+    """CPython's ``vector_norm`` of ``(ax, ay)``, ``0 < max(ax, ay) * scale < 1``."""
+    csum, frac1, frac2 = 1.0, 0.0, 0.0
+    for v in (ax * scale, ay * scale):
+        hi, lo = _square(v)
+        total = csum + hi
+        frac2 = frac2 + ((csum - total) + hi)
+        csum, frac1 = total, frac1 + lo
+    h = np.sqrt(csum - 1.0 + (frac1 + frac2))
+    hi, lo = _square(h)
+    total = csum - hi
+    frac2 = frac2 + ((csum - total) - hi)
+    frac1 = frac1 - lo
+    x = total - 1.0 + (frac1 + frac2)
+    h = h + x / (2.0 * h)
+    return h / scale  # type: ignore[no-any-return]
+
+
+@overload
+def hypot(x: float, y: float) -> float: ...
+@overload
+def hypot(x: np.ndarray, y: np.ndarray) -> np.ndarray: ...
+def hypot(x: F, y: F) -> F:
+    """``math.hypot(x, y)``, bit for bit; on arrays element by element."""
+    if isinstance(x, float):
+        return math.hypot(x, y)
+    ax, ay = np.abs(x), np.abs(y)
+    top = np.maximum(ax, ay)
+    normal = (top >= 2.0**-1022) & (top < math.inf)  # else: zero, subnormal, inf or NaN
+    exponent = np.frexp(np.where(normal, top, 1.0))[1]
+    scale = np.ldexp(1.0, -exponent)
+    with np.errstate(all="ignore"):
+        out = np.where(normal, _norm(ax, ay, scale), top)
+    if not normal.all():
+        odd = np.flatnonzero(~normal)
+        out[odd] = [math.hypot(a, b) for a, b in zip(x[odd].tolist(), y[odd].tolist(), strict=True)]
+    return out  # type: ignore[no-any-return]
+
+
+def _atan_unit(t: F) -> F:
+    """atan(t) for 0 <= t <= 1: Cephes' reduction at 0.66, then its rational function."""
+    high = t > 0.66
+    u = _pick(high, (t - 1.0) / (t + 1.0), t)
+    z = u * u
+    p = (((_P[0] * z + _P[1]) * z + _P[2]) * z + _P[3]) * z + _P[4]
+    q = ((((z + _Q[0]) * z + _Q[1]) * z + _Q[2]) * z + _Q[3]) * z + _Q[4]
+    r = u * (z * p / q) + u
+    return _pick(high, _PIO4 + (r + 0.5 * _MOREBITS), 0.0 + r)
+
+
+def _pick(c: bool | np.ndarray, a: F, b: F) -> F:
+    if isinstance(c, bool):
+        return a if c else b
+    return np.where(c, a, b)  # type: ignore[return-value]
+
+
+@overload
+def atan2(y: float, x: float) -> float: ...
+@overload
+def atan2(y: np.ndarray, x: np.ndarray) -> np.ndarray: ...
+def atan2(y: F, x: F) -> F:
+    """The angle of ``(x, y)`` in radians, in [-pi, pi], within 2 ulp of ``math.atan2``;
+    the same bits for floats and, element by element, for arrays."""
+    if isinstance(x, float):
+        if not (math.isfinite(x) and math.isfinite(y)):
+            return math.atan2(y, x)
+        if y == 0.0:  # +-0 or +-pi, exact
+            return math.copysign(_PI if math.copysign(1.0, x) < 0.0 else 0.0, y)
+        return _atan2(y, x)
+    with np.errstate(all="ignore"):
+        out: np.ndarray = np.where(
+            y == 0.0, np.copysign(np.where(np.signbit(x), _PI, 0.0), y), _atan2(y, x)
+        )
+    finite = np.isfinite(x) & np.isfinite(y)
+    if finite.all():
+        return out
+    odd = np.flatnonzero(~finite)
+    out[odd] = [math.atan2(a, b) for a, b in zip(y[odd].tolist(), x[odd].tolist(), strict=True)]
+    return out
+
+
+def _atan2(y: F, x: F) -> F:
+    ax, ay = abs(x), abs(y)
+    steep = ay > ax
+    a = _atan_unit(_pick(steep, ax, ay) / _pick(steep, ay, ax))
+    a = _pick(steep, (_PIO2 - a) + _MOREBITS, a)
+    a = _pick(x < 0.0, (_PI - a) + _PI_LO, a)
+    return _pick(y < 0.0, -a, a)
