@@ -37,6 +37,19 @@ def _wrap(angle: np.ndarray) -> np.ndarray:
     return out
 
 
+def _within(dx: np.ndarray, dy: np.ndarray, r: float, strict: bool = False) -> np.ndarray:
+    """``hypot(dx, dy) <= r`` (``< r`` if ``strict``) element by element, as the single world
+    decides it: the sum of squares settles all but a sliver around ``r`` (its error and
+    ``hypot``'s are far below the 1e-9 margin); only those call :func:`hypot`."""
+    s = dx * dx + dy * dy
+    inside = s < r * r * (1.0 - 1e-9)
+    unsure = np.flatnonzero(~inside & (s <= r * r * (1.0 + 1e-9)))
+    if unsure.size:
+        h = hypot(dx[unsure], dy[unsure])
+        inside[unsure] = h < r if strict else h <= r
+    return inside
+
+
 def _first_max(a: np.ndarray | float, b: np.ndarray) -> np.ndarray:
     return np.where(b > a, b, a)  # max(a, b)
 
@@ -104,9 +117,7 @@ class BatchKinematicWorld:
         self.steps[agents] = 0
         for seen_once, _, _ in self._memory.values():
             seen_once[agents] = False
-        chosen = np.zeros(len(self.x), dtype=bool)
-        chosen[agents] = True
-        return self._percepts(chosen)
+        return self._percepts(np.asarray(agents))
 
     def act(self, primitives: np.ndarray, acting: np.ndarray) -> np.ndarray:
         """One primitive (an index into ``primitive_names``) for every acting agent."""
@@ -121,57 +132,75 @@ class BatchKinematicWorld:
         self._move(idx, forward, turn)
         self.steps[idx] += 1
         x, y = self.x[idx], self.y[idx]
-        docked = hypot(x - arena.DOCK_CENTRE[0], y - arena.DOCK_CENTRE[1])
+        docked = _within(x - arena.DOCK_CENTRE[0], y - arena.DOCK_CENTRE[1], arena.DOCK_RADIUS)
         p = self.params
         level = _first_max(0.0, self.battery[idx] - p.battery_drain * (0.5 + self._moved[prim]))
         charged = _first_min(1.0, level + p.charge_rate)
-        self.battery[idx] = np.where(docked <= arena.DOCK_RADIUS, charged, level)
-        return self._percepts(acting)
+        self.battery[idx] = np.where(docked, charged, level)
+        return self._percepts(idx, docked)
 
     def close(self) -> None:
         pass
 
     def _move(self, idx: np.ndarray, forward: np.ndarray, turn: np.ndarray) -> None:
-        x, y, heading = self.x[idx], self.y[idx], self.heading[idx]
+        """The single world's ``_move`` and ``_push_box``; the push only for agents in contact."""
+        heading = self.heading[idx]
         mid = np.radians(heading + turn / 2.0)  # x * (pi / 180), as math.radians
-        x = x + forward * np.cos(mid)
-        y = y + forward * np.sin(mid)
-        heading = _wrap(heading + turn)
+        x = self.x[idx] + forward * np.cos(mid)
+        y = self.y[idx] + forward * np.sin(mid)
+        self.heading[idx] = _wrap(heading + turn)
         bx, by = self.bx[idx], self.by[idx]
         dx, dy = bx - x, by - y
-        dist = hypot(dx, dy)
         reach = arena.ROBOT_RADIUS + arena.BOX_HALF
-        contact = (dist < reach) & (dist != 0.0)
-        safe = np.where(contact, dist, 1.0)
-        push = reach - dist
-        limit = arena.HALF_SIZE - arena.BOX_HALF
-        nbx = _first_min(limit, _first_max(-limit, bx + dx / safe * push))
-        nby = _first_min(limit, _first_max(-limit, by + dy / safe * push))
-        nbx, nby = np.where(contact, nbx, bx), np.where(contact, nby, by)
-        dx2, dy2 = nbx - x, nby - y
-        dist2 = hypot(dx2, dy2)
-        back_out = contact & (dist2 > 0.0) & (dist2 < reach)
-        safe2 = np.where(back_out, dist2, 1.0)
-        back = reach - dist2
-        self.x[idx] = np.where(back_out, x - dx2 / safe2 * back, x)
-        self.y[idx] = np.where(back_out, y - dy2 / safe2 * back, y)
-        self.heading[idx] = heading
-        self.bx[idx], self.by[idx] = nbx, nby
+        c = np.flatnonzero(_within(dx, dy, reach, strict=True) & ((dx != 0.0) | (dy != 0.0)))
+        if c.size:
+            dxc, dyc, xc, yc = dx[c], dy[c], x[c], y[c]
+            dist = hypot(dxc, dyc)
+            push = reach - dist
+            limit = arena.HALF_SIZE - arena.BOX_HALF
+            nbx = _first_min(limit, _first_max(-limit, bx[c] + dxc / dist * push))
+            nby = _first_min(limit, _first_max(-limit, by[c] + dyc / dist * push))
+            self.bx[idx[c]], self.by[idx[c]] = nbx, nby
+            dx2, dy2 = nbx - xc, nby - yc  # a box stopped by the wall pushes the robot back
+            dist2 = hypot(dx2, dy2)
+            back_out = (dist2 > 0.0) & (dist2 < reach)
+            safe = np.where(back_out, dist2, 1.0)
+            back = reach - dist2
+            x[c] = np.where(back_out, xc - dx2 / safe * back, xc)
+            y[c] = np.where(back_out, yc - dy2 / safe * back, yc)
+        self.x[idx], self.y[idx] = x, y
 
-    def _relative(self, idx: np.ndarray, px: np.ndarray, py: np.ndarray) -> tuple[np.ndarray, ...]:
-        dx, dy = px - self.x[idx], py - self.y[idx]
+    def _relative(
+        self, x: np.ndarray, y: np.ndarray, h: np.ndarray, px: np.ndarray | float,
+        py: np.ndarray | float,
+    ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+        """:func:`~ethobt.sims.kinematic.relative`: (bearing, distance) of points from poses."""
+        dx, dy = px - x, py - y
         angle = np.degrees(atan2(dy, dx))  # x * (180 / pi), as math.degrees
-        return _wrap(angle - self.heading[idx]), hypot(dx, dy)
+        return _wrap(angle - h), hypot(dx, dy)
 
     def _observe(
-        self, idx: np.ndarray, name: str, px: np.ndarray, py: np.ndarray
-    ) -> list[np.ndarray]:
-        bearing, dist = self._relative(idx, px, py)
+        self, idx: np.ndarray, pose: tuple[np.ndarray, ...], name: str,
+        px: np.ndarray | float, py: np.ndarray | float,
+    ) -> list[np.ndarray]:  # fmt: skip
+        """(seen, bearing, dist) of one object: from the camera, else from memory. A fixed
+        object (``px``, ``py`` numbers) is remembered where it is, so its remembered bearing and
+        distance are the ones just computed."""
+        bearing, dist = self._relative(*pose, px, py)
         seen = (np.abs(bearing) <= self.params.half_fov) & (dist <= self.params.camera_range)
         known, mx, my = self._memory[name]
-        mx[idx] = np.where(seen, px, mx[idx])
-        my[idx] = np.where(seen, py, my[idx])
-        known[idx] |= seen
+        moves = isinstance(px, np.ndarray)
+        if moves:
+            mx[idx] = np.where(seen, px, mx[idx])
+            my[idx] = np.where(seen, py, my[idx])
+        was_known = known[idx]
+        known[idx] = was_known | seen
+        remembered = was_known & ~seen  # out of view: from memory, if ever seen
+        unknown = ~(seen | was_known)
+        if moves and remembered.any():
+            at = np.flatnonzero(remembered)
+            sub = tuple(v[at] for v in pose)
+            bearing[at], dist[at] = self._relative(*sub, mx[idx[at]], my[idx[at]])
         noise = self.params.sensor_noise
         if noise > 0.0:
             who = np.flatnonzero(seen)
@@ -179,37 +208,34 @@ class BatchKinematicWorld:
             z = z.reshape(-1, 2)
             bearing[who] += 2.0 * noise * z[:, 0]
             dist[who] *= 1.0 + noise * z[:, 1]
-        remembered = known[idx] & ~seen  # out of view: from memory, if ever seen
-        bearing[~seen], dist[~seen] = 0.0, UNKNOWN_DISTANCE
-        if remembered.any():
-            at = idx[remembered]
-            bearing[remembered], dist[remembered] = self._relative(at, mx[at], my[at])
+        bearing[unknown], dist[unknown] = 0.0, UNKNOWN_DISTANCE
         return [seen, bearing, dist]
 
-    def _percepts(self, acting: np.ndarray) -> np.ndarray:
-        """Every agent's percepts, ``columns[slot, k]`` in :data:`LAYOUT`; those of agents that
-        do not act are the same as before (their world is frozen)."""
-        idx = np.flatnonzero(acting)
+    def _percepts(self, idx: np.ndarray, docked: np.ndarray | None = None) -> np.ndarray:
+        """The percepts of agents ``idx`` into ``columns[slot, k]`` in :data:`LAYOUT`; those of
+        the other agents stay as they were (their world is frozen)."""
         self._rows = {}
         x, y, heading = self.x[idx], self.y[idx], self.heading[idx]
         bx, by = self.bx[idx], self.by[idx]
-        m = len(idx)
-        gx, gy = np.full(m, arena.GOAL_CENTRE[0]), np.full(m, arena.GOAL_CENTRE[1])
-        dxc, dyc = np.full(m, arena.DOCK_CENTRE[0]), np.full(m, arena.DOCK_CENTRE[1])
-        in_goal = hypot(bx - arena.GOAL_CENTRE[0], by - arena.GOAL_CENTRE[1])
-        docked = hypot(x - arena.DOCK_CENTRE[0], y - arena.DOCK_CENTRE[1])
-        ax, ay = np.abs(x), np.abs(y)
+        if docked is None:
+            docked = _within(x - arena.DOCK_CENTRE[0], y - arena.DOCK_CENTRE[1], arena.DOCK_RADIUS)
+        pose = (x, y, heading)
+        gx, gy = arena.GOAL_CENTRE
         values = [
-            *self._observe(idx, "box", bx, by),
-            *self._observe(idx, "goal", gx, gy),
-            in_goal <= arena.GOAL_RADIUS,
-            *self._observe(idx, "dock", dxc, dyc),
-            docked <= arena.DOCK_RADIUS, self.battery[idx], x, y, heading,
-            _first_max(ax, ay) > arena.HALF_SIZE,
+            *self._observe(idx, pose, "box", bx, by),
+            *self._observe(idx, pose, "goal", gx, gy),
+            _within(bx - gx, by - gy, arena.GOAL_RADIUS),
+            *self._observe(idx, pose, "dock", *arena.DOCK_CENTRE),
+            docked, self.battery[idx], x, y, heading,
+            _first_max(np.abs(x), np.abs(y)) > arena.HALF_SIZE,
             x, y, heading, bx, by,
         ]  # fmt: skip
+        every = len(idx) == self._columns.shape[1]
         for slot, v in enumerate(values):
-            self._columns[slot, idx] = v
+            if every:
+                self._columns[slot] = v
+            else:
+                self._columns[slot, idx] = v
         return self._columns
 
     def row(self, k: int) -> PerceptVector:

@@ -10,6 +10,7 @@ the single interpreter's ``_step``: reset first when the pattern takes over from
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -20,8 +21,21 @@ from ethobt.engine.interpreter import RunStopped
 from ethobt.engine.kinds.repeat import RepeatAP
 from ethobt.engine.kinds.rules import RulesAP
 
-#: ``(agents, resets, columns, rows) -> primitive index per agent (-1: no action)``
-Stepper = Callable[[np.ndarray, np.ndarray, np.ndarray, Callable[[int], PerceptVector]], np.ndarray]
+
+@dataclass(frozen=True)
+class Agents:
+    """The agents that one pattern steps this tick: ``local`` indexes the tick's columns and
+    ``rows``, ``ids`` are the agents' indices in the batch (their pattern state), ``resets``
+    where the pattern takes over from another."""
+
+    local: np.ndarray
+    ids: np.ndarray
+    resets: np.ndarray
+    rows: Callable[[int], PerceptVector]
+
+
+#: ``(agents, columns, out)``: writes each agent's primitive index into ``out`` (-1: none)
+Stepper = Callable[[Agents, np.ndarray, np.ndarray], None]
 
 
 class BatchPatterns:
@@ -55,17 +69,12 @@ class BatchPatterns:
             else:
                 self._steppers.append(_each(name, instances, index))
 
-    def step(
-        self,
-        ap: int,
-        agents: np.ndarray,
-        resets: np.ndarray,
-        columns: np.ndarray,
-        rows: Callable[[int], PerceptVector],
-    ) -> np.ndarray:
-        """One step of pattern ``ap`` for ``agents`` (indices), resetting it first for those
-        where ``resets`` holds; the primitive index per agent, -1 where it gives none."""
-        return self._steppers[ap](agents, resets, columns, rows)
+    def step(self, ap: int, agents: Agents, columns: np.ndarray) -> np.ndarray:
+        """One step of pattern ``ap`` for ``agents`` (resetting it first where they say so);
+        the primitive index per agent, -1 where it gives none."""
+        out = np.full(len(agents.local), -1, dtype=np.intp)
+        self._steppers[ap](agents, columns, out)
+        return out
 
 
 def step_patterns(
@@ -77,10 +86,12 @@ def step_patterns(
     rows: Callable[[int], PerceptVector],
     prim: np.ndarray,
     ran: np.ndarray,
+    ids: np.ndarray | None = None,
 ) -> None:
     """Step pattern ``ap[k]`` (-1: none) of every agent k in ``mask``, one call per pattern, as
     the single loop's ``_step`` does (reset first where ``active[k]``, the pattern that ran
-    last, is another one); writes the primitive into ``prim`` and the pattern into ``ran``."""
+    last, is another one); writes the primitive into ``prim`` and the pattern into ``ran``.
+    ``ids``: the agents' indices in the batch where the arrays hold only some (default: all)."""
     agents = np.flatnonzero(mask & (ap >= 0))
     if not agents.size:
         return
@@ -90,7 +101,8 @@ def step_patterns(
     cuts = [0, *(np.flatnonzero(np.diff(which)) + 1).tolist(), len(agents)]
     for start, end in zip(cuts[:-1], cuts[1:], strict=True):
         a, mine = int(which[start]), agents[start:end]
-        prim[mine] = patterns.step(a, mine, active[mine] != a, columns, rows)
+        group = Agents(mine, mine if ids is None else ids[mine], active[mine] != a, rows)
+        prim[mine] = patterns.step(a, group, columns)
         ran[mine] = a
 
 
@@ -98,12 +110,10 @@ def _repeat(ap: RepeatAP, index: Mapping[str, int], n: int) -> Stepper:
     sequence = np.array([index[p] for p in ap.sequence], dtype=np.intp)
     position = np.zeros(n, dtype=np.intp)  # RepeatAP._next of each agent
 
-    def step(
-        agents: np.ndarray, resets: np.ndarray, columns: np.ndarray, rows: object
-    ) -> np.ndarray:
-        at = np.where(resets, 0, position[agents])
-        position[agents] = (at + 1) % len(sequence)
-        return sequence[at]
+    def step(agents: Agents, columns: np.ndarray, out: np.ndarray) -> None:
+        at = np.where(agents.resets, 0, position[agents.ids])
+        position[agents.ids] = (at + 1) % len(sequence)
+        out[:] = sequence[at]
 
     return step
 
@@ -114,25 +124,19 @@ def _rules(ap: RulesAP, index: Mapping[str, int], layout: PerceptLayout) -> Step
         for cond, prim in ap.rules
     ]
 
-    def step(
-        agents: np.ndarray,
-        resets: np.ndarray,
-        columns: np.ndarray,
-        rows: Callable[[int], PerceptVector],
-    ) -> np.ndarray:
-        mine = columns[:, agents]
-        out = np.full(len(agents), -1, dtype=np.intp)
-        open_ = np.ones(len(agents), dtype=bool)
+    def step(agents: Agents, columns: np.ndarray, out: np.ndarray) -> None:
+        local = agents.local
+        mine = columns if len(local) == columns.shape[1] else columns[:, local]
+        open_ = np.ones(len(local), dtype=bool)
         for cond, prim in rules:  # the first rule that holds gives the primitive
             if cond is None:
                 out[open_] = prim
                 break
-            holds = open_ & (cond(mine, lambda k: rows(int(agents[k]))) > 0.0)
+            holds = open_ & (cond(mine, lambda k: agents.rows(int(local[k]))) > 0.0)
             out[holds] = prim
             open_ &= ~holds
             if not open_.any():
                 break
-        return out
 
     return step
 
@@ -140,24 +144,18 @@ def _rules(ap: RulesAP, index: Mapping[str, int], layout: PerceptLayout) -> Step
 def _each(
     name: str, instances: Callable[[int], dict[str, ActionPattern]], index: Mapping[str, int]
 ) -> Stepper:
-    def step(
-        agents: np.ndarray,
-        resets: np.ndarray,
-        columns: np.ndarray,
-        rows: Callable[[int], PerceptVector],
-    ) -> np.ndarray:
-        out = np.full(len(agents), -1, dtype=np.intp)
-        for j, (k, reset) in enumerate(zip(agents.tolist(), resets.tolist(), strict=True)):
-            ap = instances(k)[name]
+    def step(agents: Agents, columns: np.ndarray, out: np.ndarray) -> None:
+        local, ids, resets = agents.local.tolist(), agents.ids.tolist(), agents.resets.tolist()
+        for j, (k, agent, reset) in enumerate(zip(local, ids, resets, strict=True)):
+            ap = instances(agent)[name]
             if reset:
                 ap.reset()
-            action = ap.step(rows(k))
+            action = ap.step(agents.rows(k))
             if action is not None:
                 if not isinstance(action, str):
                     raise RunStopped(
                         f"action pattern '{name}' gives joint targets: a batch runs primitives"
                     )
                 out[j] = index[action]
-        return out
 
     return step

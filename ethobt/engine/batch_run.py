@@ -25,13 +25,13 @@ import numpy as np
 from ethobt.dsl import registry
 from ethobt.dsl.kind_table import Kinds, RegistryError
 from ethobt.dsl.spec import DynamicDrive
-from ethobt.dsl.world import PerceptLayout, PerceptVector
+from ethobt.dsl.world import PerceptLayout, PerceptVector, Terminal
 from ethobt.engine.batch import BatchEvaluation, BatchEvaluator
 from ethobt.engine.batch_expr import BatchExpression
 from ethobt.engine.batch_patterns import BatchPatterns, step_patterns
 from ethobt.engine.interpreter import Interpreter, cannot_act, goal_message, limit_message
 from ethobt.engine.nan import nan_error
-from ethobt.engine.observers import Mode, RunResult
+from ethobt.engine.observers import Mode, RunResult, Segment
 from ethobt.engine.patterns import build_patterns
 
 
@@ -105,7 +105,9 @@ class BatchRunner:
         starts: Sequence[str | None],
         max_steps: int | None = None,
     ) -> list[RunResult]:
-        """One episode per agent (world seed and start each), ticked together."""
+        """One episode per agent (world seed and start each), ticked together. Each tick works
+        on the agents still running only (``live``, their indices); how each ended is kept in
+        arrays and the :class:`RunResult`\\ s are made at the end."""
         interp, world = self.interp, self.world
         task = interp.task
         n = len(seeds)
@@ -121,92 +123,154 @@ class BatchRunner:
         )
         columns = world.reset(seeds, starts)
         dynamic = {name: np.full(n, d.initial) for name, d in self._dynamic.items()}
-        results = [RunResult(success=False, reason="max_steps", steps=0) for _ in range(n)]
-        running = np.ones(n, dtype=bool)
+        #: how each agent ended: an index into ``ends``, or _GOAL, _LIMIT, _STOPPED, _NONE
+        outcome = np.full(n, _NONE, dtype=np.intp)
+        ended_sbm = np.zeros(n, dtype=np.intp)  # the SBM of a goal or a stop
+        steps = np.zeros(n, dtype=np.int64)
         active = np.full(n, -2, dtype=np.intp)  # the AP that ran last (-2: none yet)
         codes = np.full((limit + 1, n), -1, dtype=np.int64)
-        sbms = interp.sbms
-        agents_all = np.arange(n)
+        live = np.arange(n)
         for tick in range(limit + 1):
-            levels = dict(dynamic)
+            every = len(live) == n
+            cols = columns if every else columns[:, live]
+            rows = world.row if every else (lambda k, live=live: world.row(int(live[k])))
+            levels = {name: v if every else v[live] for name, v in dynamic.items()}
             for name, expr in self._expr:
-                levels[name] = expr(columns, world.row)
-            ev = self.evaluator.evaluate(columns, levels, world.row)
-            self._check_nan(tick, columns, levels, ev, running)
-            ended = np.zeros(n, dtype=bool)
-            for e, slot in zip(ends, end_slots, strict=True):
-                hit = running & ~ended & (columns[slot] != 0.0)
-                for k in np.flatnonzero(hit).tolist():
-                    r = results[k]
-                    r.success, r.reason, r.message = e.success, e.reason, e.message
-                    r.terminated = True
-                ended |= hit
-            goal = running & ~ended & self._terminal_sbm[ev.sbm] & ev.goal_active
-            for k in np.flatnonzero(goal).tolist():
-                r = results[k]
-                r.success, r.reason, r.terminated = True, "goal", True
-                r.message = goal_message(sbms[int(ev.sbm[k])].name)
-            ended |= goal
-            acting = running & ~ended
+                levels[name] = expr(cols, rows)
+            ev = self.evaluator.evaluate(cols, levels, rows)
+            self._check_nan(tick, cols, levels, ev, live)
+            m = len(live)
+            how = np.full(m, _NONE, dtype=np.intp)
+            for e, slot in enumerate(end_slots):  # the first terminal that holds
+                how[(how == _NONE) & (cols[slot] != 0.0)] = e
+            goal = (how == _NONE) & self._terminal_sbm[ev.sbm] & ev.goal_active
+            how[goal] = _GOAL
+            acting = how == _NONE
+            ended_sbm[live] = ev.sbm
             if tick == limit:
-                for k in np.flatnonzero(acting).tolist():
-                    results[k].message = limit_message(limit)
+                how[acting] = _LIMIT
+                outcome[live] = how
                 break
             ap = self._dbm_ap[ev.sbm, ev.dbm + 1]
-            prim = np.full(n, -1, dtype=np.intp)
-            ran = np.full(n, -1, dtype=np.intp)
-            explore = np.zeros(n, dtype=bool)
-            step_patterns(patterns, ap, acting, active, columns, world.row, prim, ran)
-            missing = acting & (prim < 0)
-            explore[missing] = True
-            explore_ap = self._explore[ev.sbm]
-            step_patterns(patterns, explore_ap, missing, active, columns, world.row, prim, ran)
-            stopped = acting & (prim < 0)
-            for k in np.flatnonzero(stopped).tolist():
-                r = results[k]
-                r.reason, r.message = "stopped", cannot_act(sbms[int(ev.sbm[k])].name)
-            acting &= ~stopped
-            active = np.where(acting, ran, active)
-            mode = explore.astype(np.int64)
-            codes[tick] = np.where(
-                acting,
-                ((ev.sbm * self._code_dbm + ev.dbm + 1) * self._code_ap + ran + 1) * 2 + mode,
-                -1,
+            prim = np.full(m, -1, dtype=np.intp)
+            ran = np.full(m, -1, dtype=np.intp)
+            mine = active[live]
+            step_patterns(patterns, ap, acting, mine, cols, rows, prim, ran, live)
+            explore = acting & (prim < 0)
+            step_patterns(
+                patterns, self._explore[ev.sbm], explore, mine, cols, rows, prim, ran, live
             )
-            self._advance(dynamic, patterns, ran, acting)
-            columns = world.act(prim, acting)
-            for k in np.flatnonzero(acting).tolist():
-                results[k].steps = tick + 1
-            running = acting
-            if not running.any():
+            stopped = acting & (prim < 0)
+            how[stopped] = _STOPPED
+            acting &= ~stopped
+            outcome[live] = how
+            going = live[acting]
+            active[going] = ran[acting]
+            code = ((ev.sbm * self._code_dbm + ev.dbm + 1) * self._code_ap + ran + 1) * 2 + explore
+            codes[tick, going] = code[acting]
+            self._advance(dynamic, patterns, ran[acting], going)
+            chosen = np.full(n, -1, dtype=np.intp)
+            chosen[going] = prim[acting]
+            moving = np.zeros(n, dtype=bool)
+            moving[going] = True
+            columns = world.act(chosen, moving)
+            steps[going] = tick + 1
+            live = going
+            if not live.size:
                 break
-        for k in agents_all.tolist():
-            self._timeline(results[k], codes[: results[k].steps, k], patterns.names)
-            row = world.row(k)
-            results[k].final = {
-                key: v for key, v in row.items() if isinstance(v, float | int | bool)
+        return self._results(outcome, ended_sbm, steps, codes, ends, limit, patterns.names)
+
+    def _results(
+        self,
+        outcome: np.ndarray,
+        ended_sbm: np.ndarray,
+        steps: np.ndarray,
+        codes: np.ndarray,
+        ends: Sequence[Terminal],
+        limit: int,
+        ap_names: tuple[str, ...],
+    ) -> list[RunResult]:
+        """Every agent's :class:`RunResult` from how it ended, its steps and its codes."""
+        sbms = self.interp.sbms
+        layout = self.world.layout.names
+        segments = self._segments(codes, ap_names)
+        by_agent = np.ascontiguousarray(codes.T)
+        # where agent k's code changes within its steps: (agents, ticks), agent-major
+        ticks = np.arange(1, codes.shape[0])
+        ks, ts = np.nonzero((by_agent[:, 1:] != by_agent[:, :-1]) & (ticks < steps[:, None]))
+        bounds = np.searchsorted(ks, np.arange(len(steps) + 1)).tolist()
+        changes = (ts + 1).tolist()
+        first = by_agent[:, 0].tolist()
+        changed = by_agent[ks, ts + 1].tolist()
+        results = []
+        for k, (how, sbm, n) in enumerate(
+            zip(outcome.tolist(), ended_sbm.tolist(), steps.tolist(), strict=True)
+        ):
+            if how == _GOAL:
+                r = RunResult(True, "goal", n, goal_message(sbms[sbm].name), terminated=True)
+            elif how == _LIMIT:
+                r = RunResult(False, "max_steps", n, limit_message(limit))
+            elif how == _STOPPED:
+                r = RunResult(False, "stopped", n, cannot_act(sbms[sbm].name))
+            else:
+                e = ends[how]
+                r = RunResult(e.success, e.reason, n, e.message, terminated=True)
+            if n:
+                lo, hi = bounds[k], bounds[k + 1]
+                starts, ran = [0, *changes[lo:hi]], [first[k], *changed[lo:hi]]
+                for a, b, code in zip(starts, [*starts[1:], n], ran, strict=True):
+                    segment = segments[code]
+                    r.counts[segment[4]] = r.counts.get(segment[4], 0) + b - a
+                    r.timeline.append(Segment(a, b, *segment[:4]))
+                r.switches = hi - lo
+            row = self.world.row(k).as_list()
+            r.final = {
+                key: v for key, v in zip(layout, row, strict=True) if isinstance(v, float | int)
             }
+            results.append(r)
         return results
+
+    def _segments(
+        self, codes: np.ndarray, ap_names: tuple[str, ...]
+    ) -> dict[int, tuple[str, str | None, str | None, Mode, str]]:
+        """What each code that occurs stands for: (SBM, DBM, AP, mode, counts key), as
+        :meth:`Interpreter.extend_timeline` names a tick. A code's stretch of ticks is one
+        segment, and the next stretch has another code, so each one after the first is a
+        switch."""
+        sbms = self.interp.sbms
+        out = {}
+        for code in np.unique(codes[codes >= 0]).tolist():
+            mode: Mode = "explore" if code % 2 else "exploit"
+            rest = code // 2
+            ap = rest % self._code_ap - 1
+            rest //= self._code_ap
+            dbm = rest % self._code_dbm - 1
+            sbm = sbms[rest // self._code_dbm]
+            ap_name = None if ap < 0 else ap_names[ap]
+            out[code] = (
+                sbm.name, None if dbm < 0 else sbm.dbm_names[dbm], ap_name, mode,
+                ap_name or "(explore)",
+            )  # fmt: skip
+        return out
 
     def _advance(
         self,
         dynamic: dict[str, np.ndarray],
         patterns: BatchPatterns,
         ran: np.ndarray,
-        acting: np.ndarray,
+        going: np.ndarray,
     ) -> None:
-        """:meth:`~ethobt.engine.interpreter.DriveState.advance` for every acting agent:
-        ``(level + growth) - reduced``, then ``min(max_, max(min_, level))`` as Python's
-        builtins take them."""
+        """:meth:`~ethobt.engine.interpreter.DriveState.advance` for the agents ``going`` (that
+        ran ``ran``): ``(level + growth) - reduced``, then ``min(max_, max(min_, level))`` as
+        Python's builtins take them."""
         for name, d in self._dynamic.items():
             reduced = np.zeros(len(ran))
             for a, reduces in enumerate(patterns.reduces):
                 if name in reduces:
                     reduced[ran == a] = reduces[name]
-            level = (dynamic[name] + d.growth) - reduced
+            level = (dynamic[name][going] + d.growth) - reduced
             level = np.where(level > d.min, level, d.min)
-            level = np.where(level < d.max, level, d.max)
-            dynamic[name] = np.where(acting, level, dynamic[name])
+            dynamic[name][going] = np.where(level < d.max, level, d.max)
 
     def _check_nan(
         self,
@@ -214,18 +278,19 @@ class BatchRunner:
         columns: np.ndarray,
         levels: dict[str, np.ndarray],
         ev: BatchEvaluation,
-        running: np.ndarray,
+        live: np.ndarray,
     ) -> None:
         """The single loop's check (ethobt/engine/nan.py): the drives, signals and SBM values
-        summed must be finite, and the percepts' sum not NaN; only a flagged agent is named."""
+        summed must be finite, and the percepts' sum not NaN; only a flagged agent is named
+        (``live[k]`` is the batch's agent of column k)."""
         assert ev.signals is not None
         states = np.zeros(columns.shape[1])
         for row in levels.values():
             states = states + row
         total = states + ev.sbm_values.sum(axis=0) + ev.signals.sum(axis=0)
         flagged = ~np.isfinite(total) | np.isnan(columns.sum(axis=0))
-        for k in np.flatnonzero(running & flagged).tolist():
-            percepts = self.world.row(k)
+        for k in np.flatnonzero(flagged).tolist():
+            percepts = self.world.row(int(live[k]))
             one = {name: float(v[k]) for name, v in levels.items()}
             single = self.interp.evaluate(percepts, one)
             names = list(self.interp.signal_index)
@@ -234,21 +299,5 @@ class BatchRunner:
             if error is not None:
                 raise error
 
-    def _timeline(self, result: RunResult, codes: np.ndarray, ap_names: tuple[str, ...]) -> None:
-        """The agent's timeline, counts and switches from its codes, one segment at a time."""
-        if not codes.size:
-            return
-        cuts = [0, *(np.flatnonzero(np.diff(codes)) + 1).tolist(), len(codes)]
-        sbms = self.interp.sbms
-        for start, end in zip(cuts[:-1], cuts[1:], strict=True):
-            code = int(codes[start])
-            mode: Mode = "explore" if code % 2 else "exploit"
-            code //= 2
-            ap = code % self._code_ap - 1
-            code //= self._code_ap
-            dbm = code % self._code_dbm - 1
-            sbm = sbms[code // self._code_dbm]
-            Interpreter.extend_timeline(
-                result, start, end, sbm.name, None if dbm < 0 else sbm.dbm_names[dbm],
-                None if ap < 0 else ap_names[ap], mode,
-            )  # fmt: skip
+
+_GOAL, _LIMIT, _STOPPED, _NONE = -1, -2, -3, -4
