@@ -48,7 +48,8 @@ class BatchWorld(Protocol):
         ...
 
     def row(self, k: int) -> PerceptVector:
-        """Agent k's percepts exactly as its single world hands them over."""
+        """Agent k's percepts exactly as its single world hands them over (numbers and
+        booleans only: they come from ``columns``, so all of them go into ``final``)."""
         ...
 
 
@@ -128,7 +129,7 @@ class BatchRunner:
         ended_sbm = np.zeros(n, dtype=np.intp)  # the SBM of a goal or a stop
         steps = np.zeros(n, dtype=np.int64)
         active = np.full(n, -2, dtype=np.intp)  # the AP that ran last (-2: none yet)
-        codes = np.full((limit + 1, n), -1, dtype=np.int64)
+        codes = np.full((n, limit + 1), -1, dtype=np.int64)  # agent-major, a row per agent
         live = np.arange(n)
         for tick in range(limit + 1):
             every = len(live) == n
@@ -167,7 +168,7 @@ class BatchRunner:
             going = live[acting]
             active[going] = ran[acting]
             code = ((ev.sbm * self._code_dbm + ev.dbm + 1) * self._code_ap + ran + 1) * 2 + explore
-            codes[tick, going] = code[acting]
+            codes[going, tick] = code[acting]
             self._advance(dynamic, patterns, ran[acting], going)
             chosen = np.full(n, -1, dtype=np.intp)
             chosen[going] = prim[acting]
@@ -193,15 +194,14 @@ class BatchRunner:
         """Every agent's :class:`RunResult` from how it ended, its steps and its codes."""
         sbms = self.interp.sbms
         layout = self.world.layout.names
-        segments = self._segments(codes, ap_names)
-        by_agent = np.ascontiguousarray(codes.T)
         # where agent k's code changes within its steps: (agents, ticks), agent-major
-        ticks = np.arange(1, codes.shape[0])
-        ks, ts = np.nonzero((by_agent[:, 1:] != by_agent[:, :-1]) & (ticks < steps[:, None]))
+        ticks = np.arange(1, codes.shape[1])
+        ks, ts = np.nonzero((codes[:, 1:] != codes[:, :-1]) & (ticks < steps[:, None]))
         bounds = np.searchsorted(ks, np.arange(len(steps) + 1)).tolist()
         changes = (ts + 1).tolist()
-        first = by_agent[:, 0].tolist()
-        changed = by_agent[ks, ts + 1].tolist()
+        first, changed = codes[:, 0], codes[ks, ts + 1]
+        segments = self._segments(np.concatenate([first[steps > 0], changed]), ap_names)
+        first, changed = first.tolist(), changed.tolist()
         results = []
         for k, (how, sbm, n) in enumerate(
             zip(outcome.tolist(), ended_sbm.tolist(), steps.tolist(), strict=True)
@@ -223,23 +223,20 @@ class BatchRunner:
                     r.counts[segment[4]] = r.counts.get(segment[4], 0) + b - a
                     r.timeline.append(Segment(a, b, *segment[:4]))
                 r.switches = hi - lo
-            row = self.world.row(k).as_list()
-            r.final = {
-                key: v for key, v in zip(layout, row, strict=True) if isinstance(v, float | int)
-            }
+            r.final = dict(zip(layout, self.world.row(k).as_list(), strict=True))
             results.append(r)
         return results
 
     def _segments(
         self, codes: np.ndarray, ap_names: tuple[str, ...]
     ) -> dict[int, tuple[str, str | None, str | None, Mode, str]]:
-        """What each code that occurs stands for: (SBM, DBM, AP, mode, counts key), as
+        """What each of ``codes`` stands for: (SBM, DBM, AP, mode, counts key), as
         :meth:`Interpreter.extend_timeline` names a tick. A code's stretch of ticks is one
         segment, and the next stretch has another code, so each one after the first is a
         switch."""
         sbms = self.interp.sbms
         out = {}
-        for code in np.unique(codes[codes >= 0]).tolist():
+        for code in np.unique(codes).tolist():
             mode: Mode = "explore" if code % 2 else "exploit"
             rest = code // 2
             ap = rest % self._code_ap - 1
