@@ -158,3 +158,52 @@ def test_a_batched_expression_that_would_fail_raises_the_closures_error() -> Non
         expr(values.T.copy(), rows.__getitem__)
     ok = BatchExpression(compile_expression("a / b"), layout)(values[:1].T.copy(), rows.__getitem__)
     assert ok.tolist() == [0.5] and not math.isnan(ok[0])
+
+
+def test_a_batch_run_in_chunks_of_agents_gives_each_agents_single_run(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import ethobt.engine.batch as batch
+
+    monkeypatch.setattr(batch, "CHUNK_AGENTS", 8)  # 8 agents a chunk: 8 chunks of 64
+    monkeypatch.setattr(batch, "CHUNK_ELEMENTS", 1)
+    loaded = load_task(Path(__file__).resolve().parent.parent / "tasks" / "pbig_charging.yaml")
+    _, results, (seeds, starts, settings) = _single_runs(loaded, AGENTS)
+    world = BatchKinematicWorld(loaded.task.primitive_table(), settings.world_params)
+    runner = BatchRunner(Interpreter(loaded.task, loaded.path.parent), world, loaded.path.parent)
+    assert [repr(r) for r in runner.run(seeds, starts)] == [repr(r) for r in results]
+
+
+def test_a_chain_of_64_dbms_turns_a_pf_of_minus_zero_into_zero_as_the_reference_loop() -> None:
+    from ethobt.engine.batch_values import BatchValues
+    from ethobt.engine.motivation import DbmGraph, dbm_values, dbm_values_array
+
+    graph = DbmGraph.from_children([*range(1, 64), None])
+    pf = np.full(64, 0.5)
+    pf[:3] = -0.0
+    releaser = np.ones(64)
+    want = dbm_values(graph, pf.tolist(), releaser.tolist())
+    array = dbm_values_array(graph, pf, releaser)
+    batched = BatchValues(graph)(pf[:, None].copy(), releaser[:, None].copy())
+    assert _bits(want[1][:3]) == _bits([0.0, 0.0, 0.0])
+    for got in (array, batched):
+        assert _bits(np.ravel(got[0]).tolist()) == _bits(want[0])
+        assert _bits(np.ravel(got[1]).tolist()) == _bits(want[1])
+
+
+def test_the_arenas_hypot_and_atan2_give_the_same_bits_on_floats_and_on_arrays() -> None:
+    from ethobt.sims.kinematic_math import atan2, hypot
+
+    rng = np.random.default_rng(3)
+    x = rng.uniform(-1.0, 1.0, 20_000) * 10.0 ** rng.uniform(-4.0, 1.0, 20_000)
+    y = rng.uniform(-1.0, 1.0, 20_000) * 10.0 ** rng.uniform(-4.0, 1.0, 20_000)
+    x[:4], y[:4] = [0.0, -0.0, 1.0, -1.0], [0.0, 0.0, -0.0, -0.0]  # the exact special values
+    x[4:8], y[4:8] = [np.inf, 1.0, np.nan, 5e-324], [1.0, -np.inf, 1.0, 5e-324]
+    xs, ys = x.tolist(), y.tolist()
+    assert _bits(hypot(x, y).tolist()) == _bits([math.hypot(a, b) for a, b in zip(xs, ys)])
+    angles = atan2(y, x)
+    assert _bits(angles.tolist()) == _bits([atan2(b, a) for a, b in zip(xs, ys)])
+    want = np.array([math.atan2(b, a) for a, b in zip(xs, ys)])
+    assert _bits(angles[:8].tolist()) == _bits(want[:8].tolist())
+    ulps = np.abs(angles.view(np.int64) - want.view(np.int64))
+    assert ulps[8:].max() <= 2  # math.atan2 (the C library's) within 2 ulp

@@ -234,8 +234,8 @@ def dbm_values_array(
         return np.array(v), np.array(vh)
     released = np.flatnonzero(releaser[1:] > 0.0)
     gated = int(released[-1]) + 1 if released.size else 0  # nodes 0 .. gated-1 pass on
-    acc = pf.copy()
-    np.cumsum(pf[: gated + 1], out=acc[: gated + 1])
+    acc = pf + 0.0  # -0.0 becomes 0.0, as in the loop's ``0.0 + PF``
+    np.cumsum(acc[: gated + 1], out=acc[: gated + 1])
     value = np.where(pf > 0.0, acc, 0.0)
     passed = np.zeros(n)
     passed[:gated] = acc[:gated]
