@@ -199,11 +199,11 @@ def test_the_arenas_hypot_and_atan2_give_the_same_bits_on_floats_and_on_arrays()
     y = rng.uniform(-1.0, 1.0, 20_000) * 10.0 ** rng.uniform(-4.0, 1.0, 20_000)
     x[:4], y[:4] = [0.0, -0.0, 1.0, -1.0], [0.0, 0.0, -0.0, -0.0]  # the exact special values
     x[4:8], y[4:8] = [np.inf, 1.0, np.nan, 5e-324], [1.0, -np.inf, 1.0, 5e-324]
-    xs, ys = x.tolist(), y.tolist()
-    assert _bits(hypot(x, y).tolist()) == _bits([math.hypot(a, b) for a, b in zip(xs, ys)])
+    pairs = list(zip(x.tolist(), y.tolist(), strict=True))
+    assert _bits(hypot(x, y).tolist()) == _bits([math.hypot(a, b) for a, b in pairs])
     angles = atan2(y, x)
-    assert _bits(angles.tolist()) == _bits([atan2(b, a) for a, b in zip(xs, ys)])
-    want = np.array([math.atan2(b, a) for a, b in zip(xs, ys)])
+    assert _bits(angles.tolist()) == _bits([atan2(b, a) for a, b in pairs])
+    want = np.array([math.atan2(b, a) for a, b in pairs])
     assert _bits(angles[:8].tolist()) == _bits(want[:8].tolist())
     ulps = np.abs(angles.view(np.int64) - want.view(np.int64))
     assert ulps[8:].max() <= 2  # math.atan2 (the C library's) within 2 ulp
