@@ -42,7 +42,7 @@ def _within(dx: np.ndarray, dy: np.ndarray, r: float, strict: bool = False) -> n
     decides it: the sum of squares settles all but a sliver around ``r`` (its error and
     ``hypot``'s are far below the 1e-9 margin); only those call :func:`hypot`."""
     s = dx * dx + dy * dy
-    inside = s < r * r * (1.0 - 1e-9)
+    inside: np.ndarray = s < r * r * (1.0 - 1e-9)
     unsure = np.flatnonzero(~inside & (s <= r * r * (1.0 + 1e-9)))
     if unsure.size:
         h = hypot(dx[unsure], dy[unsure])
@@ -170,23 +170,25 @@ class BatchKinematicWorld:
             y[c] = np.where(back_out, yc - dy2 / safe * back, yc)
         self.x[idx], self.y[idx] = x, y
 
+    @staticmethod
     def _relative(
-        self, x: np.ndarray, y: np.ndarray, h: np.ndarray, px: np.ndarray | float,
+        pose: tuple[np.ndarray, np.ndarray, np.ndarray], px: np.ndarray | float,
         py: np.ndarray | float,
     ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
         """:func:`~ethobt.sims.kinematic.relative`: (bearing, distance) of points from poses."""
+        x, y, h = pose
         dx, dy = px - x, py - y
         angle = np.degrees(atan2(dy, dx))  # x * (180 / pi), as math.degrees
         return _wrap(angle - h), hypot(dx, dy)
 
     def _observe(
-        self, idx: np.ndarray, pose: tuple[np.ndarray, ...], name: str,
+        self, idx: np.ndarray, pose: tuple[np.ndarray, np.ndarray, np.ndarray], name: str,
         px: np.ndarray | float, py: np.ndarray | float,
     ) -> list[np.ndarray]:  # fmt: skip
         """(seen, bearing, dist) of one object: from the camera, else from memory. A fixed
         object (``px``, ``py`` numbers) is remembered where it is, so its remembered bearing and
         distance are the ones just computed."""
-        bearing, dist = self._relative(*pose, px, py)
+        bearing, dist = self._relative(pose, px, py)
         seen = (np.abs(bearing) <= self.params.half_fov) & (dist <= self.params.camera_range)
         known, mx, my = self._memory[name]
         moves = isinstance(px, np.ndarray)
@@ -199,8 +201,8 @@ class BatchKinematicWorld:
         unknown = ~(seen | was_known)
         if moves and remembered.any():
             at = np.flatnonzero(remembered)
-            sub = tuple(v[at] for v in pose)
-            bearing[at], dist[at] = self._relative(*sub, mx[idx[at]], my[idx[at]])
+            sub = (pose[0][at], pose[1][at], pose[2][at])
+            bearing[at], dist[at] = self._relative(sub, mx[idx[at]], my[idx[at]])
         noise = self.params.sensor_noise
         if noise > 0.0:
             who = np.flatnonzero(seen)

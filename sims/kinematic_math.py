@@ -79,11 +79,11 @@ def hypot(x: F, y: F) -> F:
     exponent = np.frexp(np.where(normal, top, 1.0))[1]
     scale = np.ldexp(1.0, -exponent)
     with np.errstate(all="ignore"):
-        out = np.where(normal, _norm(ax, ay, scale), top)
+        out: np.ndarray = np.where(normal, _norm(ax, ay, scale), top)
     if not normal.all():
         odd = np.flatnonzero(~normal)
         out[odd] = [math.hypot(a, b) for a, b in zip(x[odd].tolist(), y[odd].tolist(), strict=True)]
-    return out  # type: ignore[no-any-return]
+    return out
 
 
 def _atan_unit(t: F) -> F:
@@ -94,7 +94,7 @@ def _atan_unit(t: F) -> F:
     p = (((_P[0] * z + _P[1]) * z + _P[2]) * z + _P[3]) * z + _P[4]
     q = ((((z + _Q[0]) * z + _Q[1]) * z + _Q[2]) * z + _Q[3]) * z + _Q[4]
     r = u * (z * p / q) + u
-    return _pick(high, _PIO4 + (r + 0.5 * _MOREBITS), 0.0 + r)
+    return _pick(high, _PIO4 + (r + 0.5 * _MOREBITS), 0.0 + r)  # type: ignore[no-any-return]
 
 
 def _pick(c: bool | np.ndarray, a: F, b: F) -> F:
@@ -134,4 +134,4 @@ def _atan2(y: F, x: F) -> F:
     a = _atan_unit(_pick(steep, ax, ay) / _pick(steep, ay, ax))
     a = _pick(steep, (_PIO2 - a) + _MOREBITS, a)
     a = _pick(x < 0.0, (_PI - a) + _PI_LO, a)
-    return _pick(y < 0.0, -a, a)
+    return _pick(y < 0.0, -a, a)  # type: ignore[no-any-return]
