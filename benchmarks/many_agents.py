@@ -10,17 +10,20 @@ N trees one after another, agent k on percept set k mod 8. Selections are checke
 on 100 sets as a batch of 100 agents, against the single interpreter, BT.CPP and py_trees.
 Then ``tasks/pbig_charging.yaml`` with the batched kinematic world
 (:class:`~ethobt.engine.batch_run.BatchRunner`): agent-ticks per second with the world
-stepping too, hence agents at 100 Hz on one core, and the peak RSS of 10,000 such agents
-(in a child process). See docs/scaling.md.
+stepping too, hence agents at 100 Hz on one core (by the process's CPU time, best of the
+rounds; the wall rate and the load are printed beside it), and the peak RSS of 10,000 such
+agents (in a child process). See docs/scaling.md.
 
 Run: ``python benchmarks/many_agents.py --btcpp-prefix DIR`` (``--quick``: a smoke run of
-seconds, not timed). Exit status 0 after the MET/MISSED lines; 2 when BT.CPP is unusable
+seconds, not timed; ``--pbig-only``: the pbig_charging figures alone, e.g. under
+``taskset -c 0``). Exit status 0 after the MET/MISSED lines; 2 when BT.CPP is unusable
 or the systems disagree.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import subprocess
 import sys
@@ -191,17 +194,24 @@ def _line(r: dict) -> str:
     )
 
 
-def pbig_rate(n: int, steps: int) -> tuple[float, int]:
-    """Agent-ticks per second of N pbig_charging agents, world included, and their ticks."""
+def pbig_timed(n: int, steps: int) -> tuple[float, float, int]:
+    """Wall and CPU seconds of one run of N pbig_charging agents (world included, the results
+    made), and their agent-ticks. The CPU seconds are this process's alone: on a shared
+    machine they are one core's work, where the wall time is also the share it was given."""
     loaded = load_task(PBIG)
     world = BatchKinematicWorld(loaded.task.primitive_table(), loaded.world_params)
     runner = BatchRunner(Interpreter(loaded.task, PBIG.parent), world, PBIG.parent)
     starts = ["left", "right", "low_battery", "docked"]
-    start = time.perf_counter()
+    wall, cpu = time.perf_counter(), time.process_time()
     results = runner.run(list(range(n)), [starts[k % 4] for k in range(n)], steps)
-    elapsed = time.perf_counter() - start
-    ticks = sum(r.steps for r in results)
-    return ticks / elapsed, ticks
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    return wall, cpu, sum(r.steps for r in results)
+
+
+def pbig_rate(n: int, steps: int) -> tuple[float, int]:
+    """Agent-ticks per second (wall) of N pbig_charging agents, world included, and their ticks."""
+    wall, _, ticks = pbig_timed(n, steps)
+    return ticks / wall, ticks
 
 
 def _high_water() -> int:
@@ -236,7 +246,7 @@ def targets(rows: list[dict], agents_100hz: float, rss: int) -> list[Target]:
             worst = min(at, key=lambda r: r["ethobt"] / r["btcpp"])
             ratio = worst["ethobt"] / worst["btcpp"]
             out.append((what, ratio >= want, f"lowest {ratio:.2f} ({worst['kind']})"))
-    out.append(("pbig_charging agents at 100 Hz on one core, world included >= 10,000",
+    out.append(("pbig_charging agents at 100 Hz on one core (CPU time), world included >= 10,000",
                 agents_100hz >= 10_000, f"{agents_100hz:,.0f}"))  # fmt: skip
     out.append(("peak RSS of 10,000 pbig_charging agents <= 1 GB", rss <= 2**30,
                 f"{rss / 2**20:,.0f} MiB"))  # fmt: skip
@@ -253,6 +263,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--pbig-agents", type=int, default=10_000)
     parser.add_argument("--pbig-steps", type=int, default=200, help="ticks per pbig episode")
     parser.add_argument("--quick", action="store_true", help="a smoke run (seconds), not timed")
+    parser.add_argument("--pbig-only", action="store_true", help="only the pbig_charging figures")
     parser.add_argument("--rss-probe", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.rss_probe is not None:
@@ -263,13 +274,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.budget, args.rounds, args.agents, args.sizes = 0.01, 1, [1, 20], [4, 40]
         args.pbig_agents, args.pbig_steps = 20, 20
     console = Console(width=200)
-    if args.btcpp_prefix is None:
+    if args.btcpp_prefix is None and not args.pbig_only:
         console.print("many_agents: skipped, no --btcpp-prefix given (docs/performance.md)")
         return 0
     rows: list[dict] = []
     with tempfile.TemporaryDirectory() as tmp:
+        if args.pbig_only:
+            args.sizes = []
         try:
-            exe = build_harness(args.btcpp_prefix, Path(tmp) / "build")
+            exe = build_harness(args.btcpp_prefix, Path(tmp) / "build") if args.sizes else Path()
             for kind in ("chain", "tree"):
                 for size in args.sizes:
                     rows += measure(kind, size, exe, Path(tmp), args)
@@ -278,9 +291,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         except Unavailable as exc:
             console.print(f"many_agents: {exc}", highlight=False)
             return 2
-    rate, ticks = pbig_rate(args.pbig_agents, args.pbig_steps)
+    rounds = [pbig_timed(args.pbig_agents, args.pbig_steps) for _ in range(args.rounds)]
+    wall, cpu, ticks = min(rounds, key=lambda r: r[1])
     console.print(f"pbig_charging, {args.pbig_agents:,} agents, batched kinematic world: "
-                  f"{ticks:,} agent-ticks, {rate:,.0f} agent-ticks/s", highlight=False)  # fmt: skip
+                  f"{ticks:,} agent-ticks; best of {args.rounds} by CPU time: {ticks / cpu:,.0f} "
+                  f"agent-ticks per CPU second ({cpu / ticks * 1e6:.2f} us each), "
+                  f"{ticks / wall:,.0f} per wall second; load {os.getloadavg()[0]:.1f}",
+                  highlight=False)  # fmt: skip
+    rate = ticks / cpu
     rss = peak_rss(args.pbig_agents if args.quick else 10_000, args.pbig_steps)
     print_targets(console, targets(rows, rate / 100.0, rss))
     console.print(
