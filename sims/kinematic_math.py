@@ -86,21 +86,12 @@ def hypot(x: F, y: F) -> F:
     return out
 
 
-def _atan_unit(t: F) -> F:
-    """atan(t) for 0 <= t <= 1: Cephes' reduction at 0.66, then its rational function."""
-    high = t > 0.66
-    u = _pick(high, (t - 1.0) / (t + 1.0), t)
+def _rational(u: F) -> F:
+    """Cephes' atan(u) for |u| <= 0.66: ``u + u * z P(z) / Q(z)``, ``z = u * u``."""
     z = u * u
     p = (((_P[0] * z + _P[1]) * z + _P[2]) * z + _P[3]) * z + _P[4]
     q = ((((z + _Q[0]) * z + _Q[1]) * z + _Q[2]) * z + _Q[3]) * z + _Q[4]
-    r = u * (z * p / q) + u
-    return _pick(high, _PIO4 + (r + 0.5 * _MOREBITS), 0.0 + r)  # type: ignore[no-any-return]
-
-
-def _pick(c: bool | np.ndarray, a: F, b: F) -> F:
-    if isinstance(c, bool):
-        return a if c else b
-    return np.where(c, a, b)  # type: ignore[return-value]
+    return u * (z * p / q) + u  # type: ignore[no-any-return]
 
 
 @overload
@@ -115,10 +106,10 @@ def atan2(y: F, x: F) -> F:
             return math.atan2(y, x)
         if y == 0.0:  # +-0 or +-pi, exact
             return math.copysign(_PI if math.copysign(1.0, x) < 0.0 else 0.0, y)
-        return _atan2(y, x)
+        return _atan2_float(y, x)
     with np.errstate(all="ignore"):
         out: np.ndarray = np.where(
-            y == 0.0, np.copysign(np.where(np.signbit(x), _PI, 0.0), y), _atan2(y, x)
+            y == 0.0, np.copysign(np.where(np.signbit(x), _PI, 0.0), y), _atan2_array(y, x)
         )
     finite = np.isfinite(x) & np.isfinite(y)
     if finite.all():
@@ -128,10 +119,32 @@ def atan2(y: F, x: F) -> F:
     return out
 
 
-def _atan2(y: F, x: F) -> F:
+def _atan2_float(y: float, x: float) -> float:
+    """:func:`atan2` of two floats, ``y`` not zero: atan of ``min / max`` in [0, 1] (reduced
+    at 0.66 as Cephes does), then the octant and the quadrant put back."""
     ax, ay = abs(x), abs(y)
     steep = ay > ax
-    a = _atan_unit(_pick(steep, ax, ay) / _pick(steep, ay, ax))
-    a = _pick(steep, (_PIO2 - a) + _MOREBITS, a)
-    a = _pick(x < 0.0, (_PI - a) + _PI_LO, a)
-    return _pick(y < 0.0, -a, a)  # type: ignore[no-any-return]
+    t = ax / ay if steep else ay / ax
+    if t > 0.66:
+        a = _PIO4 + (_rational((t - 1.0) / (t + 1.0)) + 0.5 * _MOREBITS)
+    else:
+        a = 0.0 + _rational(t)
+    if steep:
+        a = (_PIO2 - a) + _MOREBITS
+    if x < 0.0:
+        a = (_PI - a) + _PI_LO
+    return -a if y < 0.0 else a
+
+
+def _atan2_array(y: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """:func:`_atan2_float` element by element: the same operations, branches as masks."""
+    ax, ay = np.abs(x), np.abs(y)
+    steep = ay > ax
+    t = np.where(steep, ax, ay) / np.where(steep, ay, ax)
+    a = np.where(
+        t > 0.66, _PIO4 + (_rational((t - 1.0) / (t + 1.0)) + 0.5 * _MOREBITS), 0.0 + _rational(t)
+    )
+    a = np.where(steep, (_PIO2 - a) + _MOREBITS, a)
+    a = np.where(x < 0.0, (_PI - a) + _PI_LO, a)
+    out: np.ndarray = np.where(y < 0.0, -a, a)
+    return out
