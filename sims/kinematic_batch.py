@@ -250,6 +250,14 @@ class BatchKinematicWorld:
             got = self._rows[k] = PerceptVector(LAYOUT, values)
         return got
 
+    def rows(self) -> list[list[float | bool]]:
+        """Every agent's percepts as :meth:`row` lists them, in one conversion."""
+        values = self._columns.T.astype(object)
+        flags = list(FLAGS)
+        values[:, flags] = self._columns[flags].T != 0.0
+        out: list[list[float | bool]] = values.tolist()
+        return out
+
 
 def _build(
     primitives: Mapping[str, Primitive], params: ArenaParams | None = None

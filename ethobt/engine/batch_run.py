@@ -48,8 +48,12 @@ class BatchWorld(Protocol):
         ...
 
     def row(self, k: int) -> PerceptVector:
-        """Agent k's percepts exactly as its single world hands them over (numbers and
-        booleans only: they come from ``columns``, so all of them go into ``final``)."""
+        """Agent k's percepts exactly as its single world hands them over."""
+        ...
+
+    def rows(self) -> list[list[float | bool]]:
+        """Every agent's :meth:`row` as a list (numbers and booleans only: they come from
+        ``columns``, so all of them go into a result's ``final``)."""
         ...
 
 
@@ -202,6 +206,7 @@ class BatchRunner:
         first, changed = codes[:, 0], codes[ks, ts + 1]
         segments = self._segments(np.concatenate([first[steps > 0], changed]), ap_names)
         first, changed = first.tolist(), changed.tolist()
+        finals = self.world.rows()
         results = []
         for k, (how, sbm, n) in enumerate(
             zip(outcome.tolist(), ended_sbm.tolist(), steps.tolist(), strict=True)
@@ -223,7 +228,7 @@ class BatchRunner:
                     r.counts[segment[4]] = r.counts.get(segment[4], 0) + b - a
                     r.timeline.append(Segment(a, b, *segment[:4]))
                 r.switches = hi - lo
-            r.final = dict(zip(layout, self.world.row(k).as_list(), strict=True))
+            r.final = dict(zip(layout, finals[k], strict=True))
             results.append(r)
         return results
 
