@@ -2,9 +2,9 @@
 
 Agent k's arena is bitwise the single world made with agent k's seed and start
 (tests/test_batch.py): the arithmetic is the same IEEE operations element by element, the
-builtins ``min``/``max`` keep their first-argument rule, and the functions numpy may round
-differently from ``math`` (``atan2``, ``hypot``, ``sin``, ``cos``) are ``math``'s own,
-called per element. Noise (``motion_noise``, ``sensor_noise``) comes from one
+builtins ``min``/``max`` keep their first-argument rule, ``hypot`` and ``atan2`` are
+:mod:`ethobt.sims.kinematic_math`'s (the single world's bits in numpy), and ``np.sin``/``np.cos``
+gave ``math``'s bits on 10 million inputs. Noise (``motion_noise``, ``sensor_noise``) comes from one
 ``numpy.random.default_rng(seed)`` per agent, drawn in the single world's order (motion,
 then box, goal and dock when seen), so each agent's stream is its single world's; without
 noise no generator is made. See docs/scaling.md.
@@ -12,8 +12,7 @@ noise no generator is made. See docs/scaling.md.
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -22,6 +21,7 @@ from ethobt.dsl.world import TABLE2_PRIMITIVES, UNKNOWN_DISTANCE, PerceptVector,
 from ethobt.engine.batch_run import BatchWorldKind
 from ethobt.sims import arena
 from ethobt.sims.kinematic import LAYOUT
+from ethobt.sims.kinematic_math import atan2, hypot
 from ethobt.sims.params import ArenaParams, resolve
 
 #: the slots that hold flags (booleans in the single world's percept lists)
@@ -30,16 +30,24 @@ FLAGS = tuple(LAYOUT.index[n] for n in ("box.seen", "goal.seen", "box_in_goal", 
 _OBJECTS = ("box", "goal", "dock")
 
 
-def _each(fn: Callable[..., float], *args: np.ndarray) -> np.ndarray:
-    """``fn`` (a ``math`` function) element by element."""
-    return np.array(list(map(fn, *(a.tolist() for a in args))), dtype=float)
-
-
 def _wrap(angle: np.ndarray) -> np.ndarray:
     """:func:`~ethobt.dsl.world.wrap_degrees` element by element (``fmod`` is exact)."""
     a = np.fmod(angle + 180.0, 360.0)
     out: np.ndarray = np.where(a <= 0.0, a + 360.0, a) - 180.0
     return out
+
+
+def _within(dx: np.ndarray, dy: np.ndarray, r: float, strict: bool = False) -> np.ndarray:
+    """``hypot(dx, dy) <= r`` (``< r`` if ``strict``) element by element, as the single world
+    decides it: the sum of squares settles all but a sliver around ``r`` (its error and
+    ``hypot``'s are far below the 1e-9 margin); only those call :func:`hypot`."""
+    s = dx * dx + dy * dy
+    inside: np.ndarray = s < r * r * (1.0 - 1e-9)
+    unsure = np.flatnonzero(~inside & (s <= r * r * (1.0 + 1e-9)))
+    if unsure.size:
+        h = hypot(dx[unsure], dy[unsure])
+        inside[unsure] = h < r if strict else h <= r
+    return inside
 
 
 def _first_max(a: np.ndarray | float, b: np.ndarray) -> np.ndarray:
@@ -109,9 +117,7 @@ class BatchKinematicWorld:
         self.steps[agents] = 0
         for seen_once, _, _ in self._memory.values():
             seen_once[agents] = False
-        chosen = np.zeros(len(self.x), dtype=bool)
-        chosen[agents] = True
-        return self._percepts(chosen)
+        return self._percepts(np.asarray(agents))
 
     def act(self, primitives: np.ndarray, acting: np.ndarray) -> np.ndarray:
         """One primitive (an index into ``primitive_names``) for every acting agent."""
@@ -126,57 +132,77 @@ class BatchKinematicWorld:
         self._move(idx, forward, turn)
         self.steps[idx] += 1
         x, y = self.x[idx], self.y[idx]
-        docked = _each(math.hypot, x - arena.DOCK_CENTRE[0], y - arena.DOCK_CENTRE[1])
+        docked = _within(x - arena.DOCK_CENTRE[0], y - arena.DOCK_CENTRE[1], arena.DOCK_RADIUS)
         p = self.params
         level = _first_max(0.0, self.battery[idx] - p.battery_drain * (0.5 + self._moved[prim]))
         charged = _first_min(1.0, level + p.charge_rate)
-        self.battery[idx] = np.where(docked <= arena.DOCK_RADIUS, charged, level)
-        return self._percepts(acting)
+        self.battery[idx] = np.where(docked, charged, level)
+        return self._percepts(idx, docked)
 
     def close(self) -> None:
         pass
 
     def _move(self, idx: np.ndarray, forward: np.ndarray, turn: np.ndarray) -> None:
-        x, y, heading = self.x[idx], self.y[idx], self.heading[idx]
+        """The single world's ``_move`` and ``_push_box``; the push only for agents in contact."""
+        heading = self.heading[idx]
         mid = np.radians(heading + turn / 2.0)  # x * (pi / 180), as math.radians
-        x = x + forward * _each(math.cos, mid)
-        y = y + forward * _each(math.sin, mid)
-        heading = _wrap(heading + turn)
+        x = self.x[idx] + forward * np.cos(mid)
+        y = self.y[idx] + forward * np.sin(mid)
+        self.heading[idx] = _wrap(heading + turn)
         bx, by = self.bx[idx], self.by[idx]
         dx, dy = bx - x, by - y
-        dist = _each(math.hypot, dx, dy)
         reach = arena.ROBOT_RADIUS + arena.BOX_HALF
-        contact = (dist < reach) & (dist != 0.0)
-        safe = np.where(contact, dist, 1.0)
-        push = reach - dist
-        limit = arena.HALF_SIZE - arena.BOX_HALF
-        nbx = _first_min(limit, _first_max(-limit, bx + dx / safe * push))
-        nby = _first_min(limit, _first_max(-limit, by + dy / safe * push))
-        nbx, nby = np.where(contact, nbx, bx), np.where(contact, nby, by)
-        dx2, dy2 = nbx - x, nby - y
-        dist2 = _each(math.hypot, dx2, dy2)
-        back_out = contact & (dist2 > 0.0) & (dist2 < reach)
-        safe2 = np.where(back_out, dist2, 1.0)
-        back = reach - dist2
-        self.x[idx] = np.where(back_out, x - dx2 / safe2 * back, x)
-        self.y[idx] = np.where(back_out, y - dy2 / safe2 * back, y)
-        self.heading[idx] = heading
-        self.bx[idx], self.by[idx] = nbx, nby
+        c = np.flatnonzero(_within(dx, dy, reach, strict=True) & ((dx != 0.0) | (dy != 0.0)))
+        if c.size:
+            dxc, dyc, xc, yc = dx[c], dy[c], x[c], y[c]
+            dist = hypot(dxc, dyc)
+            push = reach - dist
+            limit = arena.HALF_SIZE - arena.BOX_HALF
+            nbx = _first_min(limit, _first_max(-limit, bx[c] + dxc / dist * push))
+            nby = _first_min(limit, _first_max(-limit, by[c] + dyc / dist * push))
+            self.bx[idx[c]], self.by[idx[c]] = nbx, nby
+            dx2, dy2 = nbx - xc, nby - yc  # a box stopped by the wall pushes the robot back
+            dist2 = hypot(dx2, dy2)
+            back_out = (dist2 > 0.0) & (dist2 < reach)
+            safe = np.where(back_out, dist2, 1.0)
+            back = reach - dist2
+            x[c] = np.where(back_out, xc - dx2 / safe * back, xc)
+            y[c] = np.where(back_out, yc - dy2 / safe * back, yc)
+        self.x[idx], self.y[idx] = x, y
 
-    def _relative(self, idx: np.ndarray, px: np.ndarray, py: np.ndarray) -> tuple[np.ndarray, ...]:
-        dx, dy = px - self.x[idx], py - self.y[idx]
-        angle = np.degrees(_each(math.atan2, dy, dx))  # x * (180 / pi), as math.degrees
-        return _wrap(angle - self.heading[idx]), _each(math.hypot, dx, dy)
+    @staticmethod
+    def _relative(
+        pose: tuple[np.ndarray, np.ndarray, np.ndarray], px: np.ndarray | float,
+        py: np.ndarray | float,
+    ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+        """:func:`~ethobt.sims.kinematic.relative`: (bearing, distance) of points from poses."""
+        x, y, h = pose
+        dx, dy = px - x, py - y
+        angle = np.degrees(atan2(dy, dx))  # x * (180 / pi), as math.degrees
+        return _wrap(angle - h), hypot(dx, dy)
 
     def _observe(
-        self, idx: np.ndarray, name: str, px: np.ndarray, py: np.ndarray
-    ) -> list[np.ndarray]:
-        bearing, dist = self._relative(idx, px, py)
+        self, idx: np.ndarray, pose: tuple[np.ndarray, np.ndarray, np.ndarray], name: str,
+        px: np.ndarray | float, py: np.ndarray | float,
+    ) -> list[np.ndarray]:  # fmt: skip
+        """(seen, bearing, dist) of one object: from the camera, else from memory. A fixed
+        object (``px``, ``py`` numbers) is remembered where it is, so its remembered bearing and
+        distance are the ones just computed."""
+        bearing, dist = self._relative(pose, px, py)
         seen = (np.abs(bearing) <= self.params.half_fov) & (dist <= self.params.camera_range)
         known, mx, my = self._memory[name]
-        mx[idx] = np.where(seen, px, mx[idx])
-        my[idx] = np.where(seen, py, my[idx])
-        known[idx] |= seen
+        moves = isinstance(px, np.ndarray)
+        if moves:
+            mx[idx] = np.where(seen, px, mx[idx])
+            my[idx] = np.where(seen, py, my[idx])
+        was_known = known[idx]
+        known[idx] = was_known | seen
+        remembered = was_known & ~seen  # out of view: from memory, if ever seen
+        unknown = ~(seen | was_known)
+        if moves and remembered.any():
+            at = np.flatnonzero(remembered)
+            sub = (pose[0][at], pose[1][at], pose[2][at])
+            bearing[at], dist[at] = self._relative(sub, mx[idx[at]], my[idx[at]])
         noise = self.params.sensor_noise
         if noise > 0.0:
             who = np.flatnonzero(seen)
@@ -184,37 +210,34 @@ class BatchKinematicWorld:
             z = z.reshape(-1, 2)
             bearing[who] += 2.0 * noise * z[:, 0]
             dist[who] *= 1.0 + noise * z[:, 1]
-        remembered = known[idx] & ~seen  # out of view: from memory, if ever seen
-        bearing[~seen], dist[~seen] = 0.0, UNKNOWN_DISTANCE
-        if remembered.any():
-            at = idx[remembered]
-            bearing[remembered], dist[remembered] = self._relative(at, mx[at], my[at])
+        bearing[unknown], dist[unknown] = 0.0, UNKNOWN_DISTANCE
         return [seen, bearing, dist]
 
-    def _percepts(self, acting: np.ndarray) -> np.ndarray:
-        """Every agent's percepts, ``columns[slot, k]`` in :data:`LAYOUT`; those of agents that
-        do not act are the same as before (their world is frozen)."""
-        idx = np.flatnonzero(acting)
+    def _percepts(self, idx: np.ndarray, docked: np.ndarray | None = None) -> np.ndarray:
+        """The percepts of agents ``idx`` into ``columns[slot, k]`` in :data:`LAYOUT`; those of
+        the other agents stay as they were (their world is frozen)."""
         self._rows = {}
         x, y, heading = self.x[idx], self.y[idx], self.heading[idx]
         bx, by = self.bx[idx], self.by[idx]
-        m = len(idx)
-        gx, gy = np.full(m, arena.GOAL_CENTRE[0]), np.full(m, arena.GOAL_CENTRE[1])
-        dxc, dyc = np.full(m, arena.DOCK_CENTRE[0]), np.full(m, arena.DOCK_CENTRE[1])
-        in_goal = _each(math.hypot, bx - arena.GOAL_CENTRE[0], by - arena.GOAL_CENTRE[1])
-        docked = _each(math.hypot, x - arena.DOCK_CENTRE[0], y - arena.DOCK_CENTRE[1])
-        ax, ay = np.abs(x), np.abs(y)
+        if docked is None:
+            docked = _within(x - arena.DOCK_CENTRE[0], y - arena.DOCK_CENTRE[1], arena.DOCK_RADIUS)
+        pose = (x, y, heading)
+        gx, gy = arena.GOAL_CENTRE
         values = [
-            *self._observe(idx, "box", bx, by),
-            *self._observe(idx, "goal", gx, gy),
-            in_goal <= arena.GOAL_RADIUS,
-            *self._observe(idx, "dock", dxc, dyc),
-            docked <= arena.DOCK_RADIUS, self.battery[idx], x, y, heading,
-            _first_max(ax, ay) > arena.HALF_SIZE,
+            *self._observe(idx, pose, "box", bx, by),
+            *self._observe(idx, pose, "goal", gx, gy),
+            _within(bx - gx, by - gy, arena.GOAL_RADIUS),
+            *self._observe(idx, pose, "dock", *arena.DOCK_CENTRE),
+            docked, self.battery[idx], x, y, heading,
+            _first_max(np.abs(x), np.abs(y)) > arena.HALF_SIZE,
             x, y, heading, bx, by,
         ]  # fmt: skip
+        every = len(idx) == self._columns.shape[1]
         for slot, v in enumerate(values):
-            self._columns[slot, idx] = v
+            if every:
+                self._columns[slot] = v
+            else:
+                self._columns[slot, idx] = v
         return self._columns
 
     def row(self, k: int) -> PerceptVector:
@@ -226,6 +249,14 @@ class BatchKinematicWorld:
                 values[slot] = bool(values[slot])
             got = self._rows[k] = PerceptVector(LAYOUT, values)
         return got
+
+    def rows(self) -> list[list[float | bool]]:
+        """Every agent's percepts as :meth:`row` lists them, in one conversion."""
+        values = self._columns.T.astype(object)
+        flags = list(FLAGS)
+        values[:, flags] = self._columns[flags].T != 0.0
+        out: list[list[float | bool]] = values.tolist()
+        return out
 
 
 def _build(
