@@ -4,9 +4,10 @@ A disc robot moves by the primitives of Table 2 of the ASM paper; a box is
 pushed by contact (it moves away from the robot's centre by the overlap, so an
 off-centre hit pushes it off-line); a forward camera with a limited field of
 view sees box, goal zone and dock. Out-of-sight objects are reported from
-memory (their last sighting, dead-reckoned into the robot frame), which is what
-the paper's Bayes-filter logical sensors provide; the physics world
-(``sims/bullet.py``) estimates the same with a real filter.
+memory (their last sighting, dead-reckoned into the robot frame; a remembered box
+that the robot pushes moves with the push), which is what the paper's
+Bayes-filter logical sensors provide; the physics world (``sims/bullet.py``)
+estimates the same with a real filter.
 """
 
 from __future__ import annotations
@@ -41,6 +42,22 @@ def relative(pose: tuple[float, float, float], point: tuple[float, float]) -> tu
     """(bearing in degrees, positive to the left; distance in metres) of a point from a pose."""
     dx, dy = point[0] - pose[0], point[1] - pose[1]
     return wrap_degrees(math.degrees(math.atan2(dy, dx)) - pose[2]), math.hypot(dx, dy)
+
+
+def pushed(robot: tuple[float, float], box: tuple[float, float]) -> tuple[float, float] | None:
+    """Where a box overlapping the robot at ``robot`` is pushed (out by the overlap, stopped by
+    the walls), or None if it does not touch the robot."""
+    dx, dy = box[0] - robot[0], box[1] - robot[1]
+    dist = math.hypot(dx, dy)
+    reach = arena.ROBOT_RADIUS + arena.BOX_HALF
+    if dist >= reach or dist == 0.0:
+        return None
+    push = reach - dist
+    limit = arena.HALF_SIZE - arena.BOX_HALF
+    return (
+        min(limit, max(-limit, box[0] + dx / dist * push)),
+        min(limit, max(-limit, box[1] + dy / dist * push)),
+    )
 
 
 class KinematicWorld:
@@ -115,22 +132,24 @@ class KinematicWorld:
         self._push_box()
 
     def _push_box(self) -> None:
-        """Contact: the box (a disc for contact purposes) moves out of the robot by the overlap."""
+        """Contact: the box (a disc for contact purposes) moves out of the robot by the overlap.
+
+        The remembered box moves by the same rule (the robot feels the push, as the bullet
+        world's Bayes filter pushes its belief out of the robot's footprint), so a box pushed
+        out of view is remembered where it went, not where it was last seen.
+        """
         x, y, heading = self.pose
-        bx, by = self.box
-        dx, dy = bx - x, by - y
+        remembered = self._memory["box"]
+        if remembered is not None:
+            self._memory["box"] = pushed((x, y), remembered) or remembered
+        moved = pushed((x, y), self.box)
+        if moved is None:
+            return
+        self.box = moved
+        # A box stopped by the wall pushes the robot back out of it.
+        dx, dy = moved[0] - x, moved[1] - y
         dist = math.hypot(dx, dy)
         reach = arena.ROBOT_RADIUS + arena.BOX_HALF
-        if dist >= reach or dist == 0.0:
-            return
-        push = reach - dist
-        limit = arena.HALF_SIZE - arena.BOX_HALF
-        nbx = min(limit, max(-limit, bx + dx / dist * push))
-        nby = min(limit, max(-limit, by + dy / dist * push))
-        self.box = (nbx, nby)
-        # A box stopped by the wall pushes the robot back out of it.
-        dx, dy = nbx - x, nby - y
-        dist = math.hypot(dx, dy)
         if 0.0 < dist < reach:
             back = reach - dist
             self.pose = (x - dx / dist * back, y - dy / dist * back, heading)

@@ -50,6 +50,22 @@ def _first_min(a: np.ndarray | float, b: np.ndarray) -> np.ndarray:
     return np.where(b < a, b, a)  # min(a, b)
 
 
+def _pushed(
+    x: np.ndarray, y: np.ndarray, bx: np.ndarray, by: np.ndarray, where: np.ndarray | bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``sims.kinematic.pushed`` per agent (where ``where``): (touching, new x, new y)."""
+    dx, dy = bx - x, by - y
+    dist = _each(math.hypot, dx, dy)
+    reach = arena.ROBOT_RADIUS + arena.BOX_HALF
+    contact = (dist < reach) & (dist != 0.0) & where
+    safe = np.where(contact, dist, 1.0)
+    push = reach - dist
+    limit = arena.HALF_SIZE - arena.BOX_HALF
+    nbx = _first_min(limit, _first_max(-limit, bx + dx / safe * push))
+    nby = _first_min(limit, _first_max(-limit, by + dy / safe * push))
+    return contact, np.where(contact, nbx, bx), np.where(contact, nby, by)
+
+
 class BatchKinematicWorld:
     """N arenas of Sec. 5.2 with a robot, a box, a goal zone and a dock each."""
 
@@ -142,17 +158,10 @@ class BatchKinematicWorld:
         x = x + forward * _each(math.cos, mid)
         y = y + forward * _each(math.sin, mid)
         heading = _wrap(heading + turn)
-        bx, by = self.bx[idx], self.by[idx]
-        dx, dy = bx - x, by - y
-        dist = _each(math.hypot, dx, dy)
+        known, mx, my = self._memory["box"]  # the remembered box follows a push too
+        _, mx[idx], my[idx] = _pushed(x, y, mx[idx], my[idx], known[idx])
+        contact, nbx, nby = _pushed(x, y, self.bx[idx], self.by[idx], True)
         reach = arena.ROBOT_RADIUS + arena.BOX_HALF
-        contact = (dist < reach) & (dist != 0.0)
-        safe = np.where(contact, dist, 1.0)
-        push = reach - dist
-        limit = arena.HALF_SIZE - arena.BOX_HALF
-        nbx = _first_min(limit, _first_max(-limit, bx + dx / safe * push))
-        nby = _first_min(limit, _first_max(-limit, by + dy / safe * push))
-        nbx, nby = np.where(contact, nbx, bx), np.where(contact, nby, by)
         dx2, dy2 = nbx - x, nby - y
         dist2 = _each(math.hypot, dx2, dy2)
         back_out = contact & (dist2 > 0.0) & (dist2 < reach)

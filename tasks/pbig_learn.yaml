@@ -50,7 +50,7 @@ state_encoders:
   fig11:
     - {name: alpha, value: "0 if abs(wrap(box.bearing - goal.bearing)) < 10 else (1 if wrap(box.bearing - goal.bearing) > 0 else 2)", bins: [0.5, 1.5]}
     - {name: beta,  value: "abs(wrap(box.bearing - goal.bearing))", bins: [10, 70, 120]}
-    - {name: gamma, value: box.bearing, bins: [-30, -10, -3, 3, 10, 30]}
+    - {name: gamma, value: box.bearing, bins: [-100, -80, -30, -10, -3, 3, 10, 30, 80, 100]}
     - {name: delta, value: box.dist,    bins: [0.3, 0.5, 0.8]}
 
 action_patterns:               # each yields one primitive per tick

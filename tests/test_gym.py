@@ -25,14 +25,17 @@ def percepts(box_bearing: float, goal_bearing: float, box_dist: float) -> dict[s
 
 
 def test_fig11_state_bins() -> None:
-    """The bins of ``tasks/pbig_learn.yaml`` (gamma: [-30, -10, -3, 3, 10, 30], delta: [0.3, 0.5,
-    0.8]): the environments observe the same Fig. 11 state the learner does."""
+    """The bins of ``tasks/pbig_learn.yaml`` (gamma: [-100, -80, -30, -10, -3, 3, 10, 30, 80,
+    100], delta: [0.3, 0.5, 0.8]): the environments observe the same Fig. 11 state the learner
+    does."""
     fig11 = fig11_encoder().indices
-    assert fig11(percepts(0.0, 3.0, 0.2)) == (0, 0, 3, 0)  # lined up, box close ahead
-    assert fig11(percepts(20.0, -30.0, 0.5)) == (1, 1, 5, 2)  # box 50 deg left of goal
-    assert fig11(percepts(-25.0, 70.0, 0.8)) == (2, 2, 1, 3)  # box 95 deg right
-    assert fig11(percepts(80.0, -60.0, 0.3)) == (1, 3, 6, 1)  # 140 deg apart
-    assert fig11(percepts(-40.0, 0.0, 10.0)) == (2, 1, 0, 3)  # never-seen distance
+    assert fig11(percepts(0.0, 3.0, 0.2)) == (0, 0, 5, 0)  # lined up, box close ahead
+    assert fig11(percepts(20.0, -30.0, 0.5)) == (1, 1, 7, 2)  # box 50 deg left of goal
+    assert fig11(percepts(-25.0, 70.0, 0.8)) == (2, 2, 3, 3)  # box 95 deg right
+    assert fig11(percepts(80.0, -60.0, 0.3)) == (1, 3, 9, 1)  # 140 deg apart
+    assert fig11(percepts(-40.0, 0.0, 10.0)) == (2, 1, 2, 3)  # never-seen distance
+    assert fig11(percepts(90.0, 90.0, 0.2))[2] == 9  # box beside the robot: circling it
+    assert fig11(percepts(-120.0, -120.0, 0.2))[2] == 0  # box behind on the right
     # the difference is wrapped: 170 and -170 deg are 20 deg apart
     assert fig11(percepts(170.0, -170.0, 0.5))[:2] == (2, 1)
 
@@ -56,7 +59,7 @@ def test_env_passes_the_gymnasium_checker(backend: str) -> None:
     env = gymnasium.make(f"ethobt/PBIG-{backend}-v0")
     try:
         assert env.action_space == gymnasium.spaces.Discrete(10)
-        assert env.observation_space == gymnasium.spaces.MultiDiscrete([3, 4, 7, 4])
+        assert env.observation_space == gymnasium.spaces.MultiDiscrete([3, 4, 11, 4])
         with warnings.catch_warnings():
             warnings.simplefilter("error")  # the checker's warnings count as failures
             check_env(env.unwrapped)

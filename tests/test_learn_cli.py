@@ -70,7 +70,7 @@ def test_nothing_learned_says_why_and_leaves_the_file_unchanged(tmp_path: Path) 
 
 def test_a_task_that_would_do_worse_is_written_only_with_force(tmp_path: Path) -> None:
     path = copy(tmp_path)
-    args = ("learn", str(path), "--ap", "turn", "--episodes", "2", "--seed", "1")
+    args = ("learn", str(path), "--ap", "turn", "--episodes", "2", "--seed", "4")
     code, out, _ = invoke(*args)
     assert code == 1 and "budget of 2 spent" in out
     assert "not written: the learned task reaches its goal in" in out and "--force" in out
@@ -83,9 +83,10 @@ def test_a_task_that_would_do_worse_is_written_only_with_force(tmp_path: Path) -
 def test_a_learned_file_no_better_than_the_file_is_not_written_unless_forced(
     tmp_path: Path,
 ) -> None:
-    """Issue 23's reproduction: 0/12 learned against 0/12 as read is a tie, not a help."""
+    """Issue 23's reproduction: 0/12 learned against 0/12 as read is a tie, not a help (seed 3
+    in the issue; seed 5 since the remembered box follows a push, which changed the episodes)."""
     path = copy(tmp_path, "pbig_charging_learn.yaml")
-    args = ("learn", str(path), "--sbm", "pbig", "--episodes", "10", "--seed", "3")
+    args = ("learn", str(path), "--sbm", "pbig", "--episodes", "10", "--seed", "5")
     code, out, _ = invoke(*args)
     assert code == EXIT_NOT_WRITTEN != EXIT_BAD_INPUT
     refusal = [line for line in out.splitlines() if "not written" in line]

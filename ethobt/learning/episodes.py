@@ -54,10 +54,14 @@ class PolicyTrial:
     :class:`~ethobt.dsl.registry.ActionPattern`).
 
     A chosen primitive is kept while the state stays the same, at most ``hold`` times; then
-    the transition (s, a, s') goes to the learner. When another AP takes over, the transition
-    ends in the goal if the AP's subgoal is active (a signal of ``subgoal``), else in the state
-    the robot is in at that tick. The episode runs on to the task's goal, and succeeds only if
-    the task does: a turn that lines the box up where it cannot be pushed teaches nothing.
+    the transition (s, a, s') goes to the learner. When another AP takes over with the AP's
+    subgoal active (a signal of ``subgoal``), the transition is held back: it ends in the goal
+    only if the AP is not selected again before the episode ends; if the task hands back to
+    the AP (a push that lost the box the turn lined up at the edge of ``lined_up``), it ends in
+    the state the AP is handed back in. When another AP takes over without the subgoal, the
+    transition ends in the state the robot is in at that tick. The episode runs on to the
+    task's goal, and succeeds only if the task does: a turn that lines the box up where it
+    cannot be pushed teaches nothing.
     """
 
     name: str
@@ -69,6 +73,7 @@ class PolicyTrial:
     choices: int = 0  # learner decisions this episode
     primitives: int = 0  # primitives this AP produced this episode
     _pending: _Pending | None = None
+    _handed: _Pending | None = None  # handed over at the subgoal; the goal if never handed back
 
     def reset(self) -> None:
         pass
@@ -76,6 +81,9 @@ class PolicyTrial:
     def step(self, percepts: Percepts) -> Action:
         state = self.encoder.encode(percepts)
         self.primitives += 1
+        handed, self._handed = self._handed, None
+        if handed is not None:  # handed back: the subgoal did not hold
+            self.learner.step(handed.state, handed.action, state, None)
         pending = self._pending
         if pending is not None:
             if state == pending.state and pending.repeats < self.hold:
@@ -88,22 +96,22 @@ class PolicyTrial:
         return action
 
     def start(self, info: RunInfo) -> None:
-        self._pending, self.choices, self.primitives = None, 0, 0
+        self._pending, self._handed, self.choices, self.primitives = None, None, 0, 0
 
     def tick(self, record: TickRecord) -> None:
         pending = self._pending
         if pending is None or record.ap == self.name:
             return
         if any(record.evaluation.signal(i) > 0.0 for i in self.subgoal):
-            self.learner.step(pending.state, pending.action, GOAL, "goal")
+            self._handed = pending
         else:
             following = self.encoder.encode(record.percepts)
             self.learner.step(pending.state, pending.action, following, None)
         self._pending = None
 
     def end(self, result: RunResult) -> None:
-        _close(self.learner, self._pending, result, self.choices)
-        self._pending = None
+        _close(self.learner, self._pending or self._handed, result, self.choices)
+        self._pending = self._handed = None
 
 
 def _close(learner: Learner, pending: _Pending | None, result: RunResult, choices: int) -> None:
