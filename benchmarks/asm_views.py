@@ -210,6 +210,8 @@ def table4_text(rows: list[dict[str, Any]]) -> str:
     for setting in ("alone", "compete"):
         for m in METHODS:
             mine = [r for r in rows if r["job"][0] == setting and r["job"][1] == m]
+            if not mine:  # a --method filter left this method out
+                continue
             cells = [mean_text([r["steps"][k] for r in mine]) for k in (0, 1, 2, 3, 4, TRIALS - 1)]
             reached = sum(sum(r["ok"]) for r in mine)
             cut = sum(r["cut"][0] for r in mine)
