@@ -96,3 +96,15 @@ def test_same_seed_same_noisy_run() -> None:
 
     assert run(3) == run(3)
     assert run(3) != run(4)
+
+
+def test_a_box_pushed_out_of_view_is_remembered_where_the_push_moved_it() -> None:
+    """The robot feels its push (the bullet world's filter pushes its belief the same way)."""
+    world = KinematicWorld()
+    world.reset()
+    world.pose, world.box = (0.0, 0.0, 90.0), (0.0, -0.2)  # behind the robot
+    world._memory["box"] = world.box  # as last seen
+    p = world.act("BACK")
+    assert not p["box.seen"] and world.box[1] < -0.2  # pushed back, still out of view
+    bearing, dist = relative(world.pose, world.box)
+    assert (p["box.bearing"], p["box.dist"]) == pytest.approx((bearing, dist))
