@@ -58,6 +58,23 @@ def _first_min(a: np.ndarray | float, b: np.ndarray) -> np.ndarray:
     return np.where(b < a, b, a)  # min(a, b)
 
 
+def _pushed(
+    x: np.ndarray, y: np.ndarray, bx: np.ndarray, by: np.ndarray, where: np.ndarray | bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``sims.kinematic.pushed`` per agent (only where ``where``): the positions of the agents
+    whose box touches the robot, and where those boxes go."""
+    dx, dy = bx - x, by - y
+    reach = arena.ROBOT_RADIUS + arena.BOX_HALF
+    c = np.flatnonzero(_within(dx, dy, reach, strict=True) & ((dx != 0.0) | (dy != 0.0)) & where)
+    dxc, dyc = dx[c], dy[c]
+    dist = hypot(dxc, dyc)
+    push = reach - dist
+    limit = arena.HALF_SIZE - arena.BOX_HALF
+    nbx = _first_min(limit, _first_max(-limit, bx[c] + dxc / dist * push))
+    nby = _first_min(limit, _first_max(-limit, by[c] + dyc / dist * push))
+    return c, nbx, nby
+
+
 class BatchKinematicWorld:
     """N arenas of Sec. 5.2 with a robot, a box, a goal zone and a dock each."""
 
@@ -149,20 +166,16 @@ class BatchKinematicWorld:
         x = self.x[idx] + forward * np.cos(mid)
         y = self.y[idx] + forward * np.sin(mid)
         self.heading[idx] = _wrap(heading + turn)
-        bx, by = self.bx[idx], self.by[idx]
-        dx, dy = bx - x, by - y
-        reach = arena.ROBOT_RADIUS + arena.BOX_HALF
-        c = np.flatnonzero(_within(dx, dy, reach, strict=True) & ((dx != 0.0) | (dy != 0.0)))
+        known, mx, my = self._memory["box"]  # the remembered box follows a push too
+        m, mbx, mby = _pushed(x, y, mx[idx], my[idx], known[idx])
+        mx[idx[m]], my[idx[m]] = mbx, mby
+        c, nbx, nby = _pushed(x, y, self.bx[idx], self.by[idx], True)
         if c.size:
-            dxc, dyc, xc, yc = dx[c], dy[c], x[c], y[c]
-            dist = hypot(dxc, dyc)
-            push = reach - dist
-            limit = arena.HALF_SIZE - arena.BOX_HALF
-            nbx = _first_min(limit, _first_max(-limit, bx[c] + dxc / dist * push))
-            nby = _first_min(limit, _first_max(-limit, by[c] + dyc / dist * push))
             self.bx[idx[c]], self.by[idx[c]] = nbx, nby
+            xc, yc = x[c], y[c]
             dx2, dy2 = nbx - xc, nby - yc  # a box stopped by the wall pushes the robot back
             dist2 = hypot(dx2, dy2)
+            reach = arena.ROBOT_RADIUS + arena.BOX_HALF
             back_out = (dist2 > 0.0) & (dist2 < reach)
             safe = np.where(back_out, dist2, 1.0)
             back = reach - dist2
