@@ -18,7 +18,10 @@ from tests.conftest import TASKS
 
 def test_ros2_world_reports_the_arena_percepts_and_a_silent_flag() -> None:
     kind = registry.world("ros2")
-    assert kind.percept_names() == registry.world("kinematic").percept_names() | {"robot.silent"}
+    assert kind.percept_names() == registry.world("kinematic").percept_names() | {
+        "robot.silent",
+        "robot.refused",
+    }
     assert any(t.percept == "robot.silent" and not t.success for t in kind.terminals)
     assert kind.starts == {}  # a robot is not put at a start
 

@@ -19,6 +19,7 @@ EXIT_OS = 3  # the operating system refused: missing directory, permission, full
 EXIT_LOCKED = 4  # another process holds the task file's lock
 EXIT_RESOURCES = 5  # out of memory or recursion depth
 EXIT_SILENT = 6  # a robot stopped sending a percept (the ros2 world, docs/ros2.md)
+EXIT_REFUSED = 7  # a robot rejected or aborted an action goal, or refused a cancel (docs/ros2.md)
 EXIT_BUG = 70  # an exception ethobt did not expect: a bug (EX_SOFTWARE of sysexits.h)
 EXIT_INTERRUPTED = 130  # Ctrl-C (128 + SIGINT)
 

@@ -35,6 +35,11 @@ def sim(
         list[str] | None,
         typer.Option(help="a world parameter, KEY=VALUE (e.g. motion_noise=0.05); repeatable"),
     ] = None,
+    goals: Annotated[
+        str,
+        typer.Option(help="the /ethobt/hold action server: ok | reject | abort | mute | deaf "
+                     "(faulty servers, for tests; docs/ros2.md)"),
+    ] = "ok",
     steps: Annotated[
         int | None, typer.Option(min=1, help="exit after this many primitives (tests)")
     ] = None,
@@ -44,7 +49,11 @@ def sim(
         from ethobt.ros2.sim import SimNode
     except ImportError as err:
         fail(f"ethobt ros2 sim needs the [ros2] extra (pip install 'ethobt[ros2]'): {err}")
-    node = SimNode(world, start, seed, rate, sim_time, _params(param or []))
+    from ethobt.ros2.hold import MODES
+
+    if goals not in MODES:
+        fail(f"--goals: expected one of {', '.join(MODES)}, got '{goals}'")
+    node = SimNode(world, start, seed, rate, sim_time, _params(param or []), goals)
     try:
         errors().print(f"{node.describe} (Ctrl-C stops)", highlight=False)
         node.spin(lambda: steps is None or node.steps < steps)

@@ -26,6 +26,8 @@ from ethobt.dsl.world import Primitive
 ADAPTER_GROUP = "ethobt.ros2_adapters"
 #: the flag percept of a robot that stopped talking (the ros2 kind's terminal)
 SILENT = "robot.silent"
+#: the flag percept of a robot that rejected or aborted an action goal, or refused its cancel
+REFUSED = "robot.refused"
 
 #: The detections' layout: ``std_msgs/msg/Float64MultiArray`` with ``data = [seen, bearing, dist]``
 #: (seen 1/0; bearing in degrees, positive to the left; distance in metres).

@@ -15,7 +15,7 @@ from typing import Any
 from ethobt.base.errors import InvalidInput
 from ethobt.dsl.registry import WORLDS, Percept, WorldKind
 from ethobt.dsl.world import TABLE2_PRIMITIVES, Primitive, Terminal, World
-from ethobt.ros2.contract import CONTRACT, SILENT
+from ethobt.ros2.contract import CONTRACT, REFUSED, SILENT
 from ethobt.ros2.params import Ros2Params
 
 _ARENA = WORLDS["kinematic"]
@@ -24,10 +24,12 @@ _CONTRACT_NAMES = {s.percept for s in CONTRACT}
 PERCEPTS = (
     *(p for p in _ARENA.percepts if p.name in _CONTRACT_NAMES),
     Percept(SILENT, "flag", "no fresh message on a percept's topic within world.params.silence"),
+    Percept(REFUSED, "flag", "the robot rejected or aborted an action goal, or refused a cancel"),
 )
 TERMINALS = (
     *_ARENA.terminals,
     Terminal(SILENT, False, "silent", "the robot went silent"),
+    Terminal(REFUSED, False, "refused", "the robot refused an action goal"),
 )
 
 
@@ -43,7 +45,7 @@ def _build(primitives: Mapping[str, Primitive], **kw: Any) -> World:
 
 ROS2 = WorldKind(
     "ros2",
-    "a robot over ROS 2 topics: percepts from topics, primitives as Twist on cmd_vel",
+    "a robot over ROS 2: percepts from topics, primitives as Twists on cmd_vel or action goals",
     _build,
     PERCEPTS,
     {},

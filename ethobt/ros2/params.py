@@ -39,6 +39,15 @@ class Ros2Params(BaseModel):
         "volatile", description="QoS durability of the percept subscriptions"
     )
     depth: int = Field(10, ge=1, le=10_000, description="QoS history depth")
+    actions: str = Field(
+        "",
+        description="primitives sent as ROS 2 action goals instead of a Twist: "
+        "'PRIMITIVE = ACTION PKG/action/TYPE [FIELD=VALUE ...]; ...' (docs/ros2.md)",
+    )
+    goal_timeout: float = Field(
+        2.0, gt=0.0, le=3600.0,
+        description="s for an action server to answer a goal or a cancel, and to end a goal",
+    )  # fmt: skip
 
     def period(self) -> float:
         """One tick, in seconds of the ROS clock: the duration of one primitive."""

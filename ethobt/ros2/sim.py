@@ -25,6 +25,7 @@ from ethobt.base.errors import InvalidInput
 from ethobt.dsl.registry import WORLDS
 from ethobt.dsl.world import TABLE2_PRIMITIVES, Percepts, Primitive, World
 from ethobt.ros2 import contract
+from ethobt.ros2.hold import HoldServer
 from ethobt.ros2.node import OwnNode, qos
 
 _OBJECTS = ("box", "goal", "dock")
@@ -53,6 +54,7 @@ class SimNode:
         rate: float = 10.0,
         sim_time: bool = False,
         params: Mapping[str, object] | None = None,
+        goals: str = "ok",
     ) -> None:
         kind = WORLDS[world]
         missing = sorted({s.percept for s in contract.CONTRACT} - kind.percept_names())
@@ -83,6 +85,7 @@ class SimNode:
         twist = contract.message_class(contract.TWIST)
         self._pending: deque[tuple[float, Primitive]] = deque()
         self._own.node.create_subscription(twist, "/cmd_vel", self._on_cmd, qos())
+        self._hold = HoldServer(self._own, self.period, goals)  # primitives as action goals
         self._last_publish = 0.0
         self._published_ns = 0
         #: per command: wall time since the percepts before it were published (the benchmark)
@@ -109,6 +112,7 @@ class SimNode:
         now = time.perf_counter_ns()
         self.latencies_ns.append(now - self._published_ns)
         self.commands_ns.append(now)
+        self._hold.command_came()
         prim = contract.primitive_of(twist.linear.x, twist.angular.z, self.period)
         due = time.monotonic() + (0.0 if self.sim_time else self.period)
         self._pending.append((due, prim))
@@ -122,13 +126,20 @@ class SimNode:
             if self._pending and self._pending[0][0] <= now:
                 self.step(self._pending.popleft()[1])
                 continue
+            held = self._hold.due(now)
+            if held is not None:
+                self.step(held)
+                self._hold.stepped()  # after the step's percepts: then its feedback and end
+                continue
             idle = IDLE_S if self.steps else self.period
             if not self._pending and now - self._last_publish >= max(idle, self.period):
                 self._own.executor.spin_once(timeout_sec=0.0)  # a command first, if one came
                 if not self._pending:
                     self.publish()
                 continue
-            wait = self._pending[0][0] - now if self._pending else self.period
+            dues = [t for t in (self._pending[0][0] if self._pending else None,
+                                self._hold.next_due()) if t is not None]  # fmt: skip
+            wait = min(dues) - now if dues else self.period
             self._own.executor.spin_once(timeout_sec=max(0.0, min(wait, self.period)))
 
     def step(self, prim: Primitive) -> None:
@@ -187,6 +198,7 @@ class SimNode:
 
     def close(self) -> None:
         self.world.close()
+        self._hold.close()
         self._own.close()
 
 

@@ -13,13 +13,15 @@ naming the silent topic, for the command to report with exit status 6.
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
-from ethobt.base.errors import EXIT_SILENT, EthobtError, InvalidInput
+from ethobt.base.errors import EXIT_REFUSED, EXIT_SILENT, EthobtError, InvalidInput
 from ethobt.dsl.registry import WORLDS
 from ethobt.dsl.world import PerceptLayout, PerceptVector, Primitive
 from ethobt.ros2 import contract
+from ethobt.ros2.actions import goal_specs
+from ethobt.ros2.goals import Goals, GoalTrouble, goal_message
 from ethobt.ros2.node import OwnNode, qos
 from ethobt.ros2.params import Ros2Params
 
@@ -40,6 +42,21 @@ class RobotSilent(EthobtError):
         self.topic = topic
 
 
+class GoalFault(EthobtError):
+    """An action goal that went wrong (docs/ros2.md): a server that did not answer in time
+    (exit 6, as a silent robot), or one that rejected or aborted a goal or refused a cancel
+    (exit 7)."""
+
+    def __init__(self, trouble: GoalTrouble, primitives: int) -> None:
+        silent = ": the robot is silent" if trouble.silent else ""
+        super().__init__(
+            f"ros2 world: {trouble}{silent} (the run ended after {primitives} primitives; "
+            "its trace is kept)"
+        )
+        self.exit_code = EXIT_SILENT if trouble.silent else EXIT_REFUSED
+        self.silent = trouble.silent
+
+
 class Ros2World:
     """A robot reached over ROS 2 (``world: {backend: ros2, params: {...}}``)."""
 
@@ -54,8 +71,10 @@ class Ros2World:
         self.primitives: Mapping[str, Primitive] = dict(primitives)
         self.params = p = params or Ros2Params()
         self.sources = contract.with_bound(contract.sources(p.topics, _declared()), p.bound())
-        self.layout = PerceptLayout([*(s.percept for s in self.sources), contract.SILENT])
-        self.failure: RobotSilent | None = None
+        self.layout = PerceptLayout(
+            [*(s.percept for s in self.sources), contract.SILENT, contract.REFUSED]
+        )
+        self.failure: RobotSilent | GoalFault | None = None
         self.ticks = 0
         self._period_ns = int(round(p.period() * 1e9))
         #: topic -> (message, its time on the ROS clock: header stamp, else when it came in;
@@ -76,6 +95,12 @@ class Ros2World:
         self._cmd = node.create_publisher(twist, p.cmd_vel, qos(depth=p.depth))
         #: the ROS time (ns) of the last command, for the latency benchmark
         self.commanded_ns = 0
+        specs = goal_specs(p.actions, self.primitives)
+        for name, spec in specs.items():
+            goal_message(spec, self.primitives[name])  # a field the goal lacks: exit 2 now
+        self._goals = Goals(self._own, specs, p.goal_timeout) if specs else None
+        self._grace = p.bound()
+        self._answered_ns = 0  # ROS time when the last tick's percepts were all fresh
 
     def _receiver(self, topic: str) -> Any:
         def receive(message: Any, info: Mapping[str, Any]) -> None:
@@ -106,21 +131,68 @@ class Ros2World:
         if self.failure is not None:
             raise self.failure
         start = self._own.now_ns()
-        self._command(*contract.twist_of(prim, self.params.period()))
-        self.ticks += 1
-        return self._percepts(start + self._period_ns, self.params.period() + self.params.silence)
+        try:
+            self.ticks += 1  # the tick is in the trace, whether or not its goal runs
+            goes_on = self._order(primitive, prim)
+            # a running goal is paced by the robot: its next state ends the tick (no drift)
+            end = self._answered_ns + self._period_ns // 2 if goes_on else start + self._period_ns
+            return self._percepts(
+                end,
+                self.params.period() + self.params.silence,
+                lambda: self._again(primitive, prim),
+            )
+        except GoalTrouble as trouble:
+            self.failure = fault = GoalFault(trouble, self.ticks)
+            return self._vector(silent=fault.silent, refused=not fault.silent)
 
     def close(self) -> None:
         if self._own.context.ok():
+            if self._goals is not None:
+                self._goals.close()  # a goal still running is cancelled first
             self._command(0.0, 0.0)  # the base stops when the run ends
         self._own.close()
 
     # --- inside -------------------------------------------------------------------------------
+    def _order(self, primitive: str, prim: Primitive) -> bool:
+        """The primitive's command: a running goal of another primitive is cancelled (and its
+        end confirmed) first; a goal primitive starts its goal or lets it go on (True); any
+        other primitive is one Twist."""
+        goals = self._goals
+        if goals is not None and goals.running and goals.running.spec.primitive != primitive:
+            goals.cancel()
+        if goals is None or primitive not in goals.specs:
+            self._command(*contract.twist_of(prim, self.params.period()))
+            return False
+        if goals.finished():
+            goals.end()
+        self._mark()  # the robot's answer to this tick is what it sends from now on
+        if goals.running is not None:
+            return True
+        goals.send(primitive, prim)
+        return False
+
+    def _again(self, primitive: str, prim: Primitive) -> None:
+        """While a goal primitive's tick waits for percepts, its goal ended by itself (it was
+        held for its ticks). Its last state may still be on its way (the action's messages are
+        taken before the topics'): it is waited for up to the staleness bound; if none comes,
+        the next goal of the same primitive goes out."""
+        goals = self._goals
+        if goals is None or primitive not in goals.specs or not goals.finished():
+            return
+        if self._own.spin_until(lambda: self._stale(self._own.now_ns()) is None, self._grace):
+            return  # this tick's answer came: the ended goal is taken at the next tick
+        goals.end()
+        self._mark()
+        goals.send(primitive, prim)
+
+    def _mark(self) -> None:
+        self._since_stamp_ns = self.commanded_ns = self._own.now_ns()
+        self._since_wall_ns = time.time_ns()
+
     def _command(self, forward: float, turn: float) -> None:
         message = self._twist()
         message.linear.x, message.angular.z = forward, turn
-        self._since_stamp_ns = self.commanded_ns = self._own.now_ns()
-        self._since_wall_ns = time.time_ns()
+        self._mark()
         self._cmd.publish(message)
 
     def _stale(self, now: int) -> str | None:
@@ -140,8 +212,11 @@ class Ros2World:
                 return source.topic
         return None
 
-    def _percepts(self, tick_ns: int, timeout: float) -> PerceptVector:
-        """The percepts at the end of a tick (ROS time ``tick_ns``), every one fresh."""
+    def _percepts(
+        self, tick_ns: int, timeout: float, waiting: Callable[[], None] = lambda: None
+    ) -> PerceptVector:
+        """The percepts at the end of a tick (ROS time ``tick_ns``), every one fresh;
+        ``waiting()`` is called while a percept is stale after the tick's end."""
         own, deadline = self._own, time.monotonic() + timeout
         waiting_for = "/clock" if self.params.use_sim_time else ""
         while True:
@@ -149,8 +224,10 @@ class Ros2World:
             if now >= tick_ns:
                 stale = self._stale(now)
                 if stale is None:
+                    self._answered_ns = now
                     return self._vector(silent=False)
                 waiting_for = stale
+                waiting()
             left = deadline - time.monotonic()
             if left <= 0.0:
                 self.failure = RobotSilent(waiting_for, self.params.silence, self.ticks)
@@ -158,12 +235,12 @@ class Ros2World:
             wait = (tick_ns - now) / 1e9 if now < tick_ns and not self.params.use_sim_time else 0.05
             own.executor.spin_once(timeout_sec=min(wait, left, 0.05))
 
-    def _vector(self, silent: bool) -> PerceptVector:
+    def _vector(self, silent: bool, refused: bool = False) -> PerceptVector:
         values: list[float | bool] = []
         for source in self.sources:
             got = self._messages.get(source.topic)
             values.append(0.0 if got is None else contract.value_of(got[0], source))
-        values.append(silent)
+        values.extend((silent, refused))
         return PerceptVector(self.layout, values)
 
 
