@@ -10,7 +10,10 @@ sending of the tick's last percept (its DDS source timestamp) to the command. Ea
 tasks/pbig_charging_ros2.yaml from every start (a fresh robot each), then the peer: a bare rclpy
 node that answers each ``/odom`` with a Twist at once, with no tree, measured in the same run
 against the same robot. A tick is *missed* when its command follows the previous one by more
-than 1.5 tick periods (the rate was not held for it). Target: p99 under 2 ms at 100 Hz.
+than 1.5 tick periods (the rate was not held for it): the sim node steps on a grid of one
+period, so a tick is missed when the round trip grows by more than half a period from one tick
+to the next, or exceeds 1.5 periods. Target: p99
+under 2 ms at 100 Hz.
 """
 
 from __future__ import annotations
@@ -149,7 +152,8 @@ def main() -> None:
     env = {**os.environ, "ROS_DOMAIN_ID": str(1 + os.getpid() % 100),
            "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "PYTHONPATH": str(ROOT)}  # fmt: skip
     os.environ.update(env)
-    print(f"loopback, ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, load {os.getloadavg()[0]:.2f}")
+    load = os.getloadavg()[0]
+    print(f"loopback, ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, nice {os.nice(0)}, load {load:.2f}")
     print(f"{'rate':>6} {'who':>7} {'ticks':>6} {'p50 ms':>8} {'p99 ms':>8} {'missed':>7}")
     verdict = None
     for rate in args.rates:
@@ -163,6 +167,7 @@ def main() -> None:
         print(f"{'':>6} ratio ethobt to peer: p50 {p50 / q50:.2f}x, p99 {p99 / q99:.2f}x")
         if rate == TARGET_RATE:
             verdict = p99 < TARGET_MS
+    print(f"load at the end {os.getloadavg()[0]:.2f}")
     if verdict is not None:
         mark = "MET" if verdict else "MISSED"
         print(f"{mark}: p99 latency at {TARGET_RATE:g} Hz under {TARGET_MS:g} ms")

@@ -86,10 +86,12 @@ class Ros2World:
         node = self._own.node
         profile = qos(p.reliability, p.durability, p.depth)
         topics = {s.topic: s.type for s in self.sources}
+        self._subscriptions: list[tuple[Any, Callable[[Any, Any], None]]] = []
         for topic, type_name in topics.items():
-            node.create_subscription(
-                contract.message_class(type_name), topic, self._receiver(topic), profile
-            )
+            receive = self._receiver(topic)
+            kind = contract.message_class(type_name)
+            sub = node.create_subscription(kind, topic, receive, profile)
+            self._subscriptions.append((sub, receive))
         twist = contract.message_class(contract.TWIST)
         self._twist = twist
         self._cmd = node.create_publisher(twist, p.cmd_vel, qos(depth=p.depth))
@@ -118,7 +120,7 @@ class Ros2World:
     def reset(self, seed: int | None = None, start: str | None = None) -> PerceptVector:
         """A robot is not put back to a start: this waits for its first fresh percepts."""
         _refuse_start(start)
-        self.failure, self.ticks = None, 0
+        self.failure, self.ticks, self._answered_ns = None, 0, 0
         self._since_wall_ns, self._since_stamp_ns = time.time_ns(), 0
         return self._percepts(self._own.now_ns(), self.params.silence + DISCOVERY_S)
 
@@ -134,8 +136,12 @@ class Ros2World:
         try:
             self.ticks += 1  # the tick is in the trace, whether or not its goal runs
             goes_on = self._order(primitive, prim)
-            # a running goal is paced by the robot: its next state ends the tick (no drift)
-            end = self._answered_ns + self._period_ns // 2 if goes_on else start + self._period_ns
+            # a tick ends a period after the last tick's percepts were all there, not after
+            # its command: the tick's own work does not add up into the period, and a robot
+            # that answers each command (the sim node, a running goal) paces the ticks
+            end = (self._answered_ns or start) + self._period_ns
+            if goes_on:
+                end = self._answered_ns + self._period_ns // 2
             return self._percepts(
                 end,
                 self.params.period() + self.params.silence,
@@ -220,6 +226,7 @@ class Ros2World:
         own, deadline = self._own, time.monotonic() + timeout
         waiting_for = "/clock" if self.params.use_sim_time else ""
         while True:
+            self._drain()
             now = own.now_ns()
             if now >= tick_ns:
                 stale = self._stale(now)
@@ -234,6 +241,16 @@ class Ros2World:
                 return self._vector(silent=True)
             wait = (tick_ns - now) / 1e9 if now < tick_ns and not self.params.use_sim_time else 0.05
             own.executor.spin_once(timeout_sec=min(wait, left, 0.05))
+
+    def _drain(self) -> None:
+        """Take every percept message already here, straight from its subscription: the
+        executor takes one message per ``spin_once`` and builds a new wait set for each (some
+        0.12 ms a call at load 10 on the 2-core machine; ten calls a tick before, four now;
+        docs/ros2.md, Latency)."""
+        for sub, receive in self._subscriptions:
+            with sub.handle:
+                while (taken := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
+                    receive(*taken)
 
     def _vector(self, silent: bool, refused: bool = False) -> PerceptVector:
         values: list[float | bool] = []
