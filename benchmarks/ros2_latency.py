@@ -10,9 +10,9 @@ sending of the tick's last percept (its DDS source timestamp) to the command. Ea
 tasks/pbig_charging_ros2.yaml from every start (a fresh robot each), then the peer: a bare rclpy
 node that answers each ``/odom`` with a Twist at once, with no tree, measured in the same run
 against the same robot. A tick is *missed* when its command follows the previous one by more
-than 1.5 tick periods (the rate was not held for it): the sim node steps on a grid of one
-period, so a tick is missed when the round trip grows by more than half a period from one tick
-to the next, or exceeds 1.5 periods. Target: p99
+than 1.5 tick periods (the rate was not held for it): in lock step a tick lasts a period plus
+the round trip (the world waits a period after its command, the sim node a period after it
+came), so a tick is missed whenever the round trip exceeds half a period. Target: p99
 under 2 ms at 100 Hz.
 """
 

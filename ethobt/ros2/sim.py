@@ -114,12 +114,7 @@ class SimNode:
         self.commands_ns.append(now)
         self._hold.command_came()
         prim = contract.primitive_of(twist.linear.x, twist.angular.z, self.period)
-        # a controller on a fixed grid: the step is due a period after the last one (a command
-        # that comes late is stepped at once), not a period after the command came, which made
-        # every tick a period plus the round trip long (docs/ros2.md, Latency)
-        arrived = time.monotonic()
-        last = self._pending[-1][0] if self._pending else self._last_publish
-        due = arrived if self.sim_time else max(arrived, last + self.period)
+        due = time.monotonic() + (0.0 if self.sim_time else self.period)
         self._pending.append((due, prim))
 
     # --- the loop -----------------------------------------------------------------------------

@@ -136,12 +136,8 @@ class Ros2World:
         try:
             self.ticks += 1  # the tick is in the trace, whether or not its goal runs
             goes_on = self._order(primitive, prim)
-            # a tick ends a period after the last tick's percepts were all there, not after
-            # its command: the tick's own work does not add up into the period, and a robot
-            # that answers each command (the sim node, a running goal) paces the ticks
-            end = (self._answered_ns or start) + self._period_ns
-            if goes_on:
-                end = self._answered_ns + self._period_ns // 2
+            # a running goal is paced by the robot: its next state ends the tick (no drift)
+            end = self._answered_ns + self._period_ns // 2 if goes_on else start + self._period_ns
             return self._percepts(
                 end,
                 self.params.period() + self.params.silence,
