@@ -4,8 +4,8 @@ Each entry maps one primitive to a goal of an action server (docs/ros2.md):
 ``PRIMITIVE = ACTION PKG/action/TYPE [FIELD=VALUE ...]``, where ``FIELD`` is a path into the
 goal (``nested_field.float64_value``) and ``VALUE`` a number, ``true``/``false``, or the
 primitive's own ``forward`` (mm) or ``turn`` (degrees). The goal runs while the tree selects the
-primitive; switching away cancels it (:mod:`ethobt.ros2.goals`). :data:`HOLD` is the action that
-``ethobt ros2 sim`` serves. Nothing here imports rclpy.
+primitive; switching away cancels it (:mod:`ethobt.ros2.goals`). :data:`HOLD_ACTION` is the
+action that ``ethobt ros2 sim`` serves. Nothing here imports rclpy.
 """
 
 from __future__ import annotations
