@@ -46,6 +46,7 @@ __all__ = [
     "TaskValidationError",
     "evaluate",
     "learn",
+    "learning_world",
     "load_task",
     "make_world",
     "render",
@@ -222,47 +223,68 @@ def render(
     return out.getvalue()
 
 
+def learning_world(
+    loaded: LoadedTask, backend: str | None = None, *, seed: int = 0, start: str | None = None
+) -> World:
+    """The world ``ethobt learn --seed`` learns in: the task's ``world:`` block with ``seed``
+    and ``start``, on ``backend`` if given (``--world``) else the block's own backend."""
+    from ethobt.engine.settings import RunSettings
+
+    settings = RunSettings.resolve(
+        loaded.task, backend=backend, seed=seed, start=start, validated=loaded.world_params
+    )
+    return make_world(loaded.task, settings)
+
+
 def learn(
-    path: str | Path,
+    path: str | Path | LoadedTask,
     world: World | str | None = None,
     *,
     ap: str | None = None,
-    sbm: str | None = None,
+    sbm: str | Sequence[str] | None = None,
     seed: int = 0,
     start: str | None = None,
+    compete: bool = False,
     write: bool = True,
     force: bool = False,
     **options: Any,
 ) -> LearnRun:
     """What ``ethobt learn`` does: learn action pattern ``ap`` (Sec. 5.4) or the DBMs of
-    ``sbm`` (Sec. 5.5) on ``world`` up to the stopping rule and, with ``write``, write them
-    into the task file if the whole task then reaches its goal from more checks than the
-    file, or from all (``force`` writes anyway; ``run.written`` says which happened).
+    ``sbm`` (Sec. 5.5; several names: learned at once, every SBM competing; one name: alone,
+    or with ``compete`` the other SBMs competing) on ``world`` up to the stopping rule and,
+    with ``write``, write them into the task file if the whole task
+    then reaches its goal from more checks than the file, or from all (``force`` writes
+    anyway; ``run.written`` says which happened).
 
-    ``world`` None or a backend name: the world is built from the task's ``world:`` block
-    with ``seed`` as ``ethobt learn --seed`` builds it (:func:`make_world`), and closed after.
-    ``options`` are those of :func:`ethobt.learning.learn_ap` / ``learn_sbm`` (method,
-    episodes, resume, compete). Returns the learning run (episodes, the check, curve, learner).
+    ``path`` a file, or a task loaded for ``world``'s backend. ``world`` None or a backend
+    name: the world is built by :func:`learning_world`, as ``ethobt learn --seed --world``
+    builds it, and closed after. ``options`` are those of :func:`ethobt.learning.learn_ap` /
+    ``learn_sbm`` (method, episodes, resume, on_episode). Returns the learning run
+    (episodes, the check, curve, learner).
     """
     from ethobt import learning
     from ethobt.dsl.loading import load_task
-    from ethobt.engine.settings import RunSettings
 
-    if (ap is None) == (sbm is None):
+    sbms = [sbm] if isinstance(sbm, str) else list(dict.fromkeys(sbm or []))
+    if (ap is None) == (not sbms):
         raise InvalidInput("give exactly one of ap and sbm")
+    if compete and ap is not None:
+        raise InvalidInput("compete is for sbm (an AP is always learned inside the whole task)")
     backend = world if isinstance(world, str) else None
-    loaded = load_task(path, backend)
+    loaded = load_task(path, backend) if isinstance(path, str | Path) else path
     built = None
     if world is None or isinstance(world, str):
-        settings = RunSettings.resolve(
-            loaded.task, backend=backend, seed=seed, start=start, validated=loaded.world_params
-        )
-        world = built = make_world(loaded.task, settings)
+        world = built = learning_world(loaded, backend, seed=seed, start=start)
     try:
         if ap is not None:
             result = learning.learn_ap(loaded, world, ap, seed=seed, start=start, **options)
+        elif len(sbms) > 1:  # at once, every SBM competing (Sec. 5.5)
+            result = learning.learn_sbms(loaded, world, sbms, seed=seed, start=start, **options)
         else:
-            result = learning.learn_sbm(loaded, world, sbm or "", seed=seed, start=start, **options)
+            one = sbms[0]
+            result = learning.learn_sbm(
+                loaded, world, one, seed=seed, start=start, compete=compete, **options
+            )
         if write and result.edits and (force or learning.compare(loaded, result, world).helps):
             learning.save(loaded, result)
             result.written = True

@@ -4,7 +4,6 @@ write it into the task file only if the whole task then does better."""
 from __future__ import annotations
 
 import sys
-from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
@@ -14,7 +13,7 @@ from ethobt.base.errors import EXIT_FAILED, EXIT_NOT_WRITTEN
 from ethobt.base.fileio import locked
 from ethobt.cli.boundary import about, fail
 from ethobt.cli.choices import parse_method
-from ethobt.cli.common import WorldOption, check_start, console, errors, load, make_world
+from ethobt.cli.common import WorldOption, check_start, console, errors, load
 from ethobt.dsl import registry
 
 if TYPE_CHECKING:
@@ -64,8 +63,8 @@ def learn(
     """
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
+    import ethobt
     from ethobt import learning
-    from ethobt.engine.settings import RunSettings
     from ethobt.views.plots import figure_format, plot_curves
 
     if (ap is None) == (not sbm):
@@ -77,11 +76,9 @@ def learn(
     if plot is not None:
         figure_format(plot)  # a bad extension is refused before learning
     loaded = load(task, world)
-    settings = RunSettings.resolve(
-        loaded.task, backend=world, seed=seed, start=start, validated=loaded.world_params
-    )
-    check_start(settings.backend, start, "start configuration", str(task))
-    the_world = make_world(loaded, settings)
+    check_start(world or loaded.task.world.backend, start, "start configuration", str(task))
+    with about(task):
+        the_world = ethobt.learning_world(loaded, world, seed=seed, start=start)
     budget = episodes or loaded.task.learning.episodes
     sbms = list(dict.fromkeys(sbm or []))
     target = f"ap {ap}" if ap else f"sbm {'+'.join(sbms)}"
@@ -97,20 +94,20 @@ def learn(
                 shown = f"learning {target}: {ep.steps} steps, {verdict}"
                 bar.update(job, advance=1, description=shown)
 
-            if ap is not None:
-                learn_one = partial(learning.learn_ap, loaded, the_world, ap)
-            elif len(sbms) > 1:  # at once, every SBM competing (Sec. 5.5)
-                learn_one = partial(learning.learn_sbms, loaded, the_world, sbms)
-            else:
-                learn_one = partial(learning.learn_sbm, loaded, the_world, sbms[0], compete=compete)
             with about(task):
-                result = learn_one(
-                    method=method,
-                    episodes=budget,
+                result = ethobt.learn(
+                    loaded,
+                    the_world,
+                    ap=ap,
+                    sbm=sbms,
                     seed=seed,
                     start=start,
+                    write=False,
+                    method=method,
+                    episodes=budget,
                     resume=resume,
                     on_episode=advance,
+                    compete=compete,
                 )
         _print_learning(target, result, budget)
         if not result.edits:
