@@ -200,8 +200,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     jobs = [
         (w, t, s, args.episodes, args.start, args.run_seeds, run_worlds)
         for w in learn_worlds
+        for s in seeds  # seed by seed: a run stopped early has every target for its seeds
         for t in targets
-        for s in seeds
     ]
     files = sharding.digest(*(TASKS / task_file(t) for t in targets))
     clock = time.perf_counter()
