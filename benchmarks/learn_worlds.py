@@ -44,13 +44,14 @@ from ethobt.learning.runner import alone  # noqa: E402
 from ethobt.learning.verify import world_starts  # noqa: E402
 
 TASKS = ROOT / "tasks"
+TASK_FILES = ("pbig_learn.yaml", "pbig_charging_learn.yaml")
 TARGETS = ("ap:move_to_box", "ap:push", "ap:turn", "sbm:pbig", "sbm:charging")
 WORLDS = ("kinematic", "bullet")
 RUN_SEED_BASE = 2_000_000  # world seeds of the runs: apart from episodes' and checks' seeds
 
 
 def task_file(target: str) -> str:
-    return "pbig_learn.yaml" if target.startswith("ap:") else "pbig_charging_learn.yaml"
+    return TASK_FILES[0] if target.startswith("ap:") else TASK_FILES[1]
 
 
 def run_everywhere(
@@ -203,7 +204,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         for s in seeds  # seed by seed: a run stopped early has every target for its seeds
         for t in targets
     ]
-    files = sharding.digest(*(TASKS / task_file(t) for t in targets))
+    files = sharding.digest(*(TASKS / name for name in TASK_FILES))  # whatever the slice
     clock = time.perf_counter()
     try:
         with sharding.Shards(args, files) as shards:
