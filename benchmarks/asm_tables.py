@@ -62,7 +62,8 @@ from ethobt.dsl.world import World  # noqa: E402
 from ethobt.engine.interpreter import Interpreter  # noqa: E402
 from ethobt.engine.kinds.policy import PolicyPattern  # noqa: E402
 from ethobt.engine.observers import RunResult  # noqa: E402
-from ethobt.learning import Protocol, learn_ap, learn_sbm, save  # noqa: E402
+from ethobt.engine.settings import RunSettings  # noqa: E402
+from ethobt.learning import Protocol, batched, learn_ap, learn_sbm, save  # noqa: E402
 from ethobt.learning.episodes import SequenceExplorer, run_dbm_episode  # noqa: E402
 from ethobt.learning.runner import alone, make_learner  # noqa: E402
 from ethobt.views.plots import plot_curves  # noqa: E402
@@ -76,10 +77,12 @@ DBM_TASK = ROOT / "tasks" / "pbig_charging_learn.yaml"
 
 
 def world(loaded: LoadedTask, seed: int = 0) -> World:
+    """The task's world; in a batched shard, one whose episodes join the batch."""
     spec = loaded.task.world
-    return ethobt.sims.make_world(
+    made = ethobt.sims.make_world(
         spec.backend, primitives=loaded.task.primitive_table(), seed=seed, **spec.params
     )
+    return batched.batchable(made, RunSettings.resolve(loaded.task)) if batched.in_batch() else made
 
 
 def run_with(loaded: LoadedTask, policies: dict[str, Any], seed: int, start: str) -> RunResult:
@@ -87,7 +90,10 @@ def run_with(loaded: LoadedTask, policies: dict[str, Any], seed: int, start: str
     aps = dict(loaded.task.action_patterns)
     aps.update({ap: PolicyPattern.model_validate(body) for ap, body in policies.items()})
     task = loaded.task.model_copy(update={"action_patterns": aps})
-    return Interpreter(task).run(world(loaded), seed=seed, start=start)
+    own = {ap: p for ap, p in Interpreter(task).patterns.items() if ap in policies}
+    return batched.run_episode(
+        Interpreter(loaded.task), world(loaded), seed=seed, start=start, patterns=own
+    )
 
 
 def counted(result: RunResult, bound: int) -> dict[str, int]:
@@ -188,6 +194,12 @@ def table4_job(job: tuple[str, str, int]) -> dict[str, Any]:
     }
 
 
+def table_job(tagged: tuple[str, Any]) -> dict[str, Any]:
+    """A job of Table 3 (``"t3"``) or Table 4 (``"t4"``): the batched run maps both at once."""
+    table, job = tagged
+    return table3_job(job) if table == "t3" else table4_job(job)
+
+
 def fig13(rows: list[dict[str, Any]], hand: list[dict[str, Any]], docs: Path) -> str:
     """Per-trial primitives of the three learning APs (paper protocol), one PNG per start."""
     lines = [
@@ -223,6 +235,7 @@ def main() -> None:
     parser.add_argument("--protocol", action="append", choices=tuple(PROTOCOLS))
     parser.add_argument("--method", action="append", choices=METHODS)
     sharding.add_options(parser, "asm_tables")
+    sharding.add_batch_options(parser)
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "reproduction-asm.md")
     args = parser.parse_args()
     clock = time.perf_counter()
@@ -236,9 +249,26 @@ def main() -> None:
         (p, m, s, st, learned) for p in protocols for m in methods for s in seeds for st in STARTS
     ]
     jobs4 = [(setting, m, s) for setting in ("alone", "compete") for m in methods for s in seeds]
-    with sharding.Shards(args, sharding.digest(LEARN_TASK, DBM_TASK)) as shards:
-        t3 = shards.map("Table 3 / Fig. 13", "t3", table3_job, jobs3) if aps else []
-        t4 = shards.map("Table 4", "t4", table4_job, jobs4) if args.sbm or not args.ap else []
+    jobs4 = jobs4 if args.sbm or not args.ap else []
+
+    jobs3 = jobs3 if aps else []
+
+    def run(batch: bool) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+        with sharding.Shards(args, sharding.digest(LEARN_TASK, DBM_TASK)) as shards:
+            if batch:  # both tables' jobs in one batch
+                tagged = [("t3", j) for j in jobs3] + [("t4", j) for j in jobs4]
+                got = shards.map("Tables 3 and 4", "t34", table_job, tagged, True)
+                return got[: len(jobs3)], got[len(jobs3) :]
+            t3 = shards.map("Table 3 / Fig. 13", "t3", table3_job, jobs3) if jobs3 else []
+            t4 = shards.map("Table 4", "t4", table4_job, jobs4) if jobs4 else []
+        return t3, t4
+
+    def output(got: tuple[list[dict[str, Any]], list[dict[str, Any]]]) -> str:
+        t3, t4 = got
+        texts = [table3_text(t3, p) for p in protocols] if t3 else []
+        return repr((records3(t3) + records4(t4), texts, table4_text(t4) if t4 else ""))
+
+    t3, t4 = sharding.by_mode(args, run, output, 10.0, "asm_tables one at a time / batched")
     slices.write_records(args.json, records3(t3) + records4(t4))
     print(f"{slices.seeds_text(seeds)}, {time.perf_counter() - clock:.0f} s")
     for protocol in protocols if t3 else ():

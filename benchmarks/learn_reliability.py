@@ -50,7 +50,9 @@ from ethobt.dsl import registry  # noqa: E402
 from ethobt.dsl.loading import LoadedTask, load_task  # noqa: E402
 from ethobt.dsl.world import World  # noqa: E402
 from ethobt.engine.interpreter import Interpreter  # noqa: E402
-from ethobt.learning import compare, learn_ap, learn_sbm, learn_sbms, save  # noqa: E402
+from ethobt.engine.settings import RunSettings  # noqa: E402
+from ethobt.learning import batched, compare, learn_ap, learn_sbm, learn_sbms, save  # noqa: E402
+from ethobt.learning.batch_lane import Request  # noqa: E402
 
 TASKS = ROOT / "tasks"
 TASK_FILES = ("pbig_charging_learn.yaml", "pbig_learn.yaml")
@@ -60,10 +62,12 @@ RUN_SEEDS = (100, 101, 102)  # world seeds of the final runs: apart from the che
 
 
 def world(loaded: LoadedTask, seed: int) -> World:
+    """The task's world; in a batched shard, one whose episodes join the batch."""
     spec = loaded.task.world
-    return ethobt.sims.make_world(
+    made = ethobt.sims.make_world(
         spec.backend, primitives=loaded.task.primitive_table(), seed=seed, **spec.params
     )
+    return batched.batchable(made, RunSettings.resolve(loaded.task)) if batched.in_batch() else made
 
 
 def copy_task(name: str, folder: Path) -> Path:
@@ -78,12 +82,11 @@ def runs_from_every_start(path: Path, seeds: tuple[int, ...]) -> list[dict[str, 
     w = world(loaded, 0)
     starts = list(registry.world(loaded.task.world.backend).starts)
     interp = Interpreter(loaded.task, path.parent)
-    rows = []
-    for st in starts:
-        for s in seeds:
-            result = interp.run(w, seed=s, start=st)
-            rows.append({"start": st, "seed": s, "steps": result.steps, "ok": result.success})
-    return rows
+    runs = [Request(interp, w, s, st) for st in starts for s in seeds]
+    return [
+        {"start": r.start, "seed": r.seed, "steps": result.steps, "ok": result.success}
+        for r, result in zip(runs, batched.run_many(runs), strict=True)
+    ]
 
 
 def learn_and_keep(
@@ -230,6 +233,26 @@ def method_records(rows: list[dict]) -> list[dict[str, Any]]:
     ]
 
 
+PARTS = {"alone": both_sbms, "compete": both_sbms, "together": at_once, "aps": three_aps,
+         "readme": readme_example, "methods": episodes_to_rule}  # fmt: skip
+
+
+def run_part(tagged: tuple[str, Any]) -> dict:
+    """One job of part ``tagged[0]`` (the batched run maps every part's jobs at once)."""
+    name, job = tagged
+    return PARTS[name](job)
+
+
+def all_records(got: dict[str, list[dict]], drop: tuple[str, ...] = ()) -> list[dict[str, Any]]:
+    """Every part's records (without the fields in ``drop``, e.g. wall times)."""
+    rows = (
+        records("1", got["alone"], "sbm") + records("2", got["compete"], "sbm")
+        + records("2b", got["together"], "sbm") + records("3", got["aps"], "ap")
+        + method_records(got["methods"])
+    )  # fmt: skip
+    return [{k: v for k, v in r.items() if k not in drop} for r in rows]
+
+
 def target(name: str, met: bool, text: str) -> None:
     print(f"{'MET   ' if met else 'MISSED'}  {name}: {text}")
 
@@ -241,6 +264,7 @@ def main() -> None:
     parser.add_argument("--ap", action="append", choices=APS, help="only 3 and 5, this AP")
     parser.add_argument("--sbm", action="append", choices=SBMS, help="only 1 and 2, this SBM")
     sharding.add_options(parser, "learn_reliability")
+    sharding.add_batch_options(parser)
     args = parser.parse_args()
     seeds = slices.seed_range(args)
     method_seeds = range(seeds.start, seeds.start + args.method_seeds)
@@ -248,37 +272,35 @@ def main() -> None:
     sbms = [sbm for sbm in SBMS if sbm in (args.sbm or SBMS)] if args.sbm or not args.ap else []
     clock = time.perf_counter()
     files = sharding.digest(*(TASKS / name for name in TASK_FILES))
-    with sharding.Shards(args, files) as shards:
+    learned = "+".join(sbms)
+    full = not (args.ap or args.sbm)
+    parts: dict[str, tuple[str, Callable[[Any], dict], list[Any]]] = {
+        "alone": ("1. both SBMs", both_sbms, [(s, False, learned) for s in seeds] if sbms else []),
+        "compete": ("2. --compete", both_sbms, [(s, True, learned) for s in seeds] if sbms else []),
+        "together": ("2b. both at once", at_once, list(seeds) if sbms == list(SBMS) else []),
+        "aps": ("3. three APs", three_aps, [(s, "+".join(aps)) for s in seeds] if aps else []),
+        "readme": ("4. README example", readme_example, list(range(10)) if full else []),
+        "methods": ("5. SPRL, Q, Dyna-Q", episodes_to_rule, [
+            (m, ap, s) for ap in ("move_to_box", "turn") if ap in aps
+            for m in ("sprl", "q", "dyna") for s in method_seeds
+        ]),
+    }  # fmt: skip
 
-        def part(what: str, name: str, fn: Callable[[Any], dict], jobs: list[Any]) -> list[dict]:
-            return shards.map(what, name, fn, jobs) if jobs else []
+    def run(batch: bool) -> dict[str, list[dict]]:
+        with sharding.Shards(args, files) as shards:
+            if not batch:
+                return {n: shards.map(w, n, fn, j) if j else [] for n, (w, fn, j) in parts.items()}
+            tagged = [(n, job) for n, (_, _, jobs) in parts.items() for job in jobs]
+            done = shards.map("1-5", "all", run_part, tagged, True) if tagged else []
+            return {n: [r for (m, _), r in zip(tagged, done, strict=True) if m == n] for n in parts}
 
-        learned = "+".join(sbms)
-        jobs1 = [(s, False, learned) for s in seeds] if sbms else []
-        alone = part("1. both SBMs", "alone", both_sbms, jobs1)
-        jobs2 = [(s, True, learned) for s in seeds] if sbms else []
-        paper = part("2. --compete", "compete", both_sbms, jobs2)
-        jobs2b = list(seeds) if sbms == list(SBMS) else []
-        together = part("2b. both at once", "together", at_once, jobs2b)
-        jobs3 = [(s, "+".join(aps)) for s in seeds] if aps else []
-        three = part("3. three APs", "aps", three_aps, jobs3)
-        full = not (args.ap or args.sbm)
-        readme_seeds = list(range(10)) if full else []
-        readme = part("4. README example", "readme", readme_example, readme_seeds)
-        jobs = [
-            (m, ap, s)
-            for ap in ("move_to_box", "turn")
-            if ap in aps
-            for m in ("sprl", "q", "dyna")
-            for s in method_seeds
-        ]
-        methods = part("5. SPRL, Q, Dyna-Q", "methods", episodes_to_rule, jobs)
-    slices.write_records(
-        args.json,
-        records("1", alone, "sbm") + records("2", paper, "sbm") + records("2b", together, "sbm")
-        + records("3", three, "ap")
-        + method_records(methods),
-    )
+    def output(got: dict[str, list[dict]]) -> str:
+        return repr(all_records(got, drop=("seconds",)))
+
+    got = sharding.by_mode(args, run, output, 5.0, "learn_reliability one at a time / batched")
+    alone, paper, together, three = got["alone"], got["compete"], got["together"], got["aps"]
+    readme, methods = got["readme"], got["methods"]
+    slices.write_records(args.json, all_records(got))
     print(
         f"{slices.seeds_text(seeds)} (1-3)" + (", 0-9 (4)" if readme else "")
         + (f", {slices.seeds_text(method_seeds)} (5)" if methods else "") + "; "

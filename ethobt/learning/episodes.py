@@ -21,6 +21,7 @@ from ethobt.dsl.world import Percepts, World
 from ethobt.engine.interpreter import Interpreter
 from ethobt.engine.observers import RunInfo, RunResult, TickRecord
 from ethobt.engine.patterns import StateEncoder
+from ethobt.learning.batched import run_episode
 from ethobt.learning.ltm import GOAL
 from ethobt.learning.states import PatternStates
 from ethobt.learning.tabular import Learner, Outcome
@@ -209,7 +210,8 @@ def run_ap_episode(
 ) -> Episode:
     """One AP-learning episode: the whole task with ``trial`` in place of its AP."""
     clock = time.perf_counter()
-    result = interp.run(
+    result = run_episode(
+        interp,
         world,
         seed=seed,
         start=start,
@@ -234,7 +236,8 @@ def run_dbm_episode(
 ) -> Episode:
     """One DBM-sequence episode (Sec. 5.5): the task's SBMs compete; the learner explores."""
     clock = time.perf_counter()
-    result = interp.run(
+    result = run_episode(
+        interp,
         world,
         seed=seed,
         start=start,

@@ -17,6 +17,8 @@ from ethobt.dsl.registry import ActionPattern
 from ethobt.dsl.spec import Task
 from ethobt.dsl.world import World
 from ethobt.engine.interpreter import Interpreter
+from ethobt.learning.batch_lane import Request
+from ethobt.learning.batched import run_many
 
 #: World seeds of the checks: apart from the seeds of learning episodes (``seed * 1000 + k``).
 CHECK_SEED_BASE = 1_000_000
@@ -94,15 +96,17 @@ def verify(
     patterns: Mapping[str, ActionPattern] | None = None,
     until: Sequence[str] | None = None,
 ) -> Verification:
-    """Run ``interp``'s task greedily (no learner) from every start with every seed."""
+    """Run ``interp``'s task greedily (no learner) from every start with every seed; the
+    runs are one batch where ``world`` is :func:`~ethobt.learning.batched.batchable`."""
+    runs = [
+        Request(interp, world, seed, start, max_steps, patterns=patterns, until=until)
+        for start in starts
+        for seed in seeds
+    ]
+    results = iter(run_many(runs))
     scores = []
     for start in starts:
-        steps, successes = [], 0
-        for seed in seeds:
-            result = interp.run(
-                world, seed=seed, start=start, max_steps=max_steps, patterns=patterns, until=until
-            )
-            steps.append(result.steps)
-            successes += result.success
-        scores.append(StartScore(start, tuple(steps), successes))
+        mine = [next(results) for _ in seeds]
+        steps = tuple(r.steps for r in mine)
+        scores.append(StartScore(start, steps, sum(r.success for r in mine)))
     return Verification(tuple(scores))

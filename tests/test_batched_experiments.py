@@ -1,0 +1,134 @@
+"""Batched experiments (ethobt/learning/batched.py): every episode, learned file and check
+equals the one-at-a-time path, bit for bit, for the same seeds."""
+
+from __future__ import annotations
+
+import hashlib
+import shutil
+from pathlib import Path
+
+import pytest
+
+import ethobt.sims
+from ethobt.dsl.loading import LoadedTask, load_task
+from ethobt.dsl.world import World
+from ethobt.engine.interpreter import Interpreter
+from ethobt.engine.kinds.policy import PolicyAP
+from ethobt.engine.settings import RunSettings
+from ethobt.learning import batched, learn_ap, learn_sbm, save
+from ethobt.learning.batch_lane import Request
+from ethobt.learning.verify import check_seeds, verify, world_starts
+
+TASKS = Path(__file__).resolve().parent.parent / "tasks"
+
+
+def _world(loaded: LoadedTask, batch: bool, seed: int = 0) -> World:
+    spec = loaded.task.world
+    made = ethobt.sims.make_world(
+        spec.backend, primitives=loaded.task.primitive_table(), seed=seed, **spec.params
+    )
+    return batched.batchable(made, RunSettings.resolve(loaded.task)) if batch else made
+
+
+def _runs(results: list) -> list[str]:
+    return [repr(r) for r in results]  # every field, floats as exact reprs
+
+
+@pytest.mark.parametrize("name", ["pbig_learn.yaml", "pbig_charging_learn.yaml"])
+def test_a_batch_of_mixed_episodes_equals_each_single_run(name: str) -> None:
+    loaded = load_task(TASKS / name)
+    interp = Interpreter(loaded.task)
+    starts = world_starts(loaded.task)
+    goal = next(s.goal for s in loaded.task.sbms.values() if s.goal is not None)
+    asks = [
+        dict(seed=seed, start=start, max_steps=[None, 40, 7][seed % 3],
+             until=[goal] if seed % 2 else None)
+        for start in starts for seed in range(6)
+    ]  # fmt: skip
+    single = [interp.run(_world(loaded, False), **a) for a in asks]  # type: ignore[arg-type]
+    world = _world(loaded, True)
+    many = batched.run_many([Request(interp, world, **a) for a in asks])  # type: ignore[arg-type]
+    assert _runs(many) == _runs(single)
+    ends = {"max_steps", "goal"} if name == "pbig_learn.yaml" else {"max_steps"}
+    assert {r.reason for r in single} >= ends  # (the other task's pbig has no DBMs yet)
+
+
+def test_checks_with_a_replaced_policy_equal_the_single_checks() -> None:
+    loaded = load_task(TASKS / "pbig_learn.yaml")
+    interp = Interpreter(loaded.task)
+    encoder = interp.encoders["fig11"]
+    reduces = dict(loaded.task.action_patterns["turn"].reduces)
+    policy = PolicyAP("turn", encoder, {"0,0,3,3": "TURN_L", "1,1,2,1": "MOVE_F", "2,2,5,0": "TURN_R"}, None, reduces)
+    starts, seeds = world_starts(loaded.task), check_seeds(4)
+    one = verify(interp, _world(loaded, False), starts, seeds, patterns={"turn": policy})
+    both = verify(interp, _world(loaded, True), starts, seeds, patterns={"turn": policy})
+    assert both == one
+    assert 0 < one.runs
+
+
+def _learned_files(folder: Path, name: str, learn: str, seed: int, batch: bool) -> dict:
+    path = folder / f"{seed}-{'b' if batch else 's'}" / name
+    path.parent.mkdir()
+    shutil.copy(TASKS / name, path)
+    loaded = load_task(path)
+    world = _world(loaded, batch, seed)
+    if learn.startswith("ap:"):
+        run = learn_ap(loaded, world, learn[3:], seed=seed, episodes=8, start="left")
+    else:
+        run = learn_sbm(loaded, world, learn[4:], seed=seed, episodes=4, start="left")
+    save(loaded, run)
+    episodes = [(e.success, e.reason, e.steps, e.primitives) for e in run.episodes]
+    files = {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in path.parent.iterdir()}
+    return {"episodes": episodes, "files": files, "check": str(run.check)}
+
+
+@pytest.mark.parametrize(
+    ("name", "learn"), [("pbig_learn.yaml", "ap:turn"), ("pbig_charging_learn.yaml", "sbm:pbig")]
+)
+def test_learning_jobs_batched_together_write_the_same_files(
+    tmp_path: Path, name: str, learn: str
+) -> None:
+    seeds = [0, 1, 2]
+    alone = [_learned_files(tmp_path, name, learn, s, False) for s in seeds]
+    together = batched.map_jobs(lambda s: _learned_files(tmp_path, name, learn, s, True), seeds)
+    assert together == alone
+    assert all(name in r["files"] and Path(name).stem + ".ltm.json" in r["files"] for r in alone), alone
+
+
+def test_a_world_without_a_batched_form_runs_one_at_a_time() -> None:
+    loaded = load_task(TASKS / "pbig_learn.yaml")
+    interp = Interpreter(loaded.task)
+    plain = _world(loaded, False)
+    assert batched.batchable(plain, RunSettings.resolve(loaded.task, backend="bullet")) is plain
+    got = batched.run_episode(interp, plain, seed=3, start="left")
+    assert repr(got) == repr(interp.run(_world(loaded, False), seed=3, start="left"))
+
+
+def test_a_jobs_error_reaches_the_caller_after_the_others_ended() -> None:
+    loaded = load_task(TASKS / "pbig_learn.yaml")
+    interp = Interpreter(loaded.task)
+    ended = []
+
+    def job(k: int) -> int:
+        if k == 1:
+            raise ValueError("job 1 failed")
+        world = _world(loaded, True)
+        ended.append(batched.run_episode(interp, world, seed=k, start="left").steps)
+        return k
+
+    with pytest.raises(ValueError, match="job 1 failed"):
+        batched.map_jobs(job, [0, 1, 2])
+    assert len(ended) == 2
+
+
+def test_an_episode_asked_for_an_unknown_start_fails_as_the_single_run_does() -> None:
+    loaded = load_task(TASKS / "pbig_learn.yaml")
+    interp = Interpreter(loaded.task)
+    with pytest.raises(Exception) as single:
+        interp.run(_world(loaded, False), seed=0, start="nowhere")
+    with pytest.raises(Exception) as many:
+        batched.map_jobs(
+            lambda _: batched.run_episode(interp, _world(loaded, True), seed=0, start="nowhere"),
+            [0],
+        )
+    assert str(many.value) == str(single.value)
