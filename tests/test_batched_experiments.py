@@ -58,7 +58,8 @@ def test_checks_with_a_replaced_policy_equal_the_single_checks() -> None:
     interp = Interpreter(loaded.task)
     encoder = interp.encoders["fig11"]
     reduces = dict(loaded.task.action_patterns["turn"].reduces)
-    policy = PolicyAP("turn", encoder, {"0,0,3,3": "TURN_L", "1,1,2,1": "MOVE_F", "2,2,5,0": "TURN_R"}, None, reduces)
+    table = {"0,0,3,3": "TURN_L", "1,1,2,1": "MOVE_F", "2,2,5,0": "TURN_R"}
+    policy = PolicyAP("turn", encoder, table, None, reduces)
     starts, seeds = world_starts(loaded.task), check_seeds(4)
     one = verify(interp, _world(loaded, False), starts, seeds, patterns={"turn": policy})
     both = verify(interp, _world(loaded, True), starts, seeds, patterns={"turn": policy})
@@ -92,7 +93,8 @@ def test_learning_jobs_batched_together_write_the_same_files(
     alone = [_learned_files(tmp_path, name, learn, s, False) for s in seeds]
     together = batched.map_jobs(lambda s: _learned_files(tmp_path, name, learn, s, True), seeds)
     assert together == alone
-    assert all(name in r["files"] and Path(name).stem + ".ltm.json" in r["files"] for r in alone), alone
+    ltm = Path(name).stem + ".ltm.json"
+    assert all(name in r["files"] and ltm in r["files"] for r in alone)
 
 
 def test_a_world_without_a_batched_form_runs_one_at_a_time() -> None:
