@@ -22,6 +22,12 @@ from ethobt.learning.verify import check_seeds, verify, world_starts
 TASKS = Path(__file__).resolve().parent.parent / "tasks"
 
 
+@pytest.fixture(autouse=True)
+def every_episode_batched(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Batch even a few episodes (by default fewer than MIN_BATCH of a task run alone)."""
+    monkeypatch.setattr(batched, "MIN_BATCH", 1)
+
+
 def _world(loaded: LoadedTask, batch: bool, seed: int = 0) -> World:
     spec = loaded.task.world
     made = ethobt.sims.make_world(
@@ -95,6 +101,18 @@ def test_learning_jobs_batched_together_write_the_same_files(
     assert together == alone
     ltm = Path(name).stem + ".ltm.json"
     assert all(name in r["files"] and ltm in r["files"] for r in alone)
+
+
+def test_a_few_episodes_of_a_task_run_alone_and_give_the_same_results(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.setattr(batched, "MIN_BATCH", 16)
+    loaded = load_task(TASKS / "pbig_learn.yaml")
+    interp = Interpreter(loaded.task)
+    world = _world(loaded, True)
+    few = batched.run_many([Request(interp, world, seed, "right") for seed in range(3)])
+    single = [interp.run(_world(loaded, False), seed=seed, start="right") for seed in range(3)]
+    assert _runs(few) == _runs(single)
 
 
 def test_a_world_without_a_batched_form_runs_one_at_a_time() -> None:

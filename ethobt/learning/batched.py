@@ -40,6 +40,9 @@ R = TypeVar("R")
 
 #: Slots of a new lane: twice the episodes waiting for it, within these bounds.
 LANE_SLOTS = (32, 2048)
+#: Fewer episodes of one task than this (running and waiting) run alone: a batch tick costs
+#: about as much as this many single ticks (docs/scaling.md, "Batched experiments").
+MIN_BATCH = 16
 
 
 class BatchableWorld:
@@ -97,10 +100,7 @@ def run_many(requests: Sequence[Request]) -> list[RunResult]:
     batch = [r for r in requests if _joins(r)]
     for r in requests:
         if r not in batch:
-            r.result = r.interp.run(
-                r.world, seed=r.seed, start=r.start, max_steps=r.max_steps,
-                explorer=r.explorer, patterns=r.patterns, until=r.until, observers=r.observers,
-            )  # fmt: skip
+            _alone(r)
     if batch:
         pool: Pool | None = getattr(_here, "pool", None)
         if pool is None:
@@ -175,6 +175,17 @@ def _joins(r: Request) -> bool:
     )
 
 
+def _alone(r: Request) -> None:
+    """The request's episode by the single loop (its error kept for its caller)."""
+    try:
+        r.result = r.interp.run(
+            r.world, seed=r.seed, start=r.start, max_steps=r.max_steps,
+            explorer=r.explorer, patterns=r.patterns, until=r.until, observers=r.observers,
+        )  # fmt: skip
+    except Exception as error:  # noqa: BLE001 - raised in the caller
+        r.error = error
+
+
 @dataclass(eq=False)
 class _Submission:
     """Episodes one job waits for (``job``: a job thread, which runs again once they ended;
@@ -229,11 +240,11 @@ class Pool:
                 while self._running:
                     self._cond.wait()
                 queue, self._queue = self._queue, []
-            self._admit(queue)
+            ended = self._admit(queue)
             lanes = [lane for group in self._lanes.values() for lane in group]
-            if not lanes:
+            if not lanes and not ended:
                 return
-            ended = [req for lane in lanes for req in lane.step()]
+            ended += [req for lane in lanes for req in lane.step()]
             for key, group in list(self._lanes.items()):
                 group[:] = [lane for lane in group if lane.busy.any()]
                 if not group:
@@ -250,13 +261,22 @@ class Pool:
                 for sub in woken:
                     sub.ended.set()
 
-    def _admit(self, queue: list[tuple[Request, _Submission]]) -> None:
+    def _admit(self, queue: list[tuple[Request, _Submission]]) -> list[Request]:
+        """Queued requests into lanes of their task; those of a task with fewer than
+        :data:`MIN_BATCH` episodes running and waiting run alone now (they are returned)."""
         waiting: dict[tuple[str, ...], list[Request]] = {}
+        alone: list[Request] = []
         for req, sub in queue:
             self._owner[id(req)] = sub
             waiting.setdefault(self._key(req), []).append(req)
         for key, reqs in waiting.items():
-            group = self._lanes.setdefault(key, [])
+            group = self._lanes.get(key, [])
+            if sum(int(lane.busy.sum()) for lane in group) + len(reqs) < MIN_BATCH:
+                for req in reqs:
+                    _alone(req)
+                alone += reqs
+                continue
+            self._lanes[key] = group
             while reqs:
                 lane = next((ln for ln in group if ln.free), None)
                 if lane is None:
@@ -264,6 +284,7 @@ class Pool:
                     group.append(lane)
                 take, reqs = reqs[: lane.free], reqs[lane.free :]
                 lane.admit(take)
+        return alone
 
     def _lane(self, req: Request, waiting: int) -> Lane:
         world = req.world
