@@ -98,6 +98,9 @@ class Lane(BatchRunner):
         self.own = np.zeros((len(self.patterns.names) + 1, n), dtype=bool)  # replaced APs
         self._own: list[dict[int, ActionPattern]] = [{} for _ in range(n)]
         self._stop: list[list[int] | None] = [None] * n
+        self.plain = np.ones(n, dtype=bool)  # no ``until``: a terminal SBM's goal ends the run
+        self.explores = np.zeros(n, dtype=bool)  # has an explorer
+        self.watched = np.zeros(n, dtype=bool)  # has observers
 
     @property
     def free(self) -> int:
@@ -122,6 +125,8 @@ class Lane(BatchRunner):
             self.own[list(own), k] = True
             until = req.until
             self._stop[k] = None if until is None else [self.interp.signal_index[u] for u in until]
+            self.plain[k], self.explores[k] = until is None, req.explorer is not None
+            self.watched[k] = bool(req.observers)
             req.result = RunResult(success=False, reason="max_steps", steps=0)
             if limit + 1 > len(self.codes):
                 grow = np.full((limit + 1 - len(self.codes), self.capacity), -1, dtype=np.int64)
@@ -144,19 +149,18 @@ class Lane(BatchRunner):
         levels = {name: level[live] for name, level in self.dynamic.items()}
         for name, expr in self._expr:
             levels[name] = expr(cols, rows)
-        watched = any(self.slots[k].observers for k in live.tolist())  # type: ignore[union-attr]
+        watched = bool(self.watched[live].any())
         ev = self.evaluator.evaluate(cols, levels, rows, keep=watched)
-        done: dict[int, None] = {}
+        done = np.zeros(n, dtype=bool)
         self._finite(live, cols, levels, ev, done)
         assert ev.signals is not None
-        ended = np.zeros(len(live), dtype=bool)
-        ended[[j for j, k in enumerate(live.tolist()) if k in done]] = True
+        ended = done[live].copy()
         for e, slot in self._ends:
             hit = ~ended & (cols[slot] != 0.0)
             for j in np.flatnonzero(hit).tolist():
                 self._end(int(live[j]), e.success, e.reason, e.message, done)
             ended |= hit
-        plain = np.array([self._stop[k] is None for k in live.tolist()])
+        plain = self.plain[live]
         goal = ~ended & plain & self._terminal_sbm[ev.sbm] & ev.goal_active
         for j in np.flatnonzero(goal).tolist():
             self._end(int(live[j]), True, "goal", goal_message(sbms[int(ev.sbm[j])].name), done)
@@ -171,7 +175,7 @@ class Lane(BatchRunner):
         for j in np.flatnonzero(capped).tolist():
             k = int(live[j])
             self._result(k).message = limit_message(int(self.limit[k]))
-            done[k] = None
+            done[k] = True
         ended |= capped
         acting = np.zeros(n, dtype=bool)
         acting[live[~ended]] = True
@@ -182,58 +186,51 @@ class Lane(BatchRunner):
         ran = np.full(n, -1, dtype=np.intp)
         self._patterns(self._dbm_ap[sbm, dbm + 1], acting, prim, ran, done)
         missing = acting & (prim < 0)
-        for k in np.flatnonzero(missing).tolist():
+        for k in np.flatnonzero(missing & self.explores).tolist():
+            ran[k] = -1
             explorer = self.slots[k].explorer  # type: ignore[union-attr]
-            if explorer is not None:
-                ran[k] = -1
-                self._call(k, done, self._explored, k, explorer, sbm, prim)
+            self._call(k, done, self._explored, k, explorer, sbm, prim)
         still = missing & (prim < 0)
         self._patterns(np.where(still, self._explore[sbm], -1), still, prim, ran, done)
-        acting &= prim >= 0
-        for k in np.flatnonzero(acting).tolist():
-            if k in done:
-                acting[k] = False
-        for k in np.flatnonzero(self.busy & ~acting).tolist():
-            if k not in done:
-                self._result(k).reason = "stopped"
-                self._result(k).message = cannot_act(sbms[int(sbm[k])].name)
-                done[k] = None
+        acting &= (prim >= 0) & ~done
+        for k in np.flatnonzero(self.busy & ~acting & ~done).tolist():
+            self._result(k).reason = "stopped"
+            self._result(k).message = cannot_act(sbms[int(sbm[k])].name)
+            done[k] = True
         self.active = np.where(acting, ran, self.active)
         code = ((sbm * self._code_dbm + dbm + 1) * self._code_ap + ran + 1) * 2 + missing
         at = np.flatnonzero(acting)
         self.codes[self.tick[at], at] = code[at]
         if watched:
             self._observe(live, ev, levels, acting, sbm, dbm, ran, prim, missing, done)
-            acting &= ~np.isin(np.arange(n), list(done))
+            acting &= ~done
         self._advance(self.dynamic, self.patterns, ran, acting)
         self.columns = world.act(prim, acting)
         self.tick[acting] += 1
-        for k in np.flatnonzero(acting).tolist():
-            self._result(k).steps = int(self.tick[k])
-        return [self._finish(k) for k in done]
+        return [self._finish(k) for k in np.flatnonzero(done).tolist()]
 
     def _result(self, k: int) -> RunResult:
         result = self.slots[k].result  # type: ignore[union-attr]
         assert result is not None
         return result
 
-    def _end(self, k: int, success: bool, reason: str, message: str, done: dict[int, None]) -> None:
+    def _end(self, k: int, success: bool, reason: str, message: str, done: np.ndarray) -> None:
         r = self._result(k)
         r.success, r.reason, r.message, r.terminated = success, reason, message, True
-        done[k] = None
+        done[k] = True
 
     def _call(
-        self, k: int, done: dict[int, None], hook: Callable[..., object], *args: object
+        self, k: int, done: np.ndarray, hook: Callable[..., object], *args: object
     ) -> None:
         """A per-agent hook (explorer, replaced pattern, observer): an error it raises ends
         that agent's episode with the error, as the single loop would raise it."""
-        if k in done:
+        if done[k]:
             return
         try:
             hook(*args)
         except Exception as error:  # noqa: BLE001 - handed to the request's caller
             self.slots[k].error = error  # type: ignore[union-attr]
-            done[k] = None
+            done[k] = True
 
     def _explored(self, k: int, explorer: Explorer, sbm: np.ndarray, prim: np.ndarray) -> None:
         action = explorer(self.interp.sbms[int(sbm[k])].name, self.refill.row(k))
@@ -247,7 +244,7 @@ class Lane(BatchRunner):
 
     def _patterns(
         self, ap: np.ndarray, mask: np.ndarray, prim: np.ndarray, ran: np.ndarray,
-        done: dict[int, None],
+        done: np.ndarray,
     ) -> None:  # fmt: skip
         """Step AP ``ap[k]`` of each agent in ``mask``: the task's own in one call per AP, a
         replaced one (the request's instance) agent by agent; reset first on a take-over."""
@@ -271,7 +268,7 @@ class Lane(BatchRunner):
     def _observe(
         self, live: np.ndarray, ev: BatchEvaluation, levels: Mapping[str, np.ndarray],
         acting: np.ndarray, sbm: np.ndarray, dbm: np.ndarray, ran: np.ndarray, prim: np.ndarray,
-        explored: np.ndarray, done: dict[int, None],
+        explored: np.ndarray, done: np.ndarray,
     ) -> None:  # fmt: skip
         """Each acting agent's observers see its tick as the single loop's record."""
         names, sbms = self.patterns.names, self.interp.sbms
@@ -314,7 +311,7 @@ class Lane(BatchRunner):
     def _finite(
         self, live: np.ndarray, cols: np.ndarray, levels: Mapping[str, np.ndarray],
         ev: BatchEvaluation,
-        done: dict[int, None],
+        done: np.ndarray,
     ) -> None:  # fmt: skip
         """The single loop's finite check per agent, at that agent's own tick (an agent that
         fails it ends with the single loop's error)."""
@@ -334,7 +331,7 @@ class Lane(BatchRunner):
             error = nan_error(int(self.tick[k]), percepts, one, single, signal_names, sbm_names)
             if error is not None:
                 self.slots[k].error = error  # type: ignore[union-attr]
-                done[k] = None
+                done[k] = True
 
     def _finish(self, k: int) -> Request:
         """The ended episode of slot k as ``interp.run`` returns it; the slot is free again."""
@@ -344,6 +341,7 @@ class Lane(BatchRunner):
         if req.error is not None:
             return req
         result = req.result
+        result.steps = int(self.tick[k])
         self._timeline(result, self.codes[: result.steps, k], self.patterns.names)
         row = self.refill.row(k)
         result.final = {key: v for key, v in row.items() if isinstance(v, float | int | bool)}

@@ -41,8 +41,8 @@ R = TypeVar("R")
 #: Slots of a new lane: twice the episodes waiting for it, within these bounds.
 LANE_SLOTS = (32, 2048)
 #: Fewer episodes of one task than this (running and waiting) run alone: a batch tick costs
-#: about as much as this many single ticks (docs/scaling.md, "Batched experiments").
-MIN_BATCH = 16
+#: about as much as this many single ticks (measured: docs/scaling.md, "Batched experiments").
+MIN_BATCH = 128
 
 
 class BatchableWorld:
