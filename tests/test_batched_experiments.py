@@ -3,6 +3,7 @@ equals the one-at-a-time path, bit for bit, for the same seeds."""
 
 from __future__ import annotations
 
+import argparse
 import hashlib
 import shutil
 from pathlib import Path
@@ -15,7 +16,7 @@ from ethobt.dsl.world import World
 from ethobt.engine.interpreter import Interpreter
 from ethobt.engine.kinds.policy import PolicyAP
 from ethobt.engine.settings import RunSettings
-from ethobt.learning import batched, learn_ap, learn_sbm, save
+from ethobt.learning import batched, learn_ap, learn_sbm, learn_sbms, save
 from ethobt.learning.batch_lane import Request
 from ethobt.learning.verify import check_seeds, verify, world_starts
 
@@ -81,8 +82,10 @@ def _learned_files(folder: Path, name: str, learn: str, seed: int, batch: bool) 
     world = _world(loaded, batch, seed)
     if learn.startswith("ap:"):
         run = learn_ap(loaded, world, learn[3:], seed=seed, episodes=8, start="left")
-    else:
+    elif learn.startswith("sbm:"):
         run = learn_sbm(loaded, world, learn[4:], seed=seed, episodes=4, start="left")
+    else:  # several SBMs at once, each with its own explorer and observer
+        run = learn_sbms(loaded, world, learn[5:].split("+"), seed=seed, episodes=4, start="left")
     save(loaded, run)
     episodes = [(e.success, e.reason, e.steps, e.primitives) for e in run.episodes]
     files = {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in path.parent.iterdir()}
@@ -90,7 +93,12 @@ def _learned_files(folder: Path, name: str, learn: str, seed: int, batch: bool) 
 
 
 @pytest.mark.parametrize(
-    ("name", "learn"), [("pbig_learn.yaml", "ap:turn"), ("pbig_charging_learn.yaml", "sbm:pbig")]
+    ("name", "learn"),
+    [
+        ("pbig_learn.yaml", "ap:turn"),
+        ("pbig_charging_learn.yaml", "sbm:pbig"),
+        ("pbig_charging_learn.yaml", "sbms:pbig+charging"),
+    ],
 )
 def test_learning_jobs_batched_together_write_the_same_files(
     tmp_path: Path, name: str, learn: str
@@ -152,3 +160,19 @@ def test_an_episode_asked_for_an_unknown_start_fails_as_the_single_run_does() ->
             [0],
         )
     assert str(many.value) == str(single.value)
+
+
+def _square(k: int) -> int:
+    return k * k
+
+
+@pytest.mark.parametrize("backend", ["inline", "local"])
+def test_batched_shards_return_the_jobs_results_in_job_order(tmp_path: Path, backend: str) -> None:
+    from benchmarks.sharding import Shards
+
+    args = argparse.Namespace(backend=backend, address=None, jobs=2, retries=0, store=tmp_path)
+    jobs = list(range(7))
+    with Shards(args, "files") as shards:
+        got = shards.map("squares", "sq", _square, jobs, batched=True)
+    assert got == [k * k for k in jobs]
+    assert len(list(tmp_path.iterdir())) == (1 if backend == "inline" else 2)  # shards stored

@@ -23,6 +23,7 @@ from ethobt.dsl.registry import Action
 from ethobt.dsl.world import Percepts, World
 from ethobt.dsl.yamlio.edit import Edit, apply_edits
 from ethobt.engine.interpreter import Interpreter
+from ethobt.learning.batched import run_episode
 from ethobt.learning.episodes import Episode, SequenceExplorer
 from ethobt.learning.insert import LearnedNode, grow_in_tree
 from ethobt.learning.results import LearnRun, load_text
@@ -107,7 +108,8 @@ def learn_sbms(
     verified = False
     for k in range(episodes or task.learning.episodes):
         clock = time.perf_counter()
-        result = interp.run(
+        result = run_episode(
+            interp,
             world,
             seed=seed * 1000 + k,
             start=starts[k % len(starts)],
