@@ -1,0 +1,65 @@
+"""Where batched experiments pay: N greedy episodes one at a time against one batch.
+
+    python benchmarks/batched_episodes.py [--agents 1 16 32 128 512] [--task tasks/pbig_learn.yaml]
+
+For each N, N episodes of the task (world seeds 0..N-1, the world's starts in turn) run
+through ``Interpreter.run`` one after another, then as one batch through
+``ethobt.learning.batched.run_many`` (every episode batched: ``MIN_BATCH`` set to 1). The
+results must be equal (checked); printed are the microseconds per agent-tick of each and
+their ratio, which says from how many agents of one task a batch is worth its tick
+(``MIN_BATCH``, docs/scaling.md "Batched experiments").
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+import ethobt.sims  # noqa: E402
+from ethobt.dsl.loading import load_task  # noqa: E402
+from ethobt.engine.interpreter import Interpreter  # noqa: E402
+from ethobt.engine.settings import RunSettings  # noqa: E402
+from ethobt.learning import batched  # noqa: E402
+from ethobt.learning.batch_lane import Request  # noqa: E402
+from ethobt.learning.verify import world_starts  # noqa: E402
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=(__doc__ or "").split("\n")[0])
+    parser.add_argument("--agents", type=int, nargs="+", default=[1, 16, 32, 128, 512])
+    parser.add_argument("--task", type=Path, default=ROOT / "tasks" / "pbig_learn.yaml")
+    args = parser.parse_args()
+    loaded = load_task(args.task)
+    spec = loaded.task.world
+    world = ethobt.sims.make_world(
+        spec.backend, primitives=loaded.task.primitive_table(), seed=0, **spec.params
+    )
+    marked = batched.batchable(world, RunSettings.resolve(loaded.task))
+    interp = Interpreter(loaded.task, args.task.parent)
+    starts = world_starts(loaded.task)
+    batched.MIN_BATCH = 1
+    for n in args.agents:
+        asks = [(seed, starts[seed % len(starts)]) for seed in range(n)]
+        clock = time.perf_counter()
+        one = [interp.run(world, seed=seed, start=start) for seed, start in asks]
+        alone = time.perf_counter() - clock
+        clock = time.perf_counter()
+        many = batched.run_many([Request(interp, marked, seed, start) for seed, start in asks])
+        together = time.perf_counter() - clock
+        if [repr(r) for r in one] != [repr(r) for r in many]:
+            raise SystemExit(f"N = {n}: the batch differs from the single runs")
+        ticks = sum(r.steps + 1 for r in one)
+        print(
+            f"N = {n:5d}: {ticks:7d} agent-ticks; one at a time {1e6 * alone / ticks:6.0f} us, "
+            f"batched {1e6 * together / ticks:6.0f} us per agent-tick; ratio {alone / together:.2f}",
+            flush=True,
+        )
+
+
+if __name__ == "__main__":
+    main()
