@@ -56,7 +56,8 @@ def main() -> None:
         ticks = sum(r.steps + 1 for r in one)
         print(
             f"N = {n:5d}: {ticks:7d} agent-ticks; one at a time {1e6 * alone / ticks:6.0f} us, "
-            f"batched {1e6 * together / ticks:6.0f} us per agent-tick; ratio {alone / together:.2f}",
+            f"batched {1e6 * together / ticks:6.0f} us per agent-tick; "
+            f"ratio {alone / together:.2f}",
             flush=True,
         )
 
