@@ -176,3 +176,18 @@ def test_batched_shards_return_the_jobs_results_in_job_order(tmp_path: Path, bac
         got = shards.map("squares", "sq", _square, jobs, batched=True)
     assert got == [k * k for k in jobs]
     assert len(list(tmp_path.iterdir())) == (1 if backend == "inline" else 2)  # shards stored
+
+
+def test_asm_tables_compare_finds_the_batched_tables_and_records_identical(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from benchmarks import asm_tables
+
+    argv = ["asm_tables.py", "--seeds", "1", "--ap", "push", "--protocol", "paper",
+            "--method", "sprl", "--compare", "--backend", "inline", "--store", str(tmp_path),
+            "--json", str(tmp_path / "records.json")]  # fmt: skip
+    monkeypatch.setattr("sys.argv", argv)
+    asm_tables.main()
+    out = capsys.readouterr().out
+    assert "outputs identical: yes" in out
+    assert "Table 3, protocol 'paper'" in out
