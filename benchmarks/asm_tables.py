@@ -249,9 +249,7 @@ def main() -> None:
         (p, m, s, st, learned) for p in protocols for m in methods for s in seeds for st in STARTS
     ]
     jobs4 = [(setting, m, s) for setting in ("alone", "compete") for m in methods for s in seeds]
-    jobs4 = jobs4 if args.sbm or not args.ap else []
-
-    jobs3 = jobs3 if aps else []
+    jobs3, jobs4 = jobs3 if aps else [], jobs4 if args.sbm or not args.ap else []
 
     def run(batch: bool) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
         with sharding.Shards(args, sharding.digest(LEARN_TASK, DBM_TASK)) as shards:
