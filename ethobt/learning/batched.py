@@ -13,8 +13,9 @@ of the one-at-a-time path (tests/test_batched_experiments.py; docs/scaling.md).
 Episodes batch only on a world made :func:`batchable` (a single world that also says how
 to build its batched form). Anything else (a world with no batched form, ``seed=None``, no
 named start, a replaced pattern that reduces drives unlike the task's) runs one at a time,
-in the job, as before. Outside :func:`map_jobs`, :func:`run_many` still runs its episodes
-as one batch (``ethobt learn``'s checks: every start and check seed at once).
+in the job, as before, and so do the episodes of a task with fewer than :data:`MIN_BATCH`
+running and waiting. Outside :func:`map_jobs`, :func:`run_many` still batches its own
+episodes (a check's every start and check seed at once) by the same rule.
 """
 
 from __future__ import annotations
