@@ -293,8 +293,9 @@ class Lane(BatchRunner):
                 self._call(k, done, observer.tick, record)
 
     def _evaluation(self, ev: BatchEvaluation, j: int) -> Evaluation:
-        """Agent j's tick as :meth:`BatchEvaluator.agent` gives it, its lists built only when
-        an observer reads them (:class:`Evaluation` converts arrays on first access)."""
+        """Agent j's tick as :meth:`~ethobt.engine.batch.BatchEvaluator.agent` gives it, its
+        lists built only when an observer reads them (:class:`Evaluation` converts arrays on
+        first access)."""
         assert ev.signals is not None and ev.values is not None and ev.passed is not None
         dbm = int(ev.dbm[j])
         bounds = self.evaluator.bounds
