@@ -334,6 +334,17 @@ class Lane(BatchRunner):
                 self.slots[k].error = error  # type: ignore[union-attr]
                 done[k] = True
 
+    def _timeline(self, result: RunResult, codes: np.ndarray, ap_names: tuple[str, ...]) -> None:
+        """The episode's timeline, counts and switches from its codes, a segment at a time, as
+        the single loop names them (:meth:`BatchRunner._segments`)."""
+        if not codes.size:
+            return
+        cuts = [0, *(np.flatnonzero(np.diff(codes)) + 1).tolist(), len(codes)]
+        named = self._segments(codes, ap_names)
+        for start, end in zip(cuts[:-1], cuts[1:], strict=True):
+            sbm, dbm, ap, mode, _ = named[int(codes[start])]
+            Interpreter.extend_timeline(result, start, end, sbm, dbm, ap, mode)
+
     def _finish(self, k: int) -> Request:
         """The ended episode of slot k as ``interp.run`` returns it; the slot is free again."""
         req = self.slots[k]
