@@ -38,6 +38,7 @@ sys.path.insert(0, str(ROOT))
 import ethobt  # noqa: E402
 from benchmarks import sharding, slices  # noqa: E402
 from benchmarks.stats import rate_text  # noqa: E402
+from ethobt.base.fileio import write_atomic  # noqa: E402
 from ethobt.dsl.loading import load_task  # noqa: E402
 from ethobt.engine.interpreter import Interpreter  # noqa: E402
 from ethobt.learning.runner import alone  # noqa: E402
@@ -105,7 +106,7 @@ def learn_job(job: tuple[str, str, int, int | None, str | None, int, tuple[str, 
         seconds = time.perf_counter() - clock
         learned = Path(folder) / "learned" / path.name
         learned.parent.mkdir()
-        learned.write_text(run.new_text)
+        write_atomic(learned, run.new_text)
         seeds = [RUN_SEED_BASE + k for k in range(run_seeds)]
         runs = run_everywhere(learned, target, run_worlds, seeds, start) if run.edits else {}
     return {
