@@ -80,3 +80,16 @@ def served(*args: str, timeout: float = 20.0) -> Iterator[str]:
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
+
+
+def terminated(proc: subprocess.Popen[str], timeout: float = 60.0) -> str:
+    """SIGTERM to ``proc``, then its stderr once it has ended (killed if it outlives
+    ``timeout``, so that no test leaves a process behind)."""
+    try:
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=timeout)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    return str(err)

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -21,7 +20,7 @@ from ethobt.engine.settings import RunSettings
 from ethobt.learning.online import OnlineRun, learn_online
 from ethobt.learning.runner import alone
 from ethobt.learning.verify import check_seeds, verify, world_starts
-from tests.conftest import ROOT, TASKS
+from tests.conftest import ROOT, TASKS, terminated
 
 LEARN = TASKS / "pbig_charging_learn.yaml"
 
@@ -168,13 +167,7 @@ def _until(condition: Callable[[], bool], proc: subprocess.Popen[str]) -> None:
 
 def _terminate(proc: subprocess.Popen[str], path: Path) -> str:
     """SIGTERM, then the task file, which must be whole (it loads), as must the LTM file."""
-    try:
-        proc.send_signal(signal.SIGTERM)
-        _, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+    err = terminated(proc)
     assert proc.returncode == 143, err
     load_task(path)
     json.loads(path.with_name("pbig_charging_learn.ltm.json").read_text())

@@ -10,7 +10,6 @@ import io
 import json
 import os
 import resource
-import signal
 import subprocess
 import sys
 import time
@@ -23,7 +22,7 @@ from cli import app
 from ethobt.base import bounded
 from ethobt.base.errors import LimitExceeded
 from ethobt.traces.reader import read_trace
-from tests.conftest import TASKS
+from tests.conftest import TASKS, terminated
 
 PBIG = str(TASKS / "pbig.yaml")
 
@@ -267,12 +266,8 @@ def test_sigterm_during_run_trace_leaves_no_temporary_and_exits_143(
         while not any(".tmp" in p.name for p in tmp_path.iterdir()):  # the run is writing
             assert child.poll() is None and time.monotonic() < deadline
             time.sleep(0.02)
-        child.send_signal(signal.SIGTERM)
-        _, err = child.communicate(timeout=30)
     finally:
-        if child.poll() is None:
-            child.kill()
-            child.wait()
+        err = terminated(child, timeout=30)
     assert child.returncode == 143 and err.strip() == "terminated", err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["spin.yaml"]
 

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 from ethobt.base.errors import InvalidInput
 from ethobt.dsl.world import Primitive
+from ethobt.ros2.contract import entries
 
 #: The sim node's action: hold a primitive for some ticks. No Nav2 message wheel exists, so it is
 #: typed with the generic ``test_msgs/action/NestedMessage`` (the ``ros-test-msgs`` wheel): the
@@ -77,13 +78,9 @@ def goal_specs(actions: str, primitives: Iterable[str]) -> dict[str, GoalSpec]:
     """The task's ``actions`` entries (``;``-separated), by primitive; a malformed entry or an
     unknown primitive is an :class:`InvalidInput` naming the entry."""
     names, specs = set(primitives), {}
-    for entry in (e.strip() for e in actions.split(";") if e.strip()):
-        found = _ENTRY.match(entry)
-        if found is None:
-            raise InvalidInput(
-                f"ros2 world: actions entry '{entry}' is not "
-                "'PRIMITIVE = ACTION PKG/action/TYPE [FIELD=VALUE ...]'"
-            )
+    usage = "PRIMITIVE = ACTION PKG/action/TYPE [FIELD=VALUE ...]"
+    for found in entries(actions, _ENTRY, "actions", usage):
+        entry = found.string
         name = found["primitive"]
         if name not in names:
             raise InvalidInput(f"ros2 world: actions entry names an unknown primitive '{name}'")

@@ -14,7 +14,7 @@ import functools
 import importlib
 import math
 import re
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, replace
 from importlib import metadata
 from typing import Any
@@ -88,13 +88,8 @@ def sources(topics: str, declared: Iterable[str]) -> tuple[Source, ...]:
     naming the entry."""
     names = set(declared)
     table = {s.percept: s for s in CONTRACT}
-    for entry in (e for e in topics.split(";") if e.strip()):
-        found = _ENTRY.match(entry)
-        if found is None:
-            raise InvalidInput(
-                f"ros2 world: topics entry '{entry.strip()}' is not "
-                "'PERCEPT = TOPIC PKG/msg/TYPE FIELD[|ADAPTER] [STALENESS]'"
-            )
+    usage = "PERCEPT = TOPIC PKG/msg/TYPE FIELD[|ADAPTER] [STALENESS]"
+    for found in entries(topics, _ENTRY, "topics", usage):
         percept = found["percept"]
         if percept not in names:
             raise InvalidInput(f"ros2 world: topics entry names an undeclared percept '{percept}'")
@@ -112,13 +107,25 @@ def with_bound(all_sources: Iterable[Source], bound: float) -> tuple[Source, ...
     return tuple(s if s.bound is not None else replace(s, bound=bound) for s in all_sources)
 
 
-def message_class(type_name: str) -> Any:
-    """The rosidl message class of ``pkg/msg/Type`` (imported now)."""
+def entries(text: str, pattern: re.Pattern[str], what: str, usage: str) -> Iterator[re.Match[str]]:
+    """The ``;``-separated entries of the world parameter ``what``, each matched by
+    ``pattern``; an entry that does not match is an :class:`InvalidInput` naming it."""
+    for entry in (e.strip() for e in text.split(";") if e.strip()):
+        found = pattern.match(entry)
+        if found is None:
+            raise InvalidInput(f"ros2 world: {what} entry '{entry}' is not '{usage}'")
+        yield found
+
+
+def message_class(type_name: str, kind: str = "msg") -> Any:
+    """The rosidl class of ``pkg/msg/Type`` (or of ``pkg/action/Type``, ``kind="action"``),
+    imported now."""
     package, _, name = type_name.split("/")
     try:
-        return getattr(importlib.import_module(f"{package}.msg"), name)
+        return getattr(importlib.import_module(f"{package}.{kind}"), name)
     except (ImportError, AttributeError):
-        raise InvalidInput(f"ros2 world: no message type '{type_name}' is installed") from None
+        word = "message" if kind == "msg" else kind
+        raise InvalidInput(f"ros2 world: no {word} type '{type_name}' is installed") from None
 
 
 _PATH = re.compile(r"([A-Za-z_]\w*)|\[(\d+)\]")

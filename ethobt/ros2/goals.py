@@ -11,7 +11,6 @@ cancel, or aborts a goal is a :class:`GoalTrouble` naming the action and the pri
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -23,6 +22,7 @@ from rclpy.action.client import ActionClient
 from ethobt.base.errors import InvalidInput
 from ethobt.dsl.world import Primitive
 from ethobt.ros2.actions import GoalSpec
+from ethobt.ros2.contract import message_class
 from ethobt.ros2.node import OwnNode
 
 _ENDED = {GoalStatus.STATUS_SUCCEEDED: "succeeded", GoalStatus.STATUS_CANCELED: "canceled",
@@ -37,18 +37,9 @@ class GoalTrouble(Exception):
         self.silent = silent
 
 
-def action_class(type_name: str) -> Any:
-    """The rosidl action class of ``pkg/action/Type`` (imported now)."""
-    package, _, name = type_name.split("/")
-    try:
-        return getattr(importlib.import_module(f"{package}.action"), name)
-    except (ImportError, AttributeError):
-        raise InvalidInput(f"ros2 world: no action type '{type_name}' is installed") from None
-
-
 def goal_message(spec: GoalSpec, prim: Primitive) -> Any:
     """The goal for ``prim``: each field set, cast to the field's own type (bool, int, float)."""
-    goal = action_class(spec.type).Goal()
+    goal = message_class(spec.type, "action").Goal()
     for path, value in spec.values(prim):
         *parents, last = path.split(".")
         try:
@@ -82,7 +73,8 @@ class Goals:
         for spec in self.specs.values():
             key = (spec.action, spec.type)
             if key not in self._clients:
-                self._clients[key] = ActionClient(own.node, action_class(spec.type), spec.action)
+                kind = message_class(spec.type, "action")
+                self._clients[key] = ActionClient(own.node, kind, spec.action)
         self.running: _Running | None = None
         self._late: Any = None  # a goal request not answered in time: cancelled if it comes
 

@@ -28,8 +28,7 @@ from rclpy.node import Node
 
 from ethobt.dsl.world import Primitive
 from ethobt.ros2.actions import HOLD_ACTION, HOLD_TYPE
-from ethobt.ros2.contract import primitive_of
-from ethobt.ros2.goals import action_class
+from ethobt.ros2.contract import message_class, primitive_of
 from ethobt.ros2.node import OwnNode
 
 MODES = ("ok", "reject", "abort", "refuse", "mute")
@@ -56,7 +55,7 @@ class HoldServer:
 
     def __init__(self, own: OwnNode, period: float, mode: str = "ok") -> None:
         self.period, self.mode = period, mode
-        self._type = action_class(HOLD_TYPE)
+        self._type = message_class(HOLD_TYPE, "action")
         self.active: _Hold | None = None
         self._ended: dict[bytes, _Hold] = {}
         self._goals = 0
