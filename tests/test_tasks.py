@@ -22,6 +22,12 @@ def test_committed_schema_is_up_to_date() -> None:
     assert json.loads(SCHEMA_PATH.read_text()) == json_schema()
 
 
+def test_the_checkouts_schema_for_editors_is_the_packages_schema() -> None:
+    editors = TASKS.parent / "schemas" / "ethobt.schema.json"
+    assert not editors.is_symlink() and not SCHEMA_PATH.is_symlink()
+    assert editors.read_bytes() == SCHEMA_PATH.read_bytes()
+
+
 @pytest.mark.parametrize("path", TASK_FILES, ids=lambda p: p.name)
 def test_task_file_validates_against_model_and_json_schema(path) -> None:  # type: ignore[no-untyped-def]
     loaded = load_task(path)

@@ -18,8 +18,10 @@ from ethobt.cli.choices import parse_world
 from ethobt.cli.common import WORLD_HELP, console
 from ethobt.dsl import registry
 
-#: The schema ships inside the package (in a checkout ``ethobt/ethobt.schema.json`` links to
-#: ``schemas/ethobt.schema.json``, where the tasks' ``$schema`` lines point).
+#: The schema ships inside the package; a checkout also has the same file, written by
+#: ``ethobt schema --out``, at ``schemas/ethobt.schema.json``, where the tasks' ``$schema``
+#: lines point. Both are plain files (a link reads as its text to a reader that does not
+#: follow it), and tests/test_tasks.py checks both.
 SCHEMA_PATH = Path(str(resources.files("ethobt").joinpath("ethobt.schema.json")))
 
 
