@@ -56,21 +56,16 @@ json_values = st.recursive(
 
 def _mutate(data: st.DataObject, value: Any, depth: int = 0) -> Any:
     """``value`` with one place somewhere inside it replaced, removed or kept."""
-    if isinstance(value, dict) and value and depth < 6 and data.draw(st.booleans()):
-        key = data.draw(st.sampled_from(sorted(value)))
-        copy = dict(value)
-        if data.draw(st.integers(0, 5)) == 0:
-            del copy[key]
+    if isinstance(value, dict | list) and value and depth < 6 and data.draw(st.booleans()):
+        if isinstance(value, dict):
+            place: Any = data.draw(st.sampled_from(sorted(value)))
+            copy: Any = dict(value)
         else:
-            copy[key] = _mutate(data, value[key], depth + 1)
-        return copy
-    if isinstance(value, list) and value and depth < 6 and data.draw(st.booleans()):
-        i = data.draw(st.integers(0, len(value) - 1))
-        copy = list(value)
+            place, copy = data.draw(st.integers(0, len(value) - 1)), list(value)
         if data.draw(st.integers(0, 5)) == 0:
-            del copy[i]
+            del copy[place]
         else:
-            copy[i] = _mutate(data, value[i], depth + 1)
+            copy[place] = _mutate(data, value[place], depth + 1)
         return copy
     return data.draw(json_values)
 
