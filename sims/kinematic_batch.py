@@ -18,6 +18,7 @@ import numpy as np
 
 from ethobt.base.errors import InvalidInput
 from ethobt.dsl.world import TABLE2_PRIMITIVES, UNKNOWN_DISTANCE, PerceptVector, Primitive
+from ethobt.engine.batch_expr import wrap_degrees as _wrap
 from ethobt.engine.batch_run import BatchWorldKind
 from ethobt.sims import arena
 from ethobt.sims.kinematic import LAYOUT
@@ -28,13 +29,6 @@ from ethobt.sims.params import ArenaParams, resolve
 FLAGS = tuple(LAYOUT.index[n] for n in ("box.seen", "goal.seen", "box_in_goal", "dock.seen",
                                          "docked", "out_of_arena"))  # fmt: skip
 _OBJECTS = ("box", "goal", "dock")
-
-
-def _wrap(angle: np.ndarray) -> np.ndarray:
-    """:func:`~ethobt.dsl.world.wrap_degrees` element by element (``fmod`` is exact)."""
-    a = np.fmod(angle + 180.0, 360.0)
-    out: np.ndarray = np.where(a <= 0.0, a + 360.0, a) - 180.0
-    return out
 
 
 def _within(dx: np.ndarray, dy: np.ndarray, r: float, strict: bool = False) -> np.ndarray:

@@ -39,22 +39,26 @@ _PI_LO = 1.2246467991473532e-16  # pi - float(pi)
 
 
 def _square(v: F) -> tuple[F, F]:
-    """``v * v`` exactly, as ``hi + lo`` (Dekker's product)."""
+    """``v * v`` exactly, as ``hi + lo`` (Dekker's product; ``vh * vl`` is taken once for the
+    two equal cross terms)."""
     hi = v * v
     c = _SPLIT * v
     vh = c - (c - v)
     vl = v - vh
-    return hi, ((vh * vh - hi) + vh * vl + vl * vh) + vl * vl
+    cross = vh * vl
+    return hi, (((vh * vh - hi) + cross) + cross) + vl * vl
 
 
 def _norm(ax: F, ay: F, scale: F) -> F:
-    """CPython's ``vector_norm`` of ``(ax, ay)``, ``0 < max(ax, ay) * scale < 1``."""
-    csum, frac1, frac2 = 1.0, 0.0, 0.0
-    for v in (ax * scale, ay * scale):
-        hi, lo = _square(v)
-        total = csum + hi
-        frac2 = frac2 + ((csum - total) + hi)
-        csum, frac1 = total, frac1 + lo
+    """CPython's ``vector_norm`` of ``(ax, ay)``, ``0.5 <= max(ax, ay) * scale < 1``. Its
+    ``csum = 1.0`` and ``frac = 0.0`` starts are folded in: they change at most the sign of a
+    zero ``frac``, which meets ``csum - 1.0 >= 0.25`` or ends as ``h + 0.0``, the same bits."""
+    hi1, lo1 = _square(ax * scale)
+    hi2, lo2 = _square(ay * scale)
+    first = 1.0 + hi1
+    csum = first + hi2
+    frac1 = lo1 + lo2
+    frac2 = ((1.0 - first) + hi1) + ((first - csum) + hi2)
     h = np.sqrt(csum - 1.0 + (frac1 + frac2))
     hi, lo = _square(h)
     total = csum - hi
@@ -73,17 +77,24 @@ def hypot(x: F, y: F) -> F:
     """``math.hypot(x, y)``, bit for bit; on arrays element by element."""
     if isinstance(x, float):
         return math.hypot(x, y)
-    ax, ay = np.abs(x), np.abs(y)
-    top = np.maximum(ax, ay)
-    normal = (top >= 2.0**-1022) & (top < math.inf)  # else: zero, subnormal, inf or NaN
-    exponent = np.frexp(np.where(normal, top, 1.0))[1]
-    scale = np.ldexp(1.0, -exponent)
     with np.errstate(all="ignore"):
-        out: np.ndarray = np.where(normal, _norm(ax, ay, scale), top)
+        out, normal = _hypot_array(x, y)
     if not normal.all():
         odd = np.flatnonzero(~normal)
         out[odd] = [math.hypot(a, b) for a, b in zip(x[odd].tolist(), y[odd].tolist(), strict=True)]
     return out
+
+
+def _hypot_array(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`hypot` of arrays, and where it holds (elsewhere :func:`math.hypot` is taken)."""
+    ax, ay = np.abs(x), np.abs(y)
+    top = np.maximum(ax, ay)
+    # frexp(top)'s exponent e from the biased exponent E = e + 1022; scale = 2**-e has the
+    # biased exponent 2045 - E, normal for 1 <= E <= 2044 (else: zero, subnormal, huge, inf, NaN)
+    biased = top.view(np.int64) >> 52
+    normal = (biased >= 1) & (biased <= 2044)
+    scale = ((2045 - biased) << 52).view(np.float64)
+    return _norm(ax, ay, scale), normal
 
 
 def _rational(u: F) -> F:
@@ -108,13 +119,13 @@ def atan2(y: F, x: F) -> F:
             return math.copysign(_PI if math.copysign(1.0, x) < 0.0 else 0.0, y)
         return _atan2_float(y, x)
     with np.errstate(all="ignore"):
-        out: np.ndarray = np.where(
-            y == 0.0, np.copysign(np.where(np.signbit(x), _PI, 0.0), y), _atan2_array(y, x)
-        )
-    finite = np.isfinite(x) & np.isfinite(y)
-    if finite.all():
+        out: np.ndarray = _atan2_array(y, x)
+    plain = np.isfinite(x) & np.isfinite(y) & (y != 0.0)
+    if plain.all():
         return out
-    odd = np.flatnonzero(~finite)
+    zero = np.flatnonzero(y == 0.0)  # +-0 or +-pi, exact
+    out[zero] = np.copysign(np.where(np.signbit(x[zero]), _PI, 0.0), y[zero])
+    odd = np.flatnonzero(~(np.isfinite(x) & np.isfinite(y)))
     out[odd] = [math.atan2(a, b) for a, b in zip(y[odd].tolist(), x[odd].tolist(), strict=True)]
     return out
 
@@ -137,14 +148,15 @@ def _atan2_float(y: float, x: float) -> float:
 
 
 def _atan2_array(y: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """:func:`_atan2_float` element by element: the same operations, branches as masks."""
+    """:func:`_atan2_float` element by element for finite ``y != 0``: the same operations,
+    branches as masks (one rational for both ranges of ``t``; ``0.0 + r`` is ``r`` for
+    ``r >= +0``, and ``copysign`` is the sign flip of ``a >= 0``)."""
     ax, ay = np.abs(x), np.abs(y)
-    steep = ay > ax
-    t = np.where(steep, ax, ay) / np.where(steep, ay, ax)
-    a = np.where(
-        t > 0.66, _PIO4 + (_rational((t - 1.0) / (t + 1.0)) + 0.5 * _MOREBITS), 0.0 + _rational(t)
-    )
-    a = np.where(steep, (_PIO2 - a) + _MOREBITS, a)
+    t = np.minimum(ax, ay) / np.maximum(ax, ay)
+    big = t > 0.66
+    r = _rational(np.where(big, (t - 1.0) / (t + 1.0), t))
+    a = np.where(big, _PIO4 + (r + 0.5 * _MOREBITS), r)
+    a = np.where(ay > ax, (_PIO2 - a) + _MOREBITS, a)
     a = np.where(x < 0.0, (_PI - a) + _PI_LO, a)
-    out: np.ndarray = np.where(y < 0.0, -a, a)
+    out: np.ndarray = np.copysign(a, y)
     return out

@@ -207,3 +207,28 @@ def test_the_arenas_hypot_and_atan2_give_the_same_bits_on_floats_and_on_arrays()
     assert _bits(angles[:8].tolist()) == _bits(want[:8].tolist())
     ulps = np.abs(angles.view(np.int64) - want.view(np.int64))
     assert ulps[8:].max() <= 2  # math.atan2 (the C library's) within 2 ulp
+
+
+def test_the_batched_wrap_is_bitwise_wrap_degrees_at_and_around_every_boundary() -> None:
+    from ethobt.dsl.world import wrap_degrees
+    from ethobt.engine.batch_expr import wrap_degrees as batched_wrap
+
+    edges = [k * 180.0 + d for k in range(-5, 6) for d in (-1e-13, -0.0, 0.0, 1e-13)]
+    rng = np.random.default_rng(5)
+    for values in (edges, rng.uniform(-900.0, 900.0, 5000).tolist(), [*edges, 1e300, np.nan]):
+        got = batched_wrap(np.array(values))
+        assert _bits(got.tolist()) == _bits([wrap_degrees(v) for v in values])
+
+
+def test_expressions_sharing_subexpressions_on_one_batch_give_each_ones_own_bits() -> None:
+    layout = PerceptLayout(["a", "b"])
+    values = np.random.default_rng(9).uniform(-400.0, 400.0, (300, 2))
+    rows = [PerceptVector(layout, v.tolist()) for v in values]
+    sources = ["abs(wrap(a - b)) <= 8 and a > 0", "abs(wrap(a - b)) <= 8", "wrap(a - b) < 0",
+               "a + wrap(a - b) > 3", "not (wrap(a - b) < 0)"]  # fmt: skip
+    memo: dict[str, np.ndarray] = {}
+    for source in sources:
+        expr = compile_expression(source)
+        got = BatchExpression(expr, layout)(values.T.copy(), rows.__getitem__, memo)
+        assert _bits(got.tolist()) == _bits([expr(row) for row in rows]), source
+    assert len(memo) > len(sources)  # the shared subtrees were kept, once each

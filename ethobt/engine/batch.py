@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ethobt.dsl.world import PerceptLayout, PerceptVector
-from ethobt.engine.batch_expr import BatchExpression
+from ethobt.engine.batch_expr import BatchExpression, Memo
 from ethobt.engine.batch_values import BatchValues
 from ethobt.engine.evaluation import Evaluator
 from ethobt.engine.motivation import disjoint_union
@@ -128,8 +128,9 @@ class BatchEvaluator:
         for rows_of, slots, compare, limits in self._groups:
             got = columns[slots]
             out[rows_of] = got if compare is None else compare(got, limits)  # True -> 1.0
+        memo: Memo = {}  # the PFs' shared subexpressions, computed once
         for i, expr in self._others:
-            out[i] = expr(columns, rows)
+            out[i] = expr(columns, rows, memo)
         return out
 
     def _chunk(

@@ -25,8 +25,12 @@ from ethobt.dsl.expr.compiler import Expression
 from ethobt.dsl.expr.library import FUNCTIONS, YAML_CONSTANTS
 from ethobt.dsl.world import PerceptLayout, PerceptVector
 
-#: ``columns -> values``: one expression (or subtree) over a batch of agents.
-Column = Callable[[np.ndarray], np.ndarray]
+#: Values of the subtrees already computed on one batch of columns, by subtree: expressions
+#: evaluated on the same columns share them (a PF's ``wrap(box.bearing - goal.bearing)`` is
+#: computed once for every PF and rule that uses it).
+Memo = dict[str, np.ndarray]
+#: ``(columns, memo) -> values``: one expression (or subtree) over a batch of agents.
+Column = Callable[[np.ndarray, Memo], np.ndarray]
 
 _UFUNC_OF = {
     ast.Lt: np.less,
@@ -55,13 +59,24 @@ def _crisp(mask: np.ndarray) -> np.ndarray:
     return np.where(mask, 1.0, 0.0)
 
 
-def _wrap(a: np.ndarray) -> np.ndarray:
+def wrap_degrees(a: np.ndarray) -> np.ndarray:
+    """:func:`~ethobt.dsl.world.wrap_degrees` element by element: ``fmod(a + 180, 360)``, which
+    is ``s - 360``, ``s + 360`` or ``s`` itself for ``|s| < 720`` (exact by Sterbenz's lemma; the
+    one sign of zero that differs, ``-360``, meets ``<= 0`` as ``fmod``'s ``-0.0`` does)."""
     shifted = a + 180.0
-    if np.isinf(shifted).any():  # math.fmod raises on an infinity
-        raise _ClosureNeeded
-    r = np.fmod(shifted, 360.0)
+    if (np.abs(shifted) < 720.0).all():
+        r = np.where(shifted >= 360.0, shifted - 360.0, shifted)
+        r = np.where(r <= -360.0, r + 360.0, r)
+    else:
+        r = np.fmod(shifted, 360.0)
     out: np.ndarray = np.where(r <= 0.0, r + 360.0, r) - 180.0
     return out
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
+    if np.isinf(a).any():  # math.fmod raises on an infinity
+        raise _ClosureNeeded
+    return wrap_degrees(a)
 
 
 def _ramp(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -113,7 +128,10 @@ class _Builder:
             return _constant(YAML_CONSTANTS[node.id])
         if isinstance(node, ast.Name | ast.Attribute):
             slot = self.slots[ast.unparse(node)]
-            return lambda cols: cols[slot]
+            return lambda cols, memo: cols[slot]
+        return _memoised(ast.dump(node), self.compound(node))
+
+    def compound(self, node: ast.expr) -> Column:
         if isinstance(node, ast.BoolOp):
             pick = _first_min_le if isinstance(node.op, ast.And) else _first_max_ge
             parts = [self.node(v) for v in node.values]
@@ -126,44 +144,44 @@ class _Builder:
             return self.compare(node)
         if isinstance(node, ast.IfExp):
             c, a, b = self.node(node.test), self.node(node.body), self.node(node.orelse)
-            return lambda cols: np.where(c(cols) > 0.0, a(cols), b(cols))
+            return lambda cols, memo: np.where(c(cols, memo) > 0.0, a(cols, memo), b(cols, memo))
         if isinstance(node, ast.Call):
             name = ast.unparse(node.func)
             args = [self.node(a) for a in node.args]
             if name in ("min", "max"):
                 return _fold_pairs(args, _first_min if name == "min" else _first_max)
             fn = _vectorised(name)
-            return lambda cols: fn(*(a(cols) for a in args))
+            return lambda cols, memo: fn(*(a(cols, memo) for a in args))
         raise TypeError(f"not a validated expression node: {ast.dump(node)}")
 
     def unary(self, node: ast.UnaryOp) -> Column:
         a = self.node(node.operand)
         if isinstance(node.op, ast.Not):
-            return lambda cols: _crisp(a(cols) <= 0.0)
+            return lambda cols, memo: _crisp(a(cols, memo) <= 0.0)
         if isinstance(node.op, ast.USub):
-            return lambda cols: -a(cols)
+            return lambda cols, memo: -a(cols, memo)
         return a
 
     def binary(self, node: ast.BinOp) -> Column:
         a, b = self.node(node.left), self.node(node.right)
         if isinstance(node.op, ast.Div):
 
-            def divide(cols: np.ndarray) -> np.ndarray:
-                num, den = a(cols), b(cols)
+            def divide(cols: np.ndarray, memo: Memo) -> np.ndarray:
+                num, den = a(cols, memo), b(cols, memo)
                 if (den == 0.0).any():  # ZeroDivisionError in the closure
                     raise _ClosureNeeded
                 return np.divide(num, den)
 
             return divide
         op = _BINARY[type(node.op)]
-        return lambda cols: op(a(cols), b(cols))
+        return lambda cols, memo: op(a(cols, memo), b(cols, memo))
 
     def compare(self, node: ast.Compare) -> Column:
         parts = [self.node(n) for n in [node.left, *node.comparators]]
         ops = [_UFUNC_OF[type(op)] for op in node.ops]
 
-        def fn(cols: np.ndarray) -> np.ndarray:
-            values = [p(cols) for p in parts]  # every operand, left to right
+        def fn(cols: np.ndarray, memo: Memo) -> np.ndarray:
+            values = [p(cols, memo) for p in parts]  # every operand, left to right
             holds = ops[0](values[0], values[1])
             for k in range(1, len(ops)):
                 holds = holds & ops[k](values[k], values[k + 1])
@@ -181,14 +199,26 @@ def _first_max_ge(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _constant(value: float) -> Column:
-    return lambda cols: np.full(cols.shape[1], value)
+    return lambda cols, memo: np.full(cols.shape[1], value)
+
+
+def _memoised(key: str, fn: Column) -> Column:
+    """``fn`` computed once per memo (``key``: the subtree's structure)."""
+
+    def cached(cols: np.ndarray, memo: Memo) -> np.ndarray:
+        got = memo.get(key)
+        if got is None:
+            got = memo[key] = fn(cols, memo)
+        return got
+
+    return cached
 
 
 def _fold_pairs(parts: Sequence[Column], pick: Callable[..., np.ndarray]) -> Column:
-    def fn(cols: np.ndarray) -> np.ndarray:
-        out = parts[0](cols)
+    def fn(cols: np.ndarray, memo: Memo) -> np.ndarray:
+        out = parts[0](cols, memo)
         for p in parts[1:]:
-            out = pick(out, p(cols))
+            out = pick(out, p(cols, memo))
         return out
 
     return fn
@@ -205,16 +235,22 @@ class BatchExpression:
         if expression.constant is None:
             self._fn = _Builder(layout.index).node(ast.parse(f"({source}\n)", mode="eval").body)
 
-    def __call__(self, columns: np.ndarray, rows: Callable[[int], PerceptVector]) -> np.ndarray:
-        """Every agent's value (float64, one per column of ``columns``); ``rows(k)`` gives
-        agent k's percepts for the closure where numpy cannot mirror it."""
+    def __call__(
+        self,
+        columns: np.ndarray,
+        rows: Callable[[int], PerceptVector],
+        memo: Memo | None = None,
+    ) -> np.ndarray:
+        """Every agent's value (float64, one per column of ``columns``, not to be written to);
+        ``rows(k)`` gives agent k's percepts for the closure where numpy cannot mirror it;
+        ``memo``: subtrees' values shared with other expressions on the same ``columns``."""
         n = columns.shape[1]
         constant = self.expression.constant
         if self._fn is None or constant is not None:
             return np.full(n, constant)
         try:
             with np.errstate(all="ignore"):
-                out = self._fn(columns)
+                out = self._fn(columns, {} if memo is None else memo)
             return np.asarray(out, dtype=float) if out.shape == (n,) else np.full(n, out)
         except _ClosureNeeded:
             return np.array([self.expression(rows(k)) for k in range(n)], dtype=float)

@@ -16,7 +16,7 @@ import numpy as np
 
 from ethobt.dsl.registry import ActionPattern
 from ethobt.dsl.world import PerceptLayout, PerceptVector
-from ethobt.engine.batch_expr import BatchExpression
+from ethobt.engine.batch_expr import BatchExpression, Memo
 from ethobt.engine.interpreter import RunStopped
 from ethobt.engine.kinds.repeat import RepeatAP
 from ethobt.engine.kinds.rules import RulesAP
@@ -128,11 +128,12 @@ def _rules(ap: RulesAP, index: Mapping[str, int], layout: PerceptLayout) -> Step
         local = agents.local
         mine = columns if len(local) == columns.shape[1] else columns[:, local]
         open_ = np.ones(len(local), dtype=bool)
+        memo: Memo = {}  # the conditions' shared subexpressions, computed once
         for cond, prim in rules:  # the first rule that holds gives the primitive
             if cond is None:
                 out[open_] = prim
                 break
-            holds = open_ & (cond(mine, lambda k: agents.rows(int(local[k]))) > 0.0)
+            holds = open_ & (cond(mine, lambda k: agents.rows(int(local[k])), memo) > 0.0)
             out[holds] = prim
             open_ &= ~holds
             if not open_.any():
