@@ -196,7 +196,6 @@ class BatchRunner:
         ap_names: tuple[str, ...],
     ) -> list[RunResult]:
         """Every agent's :class:`RunResult` from how it ended, its steps and its codes."""
-        sbms = self.interp.sbms
         layout = self.world.layout.names
         # where agent k's code changes within its steps: (agents, ticks), agent-major
         ticks = np.arange(1, codes.shape[1])
@@ -207,30 +206,45 @@ class BatchRunner:
         segments = self._segments(np.concatenate([first[steps > 0], changed]), ap_names)
         first, changed = first.tolist(), changed.tolist()
         finals = self.world.rows()
+        heads: dict[tuple[int, int], tuple[bool, str, str, bool]] = {}
         results = []
         for k, (how, sbm, n) in enumerate(
             zip(outcome.tolist(), ended_sbm.tolist(), steps.tolist(), strict=True)
         ):
-            if how == _GOAL:
-                r = RunResult(True, "goal", n, goal_message(sbms[sbm].name), terminated=True)
-            elif how == _LIMIT:
-                r = RunResult(False, "max_steps", n, limit_message(limit))
-            elif how == _STOPPED:
-                r = RunResult(False, "stopped", n, cannot_act(sbms[sbm].name))
-            else:
-                e = ends[how]
-                r = RunResult(e.success, e.reason, n, e.message, terminated=True)
+            head = heads.get((how, sbm))
+            if head is None:
+                head = heads[how, sbm] = self._ending(how, sbm, ends, limit)
+            r = RunResult(head[0], head[1], n, head[2], head[3])
             if n:
                 lo, hi = bounds[k], bounds[k + 1]
-                starts, ran = [0, *changes[lo:hi]], [first[k], *changed[lo:hi]]
-                for a, b, code in zip(starts, [*starts[1:], n], ran, strict=True):
-                    segment = segments[code]
-                    r.counts[segment[4]] = r.counts.get(segment[4], 0) + b - a
-                    r.timeline.append(Segment(a, b, *segment[:4]))
+                timeline, counts = r.timeline, r.counts
+                a, code = 0, first[k]
+                for i in range(lo, hi + 1):  # each stretch of one code is a segment
+                    b = changes[i] if i < hi else n
+                    sbm_name, dbm_name, ap_name, mode, key = segments[code]
+                    counts[key] = counts.get(key, 0) + b - a
+                    timeline.append(Segment(a, b, sbm_name, dbm_name, ap_name, mode))
+                    if i < hi:
+                        a, code = b, changed[i]
                 r.switches = hi - lo
             r.final = dict(zip(layout, finals[k], strict=True))
             results.append(r)
         return results
+
+    def _ending(
+        self, how: int, sbm: int, ends: Sequence[Terminal], limit: int
+    ) -> tuple[bool, str, str, bool]:
+        """(success, reason, message, terminated) of an episode that ended ``how`` in SBM
+        ``sbm``, as the single loop words it."""
+        name = self.interp.sbms[sbm].name
+        if how == _GOAL:
+            return True, "goal", goal_message(name), True
+        if how == _LIMIT:
+            return False, "max_steps", limit_message(limit), False
+        if how == _STOPPED:
+            return False, "stopped", cannot_act(name), False
+        e = ends[how]
+        return e.success, e.reason, e.message, True
 
     def _segments(
         self, codes: np.ndarray, ap_names: tuple[str, ...]
