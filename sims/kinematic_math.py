@@ -21,6 +21,7 @@ inputs, and the batch's test checks every shipped task bit for bit.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import TypeVar, overload
 
 import numpy as np
@@ -38,35 +39,62 @@ _PIO2, _PIO4, _PI = math.pi / 2, math.pi / 4, math.pi
 _PI_LO = 1.2246467991473532e-16  # pi - float(pi)
 
 
-def _square(v: F) -> tuple[F, F]:
+def _square(v: np.ndarray, hi: np.ndarray, lo: np.ndarray, work: Sequence[np.ndarray]) -> None:
     """``v * v`` exactly, as ``hi + lo`` (Dekker's product; ``vh * vl`` is taken once for the
-    two equal cross terms)."""
-    hi = v * v
-    c = _SPLIT * v
-    vh = c - (c - v)
-    vl = v - vh
-    cross = vh * vl
-    return hi, (((vh * vh - hi) + cross) + cross) + vl * vl
+    two equal cross terms), written into ``hi`` and ``lo``; ``work`` holds two scratch rows.
+    In place (``out=``): fresh temporaries for each of its dozen steps cost more than the
+    arithmetic on a batch's arrays."""
+    vh, vl = work
+    np.multiply(v, v, out=hi)
+    np.multiply(v, _SPLIT, out=vh)  # c = SPLIT * v
+    np.subtract(vh, v, out=vl)  # c - v
+    np.subtract(vh, vl, out=vh)  # vh = c - (c - v)
+    np.subtract(v, vh, out=vl)  # vl = v - vh
+    np.multiply(vh, vh, out=lo)
+    np.subtract(lo, hi, out=lo)
+    np.multiply(vh, vl, out=vh)  # the cross term
+    np.add(lo, vh, out=lo)
+    np.add(lo, vh, out=lo)
+    np.multiply(vl, vl, out=vl)
+    np.add(lo, vl, out=lo)  # ((vh * vh - hi) + cross + cross) + vl * vl
 
 
-def _norm(ax: F, ay: F, scale: F) -> F:
-    """CPython's ``vector_norm`` of ``(ax, ay)``, ``0.5 <= max(ax, ay) * scale < 1``. Its
-    ``csum = 1.0`` and ``frac = 0.0`` starts are folded in: they change at most the sign of a
-    zero ``frac``, which meets ``csum - 1.0 >= 0.25`` or ends as ``h + 0.0``, the same bits."""
-    hi1, lo1 = _square(ax * scale)
-    hi2, lo2 = _square(ay * scale)
-    first = 1.0 + hi1
-    csum = first + hi2
-    frac1 = lo1 + lo2
-    frac2 = ((1.0 - first) + hi1) + ((first - csum) + hi2)
-    h = np.sqrt(csum - 1.0 + (frac1 + frac2))
-    hi, lo = _square(h)
-    total = csum - hi
-    frac2 = frac2 + ((csum - total) - hi)
-    frac1 = frac1 - lo
-    x = total - 1.0 + (frac1 + frac2)
-    h = h + x / (2.0 * h)
-    return h / scale  # type: ignore[no-any-return]
+def _norm(ax: np.ndarray, ay: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """CPython's ``vector_norm`` of ``(ax, ay)``, ``0.5 <= max(ax, ay) * scale < 1`` (``ax`` and
+    ``ay`` are used up as scratch). Its ``csum = 1.0`` and ``frac = 0.0`` starts are folded in:
+    they change at most the sign of a zero ``frac``, which meets ``csum - 1.0 >= 0.25`` or ends
+    as ``h + 0.0``, the same bits. The steps, as the comments name them, are
+    ``first = 1 + hi1; csum = first + hi2; frac1 = lo1 + lo2; frac2 = ((1 - first) + hi1) +
+    ((first - csum) + hi2); h = sqrt(csum - 1 + (frac1 + frac2))``, then one correction."""
+    hi1, lo1, hi2, lo2, csum, h, *work = np.empty((8, len(ax)))
+    np.multiply(ax, scale, out=ax)
+    np.multiply(ay, scale, out=ay)
+    _square(ax, hi1, lo1, work)
+    _square(ay, hi2, lo2, work)
+    first, frac2 = ax, ay
+    np.add(hi1, 1.0, out=first)
+    np.add(first, hi2, out=csum)
+    frac1 = np.add(lo1, lo2, out=lo1)
+    np.subtract(1.0, first, out=frac2)
+    np.add(frac2, hi1, out=frac2)  # (1 - first) + hi1
+    np.subtract(first, csum, out=hi1)
+    np.add(hi1, hi2, out=hi1)  # (first - csum) + hi2
+    np.add(frac2, hi1, out=frac2)
+    np.subtract(csum, 1.0, out=hi1)
+    np.add(frac1, frac2, out=hi2)
+    np.sqrt(np.add(hi1, hi2, out=hi1), out=h)
+    _square(h, hi2, lo2, work)  # h * h as hi2 + lo2
+    total = np.subtract(csum, hi2, out=first)
+    np.subtract(csum, total, out=hi1)
+    np.subtract(hi1, hi2, out=hi1)
+    np.add(frac2, hi1, out=frac2)  # frac2 += (csum - total) - hi
+    np.subtract(frac1, lo2, out=frac1)  # frac1 -= lo
+    x = np.subtract(total, 1.0, out=total)
+    np.add(x, np.add(frac1, frac2, out=frac1), out=x)  # total - 1 + (frac1 + frac2)
+    np.divide(x, np.multiply(h, 2.0, out=hi1), out=x)
+    np.add(h, x, out=h)  # the differential correction
+    out: np.ndarray = h / scale
+    return out
 
 
 @overload
@@ -154,9 +182,28 @@ def _atan2_array(y: np.ndarray, x: np.ndarray) -> np.ndarray:
     ax, ay = np.abs(x), np.abs(y)
     t = np.minimum(ax, ay) / np.maximum(ax, ay)
     big = t > 0.66
-    r = _rational(np.where(big, (t - 1.0) / (t + 1.0), t))
+    r = _rational_array(np.where(big, (t - 1.0) / (t + 1.0), t))
     a = np.where(big, _PIO4 + (r + 0.5 * _MOREBITS), r)
     a = np.where(ay > ax, (_PIO2 - a) + _MOREBITS, a)
     a = np.where(x < 0.0, (_PI - a) + _PI_LO, a)
-    out: np.ndarray = np.copysign(a, y)
+    out: np.ndarray = np.copysign(a, y, out=a)
+    return out
+
+
+def _rational_array(u: np.ndarray) -> np.ndarray:
+    """:func:`_rational` of an array, in place: a new array holds the result."""
+    z = u * u
+    p = np.multiply(z, _P[0])
+    for c in _P[1:]:
+        np.add(p, c, out=p)
+        if c is not _P[-1]:
+            np.multiply(p, z, out=p)
+    q = np.add(z, _Q[0])
+    for c in _Q[1:]:
+        np.multiply(q, z, out=q)
+        np.add(q, c, out=q)
+    np.multiply(p, z, out=p)
+    np.divide(p, q, out=p)
+    np.multiply(p, u, out=p)
+    out: np.ndarray = np.add(p, u, out=p)  # u * (z * p / q) + u
     return out
