@@ -123,10 +123,18 @@ def _rules(ap: RulesAP, index: Mapping[str, int], layout: PerceptLayout) -> Step
         (None if cond is None else BatchExpression(cond, layout), index[prim])
         for cond, prim in ap.rules
     ]
+    names = {n for cond, _ in ap.rules if cond is not None for n in cond.names}
+    read = {layout.index[n] for n in names if n in layout.index}  # not the constants
+    #: the percept slots the conditions read: only those rows are gathered for a group
+    slots = np.array(sorted(read), dtype=np.intp)[:, None]
 
     def step(agents: Agents, columns: np.ndarray, out: np.ndarray) -> None:
         local = agents.local
-        mine = columns if len(local) == columns.shape[1] else columns[:, local]
+        if len(local) == columns.shape[1]:
+            mine = columns
+        else:  # the other rows stay unset: no condition reads them
+            mine = np.empty((columns.shape[0], len(local)))
+            mine[slots[:, 0]] = columns[slots, local]
         open_ = np.ones(len(local), dtype=bool)
         memo: Memo = {}  # the conditions' shared subexpressions, computed once
         for cond, prim in rules:  # the first rule that holds gives the primitive
