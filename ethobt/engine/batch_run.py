@@ -133,7 +133,7 @@ class BatchRunner:
         ended_sbm = np.zeros(n, dtype=np.intp)  # the SBM of a goal or a stop
         steps = np.zeros(n, dtype=np.int64)
         active = np.full(n, -2, dtype=np.intp)  # the AP that ran last (-2: none yet)
-        codes = np.full((n, limit + 1), -1, dtype=np.int64)  # agent-major, a row per agent
+        codes = np.full((limit + 1, n), -1, dtype=np.int64)  # a row per tick: written in one go
         live = np.arange(n)
         for tick in range(limit + 1):
             every = len(live) == n
@@ -172,7 +172,7 @@ class BatchRunner:
             going = live[acting]
             active[going] = ran[acting]
             code = ((ev.sbm * self._code_dbm + ev.dbm + 1) * self._code_ap + ran + 1) * 2 + explore
-            codes[going, tick] = code[acting]
+            codes[tick, going] = code[acting]
             self._advance(dynamic, patterns, ran[acting], going)
             chosen = np.full(n, -1, dtype=np.intp)
             chosen[going] = prim[acting]
@@ -183,7 +183,7 @@ class BatchRunner:
             live = going
             if not live.size:
                 break
-        return self._results(outcome, ended_sbm, steps, codes, ends, limit, patterns.names)
+        return self._results(outcome, ended_sbm, steps, codes.T, ends, limit, patterns.names)
 
     def _results(
         self,
@@ -195,7 +195,8 @@ class BatchRunner:
         limit: int,
         ap_names: tuple[str, ...],
     ) -> list[RunResult]:
-        """Every agent's :class:`RunResult` from how it ended, its steps and its codes."""
+        """Every agent's :class:`RunResult` from how it ended, its steps and its codes
+        (``codes[k, tick]``)."""
         layout = self.world.layout.names
         # where agent k's code changes within its steps: (agents, ticks), agent-major
         ticks = np.arange(1, codes.shape[1])
