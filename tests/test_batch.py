@@ -232,3 +232,19 @@ def test_expressions_sharing_subexpressions_on_one_batch_give_each_ones_own_bits
         got = BatchExpression(expr, layout)(values.T.copy(), rows.__getitem__, memo)
         assert _bits(got.tolist()) == _bits([expr(row) for row in rows]), source
     assert len(memo) > len(sources)  # the shared subtrees were kept, once each
+
+
+def test_a_long_chain_of_wide_ranging_pfs_gives_each_agent_the_reference_loops_bits() -> None:
+    from ethobt.engine.batch_values import BatchValues
+    from ethobt.engine.motivation import DbmGraph, dbm_values
+
+    rng = np.random.default_rng(4)
+    n = 300
+    graph = DbmGraph.from_children([*range(1, n), None])
+    pf = rng.uniform(0.0, 1.0, (n, 40)) * 10.0 ** rng.uniform(-9.0, 9.0, (n, 40))
+    releaser = np.where(rng.uniform(size=(n, 40)) < 0.9, pf, 0.0)
+    value, passed = BatchValues(graph)(pf, releaser)
+    for k in range(40):
+        want = dbm_values(graph, pf[:, k].tolist(), releaser[:, k].tolist())
+        assert _bits(value[:, k].tolist()) == _bits(want[0])
+        assert _bits(passed[:, k].tolist()) == _bits(want[1])

@@ -101,10 +101,9 @@ class BatchValues:
         to what came in, an accumulate does the same) and the node's own ``0.0 + PF`` after
         it. ``pf + 0.0`` turns -0.0 into 0.0 as the loop's ``0.0 + PF`` does."""
         p = pf + 0.0
-        total = np.empty_like(p)  # the running sum down each agent's column, row by row
-        total[0] = p[0]
-        for i in range(1, self.n):
-            np.add(total[i - 1], p[i], out=total[i])
+        # the running sum down each agent's column: an accumulate adds row i to the sum of rows
+        # 0 .. i - 1, in that order (it is not a pairwise reduction), as the loop does
+        total = np.add.accumulate(p, axis=0)
         rows = self._rows
         last = np.where(releaser[1:] > 0.0, rows[1:], -1).max(axis=0)
         acc = np.where(rows <= last, total, p)
