@@ -16,8 +16,9 @@ agents (in a child process). See docs/scaling.md.
 
 Run: ``python benchmarks/many_agents.py --btcpp-prefix DIR`` (``--quick``: a smoke run of
 seconds, not timed; ``--pbig-only``: the pbig_charging figures alone, e.g. under
-``taskset -c 0``). Exit status 0 after the MET/MISSED lines; 2 when BT.CPP is unusable
-or the systems disagree.
+``taskset -c 0``; ``--no-pbig``, ``--sizes`` and ``--agents``: one part of the run, the
+other targets marked ``-``). Exit status 0 after the MET/MISSED lines; 2 when BT.CPP is
+unusable or the systems disagree.
 """
 
 from __future__ import annotations
@@ -234,7 +235,8 @@ def peak_rss(n: int, steps: int) -> int:
     return int(done.stdout.split()[-1])
 
 
-def targets(rows: list[dict], agents_100hz: float, rss: int) -> list[Target]:
+def targets(rows: list[dict], agents_100hz: float | None, rss: int | None) -> list[Target]:
+    """MET or MISSED per target of issue 26 (``None``: not measured in this run)."""
     out: list[Target] = []
     for n, want in ((10_000, 10.0), (100, 1.0)):
         for size in (4, 40, 400, 4000):
@@ -246,8 +248,12 @@ def targets(rows: list[dict], agents_100hz: float, rss: int) -> list[Target]:
             worst = min(at, key=lambda r: r["ethobt"] / r["btcpp"])
             ratio = worst["ethobt"] / worst["btcpp"]
             out.append((what, ratio >= want, f"lowest {ratio:.2f} ({worst['kind']})"))
-    out.append(("pbig_charging agents at 100 Hz on one core (CPU time), world included >= 10,000",
-                agents_100hz >= 10_000, f"{agents_100hz:,.0f}"))  # fmt: skip
+    what = "pbig_charging agents at 100 Hz on one core (CPU time), world included >= 10,000"
+    if agents_100hz is None or rss is None:
+        out.append((what, None, "not measured"))
+        out.append(("peak RSS of 10,000 pbig_charging agents <= 1 GB", None, "not measured"))
+        return out
+    out.append((what, agents_100hz >= 10_000, f"{agents_100hz:,.0f}"))
     out.append(("peak RSS of 10,000 pbig_charging agents <= 1 GB", rss <= 2**30,
                 f"{rss / 2**20:,.0f} MiB"))  # fmt: skip
     return out
@@ -264,6 +270,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--pbig-steps", type=int, default=200, help="ticks per pbig episode")
     parser.add_argument("--quick", action="store_true", help="a smoke run (seconds), not timed")
     parser.add_argument("--pbig-only", action="store_true", help="only the pbig_charging figures")
+    parser.add_argument("--no-pbig", action="store_true",
+                        help="leave the pbig_charging figures out (to run the benchmark in parts)")
     parser.add_argument("--rss-probe", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.rss_probe is not None:
@@ -291,16 +299,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         except Unavailable as exc:
             console.print(f"many_agents: {exc}", highlight=False)
             return 2
-    rounds = [pbig_timed(args.pbig_agents, args.pbig_steps) for _ in range(args.rounds)]
-    wall, cpu, ticks = min(rounds, key=lambda r: r[1])
-    console.print(f"pbig_charging, {args.pbig_agents:,} agents, batched kinematic world: "
-                  f"{ticks:,} agent-ticks; best of {args.rounds} by CPU time: {ticks / cpu:,.0f} "
-                  f"agent-ticks per CPU second ({cpu / ticks * 1e6:.2f} us each), "
-                  f"{ticks / wall:,.0f} per wall second; load {os.getloadavg()[0]:.1f}",
-                  highlight=False)  # fmt: skip
-    rate = ticks / cpu
-    rss = peak_rss(args.pbig_agents if args.quick else 10_000, args.pbig_steps)
-    print_targets(console, targets(rows, rate / 100.0, rss))
+    if args.no_pbig:
+        print_targets(console, targets(rows, None, None))
+    else:
+        rounds = [pbig_timed(args.pbig_agents, args.pbig_steps) for _ in range(args.rounds)]
+        wall, cpu, ticks = min(rounds, key=lambda r: r[1])
+        console.print(f"pbig_charging, {args.pbig_agents:,} agents, batched kinematic world: "
+                      f"{ticks:,} agent-ticks; best of {args.rounds} by CPU time: "
+                      f"{ticks / cpu:,.0f} agent-ticks per CPU second ({cpu / ticks * 1e6:.2f} us "
+                      f"each), {ticks / wall:,.0f} per wall second; load "
+                      f"{os.getloadavg()[0]:.1f}", highlight=False)  # fmt: skip
+        rss = peak_rss(args.pbig_agents if args.quick else 10_000, args.pbig_steps)
+        print_targets(console, targets(rows, ticks / cpu / 100.0, rss))
     console.print(
         f"python {sys.version.split()[0]}, numpy {np.__version__}; best of {args.rounds} "
         f"interleaved rounds of {args.budget} s; BT.CPP holds at most {NODE_BUDGET:,} tree "
