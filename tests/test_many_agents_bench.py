@@ -72,3 +72,11 @@ def test_the_quick_run_against_btcpp_and_py_trees_agrees_and_prints_targets(
     assert _bench().main(["--quick", "--btcpp-prefix", os.environ["ETHOBT_BTCPP_PREFIX"]]) == 0
     out = capsys.readouterr().out
     assert "pbig_charging agents at 100 Hz" in out and "ethobt / BT.CPP" in out
+
+
+def test_a_part_of_the_benchmark_marks_the_targets_it_did_not_measure() -> None:
+    rows = [{"kind": "tree", "dbms": 4000, "n": n, "ethobt": 30.0, "btcpp": 2.0} for n in (100,)]
+    got = {what: (met, numbers) for what, met, numbers in _bench().targets(rows, None, None)}
+    assert got["ethobt batched / BT.CPP agent-ticks/s >= 1 at N = 100, 4,000 DBMs"][0] is True
+    measured = [what for what, (met, _) in got.items() if met is not None]
+    assert len(got) == 10 and len(measured) == 1  # the other nine, pbig and RSS among them: '-'
