@@ -194,10 +194,9 @@ def _rational_array(u: np.ndarray) -> np.ndarray:
     """:func:`_rational` of an array, in place: a new array holds the result."""
     z = u * u
     p = np.multiply(z, _P[0])
-    for c in _P[1:]:
-        np.add(p, c, out=p)
-        if c is not _P[-1]:
-            np.multiply(p, z, out=p)
+    for c in _P[1:-1]:
+        np.multiply(np.add(p, c, out=p), z, out=p)
+    np.add(p, _P[-1], out=p)
     q = np.add(z, _Q[0])
     for c in _Q[1:]:
         np.multiply(q, z, out=q)
