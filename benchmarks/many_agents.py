@@ -10,9 +10,9 @@ N trees one after another, agent k on percept set k mod 8. Selections are checke
 on 100 sets as a batch of 100 agents, against the single interpreter, BT.CPP and py_trees.
 Then ``tasks/pbig_charging.yaml`` with the batched kinematic world
 (:class:`~ethobt.engine.batch_run.BatchRunner`): agent-ticks per second with the world
-stepping too, hence agents at 100 Hz on one core (by the process's CPU time, best of the
-rounds; the wall rate and the load are printed beside it), and the peak RSS of 10,000 such
-agents (in a child process). See docs/scaling.md.
+stepping too, hence agents at 100 Hz on one core (by the CPU time of a fresh child process,
+best of the rounds; the wall rate and the load are printed beside it), and the peak RSS of
+10,000 such agents (in another child process). See docs/scaling.md.
 
 Run: ``python benchmarks/many_agents.py --btcpp-prefix DIR`` (``--quick``: a smoke run of
 seconds, not timed; ``--pbig-only``: the pbig_charging figures alone, e.g. under
@@ -235,6 +235,19 @@ def peak_rss(n: int, steps: int) -> int:
     return int(done.stdout.split()[-1])
 
 
+def pbig_rounds(n: int, steps: int, rounds: int) -> tuple[float, float, int]:
+    """The round of least CPU time of ``rounds`` runs of N pbig_charging agents, in a fresh
+    process: (wall seconds, CPU seconds, agent-ticks). Fresh, as a swarm's own process would
+    be, and not after this one's 4,000-DBM batches have grown its heap."""
+    done = subprocess.run(
+        [sys.executable, __file__, "--pbig-probe", str(n), "--pbig-steps", str(steps),
+         "--rounds", str(rounds)],
+        capture_output=True, text=True, check=True,
+    )  # fmt: skip
+    wall, cpu, ticks = done.stdout.split()[-3:]
+    return float(wall), float(cpu), int(ticks)
+
+
 def targets(rows: list[dict], agents_100hz: float | None, rss: int | None) -> list[Target]:
     """MET or MISSED per target of issue 26 (``None``: not measured in this run)."""
     out: list[Target] = []
@@ -273,7 +286,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--no-pbig", action="store_true",
                         help="leave the pbig_charging figures out (to run the benchmark in parts)")
     parser.add_argument("--rss-probe", type=int, help=argparse.SUPPRESS)
+    parser.add_argument("--pbig-probe", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.pbig_probe is not None:
+        best = min((pbig_timed(args.pbig_probe, args.pbig_steps) for _ in range(args.rounds)),
+                   key=lambda r: r[1])  # fmt: skip
+        print(*best)
+        return 0
     if args.rss_probe is not None:
         pbig_rate(args.rss_probe, args.pbig_steps)
         print(_high_water())
@@ -302,8 +321,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.no_pbig:
         print_targets(console, targets(rows, None, None))
     else:
-        rounds = [pbig_timed(args.pbig_agents, args.pbig_steps) for _ in range(args.rounds)]
-        wall, cpu, ticks = min(rounds, key=lambda r: r[1])
+        wall, cpu, ticks = pbig_rounds(args.pbig_agents, args.pbig_steps, args.rounds)
         console.print(f"pbig_charging, {args.pbig_agents:,} agents, batched kinematic world: "
                       f"{ticks:,} agent-ticks; best of {args.rounds} by CPU time: "
                       f"{ticks / cpu:,.0f} agent-ticks per CPU second ({cpu / ticks * 1e6:.2f} us "
