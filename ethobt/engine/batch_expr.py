@@ -26,8 +26,8 @@ from ethobt.dsl.expr.library import FUNCTIONS, YAML_CONSTANTS
 from ethobt.dsl.world import PerceptLayout, PerceptVector
 
 #: Values of the subtrees already computed on one batch of columns, by subtree: expressions
-#: evaluated on the same columns share them (a PF's ``wrap(box.bearing - goal.bearing)`` is
-#: computed once for every PF and rule that uses it).
+#: evaluated on the same columns share them (a ``wrap(a - b)`` that several PFs or rules
+#: contain is computed once for all of them).
 Memo = dict[str, np.ndarray]
 #: ``(columns, memo) -> values``: one expression (or subtree) over a batch of agents.
 Column = Callable[[np.ndarray, Memo], np.ndarray]
