@@ -68,9 +68,19 @@ from ethobt.learning.episodes import SequenceExplorer, run_dbm_episode  # noqa: 
 from ethobt.learning.runner import alone, make_learner  # noqa: E402
 from ethobt.views.plots import plot_curves  # noqa: E402
 
+#: Neither protocol runs ``learn_ap``'s greedy check of its final policy: the tables read a
+#: learned AP's episodes and policy, and run the policy themselves (``run_with``).
 PROTOCOLS = {
-    "paper": ("10 trials, successful or not (the paper's count)", Protocol(rule=False), TRIALS),
-    "successes": ("until 10 successful trials, at most 200", Protocol(False, TRIALS), 200),
+    "paper": (
+        "10 trials, successful or not (the paper's count)",
+        Protocol(rule=False, check=False),
+        TRIALS,
+    ),
+    "successes": (
+        "until 10 successful trials, at most 200",
+        Protocol(rule=False, successes=TRIALS, check=False),
+        200,
+    ),
 }
 LEARN_TASK = ROOT / "tasks" / "pbig_learn.yaml"
 DBM_TASK = ROOT / "tasks" / "pbig_charging_learn.yaml"

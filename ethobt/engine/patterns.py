@@ -8,14 +8,34 @@ Every kind is declared once, in its own file, and found through the registry
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Hashable, Mapping, Sequence
 from pathlib import Path
 
 from ethobt.base.errors import EthobtError
-from ethobt.dsl.expr.compiler import compile_expression
+from ethobt.dsl.expr.compiler import Expression, compile_expression
 from ethobt.dsl.registry import ActionPattern, BuildContext
 from ethobt.dsl.spec import StateFeature, Task, pattern_kind
-from ethobt.dsl.world import Percepts
+from ethobt.dsl.world import PerceptLayout, Percepts, PerceptVector
+
+
+class KnownStates(PerceptVector):
+    """Percepts whose encodings a batch already made: ``states[key][column]`` is what the
+    encoder of that :attr:`StateEncoder.key` gives for them (a lane of batched experiments,
+    ethobt/learning/batch_states.py), so :meth:`StateEncoder.encode` reads it instead of
+    evaluating its features again."""
+
+    __slots__ = ("states", "column")
+
+    def __init__(
+        self,
+        layout: PerceptLayout,
+        values: list[float | bool],
+        states: Mapping[Hashable, Sequence[str]],
+        column: int,
+    ) -> None:
+        super().__init__(layout, values)
+        self.states = states
+        self.column = column
 
 
 class StateEncoder:
@@ -24,6 +44,13 @@ class StateEncoder:
     def __init__(self, name: str, features: Sequence[StateFeature]):
         self.name = name
         self._features = [(compile_expression(f.value), tuple(f.bins)) for f in features]
+        #: what the encoding depends on: encoders with equal keys encode alike
+        self.key: Hashable = tuple((f.value, tuple(f.bins)) for f in features)
+
+    @property
+    def features(self) -> list[tuple[Expression, tuple[float, ...]]]:
+        """Each feature's compiled expression and bin edges."""
+        return self._features
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -38,6 +65,10 @@ class StateEncoder:
         return tuple(out)
 
     def encode(self, percepts: Percepts) -> str:
+        if isinstance(percepts, KnownStates):
+            known = percepts.states.get(self.key)
+            if known is not None:
+                return known[percepts.column]
         return ",".join(map(str, self.indices(percepts)))
 
 

@@ -39,8 +39,9 @@ from ethobt.engine.interpreter import (
 )
 from ethobt.engine.nan import nan_error
 from ethobt.engine.observers import Observer, RunInfo, RunResult, TickRecord
-from ethobt.engine.patterns import build_patterns
+from ethobt.engine.patterns import KnownStates, build_patterns
 from ethobt.engine.values import Evaluation
+from ethobt.learning.batch_states import BatchStates
 
 
 class RefillWorld(BatchWorld, Protocol):
@@ -101,6 +102,14 @@ class Lane(BatchRunner):
         self.plain = np.ones(n, dtype=bool)  # no ``until``: a terminal SBM's goal ends the run
         self.explores = np.zeros(n, dtype=bool)  # has an explorer
         self.watched = np.zeros(n, dtype=bool)  # has observers
+        self.states = BatchStates(interp.encoders, world.layout)
+        self._known: Mapping[object, list[str]] = {}  # this tick's states, per live column
+        self._column = np.zeros(n, dtype=np.intp)  # slot -> its column in this tick's live
+        self._rows: dict[int, PerceptVector] = {}  # this tick's percepts handed to hooks
+        self._lists: list[list[float | bool]] | None = None  # this tick's rows, made at once
+        self._sbm_names = [s.name for s in interp.sbms]
+        self._dbm_names = [[None, *s.dbm_names] for s in interp.sbms]  # by DBM index + 1
+        self._ap_names = [None, *self.patterns.names]  # by AP index + 1
 
     @property
     def free(self) -> int:
@@ -150,6 +159,10 @@ class Lane(BatchRunner):
         for name, expr in self._expr:
             levels[name] = expr(cols, rows)
         watched = bool(self.watched[live].any())
+        self._rows, self._lists = {}, None
+        self._column[live] = np.arange(len(live))
+        hooked = watched or bool(self.own[:, live].any())
+        self._known = self.states(cols, rows) if hooked else {}
         ev = self.evaluator.evaluate(cols, levels, rows, keep=watched)
         done = np.zeros(n, dtype=bool)
         self._finite(live, cols, levels, ev, done)
@@ -233,9 +246,24 @@ class Lane(BatchRunner):
             done[k] = True
 
     def _explored(self, k: int, explorer: Explorer, sbm: np.ndarray, prim: np.ndarray) -> None:
-        action = explorer(self.interp.sbms[int(sbm[k])].name, self.refill.row(k))
+        action = explorer(self.interp.sbms[int(sbm[k])].name, self._row(k))
         if action is not None:
             prim[k] = self._primitive(action)
+
+    def _row(self, k: int) -> PerceptVector:
+        """Slot k's percepts of this tick as its hooks get them (one object per tick, as the
+        single loop hands one to all of them), with the tick's batched states."""
+        got = self._rows.get(k)
+        if got is None:
+            if self._known:
+                if self._lists is None:
+                    self._lists = self.refill.rows()
+                lists = self._lists[k]
+                got = KnownStates(self.refill.layout, lists, self._known, int(self._column[k]))
+            else:
+                got = self.refill.row(k)
+            self._rows[k] = got
+        return got
 
     def _primitive(self, action: object) -> int:
         if not isinstance(action, str):
@@ -261,7 +289,7 @@ class Lane(BatchRunner):
         pattern = self._own[k][a]
         if self.active[k] != a:
             pattern.reset()
-        action = pattern.step(self.refill.row(k))
+        action = pattern.step(self._row(k))
         if action is not None:
             prim[k] = self._primitive(action)
 
@@ -270,26 +298,30 @@ class Lane(BatchRunner):
         acting: np.ndarray, sbm: np.ndarray, dbm: np.ndarray, ran: np.ndarray, prim: np.ndarray,
         explored: np.ndarray, done: np.ndarray,
     ) -> None:  # fmt: skip
-        """Each acting agent's observers see its tick as the single loop's record."""
-        names, sbms = self.patterns.names, self.interp.sbms
-        primitives = self.refill.primitive_names
-        for j, k in enumerate(live.tolist()):
-            observers = self.slots[k].observers
-            if not acting[k] or not observers:
-                continue
-            spec = sbms[int(sbm[k])]
+        """Each acting agent's observers see its tick as the single loop's record (its
+        fields looked up for all of them at once)."""
+        go = np.flatnonzero(acting[live] & self.watched[live])
+        ks = live[go]
+        values = [(name, level[go].tolist()) for name, level in levels.items()]
+        primitives, aps, dbms = self.refill.primitive_names, self._ap_names, self._dbm_names
+        fields = zip(
+            go.tolist(), ks.tolist(), self.tick[ks].tolist(), sbm[ks].tolist(),
+            (dbm[ks] + 1).tolist(), (ran[ks] + 1).tolist(), prim[ks].tolist(),
+            explored[ks].tolist(), strict=True,
+        )  # fmt: skip
+        for i, (j, k, tick, s, d, a, p, explore) in enumerate(fields):
             record = TickRecord(
-                int(self.tick[k]),
-                self.refill.row(k),
-                {name: float(level[j]) for name, level in levels.items()},
+                tick,
+                self._row(k),
+                {name: level[i] for name, level in values},
                 self._evaluation(ev, j),
-                spec.name,
-                None if dbm[k] < 0 else spec.dbm_names[int(dbm[k])],
-                None if ran[k] < 0 else names[int(ran[k])],
-                "explore" if explored[k] else "exploit",
-                primitives[int(prim[k])],
+                self._sbm_names[s],
+                dbms[s][d],
+                aps[a],
+                "explore" if explore else "exploit",
+                primitives[p],
             )
-            for observer in observers:
+            for observer in self.slots[k].observers:
                 self._call(k, done, observer.tick, record)
 
     def _evaluation(self, ev: BatchEvaluation, j: int) -> Evaluation:

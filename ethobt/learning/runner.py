@@ -55,10 +55,13 @@ Result = TypeVar("Result")
 @dataclass(frozen=True)
 class Protocol:
     """When learning stops: at the stopping rule (the default), or after a fixed number of
-    episodes or of successful ones, as the paper's experiments count them (Sec. 5.4)."""
+    episodes or of successful ones, as the paper's experiments count them (Sec. 5.4).
+    ``check``: a fixed protocol's final result gets the greedy check (off: an experiment
+    that reads only the episodes and the result skips those runs; the check is then empty)."""
 
     rule: bool = True
     successes: int | None = None
+    check: bool = True
 
 
 @dataclass
@@ -115,7 +118,7 @@ def _learn_until_verified(
     if not protocol.rule:
         found = candidate()
         if found is not None:
-            best = _Checked(found[1], check(found[1]))
+            best = _Checked(found[1], check(found[1]) if protocol.check else Verification(()))
             return done, best, best.check.complete
     return done, best, False
 
@@ -231,6 +234,8 @@ def greedy_policy(learner: Learner) -> dict[str, str]:
 
 
 def _misses(check: Verification) -> str:
+    if not check.runs:
+        return "(not checked)"
     return ", ".join(str(s) for s in check.scores if s.successes < s.runs)
 
 
