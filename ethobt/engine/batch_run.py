@@ -15,7 +15,7 @@ Learners (``explorer``), replaced patterns and observers stay with the single lo
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
@@ -273,6 +273,65 @@ class BatchRunner:
             level = (dynamic[name][going] + d.growth) - reduced
             level = np.where(level > d.min, level, d.min)
             dynamic[name][going] = np.where(level < d.max, level, d.max)
+
+    # The compiled form's public interface, for tick loops built on it (a lane of batched
+    # experiments: ethobt/learning/batch_lane.py); the private names above may change.
+
+    @property
+    def dynamic_drives(self) -> Mapping[str, DynamicDrive]:
+        """The drives whose level the loop keeps and advances (the others are expressions)."""
+        return self._dynamic
+
+    @property
+    def ap_index(self) -> Mapping[str, int]:
+        """Each action pattern's index, as ``aps``, ``tick_codes`` and ``advance`` number them."""
+        return self._ap_index
+
+    def levels(
+        self, dynamic: Mapping[str, np.ndarray], columns: np.ndarray,
+        rows: Callable[[int], PerceptVector],
+    ) -> dict[str, np.ndarray]:  # fmt: skip
+        """Every drive's level this tick: the kept ones as given, the rest from the percepts."""
+        levels = dict(dynamic)
+        for name, expr in self._expr:
+            levels[name] = expr(columns, rows)
+        return levels
+
+    def aps(self, sbm: np.ndarray, dbm: np.ndarray) -> np.ndarray:
+        """The AP index of each agent's selected DBM (-1: no DBM)."""
+        out: np.ndarray = self._dbm_ap[sbm, dbm + 1]
+        return out
+
+    def explore_aps(self, sbm: np.ndarray) -> np.ndarray:
+        """The AP index of each agent's SBM's explore branch (-1: none)."""
+        out: np.ndarray = self._explore[sbm]
+        return out
+
+    def terminal(self, sbm: np.ndarray) -> np.ndarray:
+        """Whether each agent's SBM is terminal (its goal ends the run)."""
+        out: np.ndarray = self._terminal_sbm[sbm]
+        return out
+
+    def tick_codes(
+        self, sbm: np.ndarray, dbm: np.ndarray, ran: np.ndarray, explored: np.ndarray
+    ) -> np.ndarray:
+        """One number per agent for what its tick ran, as ``run`` codes it (``segments``)."""
+        ap = (sbm * self._code_dbm + dbm + 1) * self._code_ap + ran + 1
+        out: np.ndarray = ap * 2 + explored
+        return out
+
+    def segments(
+        self, codes: np.ndarray, ap_names: tuple[str, ...]
+    ) -> dict[int, tuple[str, str | None, str | None, Mode, str]]:
+        """What each of ``codes`` stands for (see ``_segments``)."""
+        return self._segments(codes, ap_names)
+
+    def advance(
+        self, dynamic: dict[str, np.ndarray], patterns: BatchPatterns, ran: np.ndarray,
+        going: np.ndarray,
+    ) -> None:  # fmt: skip
+        """The kept drives of the agents ``going`` after they ran ``ran`` (see ``_advance``)."""
+        self._advance(dynamic, patterns, ran, going)
 
     def _check_nan(
         self,

@@ -93,7 +93,7 @@ class Lane(BatchRunner):
         self.busy = np.zeros(n, dtype=bool)
         self.tick = np.zeros(n, dtype=np.intp)
         self.limit = np.zeros(n, dtype=np.intp)
-        self.dynamic = {name: np.zeros(n) for name in self._dynamic}
+        self.dynamic = {name: np.zeros(n) for name in self.dynamic_drives}
         self.active = np.full(n, -2, dtype=np.intp)  # the AP that ran last (-2: none yet)
         self.codes = np.full((1, n), -1, dtype=np.int64)
         self.own = np.zeros((len(self.patterns.names) + 1, n), dtype=bool)  # replaced APs
@@ -118,7 +118,7 @@ class Lane(BatchRunner):
     def admit(self, requests: Sequence[Request]) -> None:
         """Start ``requests`` (at most :attr:`free`) in free slots, as ``interp.run`` starts."""
         slots = np.flatnonzero(~self.busy)[: len(requests)]
-        index = self._ap_index
+        index = self.ap_index
         for k, req in zip(slots.tolist(), requests, strict=True):
             limit = req.interp.task.world.max_steps if req.max_steps is None else req.max_steps
             info = RunInfo(req.interp.task, req.world, req.seed, req.start, limit)
@@ -126,7 +126,7 @@ class Lane(BatchRunner):
                 observer.start(info)
             self.slots[k], self.busy[k] = req, True
             self.tick[k], self.limit[k], self.active[k] = 0, limit, -2
-            for name, d in self._dynamic.items():
+            for name, d in self.dynamic_drives.items():
                 self.dynamic[name][k] = d.initial
             own = {index[n]: p for n, p in (req.patterns or {}).items() if n in index}
             self._own[k] = own
@@ -155,9 +155,7 @@ class Lane(BatchRunner):
         def rows(j: int) -> PerceptVector:
             return world.row(int(live[j]))
 
-        levels = {name: level[live] for name, level in self.dynamic.items()}
-        for name, expr in self._expr:
-            levels[name] = expr(cols, rows)
+        levels = self.levels({n: level[live] for n, level in self.dynamic.items()}, cols, rows)
         watched = bool(self.watched[live].any())
         self._rows, self._lists = {}, None
         self._column[live] = np.arange(len(live))
@@ -174,7 +172,7 @@ class Lane(BatchRunner):
                 self._end(int(live[j]), e.success, e.reason, e.message, done)
             ended |= hit
         plain = self.plain[live]
-        goal = ~ended & plain & self._terminal_sbm[ev.sbm] & ev.goal_active
+        goal = ~ended & plain & self.terminal(ev.sbm) & ev.goal_active
         for j in np.flatnonzero(goal).tolist():
             self._end(int(live[j]), True, "goal", goal_message(sbms[int(ev.sbm[j])].name), done)
         ended |= goal
@@ -197,27 +195,27 @@ class Lane(BatchRunner):
         sbm[live], dbm[live] = ev.sbm, ev.dbm
         prim = np.full(n, -1, dtype=np.intp)
         ran = np.full(n, -1, dtype=np.intp)
-        self._patterns(self._dbm_ap[sbm, dbm + 1], acting, prim, ran, done)
+        self._patterns(self.aps(sbm, dbm), acting, prim, ran, done)
         missing = acting & (prim < 0)
         for k in np.flatnonzero(missing & self.explores).tolist():
             ran[k] = -1
             explorer = self.slots[k].explorer  # type: ignore[union-attr]
             self._call(k, done, self._explored, k, explorer, sbm, prim)
         still = missing & (prim < 0)
-        self._patterns(np.where(still, self._explore[sbm], -1), still, prim, ran, done)
+        self._patterns(np.where(still, self.explore_aps(sbm), -1), still, prim, ran, done)
         acting &= (prim >= 0) & ~done
         for k in np.flatnonzero(self.busy & ~acting & ~done).tolist():
             self._result(k).reason = "stopped"
             self._result(k).message = cannot_act(sbms[int(sbm[k])].name)
             done[k] = True
         self.active = np.where(acting, ran, self.active)
-        code = ((sbm * self._code_dbm + dbm + 1) * self._code_ap + ran + 1) * 2 + missing
+        code = self.tick_codes(sbm, dbm, ran, missing)
         at = np.flatnonzero(acting)
         self.codes[self.tick[at], at] = code[at]
         if watched:
             self._observe(live, ev, levels, acting, sbm, dbm, ran, prim, missing, done)
             acting &= ~done
-        self._advance(self.dynamic, self.patterns, ran, acting)
+        self.advance(self.dynamic, self.patterns, ran, acting)
         self.columns = world.act(prim, acting)
         self.tick[acting] += 1
         return [self._finish(k) for k in np.flatnonzero(done).tolist()]
@@ -368,11 +366,11 @@ class Lane(BatchRunner):
 
     def _timeline(self, result: RunResult, codes: np.ndarray, ap_names: tuple[str, ...]) -> None:
         """The episode's timeline, counts and switches from its codes, a segment at a time, as
-        the single loop names them (:meth:`BatchRunner._segments`)."""
+        the single loop names them (:meth:`BatchRunner.segments`)."""
         if not codes.size:
             return
         cuts = [0, *(np.flatnonzero(np.diff(codes)) + 1).tolist(), len(codes)]
-        named = self._segments(codes, ap_names)
+        named = self.segments(codes, ap_names)
         for start, end in zip(cuts[:-1], cuts[1:], strict=True):
             sbm, dbm, ap, mode, _ = named[int(codes[start])]
             Interpreter.extend_timeline(result, start, end, sbm, dbm, ap, mode)
