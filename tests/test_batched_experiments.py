@@ -16,7 +16,7 @@ from ethobt.dsl.world import World
 from ethobt.engine.interpreter import Interpreter
 from ethobt.engine.kinds.policy import PolicyAP
 from ethobt.engine.settings import RunSettings
-from ethobt.learning import batched, learn_ap, learn_sbm, learn_sbms, save
+from ethobt.learning import Protocol, batched, learn_ap, learn_sbm, learn_sbms, save
 from ethobt.learning.batch_lane import Request
 from ethobt.learning.verify import check_seeds, verify, world_starts
 
@@ -191,3 +191,18 @@ def test_asm_tables_compare_finds_the_batched_tables_and_records_identical(
     out = capsys.readouterr().out
     assert "outputs identical: yes" in out
     assert "Table 3, protocol 'paper'" in out
+
+
+def test_a_fixed_protocol_without_its_final_check_learns_the_same_and_runs_no_check() -> None:
+    loaded = load_task(TASKS / "pbig_learn.yaml")
+    runs = [
+        learn_ap(loaded, _world(loaded, False), "turn", seed=3, episodes=4, start="left",
+                 protocol=Protocol(rule=False, check=check))
+        for check in (True, False)
+    ]  # fmt: skip
+    checked, unchecked = ([(e.success, e.reason, e.steps) for e in r.episodes] for r in runs)
+    assert unchecked == checked
+    assert runs[1].edits == runs[0].edits and runs[1].new_text == runs[0].new_text
+    assert runs[1].edits  # a policy was learned, so the check had something to run
+    assert runs[0].check is not None and runs[0].check.runs > 0
+    assert runs[1].check is not None and runs[1].check.runs == 0 and not runs[1].verified
