@@ -29,6 +29,12 @@ ROOT = Path(__file__).resolve().parent.parent
 J = TypeVar("J")
 R = TypeVar("R")
 
+#: Batched shards per worker: a worker that ends its shard early takes another, since jobs
+#: differ much in length (to the stopping rule, SPRL took 11 episodes on average, Dyna-Q 30,
+#: in learn_reliability's slice); with one shard per worker, one worker idled while the other
+#: ran on (docs/scaling.md).
+SHARDS_PER_WORKER = 4
+
 
 def add_options(parser: argparse.ArgumentParser, store: str) -> None:
     """The shard options, with ``results/<store>`` as the default store."""
@@ -121,9 +127,9 @@ class Shards:
         self, what: str, name: str, fn: Callable[[J], R], jobs: Sequence[J], batched: bool = False
     ) -> list[R]:
         """``[fn(job) for job in jobs]`` as shards named ``name-<job fields>-<files hash>``;
-        ``batched``: as one shard per worker (``--jobs``; one inline), each running its jobs'
-        episodes as one batch (:func:`ethobt.learning.batched.map_jobs`), named by a hash of
-        its jobs. Either way the results are in the order of ``jobs``."""
+        ``batched``: as :data:`SHARDS_PER_WORKER` shards per worker (``--jobs``; one inline),
+        each running its jobs' episodes as one batch (:func:`ethobt.learning.batched.map_jobs`),
+        named by a hash of its jobs. Either way the results are in the order of ``jobs``."""
         a = self.args
         if not batched:
             task = self.bar.add_task(what, total=len(jobs))
@@ -132,7 +138,8 @@ class Shards:
                 jobs=a.jobs, address=a.address, retries=a.retries, store=a.store,
                 on_done=lambda *_: self.bar.advance(task),
             )  # fmt: skip
-        k = 1 if a.backend == "inline" else min(len(jobs), a.jobs or default_jobs())
+        workers = a.jobs or default_jobs()
+        k = 1 if a.backend == "inline" else min(len(jobs), SHARDS_PER_WORKER * workers)
         chunks = [list(jobs[i::k]) for i in range(k)]  # interleaved: alike jobs spread out
         keys = [job_key(f"{name}-batch", hashlib.sha256(repr(c).encode()).hexdigest()[:12],
                         self.files) for c in chunks]  # fmt: skip

@@ -168,14 +168,15 @@ def _square(k: int) -> int:
 
 @pytest.mark.parametrize("backend", ["inline", "local"])
 def test_batched_shards_return_the_jobs_results_in_job_order(tmp_path: Path, backend: str) -> None:
-    from benchmarks.sharding import Shards
+    from benchmarks.sharding import SHARDS_PER_WORKER, Shards
 
     args = argparse.Namespace(backend=backend, address=None, jobs=2, retries=0, store=tmp_path)
-    jobs = list(range(7))
+    jobs = list(range(11))
     with Shards(args, "files") as shards:
         got = shards.map("squares", "sq", _square, jobs, batched=True)
     assert got == [k * k for k in jobs]
-    assert len(list(tmp_path.iterdir())) == (1 if backend == "inline" else 2)  # shards stored
+    shards_made = 1 if backend == "inline" else min(11, 2 * SHARDS_PER_WORKER)
+    assert len(list(tmp_path.iterdir())) == shards_made  # shards stored
 
 
 def test_asm_tables_compare_finds_the_batched_tables_and_records_identical(

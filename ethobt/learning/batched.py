@@ -242,14 +242,12 @@ class Pool:
                     self._cond.wait()
                 queue, self._queue = self._queue, []
             ended = self._admit(queue)
-            lanes = [lane for group in self._lanes.values() for lane in group]
+            # an idle lane is kept for the next episodes of its task (building one compiles
+            # the task's evaluation, patterns and states anew)
+            lanes = [ln for group in self._lanes.values() for ln in group if ln.busy.any()]
             if not lanes and not ended:
                 return
             ended += [req for lane in lanes for req in lane.step()]
-            for key, group in list(self._lanes.items()):
-                group[:] = [lane for lane in group if lane.busy.any()]
-                if not group:
-                    del self._lanes[key]
             woken = []
             for req in ended:
                 sub = self._owner.pop(id(req))
