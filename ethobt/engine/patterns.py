@@ -20,7 +20,7 @@ from ethobt.dsl.world import PerceptLayout, Percepts, PerceptVector
 
 class KnownStates(PerceptVector):
     """Percepts whose encodings a batch already made: ``states[key][column]`` is what the
-    encoder of that :attr:`StateEncoder.key` gives for them (a lane of batched experiments,
+    :class:`StateEncoder` whose ``key`` that is gives for them (a lane of batched experiments,
     ethobt/learning/batch_states.py), so :meth:`StateEncoder.encode` reads it instead of
     evaluating its features again."""
 
