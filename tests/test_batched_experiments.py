@@ -16,7 +16,7 @@ from ethobt.dsl.world import World
 from ethobt.engine.interpreter import Interpreter
 from ethobt.engine.kinds.policy import PolicyAP
 from ethobt.engine.settings import RunSettings
-from ethobt.learning import batched, learn_ap, learn_sbm, learn_sbms, save
+from ethobt.learning import Protocol, batched, learn_ap, learn_sbm, learn_sbms, save
 from ethobt.learning.batch_lane import Request
 from ethobt.learning.verify import check_seeds, verify, world_starts
 
@@ -168,14 +168,15 @@ def _square(k: int) -> int:
 
 @pytest.mark.parametrize("backend", ["inline", "local"])
 def test_batched_shards_return_the_jobs_results_in_job_order(tmp_path: Path, backend: str) -> None:
-    from benchmarks.sharding import Shards
+    from benchmarks.sharding import SHARDS_PER_WORKER, Shards
 
     args = argparse.Namespace(backend=backend, address=None, jobs=2, retries=0, store=tmp_path)
-    jobs = list(range(7))
+    jobs = list(range(11))
     with Shards(args, "files") as shards:
         got = shards.map("squares", "sq", _square, jobs, batched=True)
     assert got == [k * k for k in jobs]
-    assert len(list(tmp_path.iterdir())) == (1 if backend == "inline" else 2)  # shards stored
+    shards_made = 1 if backend == "inline" else min(11, 2 * SHARDS_PER_WORKER)
+    assert len(list(tmp_path.iterdir())) == shards_made  # shards stored
 
 
 def test_asm_tables_compare_finds_the_batched_tables_and_records_identical(
@@ -191,3 +192,18 @@ def test_asm_tables_compare_finds_the_batched_tables_and_records_identical(
     out = capsys.readouterr().out
     assert "outputs identical: yes" in out
     assert "Table 3, protocol 'paper'" in out
+
+
+def test_a_fixed_protocol_without_its_final_check_learns_the_same_and_runs_no_check() -> None:
+    loaded = load_task(TASKS / "pbig_learn.yaml")
+    runs = [
+        learn_ap(loaded, _world(loaded, False), "turn", seed=3, episodes=4, start="left",
+                 protocol=Protocol(rule=False, check=check))
+        for check in (True, False)
+    ]  # fmt: skip
+    checked, unchecked = ([(e.success, e.reason, e.steps) for e in r.episodes] for r in runs)
+    assert unchecked == checked
+    assert runs[1].edits == runs[0].edits and runs[1].new_text == runs[0].new_text
+    assert runs[1].edits  # a policy was learned, so the check had something to run
+    assert runs[0].check is not None and runs[0].check.runs > 0
+    assert runs[1].check is not None and runs[1].check.runs == 0 and not runs[1].verified

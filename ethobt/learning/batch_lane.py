@@ -39,8 +39,9 @@ from ethobt.engine.interpreter import (
 )
 from ethobt.engine.nan import nan_error
 from ethobt.engine.observers import Observer, RunInfo, RunResult, TickRecord
-from ethobt.engine.patterns import build_patterns
+from ethobt.engine.patterns import KnownStates, build_patterns
 from ethobt.engine.values import Evaluation
+from ethobt.learning.batch_states import BatchStates
 
 
 class RefillWorld(BatchWorld, Protocol):
@@ -92,7 +93,7 @@ class Lane(BatchRunner):
         self.busy = np.zeros(n, dtype=bool)
         self.tick = np.zeros(n, dtype=np.intp)
         self.limit = np.zeros(n, dtype=np.intp)
-        self.dynamic = {name: np.zeros(n) for name in self._dynamic}
+        self.dynamic = {name: np.zeros(n) for name in self.dynamic_drives}
         self.active = np.full(n, -2, dtype=np.intp)  # the AP that ran last (-2: none yet)
         self.codes = np.full((1, n), -1, dtype=np.int64)
         self.own = np.zeros((len(self.patterns.names) + 1, n), dtype=bool)  # replaced APs
@@ -101,6 +102,14 @@ class Lane(BatchRunner):
         self.plain = np.ones(n, dtype=bool)  # no ``until``: a terminal SBM's goal ends the run
         self.explores = np.zeros(n, dtype=bool)  # has an explorer
         self.watched = np.zeros(n, dtype=bool)  # has observers
+        self.states = BatchStates(interp.encoders, world.layout)
+        self._known: Mapping[object, list[str]] = {}  # this tick's states, per live column
+        self._column = np.zeros(n, dtype=np.intp)  # slot -> its column in this tick's live
+        self._rows: dict[int, PerceptVector] = {}  # this tick's percepts handed to hooks
+        self._lists: list[list[float | bool]] | None = None  # this tick's rows, made at once
+        self._sbm_names = [s.name for s in interp.sbms]
+        self._dbm_names = [[None, *s.dbm_names] for s in interp.sbms]  # by DBM index + 1
+        self._ap_names = [None, *self.patterns.names]  # by AP index + 1
 
     @property
     def free(self) -> int:
@@ -109,7 +118,7 @@ class Lane(BatchRunner):
     def admit(self, requests: Sequence[Request]) -> None:
         """Start ``requests`` (at most :attr:`free`) in free slots, as ``interp.run`` starts."""
         slots = np.flatnonzero(~self.busy)[: len(requests)]
-        index = self._ap_index
+        index = self.ap_index
         for k, req in zip(slots.tolist(), requests, strict=True):
             limit = req.interp.task.world.max_steps if req.max_steps is None else req.max_steps
             info = RunInfo(req.interp.task, req.world, req.seed, req.start, limit)
@@ -117,7 +126,7 @@ class Lane(BatchRunner):
                 observer.start(info)
             self.slots[k], self.busy[k] = req, True
             self.tick[k], self.limit[k], self.active[k] = 0, limit, -2
-            for name, d in self._dynamic.items():
+            for name, d in self.dynamic_drives.items():
                 self.dynamic[name][k] = d.initial
             own = {index[n]: p for n, p in (req.patterns or {}).items() if n in index}
             self._own[k] = own
@@ -146,10 +155,12 @@ class Lane(BatchRunner):
         def rows(j: int) -> PerceptVector:
             return world.row(int(live[j]))
 
-        levels = {name: level[live] for name, level in self.dynamic.items()}
-        for name, expr in self._expr:
-            levels[name] = expr(cols, rows)
+        levels = self.levels({n: level[live] for n, level in self.dynamic.items()}, cols, rows)
         watched = bool(self.watched[live].any())
+        self._rows, self._lists = {}, None
+        self._column[live] = np.arange(len(live))
+        hooked = watched or bool(self.own[:, live].any())
+        self._known = self.states(cols, rows) if hooked else {}
         ev = self.evaluator.evaluate(cols, levels, rows, keep=watched)
         done = np.zeros(n, dtype=bool)
         self._finite(live, cols, levels, ev, done)
@@ -161,7 +172,7 @@ class Lane(BatchRunner):
                 self._end(int(live[j]), e.success, e.reason, e.message, done)
             ended |= hit
         plain = self.plain[live]
-        goal = ~ended & plain & self._terminal_sbm[ev.sbm] & ev.goal_active
+        goal = ~ended & plain & self.terminal(ev.sbm) & ev.goal_active
         for j in np.flatnonzero(goal).tolist():
             self._end(int(live[j]), True, "goal", goal_message(sbms[int(ev.sbm[j])].name), done)
         ended |= goal
@@ -184,27 +195,27 @@ class Lane(BatchRunner):
         sbm[live], dbm[live] = ev.sbm, ev.dbm
         prim = np.full(n, -1, dtype=np.intp)
         ran = np.full(n, -1, dtype=np.intp)
-        self._patterns(self._dbm_ap[sbm, dbm + 1], acting, prim, ran, done)
+        self._patterns(self.aps(sbm, dbm), acting, prim, ran, done)
         missing = acting & (prim < 0)
         for k in np.flatnonzero(missing & self.explores).tolist():
             ran[k] = -1
             explorer = self.slots[k].explorer  # type: ignore[union-attr]
             self._call(k, done, self._explored, k, explorer, sbm, prim)
         still = missing & (prim < 0)
-        self._patterns(np.where(still, self._explore[sbm], -1), still, prim, ran, done)
+        self._patterns(np.where(still, self.explore_aps(sbm), -1), still, prim, ran, done)
         acting &= (prim >= 0) & ~done
         for k in np.flatnonzero(self.busy & ~acting & ~done).tolist():
             self._result(k).reason = "stopped"
             self._result(k).message = cannot_act(sbms[int(sbm[k])].name)
             done[k] = True
         self.active = np.where(acting, ran, self.active)
-        code = ((sbm * self._code_dbm + dbm + 1) * self._code_ap + ran + 1) * 2 + missing
+        code = self.tick_codes(sbm, dbm, ran, missing)
         at = np.flatnonzero(acting)
         self.codes[self.tick[at], at] = code[at]
         if watched:
             self._observe(live, ev, levels, acting, sbm, dbm, ran, prim, missing, done)
             acting &= ~done
-        self._advance(self.dynamic, self.patterns, ran, acting)
+        self.advance(self.dynamic, self.patterns, ran, acting)
         self.columns = world.act(prim, acting)
         self.tick[acting] += 1
         return [self._finish(k) for k in np.flatnonzero(done).tolist()]
@@ -233,9 +244,24 @@ class Lane(BatchRunner):
             done[k] = True
 
     def _explored(self, k: int, explorer: Explorer, sbm: np.ndarray, prim: np.ndarray) -> None:
-        action = explorer(self.interp.sbms[int(sbm[k])].name, self.refill.row(k))
+        action = explorer(self.interp.sbms[int(sbm[k])].name, self._row(k))
         if action is not None:
             prim[k] = self._primitive(action)
+
+    def _row(self, k: int) -> PerceptVector:
+        """Slot k's percepts of this tick as its hooks get them (one object per tick, as the
+        single loop hands one to all of them), with the tick's batched states."""
+        got = self._rows.get(k)
+        if got is None:
+            if self._known:
+                if self._lists is None:
+                    self._lists = self.refill.rows()
+                lists = self._lists[k]
+                got = KnownStates(self.refill.layout, lists, self._known, int(self._column[k]))
+            else:
+                got = self.refill.row(k)
+            self._rows[k] = got
+        return got
 
     def _primitive(self, action: object) -> int:
         if not isinstance(action, str):
@@ -261,7 +287,7 @@ class Lane(BatchRunner):
         pattern = self._own[k][a]
         if self.active[k] != a:
             pattern.reset()
-        action = pattern.step(self.refill.row(k))
+        action = pattern.step(self._row(k))
         if action is not None:
             prim[k] = self._primitive(action)
 
@@ -270,26 +296,30 @@ class Lane(BatchRunner):
         acting: np.ndarray, sbm: np.ndarray, dbm: np.ndarray, ran: np.ndarray, prim: np.ndarray,
         explored: np.ndarray, done: np.ndarray,
     ) -> None:  # fmt: skip
-        """Each acting agent's observers see its tick as the single loop's record."""
-        names, sbms = self.patterns.names, self.interp.sbms
-        primitives = self.refill.primitive_names
-        for j, k in enumerate(live.tolist()):
-            observers = self.slots[k].observers
-            if not acting[k] or not observers:
-                continue
-            spec = sbms[int(sbm[k])]
+        """Each acting agent's observers see its tick as the single loop's record (its
+        fields looked up for all of them at once)."""
+        go = np.flatnonzero(acting[live] & self.watched[live])
+        ks = live[go]
+        values = [(name, level[go].tolist()) for name, level in levels.items()]
+        primitives, aps, dbms = self.refill.primitive_names, self._ap_names, self._dbm_names
+        fields = zip(
+            go.tolist(), ks.tolist(), self.tick[ks].tolist(), sbm[ks].tolist(),
+            (dbm[ks] + 1).tolist(), (ran[ks] + 1).tolist(), prim[ks].tolist(),
+            explored[ks].tolist(), strict=True,
+        )  # fmt: skip
+        for i, (j, k, tick, s, d, a, p, explore) in enumerate(fields):
             record = TickRecord(
-                int(self.tick[k]),
-                self.refill.row(k),
-                {name: float(level[j]) for name, level in levels.items()},
+                tick,
+                self._row(k),
+                {name: level[i] for name, level in values},
                 self._evaluation(ev, j),
-                spec.name,
-                None if dbm[k] < 0 else spec.dbm_names[int(dbm[k])],
-                None if ran[k] < 0 else names[int(ran[k])],
-                "explore" if explored[k] else "exploit",
-                primitives[int(prim[k])],
+                self._sbm_names[s],
+                dbms[s][d],
+                aps[a],
+                "explore" if explore else "exploit",
+                primitives[p],
             )
-            for observer in observers:
+            for observer in self.slots[k].observers:
                 self._call(k, done, observer.tick, record)
 
     def _evaluation(self, ev: BatchEvaluation, j: int) -> Evaluation:
@@ -336,11 +366,11 @@ class Lane(BatchRunner):
 
     def _timeline(self, result: RunResult, codes: np.ndarray, ap_names: tuple[str, ...]) -> None:
         """The episode's timeline, counts and switches from its codes, a segment at a time, as
-        the single loop names them (:meth:`BatchRunner._segments`)."""
+        the single loop names them (:meth:`BatchRunner.segments`)."""
         if not codes.size:
             return
         cuts = [0, *(np.flatnonzero(np.diff(codes)) + 1).tolist(), len(codes)]
-        named = self._segments(codes, ap_names)
+        named = self.segments(codes, ap_names)
         for start, end in zip(cuts[:-1], cuts[1:], strict=True):
             sbm, dbm, ap, mode, _ = named[int(codes[start])]
             Interpreter.extend_timeline(result, start, end, sbm, dbm, ap, mode)
