@@ -33,6 +33,7 @@ import shutil
 import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -61,7 +62,7 @@ from ethobt.dsl.loading import LoadedTask, load_task  # noqa: E402
 from ethobt.dsl.world import World  # noqa: E402
 from ethobt.engine.interpreter import Interpreter  # noqa: E402
 from ethobt.engine.kinds.policy import PolicyPattern  # noqa: E402
-from ethobt.engine.observers import RunResult  # noqa: E402
+from ethobt.engine.observers import Observer, RunResult  # noqa: E402
 from ethobt.engine.settings import RunSettings  # noqa: E402
 from ethobt.learning import Protocol, batched, learn_ap, learn_sbm, save  # noqa: E402
 from ethobt.learning.episodes import SequenceExplorer, run_dbm_episode  # noqa: E402
@@ -85,14 +86,25 @@ def world(loaded: LoadedTask, seed: int = 0) -> World:
     return batched.batchable(made, RunSettings.resolve(loaded.task)) if batched.in_batch() else made
 
 
-def run_with(loaded: LoadedTask, policies: dict[str, Any], seed: int, start: str) -> RunResult:
+def run_with(
+    loaded: LoadedTask,
+    policies: dict[str, Any],
+    seed: int,
+    start: str,
+    observers: Sequence[Observer] = (),
+) -> RunResult:
     """One greedy run of the whole task with ``policies`` in place of the hand-coded APs."""
     aps = dict(loaded.task.action_patterns)
     aps.update({ap: PolicyPattern.model_validate(body) for ap, body in policies.items()})
     task = loaded.task.model_copy(update={"action_patterns": aps})
     own = {ap: p for ap, p in Interpreter(task).patterns.items() if ap in policies}
     return batched.run_episode(
-        Interpreter(loaded.task), world(loaded), seed=seed, start=start, patterns=own
+        Interpreter(loaded.task),
+        world(loaded),
+        seed=seed,
+        start=start,
+        patterns=own,
+        observers=observers,
     )
 
 
