@@ -68,28 +68,6 @@ def test_failed_episode_leaves_the_model_untouched() -> None:
     assert sprl.episodes == 2
 
 
-def test_failed_episode_is_kept_in_the_experience_and_not_in_the_ltm() -> None:
-    sprl = Sprl(["a", "b"], SPEC, seed=0)
-    play(sprl, EPISODE, True)
-    play(sprl, [("s0", "b", "s3"), ("s3", "a", "s3")], False)
-    tried = {(s, a, t): n for s, a, t, _, n in sprl.experience.tuples()}
-    assert tried[("s0", "b", "s3")] == 1 and tried[("s3", "a", "s3")] == 1
-    assert tried[("s2", "a", GOAL)] == 1  # successful episodes are experience too
-    assert ("s0", "b", "s3") not in {(s, a, t) for s, a, t, _, _ in sprl.ltm.tuples()}
-
-
-def test_policy_follows_the_ltm_where_it_knows_and_the_experience_where_failures_went() -> None:
-    sprl = Sprl(["a", "b", "c"], SPEC, seed=0)
-    play(sprl, EPISODE, True)
-    # failed tries: from s3 (never in a successful episode) "c" led into s1, "a" nowhere useful;
-    # from s1, "c" reached s2 as well, but the LTM's own path decides in an LTM state
-    play(sprl, [("s3", "a", "s4"), ("s4", "a", "s3"), ("s3", "c", "s1"), ("s1", "c", "s2")], False)
-    policy = sprl.policy()
-    assert {s: policy[s] for s in ("s0", "s1", "s2")} == {"s0": "a", "s1": "b", "s2": "a"}
-    assert policy["s3"] == "c" and policy["s4"] == "a"  # s4 -a-> s3 -c-> s1 ...
-    assert set(policy) == {"s0", "s1", "s2", "s3", "s4"}
-
-
 def test_q_learning_rewards_the_goal_and_dyna_plans_from_its_model() -> None:
     q = QLearning(["a", "b"], SPEC, seed=0)
     play(q, EPISODE, True)
@@ -109,7 +87,6 @@ def test_learner_state_resumes_from_json() -> None:
     again = Sprl(["a", "b"], SPEC, seed=3)
     again.load_json(sprl.to_json())
     assert again.q.values == sprl.q.values and again.ltm.tuples() == sprl.ltm.tuples()
-    assert again.experience.tuples() == sprl.experience.tuples() != []
     assert again.episodes == 1
     with pytest.raises(ValueError, match="other actions"):
         Sprl(["a"], SPEC, seed=3).load_json(sprl.to_json())

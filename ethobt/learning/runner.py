@@ -223,11 +223,10 @@ def learn_ap(
 
 def greedy_policy(learner: Learner) -> dict[str, str]:
     """The policy a learner has learned: for SPRL the actions of its model's shortest paths
-    to the goal (Fig. 7) in every LTM state, and through its experience elsewhere
-    (:meth:`Sprl.policy`); for the Q-learning baselines the greedy action of every state with
-    a positive Q."""
+    to the goal (Fig. 7), for every state in the LTM; for the Q-learning baselines the
+    greedy action of every state with a positive Q."""
     if isinstance(learner, Sprl):
-        return learner.policy()
+        return {s: a for s, a, _ in learner.ltm.shortest_path_tuples()}
     return learner.q.greedy()
 
 

@@ -6,10 +6,7 @@ TD-updated; a transition into failure (out of the arena) is updated towards 0. E
 transitions are kept aside and, only if the episode reached the goal, added to the LTM (failed
 episodes are excluded from the model, Sec. 5.4); then the shortest paths from all LTM states to
 the goal are found (Fig. 7) and every (s, a) on them gets ``Q = η(1 − Q) + Q`` and
-``v_LTM = η(1 − v_LTM) + v_LTM``. Beside the LTM, SPRL keeps its experience: the same kind of
-graph over every transition it tried, failed episodes included, which the learned policy uses
-in states no successful episode reached (:func:`ethobt.learning.runner.greedy_policy`). Pure:
-no I/O.
+``v_LTM = η(1 − v_LTM) + v_LTM``. Pure: no I/O.
 """
 
 from __future__ import annotations
@@ -30,7 +27,6 @@ class Sprl(Learner):
     def __init__(self, actions: Sequence[str], spec: LearningSpec, seed: int) -> None:
         super().__init__(actions, spec, seed)
         self.ltm = LongTermMemory()
-        self.experience = LongTermMemory()  # every tried (s, a, s'); its v_LTM stays 0
         self._episode: list[Tuple] = []
 
     def step(self, s: str, a: str, s_next: str, outcome: Outcome) -> None:
@@ -40,7 +36,6 @@ class Sprl(Learner):
             q = self.q.get(s, a)
             self.q.set(s, a, q + self.spec.alpha * (self.spec.gamma * successor - q))
         self._episode.append((s, a, GOAL if outcome == "goal" else s_next))
-        self.experience.add(*self._episode[-1])
 
     def end_episode(self, success: bool) -> None:
         super().end_episode(success)
@@ -61,25 +56,12 @@ class Sprl(Learner):
         self.ltm.reinforce(tuples, eta)
         return tuples
 
-    def policy(self) -> dict[str, str]:
-        """The learned policy: in every LTM state the action of its shortest path to the goal
-        (Fig. 7); in a state only failed or unfinished tries reached, the action of its
-        shortest path through the experience (every tried transition, the same step costs)."""
-        learned = {s: a for s, a, _ in self.ltm.shortest_path_tuples()}
-        tried = self.experience.shortest_path_tuples()
-        return learned | {s: a for s, a, _ in tried if s not in learned}
-
     def to_json(self) -> LearnerState:
-        return {
-            **super().to_json(),
-            "ltm": self.ltm.to_json(),
-            "experience": self.experience.to_json(),
-        }
+        return {**super().to_json(), "ltm": self.ltm.to_json()}
 
     def load_json(self, data: LearnerState) -> None:
         super().load_json(data)
         self.ltm = LongTermMemory.from_json(data.get("ltm", {}))
-        self.experience = LongTermMemory.from_json(data.get("experience", {}))
 
 
 #: The ``sprl`` learning method, registered through the ``ethobt.learners`` entry point.

@@ -38,8 +38,6 @@ class LearnerState(_TableState, total=False):
     model: list[list[str | float | bool]]
     #: SPRL's long-term memory (Sec. 5.4)
     ltm: LtmState
-    #: every transition SPRL tried, failed episodes included (same rows; v stays 0)
-    experience: LtmState
 
 
 class QTable:
