@@ -1,7 +1,9 @@
 """The batched arena's ``hypot`` and ``atan2`` on arrays against their single-world bits.
 
-``sims/kinematic_math.py``'s array ``hypot`` must give ``math.hypot``'s bits and its array
-``atan2`` the bits of its float ``atan2`` (which the single world calls), element by element.
+``sims/kinematic_math.py``'s array ``hypot`` and ``atan2`` must give the bits of its float
+``hypot`` and ``atan2`` (which the single world calls), element by element. Beside that it
+counts how often, and by how many ulp, the arena's ``hypot`` differs from ``math.hypot`` on
+arena-sized pairs (|x|, |y| < 3 m), for docs/scaling.md.
 This draws N random pairs (a quarter arena-sized, a quarter over every exponent, some with
 ``|x| == |y|``, the rest as tests/test_batch.py draws them) plus every pair of 22 edge values
 (zeros, subnormals, the largest floats, infinities, NaN) and counts the differences.
@@ -44,10 +46,18 @@ def draws(rng: np.random.Generator, k: int) -> tuple[np.ndarray, np.ndarray]:
 def differences(x: np.ndarray, y: np.ndarray) -> tuple[int, int]:
     """How many pairs differ in ``hypot`` and in ``atan2`` (by bits)."""
     pairs = list(zip(x.tolist(), y.tolist(), strict=True))
-    want_h = np.array([math.hypot(a, b) for a, b in pairs])
+    want_h = np.array([hypot(a, b) for a, b in pairs])
     want_a = np.array([atan2(b, a) for a, b in pairs])
     return (int(np.sum(hypot(x, y).view(np.int64) != want_h.view(np.int64))),
             int(np.sum(atan2(y, x).view(np.int64) != want_a.view(np.int64))))  # fmt: skip
+
+
+def against_math(x: np.ndarray, y: np.ndarray) -> tuple[int, int]:
+    """How many arena-sized pairs the arena's ``hypot`` gives other bits than ``math.hypot``
+    for, and the most ulp it is off."""
+    exact = np.array([math.hypot(a, b) for a, b in zip(x.tolist(), y.tolist(), strict=True)])
+    ulps = np.abs(hypot(x, y).view(np.int64) - exact.view(np.int64))
+    return int(np.count_nonzero(ulps)), int(ulps.max())
 
 
 def main(argv: list[str]) -> int:
@@ -56,12 +66,18 @@ def main(argv: list[str]) -> int:
     start = time.perf_counter()
     edge = np.array([(a, b) for a in EDGES for b in EDGES]).T
     bad_h, bad_a = differences(edge[0], edge[1])
+    off = worst = arena = 0
     for at in range(0, n, 1_000_000):
-        h, a = differences(*draws(rng, min(1_000_000, n - at)))
+        x, y = draws(rng, min(1_000_000, n - at))
+        h, a = differences(x, y)
         bad_h, bad_a = bad_h + h, bad_a + a
-    print(f"{n:,} random pairs and {edge.shape[1]} edge pairs: hypot differs from math.hypot "
-          f"on {bad_h}, array atan2 from float atan2 on {bad_a} "
-          f"({time.perf_counter() - start:.0f} s)")  # fmt: skip
+        q = len(x) // 4  # the arena-sized quarter
+        k, most = against_math(x[:q], y[:q])
+        off, worst, arena = off + k, max(worst, most), arena + q
+    print(f"{n:,} random pairs and {edge.shape[1]} edge pairs: array hypot differs from float "
+          f"hypot on {bad_h}, array atan2 from float atan2 on {bad_a}; on {arena:,} arena-sized "
+          f"pairs hypot differs from math.hypot on {off:,} ({100 * off / arena:.1f} %), by at "
+          f"most {worst} ulp ({time.perf_counter() - start:.0f} s)")  # fmt: skip
     return 1 if bad_h or bad_a else 0
 
 

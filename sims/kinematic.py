@@ -29,7 +29,7 @@ from ethobt.dsl.world import (
 )
 from ethobt.sims import arena
 from ethobt.sims.arena import ARENA_PERCEPTS
-from ethobt.sims.kinematic_math import atan2
+from ethobt.sims.kinematic_math import atan2, hypot
 from ethobt.sims.params import ArenaParams, resolve
 
 #: The slots of this world's percept vectors: the arena's percepts, then the ground truth.
@@ -42,17 +42,18 @@ LAYOUT = PerceptLayout(
 def relative(pose: tuple[float, float, float], point: tuple[float, float]) -> tuple[float, float]:
     """(bearing in degrees, positive to the left; distance in metres) of a point from a pose.
 
-    The angle is :func:`ethobt.sims.kinematic_math.atan2`, which the batched arena computes
-    with the same bits (docs/scaling.md)."""
+    The angle and the distance are :func:`ethobt.sims.kinematic_math.atan2` and
+    :func:`~ethobt.sims.kinematic_math.hypot`, which the batched arena computes with the same
+    bits (docs/scaling.md)."""
     dx, dy = point[0] - pose[0], point[1] - pose[1]
-    return wrap_degrees(math.degrees(atan2(dy, dx)) - pose[2]), math.hypot(dx, dy)
+    return wrap_degrees(math.degrees(atan2(dy, dx)) - pose[2]), hypot(dx, dy)
 
 
 def pushed(robot: tuple[float, float], box: tuple[float, float]) -> tuple[float, float] | None:
     """Where a box overlapping the robot at ``robot`` is pushed (out by the overlap, stopped by
     the walls), or None if it does not touch the robot."""
     dx, dy = box[0] - robot[0], box[1] - robot[1]
-    dist = math.hypot(dx, dy)
+    dist = hypot(dx, dy)
     reach = arena.ROBOT_RADIUS + arena.BOX_HALF
     if dist >= reach or dist == 0.0:
         return None
@@ -152,7 +153,7 @@ class KinematicWorld:
         self.box = moved
         # A box stopped by the wall pushes the robot back out of it.
         dx, dy = moved[0] - x, moved[1] - y
-        dist = math.hypot(dx, dy)
+        dist = hypot(dx, dy)
         reach = arena.ROBOT_RADIUS + arena.BOX_HALF
         if 0.0 < dist < reach:
             back = reach - dist
@@ -160,7 +161,7 @@ class KinematicWorld:
 
     def _docked(self) -> bool:
         x, y, _ = self.pose
-        return math.hypot(x - arena.DOCK_CENTRE[0], y - arena.DOCK_CENTRE[1]) <= arena.DOCK_RADIUS
+        return hypot(x - arena.DOCK_CENTRE[0], y - arena.DOCK_CENTRE[1]) <= arena.DOCK_RADIUS
 
     # --- perception -----------------------------------------------------------------------
     def _observe(self, name: str, where: tuple[float, float]) -> tuple[bool, float, float]:
@@ -183,7 +184,7 @@ class KinematicWorld:
         """This tick's percepts in the slots of :data:`LAYOUT` (the fast path of ethobt)."""
         x, y, heading = self.pose
         gx, gy = arena.GOAL_CENTRE
-        in_goal = math.hypot(self.box[0] - gx, self.box[1] - gy) <= arena.GOAL_RADIUS
+        in_goal = hypot(self.box[0] - gx, self.box[1] - gy) <= arena.GOAL_RADIUS
         values: list[float | bool] = [
             *self._observe("box", self.box),
             *self._observe("goal", arena.GOAL_CENTRE),

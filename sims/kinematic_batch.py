@@ -33,14 +33,9 @@ _OBJECTS = ("box", "goal", "dock")
 
 def _within(dx: np.ndarray, dy: np.ndarray, r: float, strict: bool = False) -> np.ndarray:
     """``hypot(dx, dy) <= r`` (``< r`` if ``strict``) element by element, as the single world
-    decides it: the sum of squares settles all but a sliver around ``r`` (its error and
-    ``hypot``'s are far below the 1e-9 margin); only those call :func:`hypot`."""
-    s = dx * dx + dy * dy
-    inside: np.ndarray = s < r * r * (1.0 - 1e-9)
-    unsure = np.flatnonzero(~inside & (s <= r * r * (1.0 + 1e-9)))
-    if unsure.size:
-        h = hypot(dx[unsure], dy[unsure])
-        inside[unsure] = h < r if strict else h <= r
+    decides it."""
+    h = hypot(dx, dy)
+    inside: np.ndarray = h < r if strict else h <= r
     return inside
 
 
@@ -59,9 +54,9 @@ def _pushed(
     whose box touches the robot, and where those boxes go."""
     dx, dy = bx - x, by - y
     reach = arena.ROBOT_RADIUS + arena.BOX_HALF
-    c = np.flatnonzero(_within(dx, dy, reach, strict=True) & ((dx != 0.0) | (dy != 0.0)) & where)
-    dxc, dyc = dx[c], dy[c]
-    dist = hypot(dxc, dyc)
+    h = hypot(dx, dy)
+    c = np.flatnonzero((h < reach) & (h != 0.0) & where)
+    dxc, dyc, dist = dx[c], dy[c], h[c]
     push = reach - dist
     limit = arena.HALF_SIZE - arena.BOX_HALF
     nbx = _first_min(limit, _first_max(-limit, bx[c] + dxc / dist * push))

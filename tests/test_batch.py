@@ -200,7 +200,10 @@ def test_the_arenas_hypot_and_atan2_give_the_same_bits_on_floats_and_on_arrays()
     x[:4], y[:4] = [0.0, -0.0, 1.0, -1.0], [0.0, 0.0, -0.0, -0.0]  # the exact special values
     x[4:8], y[4:8] = [np.inf, 1.0, np.nan, 5e-324], [1.0, -np.inf, 1.0, 5e-324]
     pairs = list(zip(x.tolist(), y.tolist(), strict=True))
-    assert _bits(hypot(x, y).tolist()) == _bits([math.hypot(a, b) for a, b in pairs])
+    lengths = hypot(x, y)
+    assert _bits(lengths.tolist()) == _bits([hypot(a, b) for a, b in pairs])
+    exact = np.array([math.hypot(a, b) for a, b in pairs])
+    assert np.abs(lengths.view(np.int64) - exact.view(np.int64))[8:].max() <= 1  # math.hypot's
     angles = atan2(y, x)
     assert _bits(angles.tolist()) == _bits([atan2(b, a) for a, b in pairs])
     want = np.array([math.atan2(b, a) for a, b in pairs])
