@@ -31,11 +31,9 @@ FLAGS = tuple(LAYOUT.index[n] for n in ("box.seen", "goal.seen", "box_in_goal", 
 _OBJECTS = ("box", "goal", "dock")
 
 
-def _within(dx: np.ndarray, dy: np.ndarray, r: float, strict: bool = False) -> np.ndarray:
-    """``hypot(dx, dy) <= r`` (``< r`` if ``strict``) element by element, as the single world
-    decides it."""
-    h = hypot(dx, dy)
-    inside: np.ndarray = h < r if strict else h <= r
+def _within(dx: np.ndarray, dy: np.ndarray, r: float) -> np.ndarray:
+    """``hypot(dx, dy) <= r`` element by element, as the single world decides it."""
+    inside: np.ndarray = hypot(dx, dy) <= r
     return inside
 
 
