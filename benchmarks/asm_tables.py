@@ -126,11 +126,16 @@ def counted(result: RunResult, bound: int) -> dict[str, int]:
     return out
 
 
+def evaluation_seed(seed: int) -> int:
+    """The world seed of the greedy run after learning with ``seed`` (one no trial used)."""
+    return seed * 1000 + 999
+
+
 def table3_job(job: tuple[str, str, int, str, str]) -> dict[str, Any]:
     """Learn the APs (``+``-joined), one at a time, for one (protocol, method, seed, start)."""
     protocol, method, seed, start, learned = job
     loaded = load_task(LEARN_TASK)
-    bound, evaluation = loaded.task.world.max_steps, seed * 1000 + 999
+    bound, evaluation = loaded.task.world.max_steps, evaluation_seed(seed)
     if method == "hand":
         result = run_with(loaded, {}, evaluation, start)
         return {

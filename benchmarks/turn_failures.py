@@ -22,7 +22,14 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from benchmarks import slices  # noqa: E402
-from benchmarks.asm_tables import LEARN_TASK, PROTOCOLS, STARTS, run_with, world  # noqa: E402
+from benchmarks.asm_tables import (  # noqa: E402
+    LEARN_TASK,
+    PROTOCOLS,
+    STARTS,
+    evaluation_seed,
+    run_with,
+    world,
+)
 from benchmarks.stats import rate_text  # noqa: E402
 from ethobt.dsl.loading import LoadedTask, load_task  # noqa: E402
 from ethobt.engine.interpreter import Interpreter  # noqa: E402
@@ -49,7 +56,7 @@ def classify(loaded: LoadedTask, method: str, seed: int, start: str) -> str:
         if record.ap == AP:
             states.append(encoder.encode(record.percepts))
 
-    result = run_with(loaded, {AP: policy}, seed * 1000 + 999, start, [EachTick(seen)])
+    result = run_with(loaded, {AP: policy}, evaluation_seed(seed), start, [EachTick(seen)])
     return "ok" if result.success else failure(states, table, result.reason)
 
 
