@@ -21,15 +21,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from benchmarks import slices  # noqa: E402
-from benchmarks.asm_tables import (  # noqa: E402
-    LEARN_TASK,
-    PROTOCOLS,
-    STARTS,
-    evaluation_seed,
-    run_with,
-    world,
-)
+from benchmarks import asm_tables, slices  # noqa: E402
 from benchmarks.stats import rate_text  # noqa: E402
 from ethobt.dsl.loading import LoadedTask, load_task  # noqa: E402
 from ethobt.engine.interpreter import Interpreter  # noqa: E402
@@ -40,10 +32,10 @@ AP = "turn"
 
 
 def classify(loaded: LoadedTask, method: str, seed: int, start: str) -> str:
-    _, rule, budget = PROTOCOLS["paper"]
+    _, rule, budget = asm_tables.PROTOCOLS["paper"]
     run = learn_ap(
-        loaded, world(loaded, seed), AP, method=method, episodes=budget, seed=seed, start=start,
-        protocol=rule,
+        loaded, asm_tables.world(loaded, seed), AP, method=method, episodes=budget, seed=seed,
+        start=start, protocol=rule,
     )  # fmt: skip
     if not run.edits:
         return "empty"
@@ -56,7 +48,8 @@ def classify(loaded: LoadedTask, method: str, seed: int, start: str) -> str:
         if record.ap == AP:
             states.append(encoder.encode(record.percepts))
 
-    result = run_with(loaded, {AP: policy}, evaluation_seed(seed), start, [EachTick(seen)])
+    evaluation = asm_tables.evaluation_seed(seed)
+    result = asm_tables.run_with(loaded, {AP: policy}, evaluation, start, [EachTick(seen)])
     return "ok" if result.success else failure(states, table, result.reason)
 
 
@@ -76,14 +69,15 @@ def main() -> None:
     slices.add_options(parser, 100)
     parser.add_argument("--method", default="sprl")
     args = parser.parse_args()
-    loaded = load_task(LEARN_TASK)
+    loaded = load_task(asm_tables.LEARN_TASK)
     kinds = Counter(
         classify(loaded, args.method, seed, start)
         for seed in slices.seed_range(args)
-        for start in STARTS
+        for start in asm_tables.STARTS
     )
     runs = sum(kinds.values())
-    print(f"{args.method}, {slices.seeds_text(slices.seed_range(args))} x {len(STARTS)} starts:")
+    seeds = slices.seeds_text(slices.seed_range(args))
+    print(f"{args.method}, {seeds} x {len(asm_tables.STARTS)} starts:")
     for kind, n in sorted(kinds.items()):
         print(f"  {kind:24s} {rate_text(n, runs)}")
 
