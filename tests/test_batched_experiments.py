@@ -5,19 +5,24 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import math
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import ethobt.sims
 from ethobt.dsl.loading import LoadedTask, load_task
+from ethobt.dsl.spec import ExplorationSpec
 from ethobt.dsl.world import World
 from ethobt.engine.interpreter import Interpreter
 from ethobt.engine.kinds.policy import PolicyAP
+from ethobt.engine.observers import RunInfo, RunResult, TickRecord
 from ethobt.engine.settings import RunSettings
 from ethobt.learning import Protocol, batched, learn_ap, learn_sbm, learn_sbms, save
 from ethobt.learning.batch_lane import Request
+from ethobt.learning.tabular import choose
 from ethobt.learning.verify import check_seeds, verify, world_starts
 
 TASKS = Path(__file__).resolve().parent.parent / "tasks"
@@ -207,3 +212,60 @@ def test_a_fixed_protocol_without_its_final_check_learns_the_same_and_runs_no_ch
     assert runs[1].edits  # a policy was learned, so the check had something to run
     assert runs[0].check is not None and runs[0].check.runs > 0
     assert runs[1].check is not None and runs[1].check.runs == 0 and not runs[1].verified
+
+
+def test_the_softmax_choice_draws_what_numpys_choice_draws() -> None:
+    """``choose`` skips ``rng.choice``'s checks of ``p`` but must pick the same index and
+    leave the generator where ``rng.choice`` leaves it (learned files stay byte-identical)."""
+    spec = ExplorationSpec(kind="softmax", temperature=0.1)
+    draw = np.random.default_rng(7)
+    for case in range(3000):
+        n = int(draw.integers(1, 13))
+        row = (draw.random(n) * [0.01, 0.1, 1.0, 5.0][case % 4]).tolist()
+        if case % 5 == 0:
+            row = [0.0] * n  # an unvisited state: all equal
+        ours, numpys = np.random.default_rng(case), np.random.default_rng(case)
+        for _ in range(3):
+            top = max(row)
+            weights = np.array([math.exp((q - top) / spec.temperature) for q in row])
+            expected = int(numpys.choice(n, p=weights / weights.sum()))
+            assert choose(row, spec, ours) == expected
+        assert ours.random() == numpys.random()
+
+
+class _Keeper:
+    """An observer that keeps every record and reads it only after the run."""
+
+    def __init__(self) -> None:
+        self.records: list[TickRecord] = []
+
+    def start(self, info: RunInfo) -> None:
+        self.records = []
+
+    def tick(self, record: TickRecord) -> None:
+        self.records.append(record)
+
+    def end(self, result: RunResult) -> None:
+        pass
+
+    def seen(self) -> list[tuple[object, ...]]:
+        return [(r.tick, dict(r.percepts), r.evaluation, r.sbm, r.ap) for r in self.records]
+
+
+def test_an_observer_that_keeps_its_records_reads_each_ticks_own_percepts() -> None:
+    """A lane hands hooks percepts made into lists only when read: read after the tick (the
+    world has moved on), they still are that tick's, as in the single loop."""
+    loaded = load_task(TASKS / "pbig_learn.yaml")
+    interp = Interpreter(loaded.task)
+    starts = world_starts(loaded.task)
+    asks = [dict(seed=seed, start=start, max_steps=30) for start in starts for seed in range(3)]
+    alone = [_Keeper() for _ in asks]
+    for keeper, a in zip(alone, asks, strict=True):
+        interp.run(_world(loaded, False), observers=[keeper], **a)  # type: ignore[arg-type]
+    together = [_Keeper() for _ in asks]
+    world = _world(loaded, True)
+    batched.run_many(
+        [Request(interp, world, observers=[k], **a) for k, a in zip(together, asks, strict=True)]  # type: ignore[arg-type]
+    )
+    assert [k.seen() for k in together] == [k.seen() for k in alone]
+    assert all(len(k.records) == 30 for k in alone)

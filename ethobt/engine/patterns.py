@@ -8,7 +8,7 @@ Every kind is declared once, in its own file, and found through the registry
 
 from __future__ import annotations
 
-from collections.abc import Hashable, Mapping, Sequence
+from collections.abc import Callable, Hashable, Mapping, Sequence
 from pathlib import Path
 
 from ethobt.base.errors import EthobtError
@@ -22,20 +22,43 @@ class KnownStates(PerceptVector):
     """Percepts whose encodings a batch already made: ``states[key][column]`` is what the
     :class:`StateEncoder` whose ``key`` that is gives for them (a lane of batched experiments,
     ethobt/learning/batch_states.py), so :meth:`StateEncoder.encode` reads it instead of
-    evaluating its features again."""
+    evaluating its features again.
 
-    __slots__ = ("states", "column")
+    ``values`` is the list of percepts, or a function that makes it: a lane hands every
+    hooked agent its percepts each tick, and most hooks read only the encoded state, so the
+    list is made on the first read of a percept.
+    """
+
+    __slots__ = ("states", "column", "_source")
 
     def __init__(
         self,
         layout: PerceptLayout,
-        values: list[float | bool],
+        values: list[float | bool] | Callable[[], list[float | bool]],
         states: Mapping[Hashable, Sequence[str]],
         column: int,
     ) -> None:
-        super().__init__(layout, values)
+        if isinstance(values, list):
+            if len(values) != len(layout.names):
+                raise ValueError(f"{len(values)} percept values for a layout of {len(layout)}")
+            self._list, self._source = values, None
+        else:
+            self._list, self._source = None, values
+        self.layout, self._array = layout, None
         self.states = states
         self.column = column
+
+    @property
+    def data(self) -> list[float | bool]:  # type: ignore[override]
+        return self.as_list()
+
+    def as_list(self) -> list[float | bool]:
+        values = self._list
+        if values is None:
+            assert self._source is not None
+            values = self._list = self._source()
+            self._source = None
+        return values
 
 
 class StateEncoder:
@@ -44,8 +67,9 @@ class StateEncoder:
     def __init__(self, name: str, features: Sequence[StateFeature]):
         self.name = name
         self._features = [(compile_expression(f.value), tuple(f.bins)) for f in features]
-        #: what the encoding depends on: encoders with equal keys encode alike
-        self.key: Hashable = tuple((f.value, tuple(f.bins)) for f in features)
+        #: what the encoding depends on: encoders with equal keys encode alike (a string, whose
+        #: hash Python keeps: ``encode`` looks it up every tick in a lane)
+        self.key: Hashable = repr(tuple((f.value, tuple(f.bins)) for f in features))
 
     @property
     def features(self) -> list[tuple[Expression, tuple[float, ...]]]:

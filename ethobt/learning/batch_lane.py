@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Protocol
 
@@ -37,11 +38,72 @@ from ethobt.engine.interpreter import (
     goal_message,
     limit_message,
 )
+from ethobt.engine.named import Names
 from ethobt.engine.nan import nan_error
 from ethobt.engine.observers import Observer, RunInfo, RunResult, TickRecord
 from ethobt.engine.patterns import KnownStates, build_patterns
 from ethobt.engine.values import Evaluation
 from ethobt.learning.batch_states import BatchStates
+
+
+class _TickRows:
+    """One lane tick's percepts of its live agents: agent j's list is made when a hook
+    first reads a percept, from the world's row while the tick lasts (:meth:`BatchWorld.row`,
+    exactly what its hooks get), afterwards from the tick's columns (``cols``, a copy the
+    world does not change), its booleans where the world's rows have them."""
+
+    __slots__ = ("world", "cols", "live", "flags", "current")
+
+    def __init__(
+        self, world: BatchWorld, cols: np.ndarray, live: np.ndarray, flags: list[int]
+    ) -> None:
+        self.world, self.cols, self.live, self.flags = world, cols, live, flags
+        self.current = True
+
+    def values(self, j: int) -> list[float | bool]:
+        if self.current:
+            return self.world.row(int(self.live[j])).as_list()
+        values: list[float | bool] = self.cols[:, j].tolist()
+        for slot in self.flags:
+            values[slot] = bool(values[slot])
+        return values
+
+
+class _AgentEvaluation(Evaluation):
+    """Agent j's :class:`Evaluation` of a lane tick, read from the batch's arrays only where
+    an observer reads it (most read one signal): the same values as
+    :meth:`~ethobt.engine.batch.BatchEvaluator.agent` gives."""
+
+    __slots__ = ("_ev", "_j", "_bounds", "_sbm_values")
+
+    def __init__(
+        self, ev: BatchEvaluation, j: int, bounds: Sequence[tuple[int, int]], names: Names
+    ) -> None:
+        assert ev.signals is not None
+        dbm = int(ev.dbm[j])
+        self._ev, self._j, self._bounds = ev, j, bounds
+        self._sbm_values: list[float] | None = None
+        self._names, self._signals, self._lists = names, ev.signals[:, j], None
+        self.sbm, self.dbm = int(ev.sbm[j]), None if dbm < 0 else dbm
+
+    @property
+    def sbm_values(self) -> list[float]:  # type: ignore[override]
+        values = self._sbm_values
+        if values is None:
+            values = self._ev.sbm_values[:, self._j].tolist()
+            self._sbm_values = values
+        return values
+
+    def _as_lists(self) -> tuple[list[list[float]], list[list[float]]]:
+        lists = self._lists
+        if lists is None:
+            ev, j = self._ev, self._j
+            assert ev.values is not None and ev.passed is not None
+            lists = self._lists = (
+                [ev.values[a:b, j].tolist() for a, b in self._bounds],
+                [ev.passed[a:b, j].tolist() for a, b in self._bounds],
+            )
+        return lists
 
 
 class RefillWorld(BatchWorld, Protocol):
@@ -106,7 +168,9 @@ class Lane(BatchRunner):
         self._known: Mapping[object, list[str]] = {}  # this tick's states, per live column
         self._column = np.zeros(n, dtype=np.intp)  # slot -> its column in this tick's live
         self._rows: dict[int, PerceptVector] = {}  # this tick's percepts handed to hooks
-        self._lists: list[list[float | bool]] | None = None  # this tick's rows, made at once
+        self._tick: _TickRows | None = None  # this tick's percepts, as lists when read
+        first = world.row(0).as_list()  # a row's booleans (flags) are in fixed slots
+        self._flags = [i for i, v in enumerate(first) if isinstance(v, bool)]
         self._sbm_names = [s.name for s in interp.sbms]
         self._dbm_names = [[None, *s.dbm_names] for s in interp.sbms]  # by DBM index + 1
         self._ap_names = [None, *self.patterns.names]  # by AP index + 1
@@ -157,10 +221,11 @@ class Lane(BatchRunner):
 
         levels = self.levels({n: level[live] for n, level in self.dynamic.items()}, cols, rows)
         watched = bool(self.watched[live].any())
-        self._rows, self._lists = {}, None
+        self._rows = {}
         self._column[live] = np.arange(len(live))
         hooked = watched or bool(self.own[:, live].any())
         self._known = self.states(cols, rows) if hooked else {}
+        self._tick = _TickRows(world, cols, live, self._flags) if self._known else None
         ev = self.evaluator.evaluate(cols, levels, rows, keep=watched)
         done = np.zeros(n, dtype=bool)
         self._finite(live, cols, levels, ev, done)
@@ -216,6 +281,8 @@ class Lane(BatchRunner):
             self._observe(live, ev, levels, acting, sbm, dbm, ran, prim, missing, done)
             acting &= ~done
         self.advance(self.dynamic, self.patterns, ran, acting)
+        if self._tick is not None:
+            self._tick.current = False  # percepts read later come from this tick's columns
         self.columns = world.act(prim, acting)
         self.tick[acting] += 1
         return [self._finish(k) for k in np.flatnonzero(done).tolist()]
@@ -253,11 +320,9 @@ class Lane(BatchRunner):
         single loop hands one to all of them), with the tick's batched states."""
         got = self._rows.get(k)
         if got is None:
-            if self._known:
-                if self._lists is None:
-                    self._lists = self.refill.rows()
-                lists = self._lists[k]
-                got = KnownStates(self.refill.layout, lists, self._known, int(self._column[k]))
+            if self._tick is not None:
+                j = int(self._column[k])
+                got = KnownStates(self.refill.layout, partial(self._tick.values, j), self._known, j)
             else:
                 got = self.refill.row(k)
             self._rows[k] = got
@@ -277,19 +342,22 @@ class Lane(BatchRunner):
         own = mask & (ap >= 0) & self.own[ap, np.arange(self.capacity)]
         rows = self.refill.row
         step_patterns(self.patterns, ap, mask & ~own, self.active, self.columns, rows, prim, ran)
-        for k in np.flatnonzero(own).tolist():
-            a = int(ap[k])
-            ran[k] = a
-
-            self._call(k, done, self._own_step, k, a, prim)
-
-    def _own_step(self, k: int, a: int, prim: np.ndarray) -> None:
-        pattern = self._own[k][a]
-        if self.active[k] != a:
-            pattern.reset()
-        action = pattern.step(self._row(k))
-        if action is not None:
-            prim[k] = self._primitive(action)
+        ks = np.flatnonzero(own)
+        aps, active = ap[ks].tolist(), self.active[ks].tolist()
+        ran[ks] = ap[ks]
+        for k, a, last in zip(ks.tolist(), aps, active, strict=True):
+            if done[k]:
+                continue
+            pattern = self._own[k][a]
+            try:  # as _call: an error ends this agent's episode
+                if last != a:
+                    pattern.reset()
+                action = pattern.step(self._row(k))
+                if action is not None:
+                    prim[k] = self._primitive(action)
+            except Exception as error:  # noqa: BLE001 - handed to the request's caller
+                self.slots[k].error = error  # type: ignore[union-attr]
+                done[k] = True
 
     def _observe(
         self, live: np.ndarray, ev: BatchEvaluation, levels: Mapping[str, np.ndarray],
@@ -327,17 +395,7 @@ class Lane(BatchRunner):
         lists built only when an observer reads them (:class:`Evaluation` converts arrays on
         first access)."""
         assert ev.signals is not None and ev.values is not None and ev.passed is not None
-        dbm = int(ev.dbm[j])
-        bounds = self.evaluator.bounds
-        return Evaluation(
-            ev.signals[:, j],
-            ev.sbm_values[:, j].tolist(),
-            [ev.values[a:b, j] for a, b in bounds],
-            [ev.passed[a:b, j] for a, b in bounds],
-            int(ev.sbm[j]),
-            None if dbm < 0 else dbm,
-            self.evaluator.evaluator.names,
-        )
+        return _AgentEvaluation(ev, j, self.evaluator.bounds, self.evaluator.evaluator.names)
 
     def _finite(
         self, live: np.ndarray, cols: np.ndarray, levels: Mapping[str, np.ndarray],

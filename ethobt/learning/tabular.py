@@ -8,6 +8,7 @@ of a learner is plain JSON.
 
 from __future__ import annotations
 
+import bisect
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
@@ -21,6 +22,8 @@ from ethobt.dsl.spec import ExplorationSpec, LearningSpec
 from ethobt.learning.ltm import LtmState
 
 Outcome = Literal["goal", "fail"] | None
+
+_SUM = np.add.reduce  # numpy's own summation order, as ``weights.sum()``
 
 
 class _TableState(TypedDict):
@@ -72,11 +75,23 @@ class QTable:
 
 
 def choose(row: Sequence[float], spec: ExplorationSpec, rng: np.random.Generator) -> int:
-    """Index of the action to try: softmax ``p ∝ exp(Q / T)`` or ε-greedy (ties at random)."""
+    """Index of the action to try: softmax ``p ∝ exp(Q / T)`` or ε-greedy (ties at random).
+
+    The softmax draw is ``rng.choice(len(row), p=weights / weights.sum())`` without its
+    checks of ``p`` (a quarter of the time): the same steps as numpy's ``choice`` (the sum by
+    numpy, ``cdf = p.cumsum(); cdf /= cdf[-1]``, one ``rng.random()``, ``searchsorted(u,
+    side="right")``), so the same index and the same generator state
+    (tests/test_batched_experiments.py pins it against ``rng.choice``).
+    """
     if spec.kind == "softmax":
         top = max(row)
-        weights = np.array([math.exp((q - top) / spec.temperature) for q in row])
-        return int(rng.choice(len(row), p=weights / weights.sum()))
+        weights = [math.exp((q - top) / spec.temperature) for q in row]
+        total = float(_SUM(weights))
+        cdf, acc = [], 0.0
+        for w in weights:  # numpy's cumsum adds in order
+            acc += w / total
+            cdf.append(acc)
+        return bisect.bisect_right([c / acc for c in cdf], rng.random())
     if rng.random() < spec.epsilon:
         return int(rng.integers(len(row)))
     best = max(row)
