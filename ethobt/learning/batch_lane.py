@@ -38,72 +38,12 @@ from ethobt.engine.interpreter import (
     goal_message,
     limit_message,
 )
-from ethobt.engine.named import Names
 from ethobt.engine.nan import nan_error
 from ethobt.engine.observers import Observer, RunInfo, RunResult, TickRecord
 from ethobt.engine.patterns import KnownStates, build_patterns
 from ethobt.engine.values import Evaluation
 from ethobt.learning.batch_states import BatchStates
-
-
-class _TickRows:
-    """One lane tick's percepts of its live agents: agent j's list is made when a hook
-    first reads a percept, from the world's row while the tick lasts (:meth:`BatchWorld.row`,
-    exactly what its hooks get), afterwards from the tick's columns (``cols``, a copy the
-    world does not change), its booleans where the world's rows have them."""
-
-    __slots__ = ("world", "cols", "live", "flags", "current")
-
-    def __init__(
-        self, world: BatchWorld, cols: np.ndarray, live: np.ndarray, flags: list[int]
-    ) -> None:
-        self.world, self.cols, self.live, self.flags = world, cols, live, flags
-        self.current = True
-
-    def values(self, j: int) -> list[float | bool]:
-        if self.current:
-            return self.world.row(int(self.live[j])).as_list()
-        values: list[float | bool] = self.cols[:, j].tolist()
-        for slot in self.flags:
-            values[slot] = bool(values[slot])
-        return values
-
-
-class _AgentEvaluation(Evaluation):
-    """Agent j's :class:`Evaluation` of a lane tick, read from the batch's arrays only where
-    an observer reads it (most read one signal): the same values as
-    :meth:`~ethobt.engine.batch.BatchEvaluator.agent` gives."""
-
-    __slots__ = ("_ev", "_j", "_bounds", "_sbm_values")
-
-    def __init__(
-        self, ev: BatchEvaluation, j: int, bounds: Sequence[tuple[int, int]], names: Names
-    ) -> None:
-        assert ev.signals is not None
-        dbm = int(ev.dbm[j])
-        self._ev, self._j, self._bounds = ev, j, bounds
-        self._sbm_values: list[float] | None = None
-        self._names, self._signals, self._lists = names, ev.signals[:, j], None
-        self.sbm, self.dbm = int(ev.sbm[j]), None if dbm < 0 else dbm
-
-    @property
-    def sbm_values(self) -> list[float]:  # type: ignore[override]
-        values = self._sbm_values
-        if values is None:
-            values = self._ev.sbm_values[:, self._j].tolist()
-            self._sbm_values = values
-        return values
-
-    def _as_lists(self) -> tuple[list[list[float]], list[list[float]]]:
-        lists = self._lists
-        if lists is None:
-            ev, j = self._ev, self._j
-            assert ev.values is not None and ev.passed is not None
-            lists = self._lists = (
-                [ev.values[a:b, j].tolist() for a, b in self._bounds],
-                [ev.passed[a:b, j].tolist() for a, b in self._bounds],
-            )
-        return lists
+from ethobt.learning.batch_views import AgentEvaluation, TickRows
 
 
 class RefillWorld(BatchWorld, Protocol):
@@ -168,7 +108,7 @@ class Lane(BatchRunner):
         self._known: Mapping[object, list[str]] = {}  # this tick's states, per live column
         self._column = np.zeros(n, dtype=np.intp)  # slot -> its column in this tick's live
         self._rows: dict[int, PerceptVector] = {}  # this tick's percepts handed to hooks
-        self._tick: _TickRows | None = None  # this tick's percepts, as lists when read
+        self._tick: TickRows | None = None  # this tick's percepts, as lists when read
         first = world.row(0).as_list()  # a row's booleans (flags) are in fixed slots
         self._flags = [i for i, v in enumerate(first) if isinstance(v, bool)]
         self._sbm_names = [s.name for s in interp.sbms]
@@ -225,7 +165,7 @@ class Lane(BatchRunner):
         self._column[live] = np.arange(len(live))
         hooked = watched or bool(self.own[:, live].any())
         self._known = self.states(cols, rows) if hooked else {}
-        self._tick = _TickRows(world, cols, live, self._flags) if self._known else None
+        self._tick = TickRows(world, cols, live, self._flags) if self._known else None
         ev = self.evaluator.evaluate(cols, levels, rows, keep=watched)
         done = np.zeros(n, dtype=bool)
         self._finite(live, cols, levels, ev, done)
@@ -395,7 +335,7 @@ class Lane(BatchRunner):
         lists built only when an observer reads them (:class:`Evaluation` converts arrays on
         first access)."""
         assert ev.signals is not None and ev.values is not None and ev.passed is not None
-        return _AgentEvaluation(ev, j, self.evaluator.bounds, self.evaluator.evaluator.names)
+        return AgentEvaluation(ev, j, self.evaluator.bounds, self.evaluator.evaluator.names)
 
     def _finite(
         self, live: np.ndarray, cols: np.ndarray, levels: Mapping[str, np.ndarray],
