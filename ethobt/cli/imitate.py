@@ -67,6 +67,15 @@ _robot = parse(Robot, "--robot", "robot")
 _protocol = parse(Protocol, "--protocol", "protocol")
 _backend = parse(Backend, "--backend", "backend")
 
+#: the training options that ``train`` and ``experiment`` share
+OptimizerOption = Annotated[Optimizer, typer.Option(help=_OPTIMIZER, parser=_optimizer)]
+LrOption = Annotated[float | None, typer.Option(help="learning rate eps for psi")]
+KbpOption = Annotated[float | None, typer.Option(help="learning rate k_bp for the PBs")]
+TeacherOption = Annotated[
+    bool, typer.Option(help="feed the demonstrated joints as input while training")
+]
+KernelOption = Annotated[Kernel, typer.Option(help=_KERNEL, parser=_kernel)]
+
 
 def rnnpb_bytes(sizes: Sizes, networks: int, sequences: int, steps: int, iterations: int) -> float:
     """A generous estimate of the bytes training or generating allocates: psi with its
@@ -95,15 +104,11 @@ def train(
     out: Annotated[Path, typer.Option(help="model file to write (.npz)")] = Path("models/arm.npz"),
     iterations: Annotated[int, typer.Option(min=1, help="training iterations (eqs. 3-9)")] = 20_000,
     networks: Annotated[int, typer.Option(min=1, help="train K networks, keep the best")] = 8,
-    optimizer: Annotated[
-        Optimizer, typer.Option(help=_OPTIMIZER, parser=_optimizer)
-    ] = Optimizer.sgd,
-    lr: Annotated[float | None, typer.Option(help="learning rate eps for psi")] = None,
-    k_bp: Annotated[float | None, typer.Option(help="learning rate k_bp for the PBs")] = None,
-    teacher_forcing: Annotated[
-        bool, typer.Option(help="feed the demonstrated joints as input while training")
-    ] = False,
-    kernel: Annotated[Kernel, typer.Option(help=_KERNEL, parser=_kernel)] = Kernel.numpy,
+    optimizer: OptimizerOption = Optimizer.sgd,
+    lr: LrOption = None,
+    k_bp: KbpOption = None,
+    teacher_forcing: TeacherOption = False,
+    kernel: KernelOption = Kernel.numpy,
     hidden: Annotated[int, typer.Option(min=1, help="hidden neurons")] = 60,
     context: Annotated[int, typer.Option(min=1, help="context neurons")] = 40,
     t_start: Annotated[int, typer.Option(min=1, help="steps of the waiting phase T_start")] = 10,
@@ -245,15 +250,11 @@ def experiment(
     iterations: Annotated[
         int, typer.Option(min=1, help="training iterations per network")
     ] = 200_000,
-    optimizer: Annotated[
-        Optimizer, typer.Option(help=_OPTIMIZER, parser=_optimizer)
-    ] = Optimizer.sgd,
-    lr: Annotated[float | None, typer.Option(help="learning rate eps for psi")] = None,
-    k_bp: Annotated[float | None, typer.Option(help="learning rate k_bp for the PBs")] = None,
-    teacher_forcing: Annotated[
-        bool, typer.Option(help="feed the demonstrated joints as input while training")
-    ] = False,
-    kernel: Annotated[Kernel, typer.Option(help=_KERNEL, parser=_kernel)] = Kernel.numpy,
+    optimizer: OptimizerOption = Optimizer.sgd,
+    lr: LrOption = None,
+    k_bp: KbpOption = None,
+    teacher_forcing: TeacherOption = False,
+    kernel: KernelOption = Kernel.numpy,
     protocol: Annotated[
         Protocol,
         typer.Option(
