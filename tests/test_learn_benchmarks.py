@@ -4,10 +4,13 @@ one JSON record per run (--json), so that a reviewer can rerun a part of a table
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
 from typing import Any
+
+import pytest
 
 from benchmarks.slices import FIELDS
 from tests.conftest import ROOT
@@ -60,3 +63,24 @@ def test_learn_reliability_learns_only_the_sbm_asked_for(tmp_path: Path) -> None
         "low_battery",
         "docked",
     }
+
+
+def test_batch_bound_splits_one_at_a_time_time_into_shared_and_per_agent_parts(
+    tmp_path: Path,
+) -> None:
+    args = ["--first-seed", "0", "--seeds", "1", "--ap", "move_to_box", "--protocol", "paper"]
+    args += ["--method", "sprl", "--backend", "inline", "--one-at-a-time"]
+    args += ["--out", str(tmp_path / "page.md"), "--store", str(tmp_path / "store")]
+    cmd = [sys.executable, str(ROOT / "benchmarks" / "batch_bound.py"), *args]
+    done = subprocess.run(cmd, capture_output=True, text=True, check=False, timeout=600)
+    assert done.returncode == 0, done.stderr
+    out = done.stdout
+    total = float(re.search(r"^asm_tables\.py .*: ([\d.]+) s$", out, re.M)[1])  # type: ignore[index]
+    shared, agent = (
+        float(re.search(rf"^{part}: ([\d.]+) s = ", out, re.M)[1])  # type: ignore[index]
+        for part in ("can be batched", "per agent")
+    )
+    assert abs(shared + agent - total) <= 0.15  # the two parts are the whole run (rounding)
+    assert float(re.search(r"^ +world +[\d.]+ s +([\d.]+) %$", out, re.M)[1]) > 0  # type: ignore[index]
+    bound = float(out.splitlines()[-1].split(": ")[-1])
+    assert bound == pytest.approx(total / agent, rel=0.2) and bound > 1
