@@ -15,7 +15,10 @@ Learners (``explorer``), replaced patterns and observers stay with the single lo
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+import gc
+from collections import deque
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
@@ -31,7 +34,7 @@ from ethobt.engine.batch_expr import BatchExpression
 from ethobt.engine.batch_patterns import BatchPatterns, step_patterns
 from ethobt.engine.interpreter import Interpreter, cannot_act, goal_message, limit_message
 from ethobt.engine.nan import nan_error
-from ethobt.engine.observers import Mode, RunResult, Segment
+from ethobt.engine.observers import TIMELINE_LIMIT, Mode, RunResult, Segment
 from ethobt.engine.patterns import build_patterns
 
 
@@ -133,7 +136,8 @@ class BatchRunner:
         ended_sbm = np.zeros(n, dtype=np.intp)  # the SBM of a goal or a stop
         steps = np.zeros(n, dtype=np.int64)
         active = np.full(n, -2, dtype=np.intp)  # the AP that ran last (-2: none yet)
-        codes = np.full((limit + 1, n), -1, dtype=np.int64)  # a row per tick: written in one go
+        #: a row per tick, written in one go; only an agent's ticks within its steps are read
+        codes = np.empty((limit + 1, n), dtype=np.int64)
         live = np.arange(n)
         for tick in range(limit + 1):
             every = len(live) == n
@@ -183,7 +187,7 @@ class BatchRunner:
             live = going
             if not live.size:
                 break
-        return self._results(outcome, ended_sbm, steps, codes.T, ends, limit, patterns.names)
+        return self._results(outcome, ended_sbm, steps, codes, ends, limit, patterns.names)
 
     def _results(
         self,
@@ -196,40 +200,45 @@ class BatchRunner:
         ap_names: tuple[str, ...],
     ) -> list[RunResult]:
         """Every agent's :class:`RunResult` from how it ended, its steps and its codes
-        (``codes[k, tick]``)."""
+        (``codes[tick, k]``), in one pass over the agents. The cyclic collector waits
+        meanwhile: the results hold no cycles, and its passes over the many new containers
+        took about half of this pass's time."""
         layout = self.world.layout.names
-        # where agent k's code changes within its steps: (agents, ticks), agent-major
-        ticks = np.arange(1, codes.shape[1])
-        ks, ts = np.nonzero((codes[:, 1:] != codes[:, :-1]) & (ticks < steps[:, None]))
+        ran = int(steps.max(initial=0))  # ticks beyond every agent's steps are never read
+        codes = codes[: ran + 1]
+        # where agent k's code changes within its steps: agent-major, as the loop below reads
+        changed_at = (codes[1:] != codes[:-1]) & (np.arange(1, ran + 1)[:, None] < steps)
+        ks, ts = np.nonzero(changed_at.T)
         bounds = np.searchsorted(ks, np.arange(len(steps) + 1)).tolist()
         changes = (ts + 1).tolist()
-        first, changed = codes[:, 0], codes[ks, ts + 1]
+        first, changed = codes[0], codes[ts + 1, ks]
         segments = self._segments(np.concatenate([first[steps > 0], changed]), ap_names)
         first, changed = first.tolist(), changed.tolist()
         finals = self.world.rows()
         heads: dict[tuple[int, int], tuple[bool, str, str, bool]] = {}
         results = []
-        for k, (how, sbm, n) in enumerate(
-            zip(outcome.tolist(), ended_sbm.tolist(), steps.tolist(), strict=True)
-        ):
-            head = heads.get((how, sbm))
-            if head is None:
-                head = heads[how, sbm] = self._ending(how, sbm, ends, limit)
-            r = RunResult(head[0], head[1], n, head[2], head[3])
-            if n:
-                lo, hi = bounds[k], bounds[k + 1]
-                timeline, counts = r.timeline, r.counts
-                a, code = 0, first[k]
-                for i in range(lo, hi + 1):  # each stretch of one code is a segment
-                    b = changes[i] if i < hi else n
-                    sbm_name, dbm_name, ap_name, mode, key = segments[code]
-                    counts[key] = counts.get(key, 0) + b - a
-                    timeline.append(Segment(a, b, sbm_name, dbm_name, ap_name, mode))
-                    if i < hi:
-                        a, code = b, changed[i]
-                r.switches = hi - lo
-            r.final = dict(zip(layout, finals[k], strict=True))
-            results.append(r)
+        with _collector_paused():
+            for k, (how, sbm, n) in enumerate(
+                zip(outcome.tolist(), ended_sbm.tolist(), steps.tolist(), strict=True)
+            ):
+                head = heads.get((how, sbm))
+                if head is None:
+                    head = heads[how, sbm] = self._ending(how, sbm, ends, limit)
+                timeline: deque[Segment] = deque(maxlen=TIMELINE_LIMIT)
+                counts: dict[str, int] = {}
+                lo = hi = bounds[k]
+                if n:  # each stretch of one code is a segment
+                    hi = bounds[k + 1]
+                    cuts = changes[lo:hi]
+                    cuts.append(n)
+                    a = 0
+                    for code, b in zip([first[k], *changed[lo:hi]], cuts, strict=True):
+                        sbm_name, dbm_name, ap_name, mode, key = segments[code]
+                        counts[key] = counts.get(key, 0) + b - a
+                        timeline.append(Segment(a, b, sbm_name, dbm_name, ap_name, mode))
+                        a = b
+                final = dict(zip(layout, finals[k], strict=True))
+                results.append(RunResult(*head[:2], n, *head[2:], timeline, counts, hi - lo, final))
         return results
 
     def _ending(
@@ -374,6 +383,18 @@ class BatchRunner:
             error = nan_error(tick, percepts, one, single, names, sbm_names)
             if error is not None:
                 raise error
+
+
+@contextmanager
+def _collector_paused() -> Iterator[None]:
+    """Python's cyclic garbage collector off for the block, then as it was."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
 
 
 _GOAL, _LIMIT, _STOPPED, _NONE = -1, -2, -3, -4
