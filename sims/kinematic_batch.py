@@ -12,6 +12,7 @@ noise no generator is made. See docs/scaling.md.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -29,6 +30,9 @@ from ethobt.sims.params import ArenaParams, resolve
 FLAGS = tuple(LAYOUT.index[n] for n in ("box.seen", "goal.seen", "box_in_goal", "dock.seen",
                                          "docked", "out_of_arena"))  # fmt: skip
 _OBJECTS = ("box", "goal", "dock")
+_Pose = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+#: ``math.radians`` and ``math.degrees`` are ``x * (pi / 180)`` and ``x * (180 / pi)``
+_RADIANS, _DEGREES = math.pi / 180.0, 180.0 / math.pi
 
 
 def _within(dx: np.ndarray, dy: np.ndarray, r: float) -> np.ndarray:
@@ -133,32 +137,35 @@ class BatchKinematicWorld:
             z = np.array([self._rngs[k].standard_normal(2) for k in idx.tolist()]).reshape(-1, 2)
             forward = forward * (1.0 + noise * z[:, 0])
             turn = turn + np.abs(self._turn[prim]) * noise * z[:, 1]
-        self._move(idx, forward, turn)
+        pose = self._move(idx, forward, turn)
         self.steps[idx] += 1
-        x, y = self.x[idx], self.y[idx]
+        x, y = pose[0], pose[1]
         docked = _within(x - arena.DOCK_CENTRE[0], y - arena.DOCK_CENTRE[1], arena.DOCK_RADIUS)
         p = self.params
         level = _first_max(0.0, self.battery[idx] - p.battery_drain * (0.5 + self._moved[prim]))
         charged = _first_min(1.0, level + p.charge_rate)
         self.battery[idx] = np.where(docked, charged, level)
-        return self._percepts(idx, docked)
+        return self._percepts(idx, docked, pose)
 
     def close(self) -> None:
         pass
 
-    def _move(self, idx: np.ndarray, forward: np.ndarray, turn: np.ndarray) -> None:
-        """The single world's ``_move`` and ``_push_box``; the push only for agents in contact."""
+    def _move(self, idx: np.ndarray, forward: np.ndarray, turn: np.ndarray) -> _Pose:
+        """The single world's ``_move`` and ``_push_box``; the push only for agents in contact.
+        The moved agents' new (x, y, heading, box x, box y), as stored."""
         heading = self.heading[idx]
-        mid = np.radians(heading + turn / 2.0)  # x * (pi / 180), as math.radians
+        mid = np.multiply(heading + turn / 2.0, _RADIANS)  # np.radians' bits, 1/5 of its time
         x = self.x[idx] + forward * np.cos(mid)
         y = self.y[idx] + forward * np.sin(mid)
-        self.heading[idx] = _wrap(heading + turn)
+        heading = self.heading[idx] = _wrap(heading + turn)
         known, mx, my = self._memory["box"]  # the remembered box follows a push too
         m, mbx, mby = _pushed(x, y, mx[idx], my[idx], known[idx])
         mx[idx[m]], my[idx[m]] = mbx, mby
-        c, nbx, nby = _pushed(x, y, self.bx[idx], self.by[idx], True)
+        bx, by = self.bx[idx], self.by[idx]
+        c, nbx, nby = _pushed(x, y, bx, by, True)
         if c.size:
             self.bx[idx[c]], self.by[idx[c]] = nbx, nby
+            bx[c], by[c] = nbx, nby
             xc, yc = x[c], y[c]
             dx2, dy2 = nbx - xc, nby - yc  # a box stopped by the wall pushes the robot back
             dist2 = hypot(dx2, dy2)
@@ -169,6 +176,7 @@ class BatchKinematicWorld:
             x[c] = np.where(back_out, xc - dx2 / safe * back, xc)
             y[c] = np.where(back_out, yc - dy2 / safe * back, yc)
         self.x[idx], self.y[idx] = x, y
+        return x, y, heading, bx, by
 
     @staticmethod
     def _relative(
@@ -180,11 +188,9 @@ class BatchKinematicWorld:
         return BatchKinematicWorld._bearings(px - x, py - y, h)
 
     @staticmethod
-    def _bearings(
-        dx: np.ndarray, dy: np.ndarray, h: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def _bearings(dx: np.ndarray, dy: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(bearing, distance) of offsets ``(dx, dy)`` from headings ``h``."""
-        angle = np.degrees(atan2(dy, dx))  # x * (180 / pi), as math.degrees
+        angle = np.multiply(atan2(dy, dx), _DEGREES)  # np.degrees' bits, 1/5 of its time
         return _wrap(angle - h), hypot(dx, dy)
 
     def _observe(
@@ -219,29 +225,36 @@ class BatchKinematicWorld:
         bearing[unknown], dist[unknown] = 0.0, UNKNOWN_DISTANCE
         return [seen, bearing, dist]
 
-    def _percepts(self, idx: np.ndarray, docked: np.ndarray | None = None) -> np.ndarray:
+    def _percepts(
+        self, idx: np.ndarray, docked: np.ndarray | None = None, pose: _Pose | None = None
+    ) -> np.ndarray:
         """The percepts of agents ``idx`` into ``columns[slot, k]`` in :data:`LAYOUT`; those of
-        the other agents stay as they were (their world is frozen)."""
+        the other agents stay as they were (their world is frozen). ``pose``: the agents'
+        (x, y, heading, box x, box y) where the caller holds them, else read."""
         self._rows = {}
-        x, y, heading = self.x[idx], self.y[idx], self.heading[idx]
-        bx, by = self.bx[idx], self.by[idx]
+        if pose is None:
+            pose = self.x[idx], self.y[idx], self.heading[idx], self.bx[idx], self.by[idx]
+        x, y, heading, bx, by = pose
         if docked is None:
             docked = _within(x - arena.DOCK_CENTRE[0], y - arena.DOCK_CENTRE[1], arena.DOCK_RADIUS)
-        pose = (x, y, heading)
+        robot = (x, y, heading)
         gx, gy = arena.GOAL_CENTRE
         (ox, oy), m = arena.DOCK_CENTRE, len(idx)
         # box, goal and dock seen from each pose in one (3, m) pass: the same operations
         # element by element, a third of the numpy calls
         dx, dy = np.empty((3, m)), np.empty((3, m))
-        for row, (px, py) in enumerate(((bx, by), (gx, gy), (ox, oy))):
+        targets: tuple[tuple[np.ndarray | float, np.ndarray | float], ...] = (
+            (bx, by), (gx, gy), (ox, oy),
+        )  # fmt: skip
+        for row, (px, py) in enumerate(targets):
             np.subtract(px, x, out=dx[row])
             np.subtract(py, y, out=dy[row])
         bearing, dist = self._bearings(dx, dy, heading)
         values = [
-            *self._observe(idx, pose, "box", bx, by, bearing[0], dist[0]),
-            *self._observe(idx, pose, "goal", gx, gy, bearing[1], dist[1]),
+            *self._observe(idx, robot, "box", bx, by, bearing[0], dist[0]),
+            *self._observe(idx, robot, "goal", gx, gy, bearing[1], dist[1]),
             _within(bx - gx, by - gy, arena.GOAL_RADIUS),
-            *self._observe(idx, pose, "dock", ox, oy, bearing[2], dist[2]),
+            *self._observe(idx, robot, "dock", ox, oy, bearing[2], dist[2]),
             docked, self.battery[idx], x, y, heading,
             _first_max(np.abs(x), np.abs(y)) > arena.HALF_SIZE,
             x, y, heading, bx, by,
