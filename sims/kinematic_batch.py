@@ -185,22 +185,18 @@ class BatchKinematicWorld:
     ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
         """:func:`~ethobt.sims.kinematic.relative`: (bearing, distance) of points from poses."""
         x, y, h = pose
-        return BatchKinematicWorld._bearings(px - x, py - y, h)
-
-    @staticmethod
-    def _bearings(dx: np.ndarray, dy: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(bearing, distance) of offsets ``(dx, dy)`` from headings ``h``."""
+        dx, dy = px - x, py - y
         angle = np.multiply(atan2(dy, dx), _DEGREES)  # np.degrees' bits, 1/5 of its time
         return _wrap(angle - h), hypot(dx, dy)
 
     def _observe(
         self, idx: np.ndarray, pose: tuple[np.ndarray, np.ndarray, np.ndarray], name: str,
-        px: np.ndarray | float, py: np.ndarray | float, bearing: np.ndarray, dist: np.ndarray,
+        px: np.ndarray | float, py: np.ndarray | float,
     ) -> list[np.ndarray]:  # fmt: skip
-        """(seen, bearing, dist) of one object at (``px``, ``py``), whose :meth:`_relative`
-        ``bearing`` and ``dist`` are given: from the camera, else from memory. A fixed object
-        (``px``, ``py`` numbers) is remembered where it is, so its remembered bearing and
-        distance are the given ones."""
+        """(seen, bearing, dist) of one object: from the camera, else from memory. A fixed
+        object (``px``, ``py`` numbers) is remembered where it is, so its remembered bearing and
+        distance are the ones just computed."""
+        bearing, dist = self._relative(pose, px, py)
         seen = (np.abs(bearing) <= self.params.half_fov) & (dist <= self.params.camera_range)
         known, mx, my = self._memory[name]
         moves = isinstance(px, np.ndarray)
@@ -239,22 +235,11 @@ class BatchKinematicWorld:
             docked = _within(x - arena.DOCK_CENTRE[0], y - arena.DOCK_CENTRE[1], arena.DOCK_RADIUS)
         robot = (x, y, heading)
         gx, gy = arena.GOAL_CENTRE
-        (ox, oy), m = arena.DOCK_CENTRE, len(idx)
-        # box, goal and dock seen from each pose in one (3, m) pass: the same operations
-        # element by element, a third of the numpy calls
-        dx, dy = np.empty((3, m)), np.empty((3, m))
-        targets: tuple[tuple[np.ndarray | float, np.ndarray | float], ...] = (
-            (bx, by), (gx, gy), (ox, oy),
-        )  # fmt: skip
-        for row, (px, py) in enumerate(targets):
-            np.subtract(px, x, out=dx[row])
-            np.subtract(py, y, out=dy[row])
-        bearing, dist = self._bearings(dx, dy, heading)
         values = [
-            *self._observe(idx, robot, "box", bx, by, bearing[0], dist[0]),
-            *self._observe(idx, robot, "goal", gx, gy, bearing[1], dist[1]),
+            *self._observe(idx, robot, "box", bx, by),
+            *self._observe(idx, robot, "goal", gx, gy),
             _within(bx - gx, by - gy, arena.GOAL_RADIUS),
-            *self._observe(idx, robot, "dock", ox, oy, bearing[2], dist[2]),
+            *self._observe(idx, robot, "dock", *arena.DOCK_CENTRE),
             docked, self.battery[idx], x, y, heading,
             _first_max(np.abs(x), np.abs(y)) > arena.HALF_SIZE,
             x, y, heading, bx, by,

@@ -80,9 +80,9 @@ def atan2(y: F, x: F) -> F:
     plain = np.isfinite(x) & np.isfinite(y) & (y != 0.0)
     if plain.all():
         return out
-    zero = y == 0.0  # +-0 or +-pi, exact (masks: arrays of any shape)
+    zero = np.flatnonzero(y == 0.0)  # +-0 or +-pi, exact
     out[zero] = np.copysign(np.where(np.signbit(x[zero]), _PI, 0.0), y[zero])
-    odd = ~(np.isfinite(x) & np.isfinite(y))
+    odd = np.flatnonzero(~(np.isfinite(x) & np.isfinite(y)))
     out[odd] = [math.atan2(a, b) for a, b in zip(y[odd].tolist(), x[odd].tolist(), strict=True)]
     return out
 
