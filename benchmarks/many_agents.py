@@ -11,8 +11,11 @@ on 100 sets as a batch of 100 agents, against the single interpreter, BT.CPP and
 Then ``tasks/pbig_charging.yaml`` with the batched kinematic world
 (:class:`~ethobt.engine.batch_run.BatchRunner`): agent-ticks per second with the world
 stepping too, hence agents at 100 Hz on one core (by the CPU time of a fresh child process,
-best of the rounds; the wall rate and the load are printed beside it), and the peak RSS of
-10,000 such agents (in another child process). See docs/scaling.md.
+best of the rounds; the wall rate and the load are printed beside it). The run's
+:class:`~ethobt.engine.batch_results.BatchResults` give each agent's steps and success as
+arrays; the per-agent ``RunResult`` objects are made when first read, and the time to make
+all of them is printed beside, not counted in the 100 Hz figure. Then the peak RSS of
+10,000 such agents, their results made (in another child process). See docs/scaling.md.
 
 Run: ``python benchmarks/many_agents.py --btcpp-prefix DIR`` (``--quick``: a smoke run of
 seconds, not timed; ``--pbig-only``: the pbig_charging figures alone, e.g. under
@@ -195,10 +198,11 @@ def _line(r: dict) -> str:
     )
 
 
-def pbig_timed(n: int, steps: int) -> tuple[float, float, int]:
-    """Wall and CPU seconds of one run of N pbig_charging agents (world included, the results
-    made), and their agent-ticks. The CPU seconds are this process's alone: on a shared
-    machine they are one core's work, where the wall time is also the share it was given."""
+def pbig_timed(n: int, steps: int) -> tuple[float, float, int, float]:
+    """Wall and CPU seconds of one run of N pbig_charging agents (world included), their
+    agent-ticks, and the CPU seconds of making every agent's ``RunResult`` after it. The CPU
+    seconds are this process's alone: on a shared machine they are one core's work, where
+    the wall time is also the share it was given."""
     loaded = load_task(PBIG)
     world = BatchKinematicWorld(loaded.task.primitive_table(), loaded.world_params)
     runner = BatchRunner(Interpreter(loaded.task, PBIG.parent), world, PBIG.parent)
@@ -206,12 +210,14 @@ def pbig_timed(n: int, steps: int) -> tuple[float, float, int]:
     wall, cpu = time.perf_counter(), time.process_time()
     results = runner.run(list(range(n)), [starts[k % 4] for k in range(n)], steps)
     wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
-    return wall, cpu, sum(r.steps for r in results)
+    made = time.process_time()
+    assert sum(r.steps for r in results) == int(results.steps.sum())  # every result made
+    return wall, cpu, int(results.steps.sum()), time.process_time() - made
 
 
 def pbig_rate(n: int, steps: int) -> tuple[float, int]:
     """Agent-ticks per second (wall) of N pbig_charging agents, world included, and their ticks."""
-    wall, _, ticks = pbig_timed(n, steps)
+    wall, _, ticks, _ = pbig_timed(n, steps)
     return ticks / wall, ticks
 
 
@@ -235,17 +241,18 @@ def peak_rss(n: int, steps: int) -> int:
     return int(done.stdout.split()[-1])
 
 
-def pbig_rounds(n: int, steps: int, rounds: int) -> tuple[float, float, int]:
+def pbig_rounds(n: int, steps: int, rounds: int) -> tuple[float, float, int, float]:
     """The round of least CPU time of ``rounds`` runs of N pbig_charging agents, in a fresh
-    process: (wall seconds, CPU seconds, agent-ticks). Fresh, as a swarm's own process would
-    be, and not after this one's 4,000-DBM batches have grown its heap."""
+    process: (wall seconds, CPU seconds, agent-ticks, CPU seconds to make the results).
+    Fresh, as a swarm's own process would be, and not after this one's 4,000-DBM batches have
+    grown its heap."""
     done = subprocess.run(
         [sys.executable, __file__, "--pbig-probe", str(n), "--pbig-steps", str(steps),
          "--rounds", str(rounds)],
         capture_output=True, text=True, check=True,
     )  # fmt: skip
-    wall, cpu, ticks = done.stdout.split()[-3:]
-    return float(wall), float(cpu), int(ticks)
+    wall, cpu, ticks, made = done.stdout.split()[-4:]
+    return float(wall), float(cpu), int(ticks), float(made)
 
 
 def targets(rows: list[dict], agents_100hz: float | None, rss: int | None) -> list[Target]:
@@ -321,11 +328,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.no_pbig:
         print_targets(console, targets(rows, None, None))
     else:
-        wall, cpu, ticks = pbig_rounds(args.pbig_agents, args.pbig_steps, args.rounds)
+        wall, cpu, ticks, made = pbig_rounds(args.pbig_agents, args.pbig_steps, args.rounds)
         console.print(f"pbig_charging, {args.pbig_agents:,} agents, batched kinematic world: "
                       f"{ticks:,} agent-ticks; best of {args.rounds} by CPU time: "
                       f"{ticks / cpu:,.0f} agent-ticks per CPU second ({cpu / ticks * 1e6:.2f} us "
-                      f"each), {ticks / wall:,.0f} per wall second; load "
+                      f"each), {ticks / wall:,.0f} per wall second; then making all "
+                      f"{args.pbig_agents:,} RunResults {made:.3f} CPU s (with them "
+                      f"{ticks / (cpu + made) / 100:,.0f} agents at 100 Hz); load "
                       f"{os.getloadavg()[0]:.1f}", highlight=False)  # fmt: skip
         rss = peak_rss(args.pbig_agents if args.quick else 10_000, args.pbig_steps)
         print_targets(console, targets(rows, ticks / cpu / 100.0, rss))

@@ -251,3 +251,20 @@ def test_a_long_chain_of_wide_ranging_pfs_gives_each_agent_the_reference_loops_b
         want = dbm_values(graph, pf[:, k].tolist(), releaser[:, k].tolist())
         assert _bits(value[:, k].tolist()) == _bits(want[0])
         assert _bits(passed[:, k].tolist()) == _bits(want[1])
+
+
+def test_a_batch_runs_results_are_made_once_when_read_and_its_arrays_agree_with_them() -> None:
+    loaded = load_task(Path(__file__).resolve().parent.parent / "tasks" / "pbig_charging.yaml")
+    _, results, (seeds, starts, settings) = _single_runs(loaded, 16)
+    world = BatchKinematicWorld(loaded.task.primitive_table(), settings.world_params)
+    runner = BatchRunner(Interpreter(loaded.task, loaded.path.parent), world, loaded.path.parent)
+    batched = runner.run(seeds, starts)
+    short = runner.run(seeds, starts, max_steps=100)  # the world goes on: each kept its ends
+    assert batched.steps.tolist() == [r.steps for r in results]
+    assert len(batched) == 16 and repr(batched[-1]) == repr(results[-1])
+    assert [repr(r) for r in batched[2:5]] == [repr(r) for r in results[2:5]]
+    assert [repr(r) for r in batched] == [repr(r) for r in results]
+    assert batched[3] is list(batched)[3]  # made once
+    assert short.success.tolist() == [r.success for r in short]
+    assert short.steps.tolist() == [r.steps for r in short]
+    assert {r.reason for r in short} == {"goal", "max_steps"}  # both kinds of ending

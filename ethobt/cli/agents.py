@@ -44,7 +44,7 @@ def run_agents(
             Interpreter(loaded.task, loaded.path.parent), world, loaded.path.parent
         )
         began = time.perf_counter()
-        results = runner.run(seeds, starts, settings.max_steps)
+        results = list(runner.run(seeds, starts, settings.max_steps))  # made, and timed
         elapsed = time.perf_counter() - began
     records = [agent_record(seed, start, r) for seed, r in zip(seeds, results, strict=True)]
     if json_file is not None:

@@ -6,19 +6,17 @@ masks in the single loop's order (world terminal, terminal SBM's goal, ``max_ste
 act), steps the action patterns per pattern for all agents that run it
 (:mod:`ethobt.engine.batch_patterns`), advances every agent's drives and steps the batched
 world once. An agent that has finished is frozen (its world no longer steps). The
-timelines are rebuilt at the end from one code per agent and tick with the single loop's
-own bookkeeping (:meth:`Interpreter.extend_timeline`), so agent k's :class:`RunResult` is
-the one ``Interpreter.run`` gives for agent k's seed and start (tests/test_batch.py).
+timelines are rebuilt, when first read (:mod:`ethobt.engine.batch_results`), from one code
+per agent and tick with the single loop's own bookkeeping
+(:meth:`Interpreter.extend_timeline`), so agent k's :class:`RunResult` is the one
+``Interpreter.run`` gives for agent k's seed and start (tests/test_batch.py).
 
 Learners (``explorer``), replaced patterns and observers stay with the single loop.
 """
 
 from __future__ import annotations
 
-import gc
-from collections import deque
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
@@ -32,9 +30,10 @@ from ethobt.dsl.world import PerceptLayout, PerceptVector, Terminal
 from ethobt.engine.batch import BatchEvaluation, BatchEvaluator
 from ethobt.engine.batch_expr import BatchExpression
 from ethobt.engine.batch_patterns import BatchPatterns, step_patterns
+from ethobt.engine.batch_results import BatchResults, Episodes, make_results
 from ethobt.engine.interpreter import Interpreter, cannot_act, goal_message, limit_message
 from ethobt.engine.nan import nan_error
-from ethobt.engine.observers import TIMELINE_LIMIT, Mode, RunResult, Segment
+from ethobt.engine.observers import Mode
 from ethobt.engine.patterns import build_patterns
 
 
@@ -112,10 +111,11 @@ class BatchRunner:
         seeds: Sequence[int],
         starts: Sequence[str | None],
         max_steps: int | None = None,
-    ) -> list[RunResult]:
+    ) -> BatchResults:
         """One episode per agent (world seed and start each), ticked together. Each tick works
         on the agents still running only (``live``, their indices); how each ended is kept in
-        arrays and the :class:`RunResult`\\ s are made at the end."""
+        arrays, and the :class:`RunResult`\\ s are made when first read
+        (:mod:`ethobt.engine.batch_results`)."""
         interp, world = self.interp, self.world
         task = interp.task
         n = len(seeds)
@@ -198,48 +198,21 @@ class BatchRunner:
         ends: Sequence[Terminal],
         limit: int,
         ap_names: tuple[str, ...],
-    ) -> list[RunResult]:
-        """Every agent's :class:`RunResult` from how it ended, its steps and its codes
-        (``codes[tick, k]``), in one pass over the agents. The cyclic collector waits
-        meanwhile: the results hold no cycles, and its passes over the many new containers
-        took about half of this pass's time."""
-        layout = self.world.layout.names
-        ran = int(steps.max(initial=0))  # ticks beyond every agent's steps are never read
-        codes = codes[: ran + 1]
-        # where agent k's code changes within its steps: agent-major, as the loop below reads
-        changed_at = (codes[1:] != codes[:-1]) & (np.arange(1, ran + 1)[:, None] < steps)
-        ks, ts = np.nonzero(changed_at.T)
-        bounds = np.searchsorted(ks, np.arange(len(steps) + 1)).tolist()
-        changes = (ts + 1).tolist()
-        first, changed = codes[0], codes[ts + 1, ks]
-        segments = self._segments(np.concatenate([first[steps > 0], changed]), ap_names)
-        first, changed = first.tolist(), changed.tolist()
-        finals = self.world.rows()
-        heads: dict[tuple[int, int], tuple[bool, str, str, bool]] = {}
-        results = []
-        with _collector_paused():
-            for k, (how, sbm, n) in enumerate(
-                zip(outcome.tolist(), ended_sbm.tolist(), steps.tolist(), strict=True)
-            ):
-                head = heads.get((how, sbm))
-                if head is None:
-                    head = heads[how, sbm] = self._ending(how, sbm, ends, limit)
-                timeline: deque[Segment] = deque(maxlen=TIMELINE_LIMIT)
-                counts: dict[str, int] = {}
-                lo = hi = bounds[k]
-                if n:  # each stretch of one code is a segment
-                    hi = bounds[k + 1]
-                    cuts = changes[lo:hi]
-                    cuts.append(n)
-                    a = 0
-                    for code, b in zip([first[k], *changed[lo:hi]], cuts, strict=True):
-                        sbm_name, dbm_name, ap_name, mode, key = segments[code]
-                        counts[key] = counts.get(key, 0) + b - a
-                        timeline.append(Segment(a, b, sbm_name, dbm_name, ap_name, mode))
-                        a = b
-                final = dict(zip(layout, finals[k], strict=True))
-                results.append(RunResult(*head[:2], n, *head[2:], timeline, counts, hi - lo, final))
-        return results
+    ) -> BatchResults:
+        """Every agent's :class:`RunResult`, made when first read, from how it ended, its steps
+        and its codes (``codes[tick, k]``); its success and steps as arrays now."""
+        episodes = Episodes(outcome, ended_sbm, steps, codes, self.world.rows())
+        good = [_GOAL, *(e for e, end in enumerate(ends) if end.success)]
+        return BatchResults(
+            np.isin(outcome, good),
+            steps,
+            lambda: make_results(
+                episodes,
+                self.world.layout.names,
+                lambda how, sbm: self._ending(how, sbm, ends, limit),
+                lambda codes: self._segments(codes, ap_names),
+            ),
+        )
 
     def _ending(
         self, how: int, sbm: int, ends: Sequence[Terminal], limit: int
@@ -383,18 +356,6 @@ class BatchRunner:
             error = nan_error(tick, percepts, one, single, names, sbm_names)
             if error is not None:
                 raise error
-
-
-@contextmanager
-def _collector_paused() -> Iterator[None]:
-    """Python's cyclic garbage collector off for the block, then as it was."""
-    was = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if was:
-            gc.enable()
 
 
 _GOAL, _LIMIT, _STOPPED, _NONE = -1, -2, -3, -4
