@@ -104,24 +104,25 @@ class BatchKinematicWorld:
         self, agents: np.ndarray, seeds: Sequence[int], starts: Sequence[str | None]
     ) -> np.ndarray:
         """Agents ``agents`` anew (the others go on as they are), as :meth:`reset` does."""
-        configs = []
-        for start in starts:
-            name = start or arena.DEFAULT_START
+        names = [start or arena.DEFAULT_START for start in starts]
+        position = {name: i for i, name in enumerate(dict.fromkeys(names))}  # each start once
+        for name in position:
             if name not in arena.STARTS:
                 known = ", ".join(arena.STARTS)
                 raise InvalidInput(f"unknown start configuration '{name}' (known: {known})")
-            configs.append(arena.STARTS[name])
+        configs = [arena.STARTS[name] for name in position]
+        which = np.array([position[name] for name in names], dtype=np.intp)  # agent's config
         if self.params.motion_noise > 0.0 or self.params.sensor_noise > 0.0:
             if not self._rngs:
                 self._rngs = [np.random.default_rng(0) for _ in range(len(self.x))]
             for k, seed in zip(agents.tolist(), seeds, strict=True):
                 self._rngs[k] = np.random.default_rng(seed)
-        self.x[agents] = [c.robot[0] for c in configs]
-        self.y[agents] = [c.robot[1] for c in configs]
-        self.heading[agents] = [c.robot[2] for c in configs]
-        self.bx[agents] = [c.box[0] for c in configs]
-        self.by[agents] = [c.box[1] for c in configs]
-        self.battery[agents] = [c.battery for c in configs]
+        self.x[agents] = np.array([c.robot[0] for c in configs])[which]
+        self.y[agents] = np.array([c.robot[1] for c in configs])[which]
+        self.heading[agents] = np.array([c.robot[2] for c in configs])[which]
+        self.bx[agents] = np.array([c.box[0] for c in configs])[which]
+        self.by[agents] = np.array([c.box[1] for c in configs])[which]
+        self.battery[agents] = np.array([c.battery for c in configs])[which]
         self.steps[agents] = 0
         for seen_once, _, _ in self._memory.values():
             seen_once[agents] = False

@@ -64,9 +64,13 @@ def wrap_degrees(a: np.ndarray) -> np.ndarray:
     is ``s - 360``, ``s + 360`` or ``s`` itself for ``|s| < 720`` (exact by Sterbenz's lemma; the
     one sign of zero that differs, ``-360``, meets ``<= 0`` as ``fmod``'s ``-0.0`` does)."""
     shifted = a + 180.0
-    if (np.abs(shifted) < 720.0).all():
-        r = np.where(shifted >= 360.0, shifted - 360.0, shifted)
-        r = np.where(r <= -360.0, r + 360.0, r)
+    lo, hi = shifted.min(initial=0.0), shifted.max(initial=0.0)  # NaN in either: fmod
+    if -720.0 < lo and hi < 720.0:
+        r = shifted  # each step only where some element needs it (elsewhere it is the identity)
+        if hi >= 360.0:
+            r = np.where(r >= 360.0, r - 360.0, r)
+        if lo <= -360.0:
+            r = np.where(r <= -360.0, r + 360.0, r)
     else:
         r = np.fmod(shifted, 360.0)
     out: np.ndarray = np.where(r <= 0.0, r + 360.0, r) - 180.0
