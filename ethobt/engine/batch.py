@@ -10,8 +10,9 @@ goal, then declaration order) and the SBM choice's first strict maximum. Agent k
 bitwise those :meth:`Evaluator.evaluate` gives for agent k's percepts alone.
 
 Arrays are node-major: ``values[i, k]`` is DBM i's V for agent k, so one depth level of the
-DBM graph is a contiguous block of rows. Large batches run in chunks of agents so that the
-per-node arrays stay near :data:`CHUNK_ELEMENTS` numbers.
+DBM graph is a contiguous block of rows. Large batches run in equal chunks of agents so
+that the per-node arrays stay near :data:`CHUNK_ELEMENTS` numbers (between one and two
+times; a batch under twice that runs whole).
 """
 
 from __future__ import annotations
@@ -103,9 +104,10 @@ class BatchEvaluator:
         ``levels[name][k]`` its drive level, ``rows(k)`` its percepts as a vector (for
         expressions numpy cannot mirror). ``keep``: also every signal, V and V̂."""
         n = columns.shape[1]
-        chunk = max(CHUNK_AGENTS, CHUNK_ELEMENTS // max(self._width, 1))
-        if n <= chunk:
+        count = n // max(CHUNK_AGENTS, CHUNK_ELEMENTS // max(self._width, 1))
+        if count <= 1:
             return self._chunk(columns, levels, rows, keep)
+        chunk = -(-n // count)  # ``count`` equal chunks: no short one paying its calls for few
         parts = [
             self._chunk(
                 columns[:, a : a + chunk],
