@@ -8,8 +8,9 @@ act), steps the action patterns per pattern for all agents that run it
 world once. An agent that has finished is frozen (its world no longer steps). The
 timelines are rebuilt, when first read (:mod:`ethobt.engine.batch_results`), from one code
 per agent and tick with the single loop's own bookkeeping
-(:meth:`Interpreter.extend_timeline`), so agent k's :class:`RunResult` is the one
-``Interpreter.run`` gives for agent k's seed and start (tests/test_batch.py).
+(:meth:`Interpreter.extend_timeline`), so agent k's
+:class:`~ethobt.engine.observers.RunResult` is the one ``Interpreter.run`` gives for agent
+k's seed and start (tests/test_batch.py).
 
 Learners (``explorer``), replaced patterns and observers stay with the single loop.
 """
@@ -114,7 +115,7 @@ class BatchRunner:
     ) -> BatchResults:
         """One episode per agent (world seed and start each), ticked together. Each tick works
         on the agents still running only (``live``, their indices); how each ended is kept in
-        arrays, and the :class:`RunResult`\\ s are made when first read
+        arrays, and the :class:`~ethobt.engine.observers.RunResult`\\ s are made when first read
         (:mod:`ethobt.engine.batch_results`)."""
         interp, world = self.interp, self.world
         task = interp.task
@@ -199,8 +200,9 @@ class BatchRunner:
         limit: int,
         ap_names: tuple[str, ...],
     ) -> BatchResults:
-        """Every agent's :class:`RunResult`, made when first read, from how it ended, its steps
-        and its codes (``codes[tick, k]``); its success and steps as arrays now."""
+        """Every agent's :class:`~ethobt.engine.observers.RunResult`, made when first read,
+        from how it ended, its steps and its codes (``codes[tick, k]``); its success and steps
+        as arrays now."""
         episodes = Episodes(outcome, ended_sbm, steps, codes, self.world.rows())
         good = [_GOAL, *(e for e, end in enumerate(ends) if end.success)]
         return BatchResults(
