@@ -6,9 +6,11 @@ masks in the single loop's order (world terminal, terminal SBM's goal, ``max_ste
 act), steps the action patterns per pattern for all agents that run it
 (:mod:`ethobt.engine.batch_patterns`), advances every agent's drives and steps the batched
 world once. An agent that has finished is frozen (its world no longer steps). The
-timelines are rebuilt at the end from one code per agent and tick with the single loop's
-own bookkeeping (:meth:`Interpreter.extend_timeline`), so agent k's :class:`RunResult` is
-the one ``Interpreter.run`` gives for agent k's seed and start (tests/test_batch.py).
+timelines are rebuilt, when first read (:mod:`ethobt.engine.batch_results`), from one code
+per agent and tick with the single loop's own bookkeeping
+(:meth:`Interpreter.extend_timeline`), so agent k's
+:class:`~ethobt.engine.observers.RunResult` is the one ``Interpreter.run`` gives for agent
+k's seed and start (tests/test_batch.py).
 
 Learners (``explorer``), replaced patterns and observers stay with the single loop.
 """
@@ -29,9 +31,10 @@ from ethobt.dsl.world import PerceptLayout, PerceptVector, Terminal
 from ethobt.engine.batch import BatchEvaluation, BatchEvaluator
 from ethobt.engine.batch_expr import BatchExpression
 from ethobt.engine.batch_patterns import BatchPatterns, step_patterns
+from ethobt.engine.batch_results import BatchResults, Episodes, make_results
 from ethobt.engine.interpreter import Interpreter, cannot_act, goal_message, limit_message
 from ethobt.engine.nan import nan_error
-from ethobt.engine.observers import Mode, RunResult, Segment
+from ethobt.engine.observers import Mode
 from ethobt.engine.patterns import build_patterns
 
 
@@ -109,10 +112,11 @@ class BatchRunner:
         seeds: Sequence[int],
         starts: Sequence[str | None],
         max_steps: int | None = None,
-    ) -> list[RunResult]:
+    ) -> BatchResults:
         """One episode per agent (world seed and start each), ticked together. Each tick works
         on the agents still running only (``live``, their indices); how each ended is kept in
-        arrays and the :class:`RunResult`\\ s are made at the end."""
+        arrays, and the :class:`~ethobt.engine.observers.RunResult`\\ s are made when first read
+        (:mod:`ethobt.engine.batch_results`)."""
         interp, world = self.interp, self.world
         task = interp.task
         n = len(seeds)
@@ -133,7 +137,8 @@ class BatchRunner:
         ended_sbm = np.zeros(n, dtype=np.intp)  # the SBM of a goal or a stop
         steps = np.zeros(n, dtype=np.int64)
         active = np.full(n, -2, dtype=np.intp)  # the AP that ran last (-2: none yet)
-        codes = np.full((limit + 1, n), -1, dtype=np.int64)  # a row per tick: written in one go
+        #: a row per tick, written in one go; only an agent's ticks within its steps are read
+        codes = np.empty((limit + 1, n), dtype=np.int64)
         live = np.arange(n)
         for tick in range(limit + 1):
             every = len(live) == n
@@ -183,7 +188,7 @@ class BatchRunner:
             live = going
             if not live.size:
                 break
-        return self._results(outcome, ended_sbm, steps, codes.T, ends, limit, patterns.names)
+        return self._results(outcome, ended_sbm, steps, codes, ends, limit, patterns.names)
 
     def _results(
         self,
@@ -194,43 +199,22 @@ class BatchRunner:
         ends: Sequence[Terminal],
         limit: int,
         ap_names: tuple[str, ...],
-    ) -> list[RunResult]:
-        """Every agent's :class:`RunResult` from how it ended, its steps and its codes
-        (``codes[k, tick]``)."""
-        layout = self.world.layout.names
-        # where agent k's code changes within its steps: (agents, ticks), agent-major
-        ticks = np.arange(1, codes.shape[1])
-        ks, ts = np.nonzero((codes[:, 1:] != codes[:, :-1]) & (ticks < steps[:, None]))
-        bounds = np.searchsorted(ks, np.arange(len(steps) + 1)).tolist()
-        changes = (ts + 1).tolist()
-        first, changed = codes[:, 0], codes[ks, ts + 1]
-        segments = self._segments(np.concatenate([first[steps > 0], changed]), ap_names)
-        first, changed = first.tolist(), changed.tolist()
-        finals = self.world.rows()
-        heads: dict[tuple[int, int], tuple[bool, str, str, bool]] = {}
-        results = []
-        for k, (how, sbm, n) in enumerate(
-            zip(outcome.tolist(), ended_sbm.tolist(), steps.tolist(), strict=True)
-        ):
-            head = heads.get((how, sbm))
-            if head is None:
-                head = heads[how, sbm] = self._ending(how, sbm, ends, limit)
-            r = RunResult(head[0], head[1], n, head[2], head[3])
-            if n:
-                lo, hi = bounds[k], bounds[k + 1]
-                timeline, counts = r.timeline, r.counts
-                a, code = 0, first[k]
-                for i in range(lo, hi + 1):  # each stretch of one code is a segment
-                    b = changes[i] if i < hi else n
-                    sbm_name, dbm_name, ap_name, mode, key = segments[code]
-                    counts[key] = counts.get(key, 0) + b - a
-                    timeline.append(Segment(a, b, sbm_name, dbm_name, ap_name, mode))
-                    if i < hi:
-                        a, code = b, changed[i]
-                r.switches = hi - lo
-            r.final = dict(zip(layout, finals[k], strict=True))
-            results.append(r)
-        return results
+    ) -> BatchResults:
+        """Every agent's :class:`~ethobt.engine.observers.RunResult`, made when first read,
+        from how it ended, its steps and its codes (``codes[tick, k]``); its success and steps
+        as arrays now."""
+        episodes = Episodes(outcome, ended_sbm, steps, codes, self.world.rows())
+        good = [_GOAL, *(e for e, end in enumerate(ends) if end.success)]
+        return BatchResults(
+            np.isin(outcome, good),
+            steps,
+            lambda: make_results(
+                episodes,
+                self.world.layout.names,
+                lambda how, sbm: self._ending(how, sbm, ends, limit),
+                lambda codes: self._segments(codes, ap_names),
+            ),
+        )
 
     def _ending(
         self, how: int, sbm: int, ends: Sequence[Terminal], limit: int
