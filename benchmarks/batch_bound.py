@@ -1,10 +1,11 @@
-"""How far batching can speed the reproduction up: the per-agent share of asm_tables.py.
+"""How far batching can speed the reproduction up: the per-agent share of a benchmark's time.
 
-    python benchmarks/batch_bound.py --first-seed 0 --seeds 4 --backend inline \
-        --one-at-a-time --out /tmp/bound/asm.md --store /tmp/bound/store
+    python benchmarks/batch_bound.py [--bench asm_tables|learn_reliability] --first-seed 0 \
+        --seeds 4 --backend inline --one-at-a-time --out /tmp/bound/asm.md --store /tmp/bound/store
 
-Runs ``benchmarks/asm_tables.py`` with these arguments (use ``--backend inline
---one-at-a-time``: one process, the single loop) and times, exclusive of what each calls,
+Runs ``benchmarks/asm_tables.py`` (or ``--bench learn_reliability``) with the other arguments
+(use ``--backend inline --one-at-a-time``: one process, the single loop) and times, exclusive
+of what each calls,
 the parts of its episodes. Issue 26 keeps each seed's learner state (Q tables, LTM graph)
 per seed and batches only worlds and interpreters, so what stays per agent is the learner's
 choice and update, its hooks (``PolicyTrial``, ``SequenceExplorer``: observers and
@@ -28,7 +29,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from benchmarks import asm_tables  # noqa: E402
+from benchmarks import asm_tables, learn_reliability  # noqa: E402
 from ethobt.engine import evaluation, interpreter, patterns  # noqa: E402
 from ethobt.engine.kinds import policy, repeat, rules  # noqa: E402
 from ethobt.learning import episodes, qlearning, sprl, states, tabular  # noqa: E402
@@ -77,18 +78,23 @@ PER_AGENT = {
     "a checked policy's lookup": [(policy.PolicyAP, "step")],
 }  # fmt: skip
 JOBS = "the jobs' code between episodes (and the run's setup)"
+BENCHES = {"asm_tables": asm_tables.main, "learn_reliability": learn_reliability.main}
 
 
 def main() -> None:
     for part, methods in {**SHARED, **PER_AGENT}.items():
         for owner, name in methods:
             timed(owner, name, part)
-    sys.argv = ["asm_tables.py", *sys.argv[1:]]
+    args = sys.argv[1:]
+    bench = "asm_tables"
+    if args[:1] == ["--bench"]:
+        bench, args = args[1], args[2:]
+    sys.argv = [f"{bench}.py", *args]
     clock = time.perf_counter()
-    asm_tables.main()
+    BENCHES[bench]()
     total = time.perf_counter() - clock
     SPENT[JOBS] = total - sum(SPENT.values())
-    print(f"\nasm_tables.py {' '.join(sys.argv[1:])}: {total:.1f} s")
+    print(f"\n{bench}.py {' '.join(args)}: {total:.1f} s")
     for title, parts in (("can be batched", SHARED), ("per agent", {**PER_AGENT, JOBS: []})):
         share = sum(SPENT[p] for p in parts)
         print(f"{title}: {share:.1f} s = {100 * share / total:.1f} %")
