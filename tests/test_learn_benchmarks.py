@@ -75,12 +75,11 @@ def test_batch_bound_splits_one_at_a_time_time_into_shared_and_per_agent_parts(
     done = subprocess.run(cmd, capture_output=True, text=True, check=False, timeout=600)
     assert done.returncode == 0, done.stderr
     out = done.stdout
-    total = float(re.search(r"^asm_tables\.py .*: ([\d.]+) s$", out, re.M)[1])  # type: ignore[index]
     shared, agent = (
-        float(re.search(rf"^{part}: ([\d.]+) s = ", out, re.M)[1])  # type: ignore[index]
+        float(re.search(rf"^{part}: [\d.]+ s = ([\d.]+) %$", out, re.M)[1])  # type: ignore[index]
         for part in ("can be batched", "per agent")
     )
-    assert abs(shared + agent - total) <= 0.15  # the two parts are the whole run (rounding)
+    assert shared + agent == pytest.approx(100, abs=0.2)  # the two parts are the whole run
     assert float(re.search(r"^ +world +[\d.]+ s +([\d.]+) %$", out, re.M)[1]) > 0  # type: ignore[index]
     bound = float(out.splitlines()[-1].split(": ")[-1])
-    assert bound == pytest.approx(total / agent, rel=0.2) and bound > 1
+    assert bound == pytest.approx(100 / agent, rel=0.02) and bound > 1  # from the rounded share
