@@ -297,3 +297,26 @@ def test_an_entry_point_must_name_its_kind_by_its_own_name(
     with pytest.raises(registry.RegistryError, match="declares 'repeat'"):
         kinds["again"]
     assert "repeat" not in kinds.loaded() and REPEAT.name == "repeat"
+
+
+def test_the_schema_and_reference_do_not_depend_on_the_order_of_the_installed_entry_points(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from importlib import metadata
+
+    from ethobt.dsl import docgen, kind_table
+    from ethobt.dsl.schema import json_schema
+
+    listed = metadata.entry_points
+
+    def reversed_entry_points(**select: str) -> list[metadata.EntryPoint]:
+        return list(reversed(list(listed(**select))))  # as another build tool may list them
+
+    monkeypatch.setattr(kind_table.metadata, "entry_points", reversed_entry_points)
+    for table in (registry.WORLDS, registry.PATTERNS, registry.LEARNERS, registry.OBSERVERS):
+        monkeypatch.setattr(table, "_entries", None)
+    assert list(registry.worlds(plugins=False)) == ["arm", "arm3", "bullet", "kinematic", "ros2"]
+    committed = (ROOT / "schemas" / "ethobt.schema.json").read_text(encoding="utf-8")
+    assert json.dumps(json_schema(), indent=2) + "\n" == committed
+    reference = (ROOT / "docs" / "dsl-reference.md").read_text(encoding="utf-8")
+    assert docgen.reference() == reference

@@ -23,10 +23,18 @@ class RegistryError(EthobtError, ValueError):
     """A kind is declared badly, twice, or not at all."""
 
 
+def _dist_name(entry: metadata.EntryPoint) -> str:
+    """The name of the distribution that declares ``entry`` ("" if none is known)."""
+    return entry.dist.name if entry.dist is not None else ""
+
+
 class Kinds(Generic[K]):
     """The kinds of one entry-point group, by name: the names come from the entry points
     without loading them, and a kind loads the first time it is asked for. A kind is built
-    in when an entry point of the ``ethobt`` distribution names it."""
+    in when an entry point of the ``ethobt`` distribution names it. A distribution's entry
+    points are taken by name, not in the order its metadata lists them (which depends on the
+    tool that built it), so the schema and the reference are the same bytes wherever ethobt
+    is installed; distributions keep the order in which they are found."""
 
     def __init__(self, group: str, what: str, check: Callable[[object], K]) -> None:
         self.group, self.what, self._check = group, what, check
@@ -35,17 +43,23 @@ class Kinds(Generic[K]):
 
     def entries(self) -> dict[str, metadata.EntryPoint]:
         if self._entries is None:
-            self._entries = {e.name: e for e in metadata.entry_points(group=self.group)}
+            found = list(metadata.entry_points(group=self.group))
+            first: dict[str, int] = {}  # each distribution's place, as found
+            for e in found:
+                first.setdefault(_dist_name(e), len(first))
+            found.sort(key=lambda e: (first[_dist_name(e)], e.name))
+            self._entries = {e.name: e for e in found}
         return self._entries
 
     def names(self, plugins: bool = True) -> list[str]:
-        """Every known name (entry points first, in their order), loaded or not."""
+        """Every known name (entry points first, each distribution's by name; then kinds added
+        in code, in the order added), loaded or not."""
         known = [*self.entries(), *(n for n in self._kinds if n not in self.entries())]
         return known if plugins else [n for n in known if self.builtin(n)]
 
     def builtin(self, name: str) -> bool:
         entry = self.entries().get(name)
-        return entry is not None and entry.dist is not None and entry.dist.name == "ethobt"
+        return entry is not None and _dist_name(entry) == "ethobt"
 
     def add(self, kind: object) -> K:
         checked = self._check(kind)
