@@ -286,18 +286,15 @@ class Lane(BatchRunner):
         aps, active = ap[ks].tolist(), self.active[ks].tolist()
         ran[ks] = ap[ks]
         for k, a, last in zip(ks.tolist(), aps, active, strict=True):
-            if done[k]:
-                continue
-            pattern = self._own[k][a]
-            try:  # as _call: an error ends this agent's episode
-                if last != a:
-                    pattern.reset()
-                action = pattern.step(self._row(k))
-                if action is not None:
-                    prim[k] = self._primitive(action)
-            except Exception as error:  # noqa: BLE001 - handed to the request's caller
-                self.slots[k].error = error  # type: ignore[union-attr]
-                done[k] = True
+            self._call(k, done, self._own_step, k, a, last, prim)
+
+    def _own_step(self, k: int, a: int, last: int, prim: np.ndarray) -> None:
+        pattern = self._own[k][a]
+        if last != a:
+            pattern.reset()
+        action = pattern.step(self._row(k))
+        if action is not None:
+            prim[k] = self._primitive(action)
 
     def _observe(
         self, live: np.ndarray, ev: BatchEvaluation, levels: Mapping[str, np.ndarray],
